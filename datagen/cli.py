@@ -1,0 +1,42 @@
+"""The ``datagen`` command: the data factory's stages, one subcommand each."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from datagen import __version__
+from datagen.shards import cli as shards_cli
+from datagen.shards.schema import ShardError
+from datagen import skeleton_cli
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="datagen",
+        description=(
+            "mocap-refinery data factory: motion library -> body, camera and HDRI -> Blender "
+            "renders -> MediaPipe estimate -> paired HDF5 shards."
+        ),
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    shards_cli.add_parser(sub)
+    skeleton_cli.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ShardError as exc:
+        print(f"datagen: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # output piped into `head` and the like
+        sys.stderr.close()
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

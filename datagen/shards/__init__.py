@@ -1,0 +1,22 @@
+"""Paired-motion shards (schema v1): the contract between datagen and the trainer."""
+
+from datagen.shards.reader import ShardReader, read_shard
+from datagen.shards.schema import (
+    CATEGORIES,
+    GRAVITY_MODES,
+    SCHEMA_NAME,
+    SCHEMA_VERSION,
+    Camera,
+    Clip,
+    Motion,
+    ShardError,
+    ShardHeader,
+)
+from datagen.shards.validator import ShardProblem, ShardReport, find_shard_files, validate_shard
+from datagen.shards.writer import ShardWriter, write_shard
+
+__all__ = [
+    "CATEGORIES", "GRAVITY_MODES", "SCHEMA_NAME", "SCHEMA_VERSION", "Camera", "Clip",
+    "Motion", "ShardError", "ShardHeader", "ShardProblem", "ShardReader", "ShardReport",
+    "ShardWriter", "find_shard_files", "read_shard", "validate_shard", "write_shard",
+]  # fmt: skip

@@ -1,0 +1,34 @@
+"""The ``trainer`` command: train, evaluate and apply refiners from shards."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from trainer import __version__
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="trainer",
+        description=(
+            "mocap-refinery trainer: learns a refiner from paired HDF5 shards and applies it to "
+            "any estimator's output. Inspect shards with `datagen shards info|check`."
+        ),
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser.add_subparsers(dest="command", metavar="COMMAND")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "func", None) is None:
+        parser.print_help()
+        return 0
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
