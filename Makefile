@@ -1,0 +1,60 @@
+# mocap-refinery: `make setup`, `make test`, `make demo`; `make help` lists everything.
+SHELL := /bin/bash
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV ?= .venv
+PY := $(VENV)/bin/python
+PIP := $(PY) -m pip
+# Applied to every install: bpy 5.0.1 needs numpy<2 (see constraints.txt).
+CONSTRAINTS := constraints.txt
+# Pinned so a CPU-only machine takes the local CPU wheel; on a CUDA machine PyPI's
+# torch==2.13.0 is the CUDA build.
+TORCH_VERSION ?= 2.13.0
+EXTRAS ?= all
+PYTEST_ARGS ?=
+DEMO_DIR ?= build/demo
+STAMP := $(VENV)/.installed-$(EXTRAS)
+
+.DEFAULT_GOAL := help
+.PHONY: help setup test demo bench clean
+
+help:  ## list the targets and their variables
+	@echo "mocap-refinery targets:"
+	@grep -E '^[a-z]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([a-z]+):.*## /  make \1\t/' | expand -t 20
+	@echo
+	@echo "variables: PYTHON=$(PYTHON) VENV=$(VENV) EXTRAS=$(EXTRAS) (datagen|train|test|all)"
+	@echo "           TORCH_VERSION=$(TORCH_VERSION) PYTEST_ARGS='$(PYTEST_ARGS)' DEMO_DIR=$(DEMO_DIR)"
+
+$(STAMP): pyproject.toml $(CONSTRAINTS)
+	@test -n "$(PYTHON)" || { echo "make setup: no python3.11 or python3 on PATH" >&2; exit 1; }
+	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' || \
+		{ echo "make setup: $(PYTHON) is not Python 3.11 (bpy 5.0.1 ships for 3.11 only); pass PYTHON=..." >&2; exit 1; }
+	$(PYTHON) -m venv $(VENV)
+	$(PIP) install --quiet --upgrade pip
+	$(PIP) install -c $(CONSTRAINTS) torch==$(TORCH_VERSION)
+	$(PIP) install -c $(CONSTRAINTS) -e '.[$(EXTRAS)]'
+	@touch $@
+
+setup: $(STAMP)  ## create .venv and install the package with every extra (EXTRAS=all)
+
+test: $(STAMP)  ## run the whole test suite (sets up first when needed)
+	@$(PY) -m pytest $(PYTEST_ARGS); rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests (exit 5): that is a failure" >&2; fi; \
+	exit $$rc
+
+demo: $(STAMP)  ## run the pipeline stages that exist so far, at a small scale
+	@echo "== skeleton: smpl24, canonical body"
+	@$(PY) -m datagen skeleton
+	@echo
+	@echo "== shards: write an analytic example shard, validate it, summarise it"
+	$(PY) -m datagen shards example $(DEMO_DIR)/example.h5 --clips 8 --frames 240
+	$(PY) -m datagen shards check $(DEMO_DIR)/example.h5
+	$(PY) -m datagen shards info $(DEMO_DIR)/example.h5
+	@echo
+	@echo "== still to come: motion library (BVH import, procedural motion), body rig + camera + HDRI bank,"
+	@echo "   render farm, MediaPipe estimate -> paired shards, trainer, evaluation report, refine + BVH/USD export."
+
+bench: $(STAMP)  ## run every benchmark in benchmarks/ and write benchmarks/results.json
+	$(PY) benchmarks/run_all.py --out benchmarks/results.json
+
+clean:  ## remove build outputs (keeps .venv)
+	rm -rf build .pytest_cache .hypothesis
