@@ -9,6 +9,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from datagen.shards.attributes import read_attrs
 from datagen.shards.clip_checks import clip_problems
 from datagen.shards.schema import (
     CAMERA_EXTRINSICS,
@@ -41,8 +42,10 @@ def _describe_os_error(exc: OSError) -> str:
         return f"truncated file (cut off before its end: {text.split('(', 1)[-1].rstrip(')')})"
     if "file signature not found" in text:
         return "not an HDF5 file (no HDF5 signature)"
-    if "Fletcher32" in text or "checksum" in text.lower():
-        return "checksum mismatch: the stored bytes are corrupted"
+    # fletcher32 runs on the raw bytes, under compression: a flipped byte fails either the
+    # decompression ("filter returned failure") or the checksum itself.
+    if "Fletcher32" in text or "checksum" in text.lower() or "filter returned failure" in text:
+        return "corrupted data: the checksum or decompression check failed"
     return f"unreadable HDF5 data: {text}"
 
 
@@ -78,7 +81,7 @@ def _read_array(group: h5py.Group, name: str, problems: list[str], prefix: str =
 def read_header(f: h5py.File) -> tuple[ShardHeader | None, list[str]]:
     """The root attributes and skeleton of an open shard, and what is wrong with them."""
     problems: list[str] = []
-    attrs = f.attrs
+    attrs = read_attrs(f)
     schema = attrs.get("schema")
     if schema != SCHEMA_NAME:
         return None, [f"not a mocap-refinery shard: root attribute 'schema' is {schema!r}, expected {SCHEMA_NAME!r}"]
@@ -162,7 +165,7 @@ def _read_motion(group: h5py.Group, name: str, problems: list[str]) -> tuple[Mot
 def load_clip(group: h5py.Group, header: ShardHeader) -> tuple[Clip | None, list[str]]:
     """Read one clip group; the Clip is None when a required part is missing or unreadable."""
     problems: list[str] = []
-    attrs = group.attrs
+    attrs = read_attrs(group)
     missing = [a for a in (*CLIP_STR_ATTRS, *CLIP_INT_ATTRS) if a not in attrs]
     if missing:
         problems.append("missing attributes: " + ", ".join(missing))
@@ -181,7 +184,8 @@ def load_clip(group: h5py.Group, header: ShardHeader) -> tuple[Clip | None, list
         cam = group["camera"]
         intrinsics = _read_array(cam, CAMERA_INTRINSICS, problems, "camera/")
         extrinsics = _read_array(cam, CAMERA_EXTRINSICS, problems, "camera/")
-        size = [cam.attrs.get(a) for a in ("image_width", "image_height")]
+        cam_attrs = read_attrs(cam)
+        size = [cam_attrs.get(a) for a in ("image_width", "image_height")]
         if None in size:
             problems.append("camera: missing attributes image_width/image_height")
         elif intrinsics is not None and extrinsics is not None:

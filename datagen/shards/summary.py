@@ -6,6 +6,7 @@ import os
 from collections import Counter
 from pathlib import Path
 
+from datagen.shards.attributes import read_attrs
 from datagen.shards.reader import open_shard_file, read_header
 from datagen.shards.schema import ShardError
 
@@ -23,7 +24,7 @@ def summarize_shard(path: str | os.PathLike) -> dict:
         subjects, performers = set(), set()
         frames = 0
         for clip_id, group in f["clips"].items():
-            a = group.attrs
+            a = read_attrs(group)
             frames += int(a.get("num_frames", 0))
             categories[str(a.get("category", "?"))] += 1
             estimators[f"{a.get('estimator_name', '?')} {a.get('estimator_version', '?')}"] += 1

@@ -10,6 +10,9 @@ from datagen.shards.clip_checks import clip_problems
 from datagen.shards.reader import load_clip, open_shard_file, read_header
 from datagen.shards.schema import ShardError
 
+# What h5py raises on corrupted metadata (object headers, heaps, B-trees), besides OSError.
+H5PY_ERRORS = (OSError, RuntimeError, KeyError, ValueError, TypeError)
+
 
 @dataclass(frozen=True)
 class ShardProblem:
@@ -51,23 +54,27 @@ def validate_shard(path: str | os.PathLike) -> ShardReport:
         return report
     with f:
         try:
-            header, problems = read_header(f)
-        except OSError as exc:  # metadata corrupted past the superblock
-            header, problems = None, [f"unreadable HDF5 metadata: {exc}"]
-        report.problems += [ShardProblem(path, None, p) for p in problems]
-        if header is None or "clips" not in f:
-            return report
-        for clip_id in f["clips"]:
-            try:
-                clip, problems = load_clip(f["clips"][clip_id], header)
-            except OSError as exc:
-                clip, problems = None, [f"unreadable HDF5 metadata: {exc}"]
-            if clip is not None:
-                problems += clip_problems(clip, header.kind, len(header.joint_names))
-                report.num_frames += clip.num_frames
-            report.num_clips += 1
-            report.problems += [ShardProblem(path, clip_id, p) for p in problems]
+            _validate_open_shard(f, report)
+        except H5PY_ERRORS as exc:  # metadata corrupted past the superblock
+            report.problems.append(ShardProblem(path, None, f"corrupted HDF5 metadata: {exc}"))
     return report
+
+
+def _validate_open_shard(f, report: ShardReport) -> None:
+    header, problems = read_header(f)
+    report.problems += [ShardProblem(report.path, None, p) for p in problems]
+    if header is None or "clips" not in f:
+        return
+    for clip_id in list(f["clips"]):
+        try:
+            clip, problems = load_clip(f["clips"][clip_id], header)
+        except H5PY_ERRORS as exc:
+            clip, problems = None, [f"corrupted HDF5 metadata: {exc}"]
+        if clip is not None:
+            problems += clip_problems(clip, header.kind, len(header.joint_names))
+            report.num_frames += clip.num_frames
+        report.num_clips += 1
+        report.problems += [ShardProblem(report.path, clip_id, p) for p in problems]
 
 
 def find_shard_files(paths: list[str | os.PathLike]) -> list[Path]:

@@ -9,6 +9,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from datagen.shards.attributes import write_attr
 from datagen.shards.clip_checks import clip_problems
 from datagen.shards.schema import (
     CAMERA_EXTRINSICS,
@@ -80,17 +81,17 @@ class ShardWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = h5py.File(self._tmp, "w", libver=HDF5_LIBVER)
         f = self._file
-        f.attrs["schema"] = SCHEMA_NAME
-        f.attrs["schema_version"] = SCHEMA_VERSION
-        f.attrs["kind"] = kind
-        f.attrs["skeleton"] = skeleton.name
-        f.attrs["up_axis"] = UP_AXIS
-        f.attrs["units"] = UNITS
-        f.attrs["fps"] = float(fps)
-        f.attrs["rotation"] = ROTATION_FORMAT
-        f.attrs["generator_version"] = generator_version or code_version()
-        f.attrs["job"] = job_json
-        f.attrs["num_clips"] = 0
+        write_attr(f, "schema", SCHEMA_NAME)
+        write_attr(f, "schema_version", SCHEMA_VERSION)
+        write_attr(f, "kind", kind)
+        write_attr(f, "skeleton", skeleton.name)
+        write_attr(f, "up_axis", UP_AXIS)
+        write_attr(f, "units", UNITS)
+        write_attr(f, "fps", float(fps))
+        write_attr(f, "rotation", ROTATION_FORMAT)
+        write_attr(f, "generator_version", generator_version or code_version())
+        write_attr(f, "job", job_json)
+        write_attr(f, "num_clips", 0)
         group = f.create_group("skeleton")
         names = np.array([n.encode("ascii") for n in skeleton.joint_names])
         self._dataset(group, "joint_names", names)
@@ -126,9 +127,9 @@ class ShardWriter:
         g = self._clips.create_group(clip.clip_id)
         for attr in ("clip_id", "subject_id", "performer_id", "category", "motion_source",
                      "estimator_name", "estimator_version", "gravity_mode", "hdri_id"):  # fmt: skip
-            g.attrs[attr] = str(getattr(clip, attr))
-        g.attrs["seed"] = np.int64(clip.seed)
-        g.attrs["num_frames"] = np.int64(clip.num_frames)
+            write_attr(g, attr, str(getattr(clip, attr)))
+        write_attr(g, "seed", int(clip.seed))
+        write_attr(g, "num_frames", clip.num_frames)
         self._dataset(g, "rest_offsets", np.asarray(clip.rest_offsets, dtype=np.float32))
         self._dataset(g, "canonical_offsets", np.asarray(clip.canonical_offsets, dtype=np.float32))
         if clip.clean is not None:
@@ -138,9 +139,9 @@ class ShardWriter:
         self._dataset(noisy, NOISY_CONFIDENCE, np.asarray(clip.noisy_confidence, dtype=np.float32))
         if clip.camera is not None:
             cam = g.create_group("camera")
-            cam.attrs["image_width"] = np.int64(clip.camera.image_width)
-            cam.attrs["image_height"] = np.int64(clip.camera.image_height)
-            cam.attrs["axes"] = "opencv: x right, y down, z forward"
+            write_attr(cam, "image_width", int(clip.camera.image_width))
+            write_attr(cam, "image_height", int(clip.camera.image_height))
+            write_attr(cam, "axes", "opencv: x right, y down, z forward")
             self._dataset(cam, CAMERA_INTRINSICS, np.asarray(clip.camera.intrinsics, dtype=np.float64))
             self._dataset(cam, CAMERA_EXTRINSICS, np.asarray(clip.camera.extrinsics_world_to_camera, dtype=np.float64))
         for name in ("landmarks", "ground_truth_2d", "ground_truth_2d_visibility"):
@@ -155,7 +156,7 @@ class ShardWriter:
         """Finish the file and move it to its final name (fsynced). Returns the path."""
         if self._file is None:
             return self.path
-        self._file.attrs["num_clips"] = len(self._clip_ids)
+        write_attr(self._file, "num_clips", len(self._clip_ids))
         self._file.close()
         self._file = None
         with open(self._tmp, "rb+") as handle:

@@ -1,0 +1,91 @@
+"""Run every benchmark script in benchmarks/ with --json and write one results file.
+
+    .venv/bin/python benchmarks/run_all.py [--out benchmarks/results.json] [--only NAME ...]
+
+Each entry records the script's figures, the exact command and how long it took; the
+file also records the machine (CPU, cores, memory, Python, key package versions).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from datetime import datetime, timezone
+from importlib import metadata
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def machine() -> dict:
+    cpu = platform.processor()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    mem_gb = None
+    try:
+        mem_gb = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30
+    except (ValueError, OSError):
+        pass
+    packages = {}
+    for name in ("numpy", "scipy", "h5py", "torch", "bpy", "mediapipe", "ray"):
+        try:
+            packages[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            pass
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "memory_gb": round(mem_gb, 1) if mem_gb else None,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "packages": packages,
+    }
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", default=str(HERE / "results.json"), help="results file (default benchmarks/results.json)")
+    parser.add_argument("--only", nargs="*", default=None, metavar="NAME", help="run only these scripts (stem names)")
+    args = parser.parse_args(argv)
+
+    scripts = sorted(p for p in HERE.glob("*.py") if p.name != Path(__file__).name and not p.name.startswith("_"))
+    if args.only:
+        unknown = set(args.only) - {p.stem for p in scripts}
+        if unknown:
+            parser.error(f"unknown benchmarks {sorted(unknown)}; available: {[p.stem for p in scripts]}")
+        scripts = [p for p in scripts if p.stem in args.only]
+    results, failed = {}, []
+    for script in scripts:
+        command = [sys.executable, str(script.relative_to(HERE.parent)), "--json"]
+        print(f"running {' '.join(command[1:])} ...", flush=True)
+        start = time.perf_counter()
+        proc = subprocess.run(command, capture_output=True, text=True, cwd=HERE.parent)
+        seconds = time.perf_counter() - start
+        if proc.returncode != 0:
+            print(proc.stderr, file=sys.stderr)
+            failed.append(script.stem)
+            results[script.stem] = {"command": " ".join(command[1:]), "error": proc.stderr[-2000:], "seconds": seconds}
+            continue
+        results[script.stem] = {"command": " ".join(command[1:]), "seconds": round(seconds, 1),
+                                "figures": json.loads(proc.stdout)}
+    out = {"generated": datetime.now(timezone.utc).isoformat(timespec="seconds"), "machine": machine(),
+           "results": results}
+    tmp = Path(args.out).with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(out, indent=2) + "\n")
+    tmp.replace(args.out)
+    print(f"wrote {args.out} ({len(results) - len(failed)} of {len(results)} benchmarks ok)")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
