@@ -1,6 +1,9 @@
 import dataclasses
 import json
 import shutil
+import signal
+import subprocess
+import sys
 
 import h5py
 import numpy as np
@@ -11,6 +14,7 @@ from datagen.shards import (
     ShardError,
     ShardReader,
     ShardWriter,
+    find_shard_files,
     read_shard,
     validate_shard,
     write_shard,
@@ -299,3 +303,28 @@ def test_a_flip_in_any_dataset_is_caught_and_no_flip_crashes_the_validator(tmp_p
         data[offset] ^= 0xFF
         path.write_bytes(bytes(data))
         validate_shard(path)
+
+
+def test_a_writer_killed_mid_write_leaves_no_file_that_looks_finished(tmp_path):
+    path = tmp_path / "shards" / "s.h5"
+    code = f"""
+from datagen.shards import ShardWriter
+from datagen.shards.example import example_clip
+with ShardWriter({str(path)!r}, fps=30.0) as w:
+    for i in range(10_000):
+        w.add_clip(example_clip(i, 30))
+        print(i, flush=True)
+"""
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        for _ in range(3):  # a few clips are in the temporary file
+            assert proc.stdout.readline(), "the writer died before writing"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        proc.kill()
+    assert not path.exists()
+    leftovers = list(path.parent.iterdir())
+    assert len(leftovers) == 1 and leftovers[0].name.startswith(".s.h5.") and leftovers[0].suffix == ".tmp"
+    with pytest.raises(ShardError, match="holds no"):
+        find_shard_files([path.parent])  # the hidden temporary file is never taken for a shard
