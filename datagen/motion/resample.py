@@ -10,7 +10,7 @@ from datagen.rotations import make_quat_continuous
 def resample_times(num_frames: int, source_fps: float, target_fps: float) -> np.ndarray:
     """(T',) source-frame positions (fractional indices) of the target frames, covering the clip."""
     duration = (num_frames - 1) / source_fps
-    count = int(np.floor(duration * target_fps + 1e-9)) + 1
+    count = int(np.floor(duration * target_fps + 1e-6)) + 1  # frame times are printed rounded
     return np.arange(count) * (source_fps / target_fps)
 
 
@@ -35,7 +35,7 @@ def resample_motion(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(T, J, 4), (T, 3) at ``source_fps`` -> (T', J, 4), (T', 3) at ``target_fps``."""
     T = rotations_quat_wxyz.shape[0]
-    if abs(source_fps - target_fps) < 1e-9 or T < 2:
+    if abs(source_fps - target_fps) < 1e-6 * target_fps or T < 2:
         return rotations_quat_wxyz.copy(), root_translation.copy()
     pos = resample_times(T, source_fps, target_fps)
     i0 = np.minimum(np.floor(pos).astype(int), T - 2)

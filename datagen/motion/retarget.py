@@ -291,21 +291,20 @@ def _bone_direction_error(rotations, offsets, root, source_positions, resolved) 
     return float(np.mean(angles)) if angles else 0.0
 
 
-FOOT_JOINTS = ("left_ankle", "right_ankle", "left_foot", "right_foot")
-
-
 def _ground(rotations, offsets, root) -> np.ndarray:
-    """Shift the clip vertically so the lowest foot touches the floor (z = 0) once.
+    """Shift the clip vertically so its lowest foot touches the floor (z = 0).
 
-    A foot joint touches the floor when it is at its rest height above the soles
-    (scaled canonical heights: ankle 8 cm, toe base 2.5 cm for a 1.75 m body).
+    Toe bases are taken to touch the floor at 2.5 cm above it (the canonical body's rest
+    height, scaled to the performer's legs). Ankles, whose height above the sole varies
+    more between skeletons, are only kept at least 3 cm (scaled) above the floor.
     """
     fk = forward_kinematics(rotations, offsets, root).positions
     canonical = canonical_rest_offsets()
     leg = np.linalg.norm(offsets[JOINT_INDEX["left_knee"]]) + np.linalg.norm(offsets[JOINT_INDEX["left_ankle"]])
     body_scale = leg / (np.linalg.norm(canonical[JOINT_INDEX["left_knee"]]) + np.linalg.norm(canonical[JOINT_INDEX["left_ankle"]]))
-    rest_height = {"left_ankle": 0.08, "right_ankle": 0.08, "left_foot": 0.025, "right_foot": 0.025}
-    lowest = min(float((fk[:, JOINT_INDEX[n], 2] - body_scale * rest_height[n]).min()) for n in FOOT_JOINTS)
+    toes = fk[:, [JOINT_INDEX["left_foot"], JOINT_INDEX["right_foot"]], 2]
+    ankles = fk[:, [JOINT_INDEX["left_ankle"], JOINT_INDEX["right_ankle"]], 2]
+    lowest = min(float(toes.min()) - 0.025 * body_scale, float(ankles.min()) - 0.03 * body_scale)
     grounded = root.copy()
     grounded[:, 2] -= lowest
     return grounded
