@@ -183,6 +183,7 @@ def retarget_bvh(
     heading = _reference_heading(positions[-1])
     Y = matrix_about_z(heading)
     G = np.empty((F, NUM_JOINTS, 3, 3))
+    roll = {}  # limb root -> (F, 3, 3) twist of the whole limb in the reference pose
     for j, name in enumerate(JOINT_NAMES):
         p = PARENTS[j]
         if not _has(positions, j) or j not in twist_source:
@@ -190,6 +191,11 @@ def retarget_bvh(
             fallbacks.setdefault(name, "rest orientation relative to its parent")
             continue
         base = delta[:, j] @ Y
+        limb = LIMB_OF.get(name)
+        if limb is not None:
+            if limb not in roll:
+                roll[limb] = _limb_roll(limb, delta, Y, positions, canonical)
+            base = base @ roll[limb]
         if name == "pelvis":
             a = canonical[JOINT_INDEX["left_hip"]] - canonical[JOINT_INDEX["right_hip"]]
             b = positions[:, JOINT_INDEX["left_hip"]] - positions[:, JOINT_INDEX["right_hip"]]
@@ -217,6 +223,56 @@ def retarget_bvh(
     rotations, root = resample_motion(rotations, root, source_fps, target_fps)
     root = _ground(rotations, offsets, root)
     return RetargetResult(rotations, root, offsets, float(target_fps), source_fps, float(scale), error, fallbacks)
+
+
+# Limbs whose hinge (elbow, knee) fixes how the whole limb was rolled in the reference pose.
+LIMBS = {
+    "left_arm": ("left_shoulder", "left_elbow", "left_wrist", "left_hand"),
+    "right_arm": ("right_shoulder", "right_elbow", "right_wrist", "right_hand"),
+    "left_leg": ("left_hip", "left_knee", "left_ankle", "left_foot"),
+    "right_leg": ("right_hip", "right_knee", "right_ankle", "right_foot"),
+}
+LIMB_OF = {joint: limb for limb, joints in LIMBS.items() for joint in joints}
+# The direction a bent hinge moves its distal bone, at rest: forearms forward, shins back.
+HINGE_BEND = {"left_arm": (0.0, -1.0, 0.0), "right_arm": (0.0, -1.0, 0.0),
+              "left_leg": (0.0, 1.0, 0.0), "right_leg": (0.0, 1.0, 0.0)}
+
+
+def _limb_roll(limb: str, delta, Y, positions, canonical) -> np.ndarray:
+    """A constant roll of a limb about its rest axis, fixing the reference pose's roll.
+
+    A reference pose fixes bone directions but not how each limb is rolled about its own
+    axis (a T-pose with palms down or forward looks alike). The hinge tells: wherever the
+    elbow or knee is clearly bent, the distal bone must swing the way the hinge allows
+    (forearm forward, shin back, in the limb root's rest frame). The roll angle that
+    achieves this is averaged over the bent frames (weighted by the bend) and applied to
+    the whole limb. No clearly bent frame: no roll. Returns (3, 3), broadcast over frames.
+    """
+    root, hinge, distal = (JOINT_INDEX[n] for n in LIMBS[limb][:3])
+    if not (_has(positions, root) and _has(positions, hinge) and _has(positions, distal)):
+        return np.eye(3)
+    axis = _normalize(canonical[hinge])  # the limb's rest direction
+    base = delta[:, root] @ Y
+    frame = swing_matrix(base @ axis, positions[:, hinge] - positions[:, root]) @ base  # (F, 3, 3)
+    distal_local = np.einsum("fba,fb->fa", frame, _normalize(positions[:, distal] - positions[:, hinge]))
+    perpendicular = distal_local - np.outer(distal_local @ axis, axis)  # (F, 3)
+    bend = np.linalg.norm(perpendicular, axis=-1)  # sin of the hinge angle
+    weight = np.clip((bend - np.sin(np.radians(20))) / (np.sin(np.radians(45)) - np.sin(np.radians(20))), 0, 1)
+    if weight.sum() < 1.0:
+        return np.eye(3)
+    expected = np.asarray(HINGE_BEND[limb])
+    expected = _normalize(expected - (expected @ axis) * axis)
+    # Signed angle from the expected bend direction to the observed one, about the axis.
+    angle = np.arctan2(np.cross(expected, perpendicular) @ axis, perpendicular @ expected)
+    mean = np.arctan2(np.sum(weight * np.sin(angle)), np.sum(weight * np.cos(angle)))
+    return _rotation_about(axis, mean)
+
+
+def _rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
+    """(3, 3) rotation by ``angle`` radians about unit ``axis``."""
+    x, y, z = axis
+    K = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
 
 
 def _has(positions: np.ndarray, j: int) -> bool:
