@@ -321,6 +321,6 @@ def format_bvh(
         euler = Rotation.from_matrix(local_rotations.reshape(-1, 3, 3)).as_euler(rotation_order, degrees=True)
     euler = euler.reshape(F, J, 3)[:, order]  # (F, J, 3)
     values = np.concatenate([root_positions, euler.reshape(F, -1)], axis=1)
-    out += ["MOTION", f"Frames: {F}", f"Frame Time: {frame_time:.8f}"]
+    out += ["MOTION", f"Frames: {F}", f"Frame Time: {frame_time:.10f}"]
     out += [" ".join(f"{v:.6f}" for v in row) for row in values]
     return "\n".join(out) + "\n"

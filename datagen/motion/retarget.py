@@ -117,6 +117,7 @@ def retarget_bvh(
     source_fps: float | None = None,
     scale: float | None = None,
     up: str | None = None,
+    ground: bool = True,
 ) -> RetargetResult:
     """Retarget a parsed BVH onto smpl24 (see the module docstring).
 
@@ -124,6 +125,7 @@ def retarget_bvh(
         source_fps: the capture rate when the header's Frame Time is wrong (CMU's 60 fps
             subjects say 120); default 1 / Frame Time.
         scale, up: override the mapping's metres per unit and up axis.
+        ground: shift the clip so its lowest foot touches the floor (off: keep the file's heights).
     """
     resolved = mapping.resolve(bvh.joint_names)
     missing_core = [j for j in CORE_JOINTS if resolved[j] is None]
@@ -221,7 +223,8 @@ def retarget_bvh(
 
     error = _bone_direction_error(rotations, offsets, root, positions, resolved)
     rotations, root = resample_motion(rotations, root, source_fps, target_fps)
-    root = _ground(rotations, offsets, root)
+    if ground:
+        root = _ground(rotations, offsets, root)
     return RetargetResult(rotations, root, offsets, float(target_fps), source_fps, float(scale), error, fallbacks)
 
 
