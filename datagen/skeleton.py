@@ -96,6 +96,23 @@ def canonical_rest_offsets() -> np.ndarray:
     return _CANONICAL_OFFSETS.copy()
 
 
+def leg_length(offsets: np.ndarray) -> float:
+    """Mean hip-to-ankle length (thigh + shin) of both legs of (J, 3) rest offsets, metres.
+
+    The measure of body size: stride, standing height and contact
+    thresholds scale with it, and it is what a subject's root translation is scaled by.
+    """
+    offsets = np.asarray(offsets)
+    sides = [np.linalg.norm(offsets[JOINT_INDEX[f"{s}_knee"]]) + np.linalg.norm(offsets[JOINT_INDEX[f"{s}_ankle"]])
+             for s in ("left", "right")]
+    return float(np.mean(sides))
+
+
+def body_scale(offsets: np.ndarray) -> float:
+    """Leg length of (J, 3) rest offsets relative to the canonical body's (1.0 = canonical)."""
+    return leg_length(offsets) / leg_length(_CANONICAL_OFFSETS)
+
+
 def canonical_pelvis_height() -> float:
     """Height of the canonical pelvis above the floor at rest, metres."""
     return float(_CANONICAL_REST_POSITIONS["pelvis"][2])

@@ -67,3 +67,12 @@ def test_skeleton_lookup_errors_name_the_allowed_values():
         get_skeleton("mixamo65")
     with pytest.raises(KeyError, match="left_elbow"):
         SMPL24.index("left_elbw")
+
+
+def test_leg_length_and_body_scale():
+    from datagen.skeleton import body_scale, leg_length
+
+    offsets = canonical_rest_offsets()
+    assert abs(leg_length(offsets) - (0.37 + 0.41)) < 0.01
+    assert body_scale(offsets) == 1.0
+    assert abs(body_scale(offsets * 1.15) - 1.15) < 1e-12

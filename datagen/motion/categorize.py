@@ -19,17 +19,14 @@ from __future__ import annotations
 import numpy as np
 
 from datagen.kinematics import forward_kinematics
-from datagen.skeleton import JOINT_INDEX, canonical_pelvis_height, canonical_rest_offsets
+from datagen.skeleton import JOINT_INDEX, body_scale, canonical_pelvis_height
 
 
 def infer_category(rotations_quat_wxyz: np.ndarray, root_translation: np.ndarray, offsets: np.ndarray,
                    fps: float) -> str:
     """Category of a clip: (T, J, 4) quat_wxyz, (T, 3) m, (J, 3) m, fps."""
     positions = forward_kinematics(rotations_quat_wxyz, offsets, root_translation).positions  # (T, J, 3)
-    legs = sum(np.linalg.norm(offsets[JOINT_INDEX[j]]) for j in ("left_knee", "left_ankle"))
-    canonical = canonical_rest_offsets()
-    canonical_legs = sum(np.linalg.norm(canonical[JOINT_INDEX[j]]) for j in ("left_knee", "left_ankle"))
-    standing = canonical_pelvis_height() * legs / canonical_legs
+    standing = canonical_pelvis_height() * body_scale(offsets)
     toes = positions[:, [JOINT_INDEX["left_foot"], JOINT_INDEX["right_foot"]], 2]
     raised = _longest_run(np.all(toes > 0.25, axis=1)) / fps  # seconds
     if np.mean(positions[:, 0, 2] < 0.55 * standing) > 0.15 or raised > 1.0:

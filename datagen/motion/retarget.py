@@ -40,7 +40,15 @@ from datagen.motion.bvh import BvhMotion
 from datagen.motion.bvh_mapping import CORE_JOINTS, BvhMapping
 from datagen.motion.resample import resample_motion
 from datagen.rotations import matrix_about_z, matrix_to_quat_wxyz, quat_wxyz_to_matrix
-from datagen.skeleton import JOINT_INDEX, JOINT_NAMES, NUM_JOINTS, PARENTS, canonical_rest_offsets
+from datagen.skeleton import (
+    JOINT_INDEX,
+    JOINT_NAMES,
+    NUM_JOINTS,
+    PARENTS,
+    body_scale,
+    canonical_rest_offsets,
+    rest_positions_to_offsets,
+)
 
 # Each smpl24 joint's main child: its bone's direction is matched exactly.
 PRIMARY_CHILD = {
@@ -308,17 +316,12 @@ def _reference_heading(ref_positions: np.ndarray) -> float:
 
 def _offsets(ref_positions: np.ndarray, ref_global: np.ndarray, canonical: np.ndarray) -> np.ndarray:
     """(J, 3) rest offsets: canonical directions for primary bones, source geometry otherwise."""
-    legs = []
-    for side in ("left", "right"):
-        h, k, a = (JOINT_INDEX[f"{side}_{n}"] for n in ("hip", "knee", "ankle"))
-        legs.append(np.linalg.norm(ref_positions[k] - ref_positions[h]) + np.linalg.norm(ref_positions[a] - ref_positions[k]))
-    canonical_leg = np.linalg.norm(canonical[JOINT_INDEX["left_knee"]]) + np.linalg.norm(canonical[JOINT_INDEX["left_ankle"]])
-    body_scale = float(np.mean(legs) / canonical_leg)
+    scale = body_scale(rest_positions_to_offsets(ref_positions))
     primary_children = {JOINT_INDEX[c] for c in PRIMARY_CHILD.values()}
     offsets = np.zeros((NUM_JOINTS, 3))
     for j in range(1, NUM_JOINTS):
         p = PARENTS[j]
-        fallback = canonical[j] * body_scale
+        fallback = canonical[j] * scale
         if not (np.isfinite(ref_positions[j, 0]) and np.isfinite(ref_positions[p, 0])):
             offsets[j] = fallback
             continue
@@ -358,12 +361,10 @@ def _ground(rotations, offsets, root) -> np.ndarray:
     more between skeletons, are only kept at least 3 cm (scaled) above the floor.
     """
     fk = forward_kinematics(rotations, offsets, root).positions
-    canonical = canonical_rest_offsets()
-    leg = np.linalg.norm(offsets[JOINT_INDEX["left_knee"]]) + np.linalg.norm(offsets[JOINT_INDEX["left_ankle"]])
-    body_scale = leg / (np.linalg.norm(canonical[JOINT_INDEX["left_knee"]]) + np.linalg.norm(canonical[JOINT_INDEX["left_ankle"]]))
+    scale = body_scale(offsets)
     toes = fk[:, [JOINT_INDEX["left_foot"], JOINT_INDEX["right_foot"]], 2]
     ankles = fk[:, [JOINT_INDEX["left_ankle"], JOINT_INDEX["right_ankle"]], 2]
-    lowest = min(float(toes.min()) - 0.025 * body_scale, float(ankles.min()) - 0.03 * body_scale)
+    lowest = min(float(toes.min()) - 0.025 * scale, float(ankles.min()) - 0.03 * scale)
     grounded = root.copy()
     grounded[:, 2] -= lowest
     return grounded
