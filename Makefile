@@ -12,6 +12,8 @@ TORCH_VERSION ?= 2.13.0
 EXTRAS ?= all
 PYTEST_ARGS ?=
 DEMO_DIR ?= build/demo
+# make demo LIB=../shared/motions/cmu imports a BVH folder into the demo's library too.
+LIB ?=
 STAMP := $(VENV)/.installed-$(EXTRAS)
 
 .DEFAULT_GOAL := help
@@ -22,7 +24,7 @@ help:  ## list the targets and their variables
 	@grep -E '^[a-z]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([a-z]+):.*## /  make \1\t/' | expand -t 20
 	@echo
 	@echo "variables: PYTHON=$(PYTHON) VENV=$(VENV) EXTRAS=$(EXTRAS) (datagen|train|test|all)"
-	@echo "           TORCH_VERSION=$(TORCH_VERSION) PYTEST_ARGS='$(PYTEST_ARGS)' DEMO_DIR=$(DEMO_DIR)"
+	@echo "           TORCH_VERSION=$(TORCH_VERSION) PYTEST_ARGS='$(PYTEST_ARGS)' DEMO_DIR=$(DEMO_DIR) LIB=$(LIB)"
 
 $(STAMP): pyproject.toml $(CONSTRAINTS)
 	@test -n "$(PYTHON)" || { echo "make setup: no python3.11 or python3 on PATH" >&2; exit 1; }
@@ -41,17 +43,25 @@ test: $(STAMP)  ## run the whole test suite (sets up first when needed)
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests (exit 5): that is a failure" >&2; fi; \
 	exit $$rc
 
-demo: $(STAMP)  ## run the pipeline stages that exist so far, at a small scale
+demo: $(STAMP)  ## run the pipeline stages that exist so far, at a small scale (LIB=folder of BVH to import)
 	@echo "== skeleton: smpl24, canonical body"
 	@$(PY) -m datagen skeleton
+	@echo
+	@echo "== motion library: procedural clips$(if $(LIB), + BVH from $(LIB))"
+	$(PY) -m datagen motions generate --out $(DEMO_DIR)/library --count 8 --seed 0
+	$(if $(LIB),$(PY) -m datagen motions import $(LIB) --out $(DEMO_DIR)/library || true)
+	$(PY) -m datagen motions list $(DEMO_DIR)/library
+	@clip=$$($(PY) -c "import json; print(sorted(json.load(open('$(DEMO_DIR)/library/library.json'))['clips'])[0])"); \
+	$(PY) -m datagen motions export $(DEMO_DIR)/library $$clip --out $(DEMO_DIR)/exports/$$clip.bvh
 	@echo
 	@echo "== shards: write an analytic example shard, validate it, summarise it"
 	$(PY) -m datagen shards example $(DEMO_DIR)/example.h5 --clips 8 --frames 240
 	$(PY) -m datagen shards check $(DEMO_DIR)/example.h5
 	$(PY) -m datagen shards info $(DEMO_DIR)/example.h5
 	@echo
-	@echo "== still to come: motion library (BVH import, procedural motion), body rig + camera + HDRI bank,"
-	@echo "   render farm, MediaPipe estimate -> paired shards, trainer, evaluation report, refine + BVH/USD export."
+	@echo "== still to come: body rig + camera + HDRI bank, render farm, MediaPipe estimate -> paired shards,"
+	@echo "   trainer, evaluation report, refine + BVH/USD export."
+	@echo "motion library: $(DEMO_DIR)/library   BVH export: $(DEMO_DIR)/exports/"
 
 bench: $(STAMP)  ## run every benchmark in benchmarks/ and write benchmarks/results.json
 	$(PY) benchmarks/run_all.py --out benchmarks/results.json

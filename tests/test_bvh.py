@@ -193,9 +193,12 @@ def test_every_cmu_clip_retargets_with_bone_directions_within_3_degrees(shared_d
         result = retarget_bvh(bvh, detect_mapping(bvh.joint_names), target_fps=30.0, source_fps=float(row["fps"]))
         assert result.fallbacks == {"spine3": "interpolated between spine2 and neck (f=0.20)"}
         # Independent check: our FK against the file's own joints, bone by bone, every 4th
-        # source frame (120 -> 30 fps), after dropping the T-pose frame 0.
+        # source frame (120 -> 30 fps), after the T-pose frame 0 and any all-zero frames.
+        first = 1
+        while not bvh.channel_values[first].any():
+            first += 1
         _, source = bvh.global_transforms()
-        source = (source[1:] @ Y_UP_TO_Z_UP.T)[::4][: result.rotations_quat_wxyz.shape[0]]
+        source = (source[first:] @ Y_UP_TO_Z_UP.T)[::4][: result.rotations_quat_wxyz.shape[0]]
         ours = fk_positions(result)[: len(source)]
         mapping = detect_mapping(bvh.joint_names).resolve(bvh.joint_names)
         errors = []

@@ -153,8 +153,12 @@ def retarget_bvh(
     else:  # the rest pose: every rotation channel zero, root at the origin
         rest = BvhMotion(bvh.path, bvh.joints, bvh.frame_time, np.zeros((1, bvh.channel_values.shape[1])))
         ref_r, ref_p = (x[0] for x in rest.global_transforms())
-    if mapping.drop_first_frame:
-        glob_r, glob_p = glob_r[1:], glob_p[1:]
+    first = 1 if mapping.drop_first_frame else 0
+    # Leading frames with every channel exactly zero are calibration frames, not motion
+    # (some CMU files have one after the T-pose, with the root at the origin).
+    while first < bvh.num_frames - 1 and not bvh.channel_values[first].any():
+        first += 1
+    glob_r, glob_p = glob_r[first:], glob_p[first:]
     if glob_r.shape[0] < 1:
         raise RetargetError(f"{bvh.path}: no frames left after dropping the calibration frame")
     # The reference pose is processed as one extra frame at the end.
