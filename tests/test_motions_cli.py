@@ -86,3 +86,24 @@ def test_import_of_the_cmu_folder_uses_its_index(shared_dir, tmp_path):
     assert entries["cmu-02_01"]["performer_id"] == "cmu:02"
     assert entries["cmu-02_01"]["frames"] == 86  # 343 motion frames at 120 fps, resampled to 30
     assert entries["cmu-02_01"]["quality"]["bone_direction_error_deg"] < 3.0
+
+
+def test_generate_fills_every_category_reproducibly(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    for lib in (a, b):
+        result = datagen("motions", "generate", "--out", str(lib), "--count", "4", "--seed", "11", "--json")
+        assert result.returncode == 0, result.stderr
+        assert json.loads(result.stdout)["generated"] == 4
+    entries = json.loads(datagen("motions", "list", str(a), "--json").stdout)
+    assert sorted(e["category"] for e in entries) == ["dynamic", "edge-case", "idle", "locomotion"]
+    assert all(e["performer_id"].startswith("proc:11-") for e in entries)
+    for e in entries:
+        assert e["quality"]["foot_skating_mm_per_frame"] < 2.0 and e["quality"]["floor_penetration_mm"] < 10.0
+        x, y = MotionLibrary(a).load(e["clip_id"]), MotionLibrary(b).load(e["clip_id"])
+        assert x.rotations_quat_wxyz.tobytes() == y.rotations_quat_wxyz.tobytes()
+    # Generating the same clips again adds nothing; another category adds only that one.
+    again = json.loads(datagen("motions", "generate", "--out", str(a), "--count", "4", "--seed", "11", "--json").stdout)
+    assert again["generated"] == 0 and again["clips_in_library"] == 4
+    more = json.loads(datagen("motions", "generate", "--out", str(a), "--count", "2", "--seed", "12",
+                              "--category", "dynamic", "--json").stdout)
+    assert more["generated"] == 2 and more["clips_in_library"] == 6

@@ -164,9 +164,10 @@ def run_generate(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     clips = generate_library(args.count, args.seed, category=args.category, fps=args.fps)
     added = 0
+    known = library.fingerprints()
     for clip in tqdm(clips, desc="storing clips", unit="clip", disable=None):
         fp = f"procedural:{args.seed}:{clip.clip_id}:{args.fps:g}"
-        if clip.clip_id in library and library.entries() and fp in library.fingerprints():
+        if fp in known:
             continue
         library.add(clip, fp, _quality(clip), save_index=False)
         added += 1
