@@ -39,7 +39,7 @@ from datagen.kinematics import forward_kinematics
 from datagen.motion.bvh import BvhMotion
 from datagen.motion.bvh_mapping import CORE_JOINTS, BvhMapping
 from datagen.motion.resample import resample_motion
-from datagen.rotations import matrix_about_z, matrix_to_quat_wxyz, quat_wxyz_to_matrix
+from datagen.rotations import axis_angle_to_matrix, matrix_about_z, matrix_to_quat_wxyz, quat_wxyz_to_matrix
 from datagen.skeleton import (
     JOINT_INDEX,
     JOINT_NAMES,
@@ -280,14 +280,7 @@ def _limb_roll(limb: str, delta, Y, positions, canonical) -> np.ndarray:
     # Signed angle from the expected bend direction to the observed one, about the axis.
     angle = np.arctan2(np.cross(expected, perpendicular) @ axis, perpendicular @ expected)
     mean = np.arctan2(np.sum(weight * np.sin(angle)), np.sum(weight * np.cos(angle)))
-    return _rotation_about(axis, mean)
-
-
-def _rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
-    """(3, 3) rotation by ``angle`` radians about unit ``axis``."""
-    x, y, z = axis
-    K = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
-    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+    return axis_angle_to_matrix(axis * mean)
 
 
 def _has(positions: np.ndarray, j: int) -> bool:

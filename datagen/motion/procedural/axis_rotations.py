@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from datagen.rotations import axis_angle_to_matrix, matrix_about_z
+
 # Reflection through the YZ plane: a left-side rotation R becomes M R M on the right.
 MIRROR_X = np.diag([-1.0, 1.0, 1.0])
 
@@ -28,21 +30,14 @@ def rot_y(angle: np.ndarray) -> np.ndarray:
 
 def rot_z(angle: np.ndarray) -> np.ndarray:
     """(...,) radians -> (..., 3, 3) rotation about +Z."""
-    a = np.asarray(angle, dtype=np.float64)
-    c, s, o, z = np.cos(a), np.sin(a), np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+    return matrix_about_z(np.asarray(angle, dtype=np.float64))
 
 
 def rot_axis(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rodrigues: unit axis (..., 3) or (3,) and angle (...,) -> (..., 3, 3)."""
-    k = np.asarray(axis, dtype=np.float64)
+    """Unit axis (..., 3) or (3,) and angle (...,) radians -> (..., 3, 3)."""
     a = np.asarray(angle, dtype=np.float64)
-    k = np.broadcast_to(k, a.shape + (3,))
-    kx, ky, kz = k[..., 0], k[..., 1], k[..., 2]
-    z = np.zeros_like(a)
-    K = np.stack([np.stack([z, -kz, ky], -1), np.stack([kz, z, -kx], -1), np.stack([-ky, kx, z], -1)], -2)
-    s, c = np.sin(a)[..., None, None], np.cos(a)[..., None, None]
-    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+    k = np.broadcast_to(np.asarray(axis, dtype=np.float64), a.shape + (3,))
+    return axis_angle_to_matrix(k * a[..., None])
 
 
 def yaw_pitch_roll(yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
