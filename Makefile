@@ -17,7 +17,7 @@ LIB ?=
 STAMP := $(VENV)/.installed-$(EXTRAS)
 
 .DEFAULT_GOAL := help
-.PHONY: help setup test demo bench clean
+.PHONY: help setup test demo bench clean assets
 
 help:  ## list the targets and their variables
 	@echo "mocap-refinery targets:"
@@ -62,6 +62,11 @@ demo: $(STAMP)  ## run the pipeline stages that exist so far, at a small scale (
 	@echo "== still to come: body rig + camera + HDRI bank, render farm, MediaPipe estimate -> paired shards,"
 	@echo "   trainer, evaluation report, refine + BVH/USD export."
 	@echo "motion library: $(DEMO_DIR)/library   BVH export: $(DEMO_DIR)/exports/"
+
+assets: hdri_bank/manifest.json blender_assets/assets.json  ## build the HDRI bank and the Blender rig template (skips what exists)
+
+hdri_bank/manifest.json blender_assets/assets.json &: | $(STAMP)
+	$(PY) -m datagen assets --out .
 
 bench: $(STAMP)  ## run every benchmark in benchmarks/ and write benchmarks/results.json
 	$(PY) benchmarks/run_all.py --out benchmarks/results.json

@@ -8,7 +8,7 @@ import sys
 from datagen import __version__
 from datagen.shards import cli as shards_cli
 from datagen.shards.schema import ShardError
-from datagen import skeleton_cli
+from datagen import scene_cli, skeleton_cli
 from datagen.motion import cli as motions_cli
 from datagen.motion.library import LibraryError
 
@@ -23,6 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    scene_cli.add_parsers(sub)
     motions_cli.add_parser(sub)
     shards_cli.add_parser(sub)
     skeleton_cli.add_parser(sub)
@@ -33,7 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ShardError, LibraryError, ValueError, FileNotFoundError) as exc:
+    except (ShardError, LibraryError, ValueError, FileNotFoundError, RuntimeError) as exc:
         print(f"datagen: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into `head` and the like

@@ -1,0 +1,48 @@
+"""Render presets: engine, resolution, samples, denoising (pure data; the Blender adapter applies them)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+ENGINES = ("CYCLES", "BLENDER_EEVEE", "BLENDER_WORKBENCH")
+
+
+@dataclass(frozen=True)
+class RenderPreset:
+    """How frames are rendered. ``resolution`` is (width, height) in pixels."""
+
+    name: str
+    engine: str = "CYCLES"
+    resolution: tuple[int, int] = (256, 256)
+    samples: int = 16
+    denoise: bool = False
+    threads: int = 0  # 0: all cores
+    view_transform: str = "Standard"  # plain sRGB display, what the estimator reads back
+    max_bounces: int = 4
+
+    def __post_init__(self) -> None:
+        if self.engine not in ENGINES:
+            raise ValueError(f"render engine {self.engine!r}, allowed: {', '.join(ENGINES)}")
+        w, h = self.resolution
+        if not (16 <= w <= 8192 and 16 <= h <= 8192):
+            raise ValueError(f"resolution {self.resolution}, allowed: 16-8192 pixels per side")
+        if not 1 <= self.samples <= 4096:
+            raise ValueError(f"samples {self.samples}, allowed: 1-4096")
+
+
+PRESETS: dict[str, RenderPreset] = {
+    # tests and smoke runs: a few seconds a frame on 2 cores
+    "tiny": RenderPreset("tiny", "CYCLES", (128, 128), samples=8),
+    # the demo and MediaPipe's minimum for reliable detection
+    "demo": RenderPreset("demo", "CYCLES", (256, 256), samples=16, denoise=True),
+    "production": RenderPreset("production", "CYCLES", (512, 512), samples=32, denoise=True, max_bounces=6),
+    # eyeballing scenes fast: EEVEE through Mesa's software GL
+    "preview": RenderPreset("preview", "BLENDER_EEVEE", (256, 256), samples=4),
+}
+
+
+def get_preset(name: str) -> RenderPreset:
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise ValueError(f"unknown render preset {name!r}; presets: {', '.join(PRESETS)}") from None

@@ -1,0 +1,74 @@
+"""The subject in real Blender: skinning, assets (USD), and a Cycles render MediaPipe detects."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from datagen.body import build_body_mesh, sample_appearance, sample_body_shape, skin_vertices
+
+
+def run(*argv, timeout=600):
+    result = subprocess.run([sys.executable, *argv], capture_output=True, text=True, timeout=timeout)
+    assert result.returncode == 0, (argv, result.stderr[-3000:])
+    return result
+
+
+def test_blender_deforms_the_mesh_exactly_like_numpy_skinning(tmp_path):
+    run("-m", "datagen.blender.skinning_check", "4", str(tmp_path / "skin.npz"), "--frames", "3")
+    blender = np.load(tmp_path / "skin.npz")
+    shape = sample_body_shape(4)
+    mesh = build_body_mesh(shape, sample_appearance(4, shape))
+    ours = skin_vertices(mesh, blender["rotations_quat_wxyz"], blender["root_translation"], mesh.offsets)
+    assert ours.shape == blender["vertices"].shape
+    assert np.abs(ours - blender["vertices"]).max() < 1e-3  # metres
+    # The pose really moved the body away from the rest T-pose.
+    assert np.abs(blender["vertices"][0] - mesh.vertices).max() > 0.2
+
+
+@pytest.fixture(scope="module")
+def assets(tmp_path_factory):
+    out = tmp_path_factory.mktemp("assets")
+    result = run("-m", "datagen", "assets", "--out", str(out), "--hdri-count", "8", "--hdri-width", "128", "--json")
+    return out, json.loads(result.stdout)
+
+
+def test_assets_build_a_bank_a_template_and_a_usd_skeleton(assets):
+    from pxr import Usd, UsdGeom, UsdSkel
+
+    out, summary = assets
+    assert summary["environments"] == 8
+    assert (out / "hdri_bank" / "contact_sheet.png").is_file()
+    assert (out / "blender_assets" / "subject_template.blend").stat().st_size > 100_000
+    stage = Usd.Stage.Open(str(out / "blender_assets" / "subject_template.usdc"))
+    skeletons = [UsdSkel.Skeleton(p) for p in stage.Traverse() if p.IsA(UsdSkel.Skeleton)]
+    meshes = [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)]
+    assert len(skeletons) == 1
+    joints = [str(j).rsplit("/", 1)[-1] for j in skeletons[0].GetJointsAttr().Get()]
+    assert len(joints) == 24 and "left_elbow" in joints and "pelvis" in joints
+    (mesh,) = meshes
+    binding = UsdSkel.BindingAPI(mesh)
+    assert binding.GetSkeletonRel().GetTargets() == [skeletons[0].GetPrim().GetPath()]
+    assert binding.GetJointIndicesPrimvar().GetElementSize() == 4
+    assert len(UsdGeom.Mesh(mesh).GetPointsAttr().Get()) == summary["rig_vertices"]
+
+
+def test_a_cycles_render_of_a_sampled_subject_is_detected_by_mediapipe(assets, tmp_path):
+    import mediapipe as mp
+    import OpenImageIO as oiio
+
+    out, _ = assets
+    png = tmp_path / "still.png"
+    run("-m", "datagen", "preview", "--subject", "3", "--hdri", "1", "--seed", "2", "--preset", "demo",
+        "--bank", str(out / "hdri_bank"), "--out", str(png))
+    image = oiio.ImageBuf(str(png)).get_pixels(oiio.UINT8)[..., :3]
+    assert image.shape == (256, 256, 3)
+    with mp.solutions.pose.Pose(static_image_mode=True, model_complexity=1, min_detection_confidence=0.5) as pose:
+        result = pose.process(np.ascontiguousarray(image))
+    assert result.pose_landmarks is not None, "MediaPipe found no person"
+    landmark = mp.solutions.pose.PoseLandmark
+    for side in ("LEFT", "RIGHT"):
+        for part in ("SHOULDER", "HIP", "KNEE", "ANKLE"):
+            assert result.pose_landmarks.landmark[landmark[f"{side}_{part}"]].visibility > 0.5, f"{side}_{part}"
