@@ -36,8 +36,9 @@ PRESETS: dict[str, RenderPreset] = {
     # the demo and MediaPipe's minimum for reliable detection
     "demo": RenderPreset("demo", "CYCLES", (256, 256), samples=16, denoise=True),
     "production": RenderPreset("production", "CYCLES", (512, 512), samples=32, denoise=True, max_bounces=6),
-    # eyeballing scenes fast: EEVEE through Mesa's software GL
-    "preview": RenderPreset("preview", "BLENDER_EEVEE", (256, 256), samples=4),
+    # eyeballing scenes fast: Workbench (material colours, studio light, no HDRI
+    # lighting) through Mesa's software GL; EEVEE there costs ~60 s/frame in shader builds
+    "preview": RenderPreset("preview", "BLENDER_WORKBENCH", (256, 256), samples=1),
 }
 
 

@@ -45,6 +45,7 @@ def _material(name: str, rgb, roughness: float, sheen: float = 0.0, subsurface: 
     import bpy
 
     mat = bpy.data.materials.new(name)
+    mat.diffuse_color = (*rgb, 1.0)  # what Workbench and the viewport show
     mat.use_nodes = True
     bsdf = mat.node_tree.nodes["Principled BSDF"]
     bsdf.inputs["Base Color"].default_value = (*rgb, 1.0)

@@ -72,6 +72,7 @@ def add_ground(scene, look: GroundLook, size_m: float = 40.0):
     obj = bpy.data.objects.new("ground", me)
     scene.collection.objects.link(obj)
     mat = bpy.data.materials.new("ground")
+    mat.diffuse_color = (*look.rgb, 1.0)
     mat.use_nodes = True
     bsdf = mat.node_tree.nodes["Principled BSDF"]
     bsdf.inputs["Roughness"].default_value = look.roughness
@@ -108,6 +109,11 @@ def apply_render_preset(scene, preset: RenderPreset) -> None:
         cycles.seed = 0
     elif preset.engine == "BLENDER_EEVEE":
         scene.eevee.taa_render_samples = preset.samples
+    elif preset.engine == "BLENDER_WORKBENCH":
+        shading = scene.display.shading
+        shading.light, shading.color_type = "STUDIO", "MATERIAL"
+        shading.show_shadows = True
+        scene.display.render_aa = "8" if preset.samples > 1 else "OFF"
 
 
 def render_still(scene, path: str) -> None:
