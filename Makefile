@@ -43,7 +43,7 @@ test: $(STAMP)  ## run the whole test suite (sets up first when needed)
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests (exit 5): that is a failure" >&2; fi; \
 	exit $$rc
 
-demo: $(STAMP)  ## run the pipeline stages that exist so far, at a small scale (LIB=folder of BVH to import)
+demo: $(STAMP) assets  ## run the pipeline stages that exist so far, at a small scale (LIB=folder of BVH to import)
 	@echo "== skeleton: smpl24, canonical body"
 	@$(PY) -m datagen skeleton
 	@echo
@@ -54,14 +54,18 @@ demo: $(STAMP)  ## run the pipeline stages that exist so far, at a small scale (
 	@clip=$$($(PY) -c "import json; print(sorted(json.load(open('$(DEMO_DIR)/library/library.json'))['clips'])[0])"); \
 	$(PY) -m datagen motions export $(DEMO_DIR)/library $$clip --out $(DEMO_DIR)/exports/$$clip.bvh
 	@echo
+	@echo "== scene: one Cycles still of a sampled subject mid-walk under a bank HDRI"
+	$(PY) -m datagen preview --subject 42 --hdri 7 --out $(DEMO_DIR)/preview.png
+	@echo
 	@echo "== shards: write an analytic example shard, validate it, summarise it"
 	$(PY) -m datagen shards example $(DEMO_DIR)/example.h5 --clips 8 --frames 240
 	$(PY) -m datagen shards check $(DEMO_DIR)/example.h5
 	$(PY) -m datagen shards info $(DEMO_DIR)/example.h5
 	@echo
-	@echo "== still to come: body rig + camera + HDRI bank, render farm, MediaPipe estimate -> paired shards,"
-	@echo "   trainer, evaluation report, refine + BVH/USD export."
-	@echo "motion library: $(DEMO_DIR)/library   BVH export: $(DEMO_DIR)/exports/"
+	@echo "== still to come: render farm, MediaPipe estimate -> paired shards, trainer, evaluation report,"
+	@echo "   refine + BVH/USD export."
+	@echo "motion library: $(DEMO_DIR)/library   BVH export: $(DEMO_DIR)/exports/   still: $(DEMO_DIR)/preview.png"
+	@echo "HDRI bank: hdri_bank/ (contact_sheet.png)   rig: blender_assets/"
 
 assets: hdri_bank/manifest.json blender_assets/assets.json  ## build the HDRI bank and the Blender rig template (skips what exists)
 
