@@ -200,13 +200,7 @@ def _clear_sky(rng: np.random.Generator, grid: _Grid, params: dict) -> np.ndarra
     # ~80-110 klux direct normal at 4000 cd/m^2 per unit, dimmed by the air mass.
     e_sun = rng.uniform(18.0, 28.0) * np.exp(-0.05 * turbidity * (air_mass(elevation) - 1.0))
     sun_rgb = e_sun * kelvin_to_rgb(kelvin)
-    sky, open_sky = _skyline(rng, grid, sky, params, sun_rgb * np.sin(elevation), elevation - np.radians(0.5))
-    grid.add_disk(sky, sun, sun_rgb, grid.sun_radius(), mask=open_sky)
-    image, ground = _ground(rng, grid, sky)
-    params.update(sun_elevation_deg=float(np.degrees(elevation)), sun_azimuth_deg=float(np.degrees(azimuth)),
-                  sun_direction=sun.tolist(), sun_kelvin=float(kelvin), sun_irradiance=float(e_sun),
-                  turbidity=float(turbidity), zenith_luminance=float(zenith), ground=ground)
-    return image
+    return _finish_sunlit(rng, grid, sky, params, sun, sun_rgb, elevation, azimuth, kelvin, e_sun, turbidity, zenith)
 
 
 def _overcast(rng: np.random.Generator, grid: _Grid, params: dict) -> np.ndarray:
@@ -255,13 +249,7 @@ def _sunset(rng: np.random.Generator, grid: _Grid, params: dict) -> np.ndarray:
     kelvin = rng.uniform(1800.0, 3000.0)
     e_sun = rng.uniform(3.0, 10.0)
     sun_rgb = e_sun * kelvin_to_rgb(kelvin)
-    sky, open_sky = _skyline(rng, grid, sky, params, sun_rgb * np.sin(elevation), elevation - np.radians(0.5))
-    grid.add_disk(sky, sun, sun_rgb, grid.sun_radius(), mask=open_sky)
-    image, ground = _ground(rng, grid, sky)
-    params.update(sun_elevation_deg=float(np.degrees(elevation)), sun_azimuth_deg=float(np.degrees(azimuth)),
-                  sun_direction=sun.tolist(), sun_kelvin=float(kelvin), sun_irradiance=float(e_sun),
-                  turbidity=float(turbidity), zenith_luminance=float(zenith), ground=ground)
-    return image
+    return _finish_sunlit(rng, grid, sky, params, sun, sun_rgb, elevation, azimuth, kelvin, e_sun, turbidity, zenith)
 
 
 def _street_lamps(rng: np.random.Generator, grid: _Grid, image: np.ndarray, count: int,
@@ -501,3 +489,14 @@ def generate_environment(seed: int, index: int, width: int = 512) -> ProceduralE
         image = image * (target / mean)
         params["rescaled"] = float(target / mean)
     return ProceduralEnvironment(index=int(index), kind=kind, image=image.astype(np.float32), params=params)
+
+
+def _finish_sunlit(rng, grid, sky, params, sun, sun_rgb, elevation, azimuth, kelvin, e_sun, turbidity, zenith):
+    """Skyline, the sun's disk where the sky is open, the ground, and the sun's parameters."""
+    sky, open_sky = _skyline(rng, grid, sky, params, sun_rgb * np.sin(elevation), elevation - np.radians(0.5))
+    grid.add_disk(sky, sun, sun_rgb, grid.sun_radius(), mask=open_sky)
+    image, ground = _ground(rng, grid, sky)
+    params.update(sun_elevation_deg=float(np.degrees(elevation)), sun_azimuth_deg=float(np.degrees(azimuth)),
+                  sun_direction=sun.tolist(), sun_kelvin=float(kelvin), sun_irradiance=float(e_sun),
+                  turbidity=float(turbidity), zenith_luminance=float(zenith), ground=ground)
+    return image
