@@ -1,0 +1,1 @@
+"""The render job farm: job files, task expansion, executors (local processes, Ray)."""

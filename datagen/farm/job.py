@@ -1,0 +1,270 @@
+"""A render job: a frozen, fully validated description loaded from TOML.
+
+Every field is checked before any work starts; an invalid one fails with the file,
+the ``[table] field``, its value and what is allowed. ``job_toml`` writes a commented,
+valid job file (what ``datagen render init`` prints), and ``JobSpec.resolved()`` is the
+JSON-ready form written into every output.
+"""
+
+from __future__ import annotations
+
+import os
+import tomllib
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+from datagen.render_preset import ENGINES, PRESETS
+
+RENDER_PASSES = ("combined", "depth", "normal", "vector", "object_index")
+EXECUTORS = ("local", "ray")
+
+
+class JobError(ValueError):
+    """An invalid job file; the message names the file, the field, its value and what is allowed."""
+
+
+@dataclass(frozen=True)
+class MotionSettings:
+    library: str = "procedural"  # a motion library folder, or "procedural" (generated per job)
+    clips: int = 2  # rendered clips in the job (library clips are cycled through)
+    clip_frames: int = 4  # frames per rendered clip (a window of the library clip)
+    fps: float = 30.0
+    procedural_seed: int = 0  # seeds the generated library when library = "procedural"
+
+
+@dataclass(frozen=True)
+class SubjectSettings:
+    count: int = 2  # distinct bodies; clip i is rendered on subject (first_id + i % count)
+    first_id: int = 0
+
+
+@dataclass(frozen=True)
+class CameraSettings:
+    distance_m: tuple[float, float] = (3.0, 8.0)
+    height_m: tuple[float, float] = (0.5, 2.2)
+    focal_length_mm: tuple[float, float] = (24.0, 85.0)
+    sensor_width_mm: float = 36.0
+
+
+@dataclass(frozen=True)
+class LightingSettings:
+    hdri_bank: str = "hdri_bank"  # folder; built on first use when missing
+    intensity: tuple[float, float] = (0.6, 1.6)  # log-uniform multiplier per clip
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    preset: str = "tiny"
+    engine: str = "CYCLES"
+    resolution: tuple[int, int] = (128, 128)
+    samples: int = 4
+    denoise: bool = False
+    passes: tuple[str, ...] = RENDER_PASSES
+
+
+@dataclass(frozen=True)
+class ExecutorSettings:
+    kind: str = "local"
+    workers: int = 1  # on 2 cores one worker with 2 threads beats two workers
+    threads_per_worker: int = 0  # 0: all cores
+    address: str = ""  # Ray cluster address (kind = "ray"); empty: start a local one
+    attempts: int = 2  # tries per task before it is recorded as failed
+    task_timeout_s: float = 1800.0
+
+
+@dataclass(frozen=True)
+class JobSpec:
+    name: str = "render-job"
+    seed: int = 0
+    output_root: str = "build/renders"
+    motion: MotionSettings = field(default_factory=MotionSettings)
+    subjects: SubjectSettings = field(default_factory=SubjectSettings)
+    camera: CameraSettings = field(default_factory=CameraSettings)
+    lighting: LightingSettings = field(default_factory=LightingSettings)
+    render: RenderSettings = field(default_factory=RenderSettings)
+    executor: ExecutorSettings = field(default_factory=ExecutorSettings)
+
+    def resolved(self) -> dict:
+        """Every field, JSON-ready: written into each task's output."""
+        return asdict(self)
+
+
+TABLES = {"motion": MotionSettings, "subjects": SubjectSettings, "camera": CameraSettings,
+          "lighting": LightingSettings, "render": RenderSettings, "executor": ExecutorSettings}
+
+
+def _check(path: str, where: str, ok: bool, value, allowed: str) -> None:
+    if not ok:
+        raise JobError(f"{path}: {where} = {value!r}: allowed {allowed}")
+
+
+def _coerce(path: str, where: str, value, default):
+    """``value`` from TOML in the type of the field's ``default``."""
+    if isinstance(default, bool):
+        _check(path, where, isinstance(value, bool), value, "true or false")
+        return value
+    if isinstance(default, int):
+        _check(path, where, isinstance(value, int) and not isinstance(value, bool), value, "a whole number")
+        return value
+    if isinstance(default, float):
+        _check(path, where, isinstance(value, (int, float)) and not isinstance(value, bool), value, "a number")
+        return float(value)
+    if isinstance(default, str):
+        _check(path, where, isinstance(value, str), value, "a string")
+        return value
+    if isinstance(default, tuple):
+        _check(path, where, isinstance(value, list) and (len(value) == len(default) or not default or
+                                                          isinstance(default[0], str)), value,
+               f"a list like {list(default)}")
+        return tuple(_coerce(path, where, v, default[0]) for v in value)
+    raise TypeError(where)
+
+
+def _table(path: str, name: str, cls, data: dict):
+    known = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise JobError(f"{path}: unknown field [{name}] {unknown[0]}; allowed: {', '.join(known)}")
+    defaults = cls()
+    values = {k: _coerce(path, f"[{name}] {k}", v, getattr(defaults, k)) for k, v in data.items()}
+    return cls(**values)
+
+
+def _validate(path: str, job: JobSpec) -> None:
+    m, s, c, l, r, e = job.motion, job.subjects, job.camera, job.lighting, job.render, job.executor
+    _check(path, "[motion] clips", 1 <= m.clips <= 1_000_000, m.clips, "1 to 1000000")
+    _check(path, "[motion] clip_frames", 1 <= m.clip_frames <= 100_000, m.clip_frames, "1 to 100000")
+    _check(path, "[motion] fps", 1.0 <= m.fps <= 240.0, m.fps, "1 to 240")
+    if m.library != "procedural":
+        lib = Path(m.library)
+        _check(path, "[motion] library", (lib / "library.json").is_file(), m.library,
+               '"procedural" or a motion library folder (one with library.json)')
+    _check(path, "[subjects] count", 1 <= s.count <= 1_000_000, s.count, "1 to 1000000")
+    _check(path, "[subjects] first_id", s.first_id >= 0, s.first_id, "0 or more")
+    for name, lo_min, hi_max in (("distance_m", 0.5, 100.0), ("height_m", 0.0, 20.0), ("focal_length_mm", 5.0, 600.0)):
+        lo, hi = getattr(c, name)
+        _check(path, f"[camera] {name}", lo_min <= lo <= hi <= hi_max, [lo, hi], f"[low, high] with {lo_min} <= low <= high <= {hi_max}")
+    _check(path, "[camera] sensor_width_mm", 1.0 <= c.sensor_width_mm <= 100.0, c.sensor_width_mm, "1 to 100")
+    lo, hi = l.intensity
+    _check(path, "[lighting] intensity", 0.01 <= lo <= hi <= 100.0, [lo, hi], "[low, high] with 0.01 <= low <= high <= 100")
+    _check(path, "[render] preset", r.preset in PRESETS, r.preset, ", ".join(PRESETS))
+    _check(path, "[render] engine", r.engine in ENGINES, r.engine, ", ".join(ENGINES))
+    w, h = r.resolution
+    _check(path, "[render] resolution", 16 <= w <= 8192 and 16 <= h <= 8192, [w, h], "[width, height], 16 to 8192 each")
+    _check(path, "[render] samples", 1 <= r.samples <= 4096, r.samples, "1 to 4096")
+    bad = [p for p in r.passes if p not in RENDER_PASSES]
+    _check(path, "[render] passes", not bad and "combined" in r.passes, list(r.passes),
+           f"a list from {', '.join(RENDER_PASSES)}, including combined")
+    _check(path, "[render] passes", not ("object_index" in r.passes and r.engine != "CYCLES"), list(r.passes),
+           "object_index only with engine CYCLES (it is a Cycles pass)")
+    _check(path, "[executor] kind", e.kind in EXECUTORS, e.kind, ", ".join(EXECUTORS))
+    _check(path, "[executor] workers", 1 <= e.workers <= 4096, e.workers, "1 to 4096")
+    _check(path, "[executor] threads_per_worker", 0 <= e.threads_per_worker <= 1024, e.threads_per_worker,
+           "0 (all cores) to 1024")
+    _check(path, "[executor] attempts", 1 <= e.attempts <= 100, e.attempts, "1 to 100")
+    _check(path, "[executor] task_timeout_s", 1.0 <= e.task_timeout_s <= 7 * 86400, e.task_timeout_s, "1 to 604800 seconds")
+
+
+def parse_job(text: str, path: str = "<job>") -> JobSpec:
+    """A validated JobSpec from TOML text; JobError on the first invalid field."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise JobError(f"{path}: not valid TOML: {exc}") from None
+    top = {f.name: f for f in fields(JobSpec) if f.name not in TABLES}
+    unknown = sorted(set(data) - set(top) - set(TABLES))
+    if unknown:
+        raise JobError(f"{path}: unknown field {unknown[0]}; allowed: {', '.join([*top, *(f'[{t}]' for t in TABLES)])}")
+    defaults = JobSpec()
+    values = {k: _coerce(path, k, data[k], getattr(defaults, k)) for k in top if k in data}
+    for name, cls in TABLES.items():
+        table = data.get(name, {})
+        if not isinstance(table, dict):
+            raise JobError(f"{path}: {name} must be a table [{name}], got {table!r}")
+        values[name] = _table(path, name, cls, table)
+    job = JobSpec(**values)
+    _validate(path, job)
+    return job
+
+
+def load_job(path: str | os.PathLike) -> JobSpec:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise JobError(f"{path}: cannot read the job file: {exc.strerror}") from None
+    return parse_job(text, str(path))
+
+
+def job_for_preset(preset: str, output_root: str = "build/renders") -> JobSpec:
+    """The job ``datagen render init --preset`` writes."""
+    if preset not in PRESETS:
+        raise JobError(f"--preset {preset!r}: allowed {', '.join(PRESETS)}")
+    p = PRESETS[preset]
+    sizes = {"tiny": (2, 4, 2), "demo": (8, 48, 4), "production": (1000, 240, 200), "preview": (4, 8, 4)}
+    clips, frames, subjects = sizes.get(preset, (2, 4, 2))
+    engine_passes = RENDER_PASSES if p.engine == "CYCLES" else tuple(x for x in RENDER_PASSES if x != "object_index")
+    return JobSpec(
+        name=f"{preset}-job",
+        output_root=output_root,
+        motion=MotionSettings(clips=clips, clip_frames=frames),
+        subjects=SubjectSettings(count=subjects),
+        render=RenderSettings(preset=preset, engine=p.engine, resolution=p.resolution, samples=p.samples,
+                              denoise=p.denoise, passes=engine_passes),
+    )
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, tuple):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return repr(v)
+
+
+_COMMENTS = {
+    "name": "a name for the job (shown in status and logs)",
+    "seed": "every random choice of every task derives from (seed, task id)",
+    "output_root": "rendered clips and their ground truth go here (shared by all nodes for Ray)",
+    "motion.library": '"procedural" (generated, no data needed) or a motion library folder',
+    "motion.clips": "rendered clips in the job",
+    "motion.clip_frames": "frames per rendered clip",
+    "motion.fps": "frame rate of the rendered clips",
+    "motion.procedural_seed": "seed of the generated library (library = \"procedural\")",
+    "subjects.count": "distinct bodies (shape and clothes from the subject id)",
+    "subjects.first_id": "subject ids used: first_id .. first_id + count - 1",
+    "camera.distance_m": "horizontal distance to the subject, metres [low, high]",
+    "camera.height_m": "camera height above the floor, metres [low, high]",
+    "camera.focal_length_mm": "lens, mm (drawn log-uniform) [low, high]",
+    "camera.sensor_width_mm": "sensor width, mm (horizontal fit)",
+    "lighting.hdri_bank": "HDRI bank folder (built on first use when missing)",
+    "lighting.intensity": "per-clip light intensity multiplier, log-uniform [low, high]",
+    "render.preset": "tiny | demo | production | preview (the fields below override it)",
+    "render.engine": "CYCLES | BLENDER_EEVEE | BLENDER_WORKBENCH",
+    "render.resolution": "[width, height] pixels",
+    "render.samples": "samples per pixel",
+    "render.denoise": "OpenImageDenoise on the Combined pass",
+    "render.passes": "multilayer EXR passes: combined, depth, normal, vector, object_index (Cycles)",
+    "executor.kind": "local (worker processes on this machine) | ray",
+    "executor.workers": "worker processes (local) or actors (ray)",
+    "executor.threads_per_worker": "render threads per worker; 0 = all cores",
+    "executor.address": "Ray cluster address for kind = \"ray\"; empty starts a local one",
+    "executor.attempts": "tries per task before it is recorded as failed",
+    "executor.task_timeout_s": "a task running longer is killed and retried",
+}
+
+
+def job_toml(job: JobSpec) -> str:
+    """A commented TOML file that ``parse_job`` reads back to ``job``."""
+    lines = ["# mocap-refinery render job. `datagen render run THIS.toml` runs it;", "# every field is optional (defaults shown).", ""]
+    for f in fields(JobSpec):
+        if f.name not in TABLES:
+            lines += [f"# {_COMMENTS[f.name]}", f"{f.name} = {_toml_value(getattr(job, f.name))}"]
+    for name in TABLES:
+        lines += ["", f"[{name}]"]
+        table = getattr(job, name)
+        for f in fields(table):
+            lines += [f"# {_COMMENTS[f'{name}.{f.name}']}", f"{f.name} = {_toml_value(getattr(table, f.name))}"]
+    return "\n".join(lines) + "\n"

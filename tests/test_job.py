@@ -1,0 +1,67 @@
+"""Render job files: written commented and valid, read back, and every bad field named."""
+
+import subprocess
+import sys
+
+import pytest
+
+from datagen.farm.job import JobError, JobSpec, job_for_preset, job_toml, load_job, parse_job
+from datagen.render_preset import PRESETS
+
+
+@pytest.mark.parametrize("preset", list(PRESETS))
+def test_each_preset_writes_a_commented_file_that_reads_back_identically(preset):
+    job = job_for_preset(preset, "out/renders")
+    text = job_toml(job)
+    assert text.count("\n# ") > 20  # every field has its comment
+    assert parse_job(text) == job
+    assert job.render.resolution == PRESETS[preset].resolution and job.output_root == "out/renders"
+
+
+def test_empty_file_gives_the_defaults_and_resolved_is_plain_data():
+    job = parse_job("")
+    assert job == JobSpec()
+    resolved = job.resolved()
+    assert resolved["render"]["samples"] == 4 and resolved["motion"]["library"] == "procedural"
+
+
+BAD = {
+    "samples": ("[render]\nsamples = 0\n", "job.toml: [render] samples = 0: allowed 1 to 4096"),
+    "typo": ("[render]\nsampels = 4\n", "job.toml: unknown field [render] sampels; allowed: preset, engine"),
+    "top_typo": ("sed = 4\n", "job.toml: unknown field sed; allowed: name, seed"),
+    "range_order": ("[camera]\ndistance_m = [9, 3]\n", "[camera] distance_m = [9.0, 3.0]: allowed [low, high]"),
+    "type": ('seed = "x"\n', "job.toml: seed = 'x': allowed a whole number"),
+    "executor": ('[executor]\nkind = "slurm"\n', "[executor] kind = 'slurm': allowed local, ray"),
+    "engine": ('[render]\nengine = "OCTANE"\n', "[render] engine = 'OCTANE': allowed CYCLES, BLENDER_EEVEE"),
+    "pass": ('[render]\npasses = ["combined", "albedo"]\n', "[render] passes = ['combined', 'albedo']: allowed a list from"),
+    "object_index": ('[render]\nengine = "BLENDER_EEVEE"\n', "object_index only with engine CYCLES"),
+    "resolution": ("[render]\nresolution = [8, 128]\n", "[render] resolution = [8, 128]: allowed [width, height], 16 to 8192"),
+    "library": ('[motion]\nlibrary = "/nonexistent/lib"\n', "[motion] library = '/nonexistent/lib': allowed \"procedural\" or a motion library"),
+    "not_toml": ("[render\n", "job.toml: not valid TOML"),
+    "timeout": ("[executor]\ntask_timeout_s = 0\n", "[executor] task_timeout_s = 0.0: allowed 1 to 604800 seconds"),
+}
+
+
+@pytest.mark.parametrize("case", BAD, ids=list(BAD))
+def test_invalid_fields_fail_with_name_value_and_allowed_values(case):
+    text, message = BAD[case]
+    with pytest.raises(JobError) as err:
+        parse_job(text, "job.toml")
+    assert message in str(err.value)
+
+
+def test_render_init_and_check_commands(tmp_path):
+    job_file = tmp_path / "jobs" / "tiny.toml"
+    run = lambda *a: subprocess.run([sys.executable, "-m", "datagen", "render", *a], capture_output=True, text=True, timeout=120)
+    result = run("init", "--preset", "demo", "--out", str(tmp_path / "renders"), str(job_file))
+    assert result.returncode == 0, result.stderr
+    job = load_job(job_file)
+    assert job.render.preset == "demo" and job.output_root == str(tmp_path / "renders")
+    again = run("init", str(job_file))
+    assert again.returncode == 2 and "exists; pass --force" in again.stderr
+    assert run("check", str(job_file)).returncode == 0
+    job_file.write_text(job_file.read_text().replace("samples = 16", "samples = -1"))
+    bad = run("check", str(job_file))
+    assert bad.returncode == 2 and f"{job_file}: [render] samples = -1: allowed 1 to 4096" in bad.stderr
+    with pytest.raises(JobError, match="cannot read the job file"):
+        load_job(tmp_path / "missing.toml")
