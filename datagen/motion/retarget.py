@@ -236,7 +236,7 @@ def retarget_bvh(
     error = _bone_direction_error(rotations, offsets, root, positions, resolved)
     rotations, root = resample_motion(rotations, root, source_fps, target_fps)
     if ground:
-        root = _ground(rotations, offsets, root)
+        root = ground_root(rotations, offsets, root)
     return RetargetResult(rotations, root, offsets, float(target_fps), source_fps, float(scale), error, fallbacks)
 
 
@@ -350,7 +350,7 @@ def _bone_direction_error(rotations, offsets, root, source_positions, resolved) 
     return float(np.mean(angles)) if angles else 0.0
 
 
-def _ground(rotations, offsets, root) -> np.ndarray:
+def ground_root(rotations, offsets, root) -> np.ndarray:
     """Shift the clip vertically so its lowest foot touches the floor (z = 0).
 
     Toe bases are taken to touch the floor at 2.5 cm above it (the canonical body's rest
