@@ -1,0 +1,61 @@
+"""Task expansion: a job becomes a deterministic list of tasks, one rendered clip each.
+
+Task ``i`` has the stable id ``<job name>-<i:06d>`` and a seed derived from
+(job seed, i) alone, so adding clips to a job never changes the tasks it already had.
+Each task names its motion (a library clip, cycled through in id order, and a window of
+``clip_frames`` frames in it chosen by the task's seed) and its subject (cycled through
+the job's subject ids). Everything else random (camera, HDRI, its turn and intensity,
+the floor) the worker draws from the task's seed, in a fixed order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from datagen.farm.job import JobSpec
+from datagen.motion.clip import MotionClip
+
+
+@dataclass(frozen=True)
+class RenderTask:
+    task_id: str
+    index: int
+    seed: int
+    clip_id: str
+    category: str
+    performer_id: str
+    motion_source: str
+    start_frame: int
+    num_frames: int
+    subject_id: int
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def task_seed(job_seed: int, index: int) -> int:
+    """A 63-bit seed from (job seed, task index) only."""
+    return int(np.random.SeedSequence([job_seed, index]).generate_state(2, np.uint64)[0] >> np.uint64(1))
+
+
+def expand_tasks(job: JobSpec, clips: list[MotionClip]) -> tuple[list[RenderTask], list[str]]:
+    """The job's tasks, and the ids of library clips skipped as shorter than ``clip_frames``."""
+    frames = job.motion.clip_frames
+    usable = sorted((c for c in clips if c.num_frames >= frames), key=lambda c: c.clip_id)
+    skipped = sorted(c.clip_id for c in clips if c.num_frames < frames)
+    if not usable:
+        raise ValueError(f"no library clip has the {frames} frames a task needs ([motion] clip_frames); "
+                         f"{len(clips)} clips, the longest has {max((c.num_frames for c in clips), default=0)}")
+    tasks = []
+    for i in range(job.motion.clips):
+        clip = usable[i % len(usable)]
+        seed = task_seed(job.seed, i)
+        start = int(np.random.default_rng(seed).integers(0, clip.num_frames - frames + 1))
+        tasks.append(RenderTask(
+            task_id=f"{job.name}-{i:06d}", index=i, seed=seed, clip_id=clip.clip_id, category=clip.category,
+            performer_id=clip.performer_id, motion_source=clip.source, start_frame=start, num_frames=frames,
+            subject_id=job.subjects.first_id + i % job.subjects.count,
+        ))
+    return tasks, skipped
