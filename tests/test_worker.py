@@ -1,0 +1,93 @@
+"""One real render worker over a tiny job: EXR passes, ground truth on the body, resuming."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from datagen.blender.worker import RECORD_PREFIX
+from datagen.farm.job import job_for_preset, job_toml, load_job
+
+
+def run_worker(job_file, *extra):
+    result = subprocess.run([sys.executable, "-m", "datagen.blender.worker", str(job_file), *extra],
+                            capture_output=True, text=True, timeout=600)
+    records = [json.loads(line[len(RECORD_PREFIX):]) for line in result.stdout.splitlines() if line.startswith(RECORD_PREFIX)]
+    return result, records
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory):
+    root = tmp_path_factory.mktemp("farm")
+    text = job_toml(job_for_preset("tiny", str(root / "renders")))
+    text = text.replace("resolution = [128, 128]", "resolution = [96, 96]").replace("samples = 8", "samples = 2")
+    text = text.replace('hdri_bank = "hdri_bank"', f'hdri_bank = "{root / "bank"}"')
+    job_file = root / "job.toml"
+    job_file.write_text(text)
+    from datagen.hdri import build_bank
+
+    build_bank(root / "bank", count=4, width=128)
+    result, records = run_worker(job_file)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return job_file, load_job(job_file), records
+
+
+def test_every_task_renders_every_frame_with_its_passes(rendered):
+    import OpenImageIO as oiio
+
+    job_file, job, records = rendered
+    assert [r["status"] for r in records] == ["done", "done"]
+    for record in records:
+        out = job_file.parent / "renders" / job.name / record["task_id"]
+        assert (out / "done.json").is_file()
+        frames = sorted((out / "frames").glob("frame_*.exr"))
+        assert len(frames) == job.motion.clip_frames
+        image = oiio.ImageInput.open(str(frames[0]))
+        parts = []
+        while image.seek_subimage(len(parts), 0):
+            parts.append(image.spec().channelnames)
+        image.close()
+        names = {c.split(".")[1] for p in parts for c in p}
+        assert {"Combined", "Depth", "Normal", "Vector", "Object Index"} <= names
+        info = json.loads((out / "task.json").read_text())
+        assert info["format_version"] == 1 and info["view_transform"] == "Standard"
+        assert info["task"]["task_id"] == record["task_id"] and info["subject_id"].startswith("body:")
+
+
+def test_visible_ground_truth_joints_land_on_the_rendered_body(rendered):
+    import OpenImageIO as oiio
+
+    job_file, job, records = rendered
+    for record in records:
+        out = job_file.parent / "renders" / job.name / record["task_id"]
+        gt = np.load(out / "ground_truth.npz")
+        frames = sorted((out / "frames").glob("frame_*.exr"))
+        on_body = []
+        for t, frame in enumerate(frames):
+            image = oiio.ImageInput.open(str(frame))
+            k = 0
+            while image.seek_subimage(k, 0) and "ViewLayer.Object Index.X" not in image.spec().channelnames:
+                k += 1
+            mask = image.read_image("float")[..., 0] > 0.5  # the subject has pass index 1
+            image.close()
+            for (u, v), seen in zip(gt["joints_2d"][t], gt["visibility"][t]):
+                if seen:
+                    r, c = int(v), int(u)
+                    on_body.append(mask[max(r - 1, 0):r + 2, max(c - 1, 0):c + 2].any())
+        assert len(on_body) > 40 and np.mean(on_body) > 0.9
+
+
+def test_a_rerun_skips_done_tasks_and_redoes_unfinished_ones(rendered):
+    job_file, job, records = rendered
+    out = job_file.parent / "renders" / job.name
+    kept = out / records[0]["task_id"] / "ground_truth.npz"
+    before = kept.stat().st_mtime_ns
+    (out / records[1]["task_id"] / "done.json").unlink()  # as if killed before finishing
+    (out / f".{records[1]['task_id']}.partial").mkdir()
+    result, again = run_worker(job_file)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert [r["status"] for r in again] == ["skipped", "done"]
+    assert kept.stat().st_mtime_ns == before
+    assert not (out / f".{records[1]['task_id']}.partial").exists()
