@@ -91,3 +91,22 @@ def test_a_rerun_skips_done_tasks_and_redoes_unfinished_ones(rendered):
     assert [r["status"] for r in again] == ["skipped", "done"]
     assert kept.stat().st_mtime_ns == before
     assert not (out / f".{records[1]['task_id']}.partial").exists()
+
+
+def test_render_run_and_status_commands(rendered, tmp_path):
+    job_file, job, _ = rendered
+    text = job_file.read_text().replace(f'output_root = "{job.output_root}"', f'output_root = "{tmp_path / "out"}"')
+    other = tmp_path / "job.toml"
+    other.write_text(text)
+    datagen = lambda *a: subprocess.run([sys.executable, "-m", "datagen", "render", *a], capture_output=True,
+                                        text=True, timeout=600)
+    status = json.loads(datagen("status", "--json", str(other)).stdout)
+    assert (status["done"], status["pending"], status["failed"]) == (0, 2, 0)
+    result = datagen("run", "--json", str(other))
+    assert result.returncode == 0, result.stderr[-2000:]
+    summary = json.loads(result.stdout)
+    assert summary["done"] == 2 and summary["failed"] == {}
+    status = json.loads(datagen("status", "--json", str(other)).stdout)
+    assert (status["done"], status["pending"], status["failed"]) == (2, 0, 0) and status["frames_per_second"] > 0
+    again = json.loads(datagen("run", "--json", str(other)).stdout)
+    assert again["done"] == 0 and again["skipped"] == 2

@@ -28,6 +28,19 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     init.add_argument("--force", action="store_true", help="overwrite an existing job file")
     init.set_defaults(func=run_init)
 
+    run = sub.add_parser("run", help="render a job's pending tasks on this machine",
+                         description="Render every task not yet done (local executor: persistent worker processes); "
+                                     "finished tasks are skipped, unfinished ones redone, failures retried then recorded.")
+    run.add_argument("job", type=Path, metavar="JOB.toml")
+    run.add_argument("--json", action="store_true", help="print the summary as JSON")
+    run.set_defaults(func=run_run)
+
+    status = sub.add_parser("status", help="done, failed and pending tasks of a job",
+                            description="Report a job's tasks: done, failed (with reasons), pending, frames per second.")
+    status.add_argument("job", type=Path, metavar="JOB.toml")
+    status.add_argument("--json", action="store_true", help="print JSON")
+    status.set_defaults(func=run_status)
+
     check = sub.add_parser("check", help="validate a job file without running it",
                            description="Load and validate a job file; exit 0 when valid, 2 with the first bad field.")
     check.add_argument("job", type=Path, metavar="JOB.toml")
@@ -56,4 +69,57 @@ def run_check(args: argparse.Namespace) -> int:
     r = job.render
     print(f"{args.job}: valid: {job.motion.clips} clips x {job.motion.clip_frames} frames, {job.subjects.count} subjects, "
           f"{r.engine} {r.resolution[0]}x{r.resolution[1]} {r.samples} spp, executor {job.executor.kind}")
+    return 0
+
+
+def _job_and_tasks(path: Path):
+    from datagen.farm.job import load_job
+    from datagen.farm.sources import job_clips
+    from datagen.farm.tasks import expand_tasks
+
+    job = load_job(path)
+    tasks, _ = expand_tasks(job, job_clips(job))
+    return job, tasks
+
+
+def run_run(args: argparse.Namespace) -> int:
+    import json
+
+    from tqdm import tqdm
+
+    from datagen.farm.local_executor import run_local
+
+    job, tasks = _job_and_tasks(args.job)
+    if job.executor.kind != "local":
+        raise ValueError(f"{args.job}: [executor] kind = {job.executor.kind!r}: this version runs kind = \"local\" only")
+    bar = tqdm(total=len(tasks), desc=f"rendering {job.name}", unit="task", disable=None)
+    bar.update(0)
+    report = run_local(args.job, job, tasks, on_record=lambda r: bar.update(1))
+    bar.close()
+    summary = {"job": job.name, "done": len(report.done), "skipped": len(report.skipped),
+               "failed": report.failed, "seconds": round(report.seconds, 1)}
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f"{job.name}: {len(report.done)} rendered, {len(report.skipped)} already done, "
+              f"{len(report.failed)} failed in {report.seconds:.0f} s")
+        for task_id, error in report.failed.items():
+            print(f"  failed {task_id}: {error}")
+    return 1 if report.failed else 0
+
+
+def run_status(args: argparse.Namespace) -> int:
+    import json
+
+    from datagen.farm.local_executor import job_status
+
+    job, tasks = _job_and_tasks(args.job)
+    status = job_status(job, tasks)
+    if args.json:
+        print(json.dumps(status, indent=2))
+    else:
+        print(f"{job.name}: {status['done']} done, {status['failed']} failed, {status['pending']} pending of "
+              f"{status['tasks']} tasks; {status['frames_per_second']:.2f} frames/s")
+        for task_id, error in status["failures"].items():
+            print(f"  failed {task_id}: {error}")
     return 0
