@@ -2,7 +2,7 @@
 
 Pending tasks are dealt round-robin to ``workers`` worker processes
 (``python -m datagen.blender.worker``); each renders its share one task after another in
-one Blender process. Failed tasks are retried up to ``attempts`` times in all; a task
+one Blender process, its log in ``<output_root>/<job>/logs/``. Failed tasks are retried up to ``attempts`` times in all; a task
 that keeps failing is recorded in ``<output_root>/<job>/failures.json`` with its error
 while the others go on.
 """
@@ -45,9 +45,17 @@ def run_local(job_file: Path, job: JobSpec, tasks: list[RenderTask], on_record=N
         if not pending:
             break
         shares = [pending[k::job.executor.workers] for k in range(job.executor.workers)]
-        procs = [subprocess.Popen([sys.executable, "-m", "datagen.blender.worker", str(job_file), "--tasks",
-                                   *(str(t.index) for t in share)], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                                  text=True) for share in shares if share]
+        logs = job_folder(job) / "logs"
+        logs.mkdir(parents=True, exist_ok=True)
+        procs = []
+        for k, share in enumerate(shares):
+            if not share:
+                continue
+            # Blender's own log and any crash go to a file an operator can read.
+            with open(logs / f"worker-{k}-attempt-{attempt + 1}.log", "w") as log:
+                procs.append(subprocess.Popen(
+                    [sys.executable, "-m", "datagen.blender.worker", str(job_file), "--tasks",
+                     *(str(t.index) for t in share)], stdout=subprocess.PIPE, stderr=log, text=True))
         failed_now: dict[str, str] = {}
         for proc in procs:
             for line in proc.stdout:
