@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from datagen.atomic_file import write_text_atomic
 from datagen.body import build_body_mesh, sample_appearance, sample_body_shape
 from datagen.camera import CameraRanges, point_depths, project_points, sample_camera
 from datagen.farm.job import JobSpec
@@ -53,12 +54,6 @@ def task_dir(job: JobSpec, task: RenderTask) -> Path:
 
 def is_done(job: JobSpec, task: RenderTask) -> bool:
     return (task_dir(job, task) / DONE_NAME).is_file()
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def read_depth(path: Path) -> np.ndarray:
@@ -181,7 +176,7 @@ def render_task(task: RenderTask, job: JobSpec, clip: MotionClip, bank: list) ->
         "view_transform": preset.view_transform, "fps": clip.fps, "frames": [f.name for f in frames],
         "image_size": list(r.resolution), "timings": timings,
     }
-    _atomic_write_text(partial / "task.json", json.dumps(info, indent=1) + "\n")
+    write_text_atomic(partial / "task.json", json.dumps(info, indent=1) + "\n")
     os.replace(partial, final)
-    _atomic_write_text(final / DONE_NAME, json.dumps({"task_id": task.task_id, "frames": len(frames)}) + "\n")
+    write_text_atomic(final / DONE_NAME, json.dumps({"task_id": task.task_id, "frames": len(frames)}) + "\n")
     return final

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
 from datagen.render_preset import PRESETS
@@ -48,6 +47,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_init(args: argparse.Namespace) -> int:
+    from datagen.atomic_file import write_text_atomic
     from datagen.farm.job import job_for_preset, job_toml, parse_job
 
     if args.job.exists() and not args.force:
@@ -55,9 +55,7 @@ def run_init(args: argparse.Namespace) -> int:
     text = job_toml(job_for_preset(args.preset, args.out))
     parse_job(text, str(args.job))  # what we write must load
     args.job.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.job.with_name(f".{args.job.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, args.job)
+    write_text_atomic(args.job, text)
     print(f"wrote {args.job} (preset {args.preset}, output root {args.out})")
     return 0
 

@@ -10,13 +10,13 @@ while the others go on.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from datagen.atomic_file import write_text_atomic
 from datagen.farm.job import JobSpec
 from datagen.farm.tasks import RenderTask
 
@@ -76,11 +76,8 @@ def run_local(job_file: Path, job: JobSpec, tasks: list[RenderTask], on_record=N
         pending = [by_id[i] for i in failed_now]
         report.failed = failed_now
     report.seconds = time.perf_counter() - start
-    failures = job_folder(job) / "failures.json"
     job_folder(job).mkdir(parents=True, exist_ok=True)
-    tmp = failures.with_name(f".failures.json.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(report.failed, indent=1) + "\n")
-    os.replace(tmp, failures)
+    write_text_atomic(job_folder(job) / "failures.json", json.dumps(report.failed, indent=1) + "\n")
     return report
 
 

@@ -25,7 +25,6 @@ Manifest (JSON)::
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -33,7 +32,8 @@ from typing import Any
 import numpy as np
 
 from datagen.hdri.equirect import luminance, mean_luminance
-from datagen.hdri.image_files import HdriReadError, read_hdri, read_provenance, temporary_path, write_exr
+from datagen.atomic_file import write_text_atomic
+from datagen.hdri.image_files import HdriReadError, read_hdri, read_provenance, write_exr
 from datagen.hdri.procedural import (
     GENERATOR_VERSION,
     KIND_DESCRIPTIONS,
@@ -102,12 +102,7 @@ def _manifest_record(index: int, file_name: str, image: np.ndarray, params: dict
 
 
 def _write_json_atomic(path: Path, payload: dict[str, Any]) -> None:
-    tmp = temporary_path(path)
-    try:
-        tmp.write_text(json.dumps(payload, indent=1, sort_keys=False) + "\n")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_text_atomic(path, json.dumps(payload, indent=1, sort_keys=False) + "\n")
 
 
 def _existing_image(path: Path, expected: dict[str, Any]) -> np.ndarray | None:

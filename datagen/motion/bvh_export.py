@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from datagen.atomic_file import write_text_atomic
 from datagen.motion.bvh import format_bvh
 from datagen.motion.retarget import Y_UP_TO_Z_UP
 from datagen.rotations import quat_wxyz_to_matrix
@@ -56,7 +57,4 @@ def write_smpl24_bvh(path: str | os.PathLike, rotations_quat_wxyz, root_translat
     path = Path(path)
     text = smpl24_bvh_text(rotations_quat_wxyz, root_translation, offsets, fps, units)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-    return path
+    return write_text_atomic(path, text)

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from datagen.atomic_file import write_bytes_atomic
 from datagen.motion.clip import MotionClip
 
 LIBRARY_VERSION = 1
@@ -28,12 +29,6 @@ INDEX_NAME = "library.json"
 
 class LibraryError(ValueError):
     """A library that cannot be read or a clip that is not in it; names the path."""
-
-
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
 
 
 @dataclass(frozen=True)
@@ -133,7 +128,7 @@ class MotionLibrary:
             offsets=np.asarray(clip.offsets, dtype=np.float32),
             meta=np.array(json.dumps(meta)),
         )
-        _atomic_write_bytes(self.clip_path(clip.clip_id), buffer.getvalue())
+        write_bytes_atomic(self.clip_path(clip.clip_id), buffer.getvalue())
         entry = LibraryEntry(clip.clip_id, clip.source, clip.category, clip.performer_id, clip.num_frames,
                              float(clip.fps), clip.description, fingerprint, quality)
         self._entries[clip.clip_id] = entry
@@ -147,4 +142,4 @@ class MotionLibrary:
     def _save_index(self) -> None:
         data = {"version": LIBRARY_VERSION,
                 "clips": {k: e.__dict__ for k, e in sorted(self._entries.items())}}
-        _atomic_write_bytes(self.index_path, (json.dumps(data, indent=1) + "\n").encode())
+        write_bytes_atomic(self.index_path, (json.dumps(data, indent=1) + "\n").encode())

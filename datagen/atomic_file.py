@@ -1,0 +1,27 @@
+"""Writing a file so that it appears complete or not at all: a hidden temporary sibling,
+renamed over the final name once written (a rename within a folder is atomic)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+
+def temporary_sibling(path: Path) -> Path:
+    """Hidden name next to ``path`` used while it is written; never matches a ``*.ext`` glob."""
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> Path:
+    path = Path(path)
+    tmp = temporary_sibling(path)
+    try:
+        tmp.write_bytes(data)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
+    return write_bytes_atomic(path, text.encode("utf-8"))
