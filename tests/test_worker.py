@@ -110,3 +110,70 @@ def test_render_run_and_status_commands(rendered, tmp_path):
     assert (status["done"], status["pending"], status["failed"]) == (2, 0, 0) and status["frames_per_second"] > 0
     again = json.loads(datagen("run", "--json", str(other)).stdout)
     assert again["done"] == 0 and again["skipped"] == 2
+
+
+def test_depth_and_normal_passes_agree_with_the_camera(rendered):
+    """Floor pixels: depth is where the pixel's ray meets z = 0 (along the view axis) and the normal is +Z."""
+    from datagen.rendered_task import load_rendered_task, read_pass
+
+    job_file, job, records = rendered
+    task = load_rendered_task(job_file.parent / "renders" / job.name / records[0]["task_id"])
+    K, world_to_camera = task.ground_truth["intrinsics"], task.ground_truth["extrinsics_world_to_camera"][0]
+    R, t = world_to_camera[:3, :3], world_to_camera[:3, 3]
+    centre = -R.T @ t
+    frame = task.frame_paths[0]
+    depth = read_pass(frame, "Depth")[..., 0]
+    normal = read_pass(frame, "Normal")
+    subject = read_pass(frame, "Object Index")[..., 0] > 0.5
+    h, w = depth.shape
+    rows, cols = np.mgrid[0:h, 0:w]
+    rays_cam = np.stack([(cols + 0.5 - K[0, 2]) / K[0, 0], (rows + 0.5 - K[1, 2]) / K[1, 1], np.ones((h, w))], -1)
+    rays_world = rays_cam @ R  # R^T d for every pixel
+    with np.errstate(divide="ignore", invalid="ignore"):
+        floor_depth = -centre[2] / rays_world[..., 2]  # view-axis depth, as the camera-frame ray has z = 1
+    from scipy.ndimage import binary_dilation, binary_erosion
+
+    # Passes are pixel-filtered: pixels at the body's outline mix floor and body.
+    floor = ~binary_dilation(subject, iterations=2) & (floor_depth > 0) & (floor_depth < 10) & (depth < 1e3)  # the floor is 40 m across
+    assert floor.sum() > 0.1 * h * w
+    error = np.abs(depth[floor] - floor_depth[floor])
+    assert np.median(error) < 0.01 * np.median(floor_depth[floor]) and np.percentile(error, 95) < 0.05 * floor_depth[floor].max()
+    np.testing.assert_allclose(normal[floor][:, 2], 1.0, atol=0.02)
+    # The subject: unit normals, depth within the joints' depth range (plus the body's thickness).
+    joint_depth = (task.ground_truth["joints_3d"][0] @ R.T + t)[:, 2]
+    assert subject.sum() > 20
+    assert joint_depth.min() - 0.35 < np.median(depth[subject]) < joint_depth.max() + 0.35
+    # Unit normals, except where a pixel averages two surfaces (an arm across the chest).
+    lengths = np.linalg.norm(normal[binary_erosion(subject, iterations=1)], axis=-1)
+    assert np.mean(np.abs(lengths - 1.0) < 0.05) > 0.9 and lengths.max() < 1.02
+    # A wrong camera would not match: the floor seen 20 cm higher is off by far more than the tolerance.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        shifted = -(centre[2] - 0.2) / rays_world[..., 2]
+    assert np.median(np.abs(depth[floor] - shifted[floor])) > 5 * np.median(error)
+
+
+def test_each_clip_has_a_contact_sheet_with_its_skeleton_drawn(rendered):
+    import OpenImageIO as oiio
+
+    from datagen.rendered_task import load_rendered_task
+    from datagen.task_contact_sheet import BONE, LABEL_HEIGHT, MIN_CELL_HEIGHT, PAD, sheet_frames
+
+    job_file, job, records = rendered
+    task = load_rendered_task(job_file.parent / "renders" / job.name / records[0]["task_id"])
+    sheet = oiio.ImageBuf(str(task.folder / "contact_sheet.png"))
+    assert not sheet.has_error, sheet.geterror()
+    pixels = sheet.get_pixels(oiio.FLOAT)
+    h, w = task.info["image_size"][1], task.info["image_size"][0]
+    zoom = -(-MIN_CELL_HEIGHT // h)
+    shown = sheet_frames(len(task.frame_paths))
+    assert pixels.shape[:2] == (LABEL_HEIGHT + h * zoom + PAD, PAD + len(shown) * (w * zoom + PAD))
+    bone = np.all(np.abs(pixels - BONE) < 0.05, axis=-1)
+    # Bones are drawn between each shown frame's ground-truth joints: the shins' midpoints are yellow.
+    hits = []
+    for k, t in enumerate(shown):
+        j2d = task.ground_truth["joints_2d"][t] * zoom + (PAD + k * (w * zoom + PAD), LABEL_HEIGHT)
+        for knee, ankle in ((4, 7), (5, 8)):
+            u, v = ((j2d[knee] + j2d[ankle]) / 2).astype(int)
+            hits.append(bone[v - 1:v + 2, u - 1:u + 2].any())
+    assert np.mean(hits) >= 0.75, hits
+    assert 0.001 < bone.mean() < 0.2

@@ -53,6 +53,8 @@ def set_world_hdri(scene, path: str, rotation_z: float, strength: float) -> None
     mapping.inputs["Rotation"].default_value = (0.0, 0.0, -rotation_z)  # turning the map turns the light
     env = nodes.new("ShaderNodeTexEnvironment")
     env.image = bpy.data.images.load(path, check_existing=True)
+    if tuple(env.image.size) == (0, 0):  # Blender loads a corrupt file as an empty image, not an error
+        raise OSError(f"HDRI {path}: Blender cannot read it (empty or corrupt image)")
     background = nodes.new("ShaderNodeBackground")
     background.inputs["Strength"].default_value = strength
     output = nodes.new("ShaderNodeOutputWorld")

@@ -11,6 +11,7 @@ Output, under ``<output_root>/<job name>/<task_id>/`` (format version 1)::
                                 rest_offsets (J, 3), joints_3d (T, J, 3), joints_2d (T, J, 2)
                                 pixels, visibility (T, J) in {0, 1}, intrinsics (3, 3),
                                 extrinsics_world_to_camera (T, 4, 4)
+    contact_sheet.png           a few frames with the ground-truth skeleton drawn on
     task.json                   ids (task, clip, performer, subject, HDRI), category, seed,
                                 view transform, lighting, the resolved task and job, timings
     done.json                   written last, atomically: the task is complete
@@ -21,6 +22,7 @@ is written, so nothing half-written ever looks finished.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import shutil
@@ -39,13 +41,22 @@ from datagen.hdri.lighting import sample_lighting
 from datagen.kinematics import forward_kinematics
 from datagen.motion.clip import MotionClip
 from datagen.render_preset import RenderPreset
+from datagen.rendered_task import DONE_NAME, TASK_FORMAT, TASK_FORMAT_VERSION, display_srgb, read_pass
+from datagen.task_contact_sheet import sheet_frames, write_task_contact_sheet
 from datagen.version import code_version
 
-TASK_FORMAT_VERSION = 1
-DONE_NAME = "done.json"
 # A joint counts as visible when it is in the frame and at most this far behind the
 # surface the depth pass sees at its pixel (joints sit inside the body).
 VISIBILITY_DEPTH_TOLERANCE_M = 0.12
+SUBJECT_CACHE_SIZE = 8  # bodies a worker keeps (a job cycles through its subjects)
+
+
+@functools.lru_cache(maxsize=SUBJECT_CACHE_SIZE)
+def subject_body(subject_id: int):
+    """(appearance, mesh) of a subject: deterministic from its id, a few seconds to build, so kept."""
+    shape = sample_body_shape(subject_id)
+    appearance = sample_appearance(subject_id, shape)
+    return appearance, build_body_mesh(shape, appearance)
 
 
 def task_dir(job: JobSpec, task: RenderTask) -> Path:
@@ -54,24 +65,6 @@ def task_dir(job: JobSpec, task: RenderTask) -> Path:
 
 def is_done(job: JobSpec, task: RenderTask) -> bool:
     return (task_dir(job, task) / DONE_NAME).is_file()
-
-
-def read_depth(path: Path) -> np.ndarray:
-    """(H, W) depth pass of a multilayer EXR frame, metres."""
-    import OpenImageIO as oiio
-
-    image = oiio.ImageInput.open(str(path))
-    if image is None:
-        raise OSError(f"{path}: cannot open: {oiio.geterror()}")
-    try:
-        for sub in range(64):
-            if not image.seek_subimage(sub, 0):
-                break
-            if "ViewLayer.Depth.Z" in image.spec().channelnames:
-                return image.read_image("float")[..., 0]
-    finally:
-        image.close()
-    raise OSError(f"{path}: no ViewLayer.Depth.Z pass")
 
 
 def joint_visibility(pixels: np.ndarray, depths: np.ndarray, depth_map: np.ndarray) -> np.ndarray:
@@ -104,9 +97,7 @@ def render_task(task: RenderTask, job: JobSpec, clip: MotionClip, bank: list) ->
 
     # -- everything random, from the task's seed, in a fixed order -----------------------
     rng = np.random.default_rng(task.seed)
-    shape = sample_body_shape(task.subject_id)
-    appearance = sample_appearance(task.subject_id, shape)
-    mesh = build_body_mesh(shape, appearance)
+    appearance, mesh = subject_body(task.subject_id)
     window = slice(task.start_frame, task.start_frame + task.num_frames)
     q, root = motion_on_subject(clip.rotations_quat_wxyz[window], clip.root_translation[window], clip.offsets,
                                 mesh.offsets, clip.fps)
@@ -139,6 +130,7 @@ def render_task(task: RenderTask, job: JobSpec, clip: MotionClip, bank: list) ->
     layer.use_pass_vector = "vector" in r.passes
     layer.use_pass_object_index = "object_index" in r.passes and r.engine == "CYCLES"
     scene.render.use_motion_blur = False  # the Vector pass needs it off
+    scene.render.use_persistent_data = True  # 3x faster frames: Cycles keeps its scene between frames
     settings = scene.render.image_settings
     settings.media_type = "MULTI_LAYER_IMAGE"  # bpy 5.0: before choosing multilayer EXR
     settings.file_format = "OPEN_EXR_MULTILAYER"
@@ -159,7 +151,7 @@ def render_task(task: RenderTask, job: JobSpec, clip: MotionClip, bank: list) ->
         raise RuntimeError(f"{task.task_id}: rendered {len(frames)} frames of {task.num_frames}")
     pixels = project_points(camera, joints)  # (T, J, 2)
     depths = point_depths(camera, joints)  # (T, J)
-    visibility = np.stack([joint_visibility(pixels[t], depths[t], read_depth(f)) for t, f in enumerate(frames)])
+    visibility = np.stack([joint_visibility(pixels[t], depths[t], read_pass(f, "Depth")[..., 0]) for t, f in enumerate(frames)])
     np.savez_compressed(
         partial / "ground_truth.npz",
         rotations_quat_wxyz=q.astype(np.float32), root_translation=root.astype(np.float32),
@@ -169,13 +161,16 @@ def render_task(task: RenderTask, job: JobSpec, clip: MotionClip, bank: list) ->
     )
     timings["total_s"] = time.perf_counter() - start
     info = {
-        "format": "mocap-refinery/rendered-task", "format_version": TASK_FORMAT_VERSION,
+        "format": TASK_FORMAT, "format_version": TASK_FORMAT_VERSION,
         "generator_version": code_version(), "task": task.to_dict(), "job": job.resolved(),
         "subject_id": f"body:{task.subject_id:04d}", "hdri_id": entry.id, "hdri_kind": entry.kind,
         "hdri_rotation_z": lighting.rotation_z_radians, "hdri_intensity": lighting.intensity_multiplier,
         "view_transform": preset.view_transform, "fps": clip.fps, "frames": [f.name for f in frames],
         "image_size": list(r.resolution), "timings": timings,
     }
+    shown = sheet_frames(task.num_frames)
+    write_task_contact_sheet([display_srgb(read_pass(frames[t], "Combined")[..., :3], preset.view_transform) for t in shown],
+                             shown, pixels[shown], visibility[shown], partial / "contact_sheet.png", title=task.task_id)
     write_text_atomic(partial / "task.json", json.dumps(info, indent=1) + "\n")
     os.replace(partial, final)
     write_text_atomic(final / DONE_NAME, json.dumps({"task_id": task.task_id, "frames": len(frames)}) + "\n")

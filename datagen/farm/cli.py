@@ -27,10 +27,18 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     init.add_argument("--force", action="store_true", help="overwrite an existing job file")
     init.set_defaults(func=run_init)
 
-    run = sub.add_parser("run", help="render a job's pending tasks on this machine",
-                         description="Render every task not yet done (local executor: persistent worker processes); "
-                                     "finished tasks are skipped, unfinished ones redone, failures retried then recorded.")
+    run = sub.add_parser("run", help="render a job's pending tasks (local workers or a Ray cluster)",
+                         description="Render every task not yet done: finished tasks are skipped, unfinished ones "
+                                     "redone from scratch, failures retried then recorded in failures.json, a task "
+                                     "running past [executor] task_timeout_s killed and retried. The local executor "
+                                     "runs persistent worker processes on this machine; the Ray executor runs worker "
+                                     "actors on a cluster whose nodes all see the output root.")
     run.add_argument("job", type=Path, metavar="JOB.toml")
+    run.add_argument("--executor", choices=("local", "ray"), help="override [executor] kind")
+    run.add_argument("--address", metavar="ADDRESS",
+                     help="Ray cluster address, e.g. 10.0.0.5:6379 (overrides [executor] address; "
+                          "empty starts a local Ray instance)")
+    run.add_argument("--workers", type=int, metavar="N", help="override [executor] workers")
     run.add_argument("--json", action="store_true", help="print the summary as JSON")
     run.set_defaults(func=run_run)
 
@@ -82,25 +90,39 @@ def _job_and_tasks(path: Path):
 
 def run_run(args: argparse.Namespace) -> int:
     import json
+    from dataclasses import replace
 
     from tqdm import tqdm
 
-    from datagen.farm.local_executor import run_local
+    from datagen.farm.job import JobError
+    from datagen.farm.sources import job_hdri_bank
 
     job, tasks = _job_and_tasks(args.job)
-    if job.executor.kind != "local":
-        raise ValueError(f"{args.job}: [executor] kind = {job.executor.kind!r}: this version runs kind = \"local\" only")
+    e = job.executor
+    executor = replace(e, kind=args.executor or e.kind, workers=args.workers or e.workers,
+                       address=e.address if args.address is None else args.address)
+    if executor.workers < 1:
+        raise JobError(f"--workers {executor.workers}: allowed 1 to 4096")
+    job = replace(job, executor=executor)
+    job_hdri_bank(job)  # built once here, not raced by the workers
     bar = tqdm(total=len(tasks), desc=f"rendering {job.name}", unit="task", disable=None)
     bar.update(0)
-    report = run_local(args.job, job, tasks, on_record=lambda r: bar.update(1))
+    if executor.kind == "ray":
+        from datagen.farm.ray_executor import run_ray
+
+        report = run_ray(job, tasks, executor.address, on_record=lambda r: bar.update(1))
+    else:
+        from datagen.farm.local_executor import run_local
+
+        report = run_local(args.job, job, tasks, on_record=lambda r: bar.update(1))
     bar.close()
-    summary = {"job": job.name, "done": len(report.done), "skipped": len(report.skipped),
+    summary = {"job": job.name, "executor": executor.kind, "done": len(report.done), "skipped": len(report.skipped),
                "failed": report.failed, "seconds": round(report.seconds, 1)}
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
         print(f"{job.name}: {len(report.done)} rendered, {len(report.skipped)} already done, "
-              f"{len(report.failed)} failed in {report.seconds:.0f} s")
+              f"{len(report.failed)} failed in {report.seconds:.0f} s ({executor.kind} executor)")
         for task_id, error in report.failed.items():
             print(f"  failed {task_id}: {error}")
     return 1 if report.failed else 0
@@ -109,7 +131,7 @@ def run_run(args: argparse.Namespace) -> int:
 def run_status(args: argparse.Namespace) -> int:
     import json
 
-    from datagen.farm.local_executor import job_status
+    from datagen.farm.executor import job_status
 
     job, tasks = _job_and_tasks(args.job)
     status = job_status(job, tasks)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 import tomllib
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 from datagen.render_preset import ENGINES, PRESETS
@@ -87,6 +87,15 @@ class JobSpec:
     def resolved(self) -> dict:
         """Every field, JSON-ready: written into each task's output."""
         return asdict(self)
+
+    def with_absolute_paths(self, base: str | os.PathLike) -> "JobSpec":
+        """This job with its relative paths (output root, library, HDRI bank) made absolute
+        against ``base``: what a job shipped to workers with another working folder needs."""
+        absolute = lambda p: str((Path(base) / p).resolve())
+        library = self.motion.library if self.motion.library == "procedural" else absolute(self.motion.library)
+        return replace(self, output_root=absolute(self.output_root),
+                       motion=replace(self.motion, library=library),
+                       lighting=replace(self.lighting, hdri_bank=absolute(self.lighting.hdri_bank)))
 
 
 TABLES = {"motion": MotionSettings, "subjects": SubjectSettings, "camera": CameraSettings,

@@ -1,101 +1,108 @@
 """The local executor: persistent render workers on this machine.
 
-Pending tasks are dealt round-robin to ``workers`` worker processes
-(``python -m datagen.blender.worker``); each renders its share one task after another in
-one Blender process, its log in ``<output_root>/<job>/logs/``. Failed tasks are retried up to ``attempts`` times in all; a task
-that keeps failing is recorded in ``<output_root>/<job>/failures.json`` with its error
-while the others go on.
+Each slot is a ``python -m datagen.blender.worker JOB.toml --serve`` process fed task
+indices on stdin; everything it prints besides its task records (Blender's own log,
+tracebacks, a crash) goes to ``<output_root>/<job>/logs/worker-<slot>-<n>.log``, one file
+per process started.
 """
 
 from __future__ import annotations
 
 import json
+import queue
 import subprocess
 import sys
-import time
-from dataclasses import dataclass, field
+import threading
 from pathlib import Path
 
-from datagen.atomic_file import write_text_atomic
+from datagen.farm.executor import RunReport, job_folder, run_tasks
 from datagen.farm.job import JobSpec
 from datagen.farm.tasks import RenderTask
 
 RECORD_PREFIX = "@task "  # datagen.blender.worker's task lines (it cannot be imported here: bpy)
 
 
-@dataclass
-class RunReport:
-    done: list[str] = field(default_factory=list)
-    skipped: list[str] = field(default_factory=list)
-    failed: dict[str, str] = field(default_factory=dict)  # task id -> error
-    seconds: float = 0.0
+class LocalWorkerPool:
+    def __init__(self, job_file: Path, job: JobSpec):
+        self.job_file = Path(job_file)
+        self.logs = job_folder(job) / "logs"
+        self.procs: dict[int, subprocess.Popen] = {}
+        self.generation: dict[int, int] = {}
+        self.log_paths: dict[int, Path] = {}
+        self.events: queue.Queue = queue.Queue()
+        self.started = 0
 
+    def start(self, slot: int) -> None:
+        self.logs.mkdir(parents=True, exist_ok=True)
+        self.started += 1
+        gen = self.generation[slot] = self.generation.get(slot, 0) + 1
+        log_path = self.log_paths[slot] = self.logs / f"worker-{slot}-{gen}.log"
+        log = open(log_path, "w")
+        proc = subprocess.Popen([sys.executable, "-m", "datagen.blender.worker", str(self.job_file), "--serve"],
+                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, text=True, bufsize=1)
+        self.procs[slot] = proc
+        threading.Thread(target=self._read, args=(slot, gen, proc, log), daemon=True).start()
 
-def job_folder(job: JobSpec) -> Path:
-    return Path(job.output_root) / job.name
+    def _read(self, slot: int, gen: int, proc: subprocess.Popen, log) -> None:
+        with log:
+            for line in proc.stdout:
+                if line.startswith(RECORD_PREFIX):
+                    record = json.loads(line[len(RECORD_PREFIX):])
+                    if record.get("traceback"):  # kept with the rest of the worker's log
+                        log.write(f"task {record.get('task_id')} failed:\n{record['traceback']}")
+                        log.flush()
+                    self.events.put((slot, gen, record))
+                else:
+                    log.write(line)
+                    log.flush()
+            proc.wait()
+            log.write(f"\n[worker exited with code {proc.returncode}]\n")
+        self.events.put((slot, gen, None))
+
+    def submit(self, slot: int, index: int) -> None:
+        proc = self.procs[slot]
+        try:
+            proc.stdin.write(f"{index}\n")
+            proc.stdin.flush()
+        except (BrokenPipeError, OSError):
+            pass  # it died; its reader reports that
+
+    def next_event(self, timeout_s: float):
+        try:
+            slot, gen, record = self.events.get(timeout=timeout_s)
+        except queue.Empty:
+            return None
+        if gen != self.generation.get(slot):
+            return self.next_event(0.0) if not self.events.empty() else None  # a killed worker's last words
+        return slot, record
+
+    def kill(self, slot: int) -> None:
+        proc = self.procs.get(slot)
+        if proc and proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        self.generation[slot] = self.generation.get(slot, 0) + 1  # ignore whatever it still sends
+
+    def describe(self, slot: int) -> str:
+        proc = self.procs.get(slot)
+        code = proc.poll() if proc else None
+        return (f"exit code {code}, " if code is not None else "") + f"log {self.log_paths.get(slot)}"
+
+    def close(self) -> None:
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                try:
+                    proc.stdin.close()  # end of tasks: the worker exits
+                except OSError:
+                    pass
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
 
 
 def run_local(job_file: Path, job: JobSpec, tasks: list[RenderTask], on_record=None) -> RunReport:
-    """Render every task of ``tasks`` not yet done; ``on_record(record)`` is called per finished task."""
-    report = RunReport()
-    start = time.perf_counter()
-    pending = [t for t in tasks if not (job_folder(job) / t.task_id / "done.json").is_file()]
-    report.skipped = [t.task_id for t in tasks if t not in pending]
-    for attempt in range(job.executor.attempts):
-        if not pending:
-            break
-        shares = [pending[k::job.executor.workers] for k in range(job.executor.workers)]
-        logs = job_folder(job) / "logs"
-        logs.mkdir(parents=True, exist_ok=True)
-        procs = []
-        for k, share in enumerate(shares):
-            if not share:
-                continue
-            # Blender's own log and any crash go to a file an operator can read.
-            with open(logs / f"worker-{k}-attempt-{attempt + 1}.log", "w") as log:
-                procs.append(subprocess.Popen(
-                    [sys.executable, "-m", "datagen.blender.worker", str(job_file), "--tasks",
-                     *(str(t.index) for t in share)], stdout=subprocess.PIPE, stderr=log, text=True))
-        failed_now: dict[str, str] = {}
-        for proc in procs:
-            for line in proc.stdout:
-                if not line.startswith(RECORD_PREFIX):
-                    continue
-                record = json.loads(line[len(RECORD_PREFIX):])
-                if record["status"] == "failed":
-                    failed_now[record["task_id"]] = record.get("error", "unknown error")
-                elif record["status"] == "done":
-                    report.done.append(record["task_id"])
-                if on_record:
-                    on_record(record)
-            proc.wait()
-        by_id = {t.task_id: t for t in pending}
-        unfinished = [t for t in pending if not (job_folder(job) / t.task_id / "done.json").is_file()]
-        for t in unfinished:  # a worker that died leaves its tasks without a record
-            failed_now.setdefault(t.task_id, "the worker exited before finishing it")
-        pending = [by_id[i] for i in failed_now]
-        report.failed = failed_now
-    report.seconds = time.perf_counter() - start
-    job_folder(job).mkdir(parents=True, exist_ok=True)
-    write_text_atomic(job_folder(job) / "failures.json", json.dumps(report.failed, indent=1) + "\n")
-    return report
-
-
-def job_status(job: JobSpec, tasks: list[RenderTask]) -> dict:
-    """Counts of done, failed (with reasons) and pending tasks, and rendered frames per second."""
-    folder = job_folder(job)
-    failures = {}
-    if (folder / "failures.json").is_file():
-        failures = json.loads((folder / "failures.json").read_text())
-    done, render_s, frames = [], 0.0, 0
-    for t in tasks:
-        info = folder / t.task_id / "task.json"
-        if (folder / t.task_id / "done.json").is_file() and info.is_file():
-            done.append(t.task_id)
-            timings = json.loads(info.read_text())["timings"]
-            render_s += timings["total_s"]
-            frames += t.num_frames
-    failed = {k: v for k, v in failures.items() if k not in done}
-    return {"job": job.name, "tasks": len(tasks), "done": len(done), "failed": len(failed), "failures": failed,
-            "pending": len(tasks) - len(done) - len(failed), "frames_done": frames,
-            "frames_per_second": frames / render_s if render_s else 0.0}
+    """Render every task of ``tasks`` not yet done with ``[executor] workers`` local processes."""
+    return run_tasks(job, tasks, LocalWorkerPool(job_file, job), on_record)

@@ -1,0 +1,77 @@
+"""A contact sheet per rendered clip: a few frames with the ground-truth skeleton drawn on.
+
+Frames are evenly spaced over the clip, shown as the viewer sees them (the task's view
+transform), enlarged to at least ``MIN_CELL_HEIGHT`` pixels so tiny renders stay legible.
+Bones are yellow, visible joints green and joints the depth pass marks hidden red, so an
+operator sees at a glance whether the body, the camera and the ground truth agree.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from datagen.skeleton import PARENTS
+
+MIN_CELL_HEIGHT = 256
+PAD = 4
+LABEL_HEIGHT = 16
+BONE = (1.0, 0.85, 0.1)
+VISIBLE = (0.1, 1.0, 0.2)
+HIDDEN = (1.0, 0.15, 0.1)
+
+
+def sheet_frames(num_frames: int, count: int = 4) -> list[int]:
+    """Indices of up to ``count`` frames spread evenly over ``num_frames``, first and last included."""
+    if num_frames <= count:
+        return list(range(num_frames))
+    return sorted({int(round(x)) for x in np.linspace(0, num_frames - 1, count)})
+
+
+def write_task_contact_sheet(frames_srgb: list[np.ndarray], frame_numbers: list[int], joints_2d: np.ndarray,
+                             visibility: np.ndarray, out_png: str | Path, title: str = "") -> Path:
+    """Write the sheet to ``out_png`` atomically.
+
+    frames_srgb: display images (H, W, 3) in [0, 1]; joints_2d (N, J, 2) pixels and
+    visibility (N, J) of those frames; frame_numbers label the cells.
+    """
+    import OpenImageIO as oiio
+
+    h, w = frames_srgb[0].shape[:2]
+    zoom = max(1, -(-MIN_CELL_HEIGHT // h))
+    cw, ch = w * zoom, h * zoom
+    n = len(frames_srgb)
+    sheet = oiio.ImageBuf(oiio.ImageSpec(PAD + n * (cw + PAD), LABEL_HEIGHT + ch + PAD, 3, oiio.FLOAT))
+    oiio.ImageBufAlgo.fill(sheet, (0.1, 0.1, 0.1))
+    labels = True
+    for k, (image, number) in enumerate(zip(frames_srgb, frame_numbers)):
+        x0, y0 = PAD + k * (cw + PAD), LABEL_HEIGHT
+        big = np.repeat(np.repeat(image[..., :3], zoom, axis=0), zoom, axis=1).astype(np.float32)
+        sheet.set_pixels(oiio.ROI(x0, x0 + cw, y0, y0 + ch, 0, 1, 0, 3), big)
+        pts = joints_2d[k] * zoom + (x0, y0)
+        for j, p in enumerate(PARENTS):
+            if p >= 0:
+                oiio.ImageBufAlgo.render_line(sheet, int(pts[p, 0]), int(pts[p, 1]), int(pts[j, 0]), int(pts[j, 1]),
+                                              BONE, skip_first_point=False)
+        for (u, v), seen in zip(pts, visibility[k]):
+            oiio.ImageBufAlgo.render_box(sheet, int(u) - 2, int(v) - 2, int(u) + 2, int(v) + 2,
+                                         VISIBLE if seen else HIDDEN, fill=True)
+        if labels:
+            text = f"frame {number + 1}" + (f"  {title}" if k == 0 and title else "")
+            if not oiio.ImageBufAlgo.render_text(sheet, x0 + 2, LABEL_HEIGHT - 4, text, fontsize=12,
+                                                 textcolor=(0.95, 0.95, 0.95)):
+                labels = False
+                warnings.warn(f"contact sheet without labels: OpenImageIO text rendering failed "
+                              f"({sheet.geterror() or 'no font'})", stacklevel=2)
+    out_png = Path(out_png)
+    tmp = out_png.with_name(f".{out_png.stem}.{os.getpid()}.tmp.png")  # OIIO picks the format from the extension
+    try:
+        if not sheet.write(str(tmp), oiio.UINT8):
+            raise OSError(f"cannot write contact sheet {out_png}: {sheet.geterror()}")
+        os.replace(tmp, out_png)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return out_png
