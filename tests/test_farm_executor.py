@@ -1,0 +1,178 @@
+"""The executors under failure: a killed run resumes, a broken task is reported while the
+others finish, a stuck task times out, and the same job runs on a real local Ray cluster."""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+
+from datagen.farm.job import job_for_preset, job_toml
+
+VENV_BIN = Path(sys.executable).parent
+
+
+def write_job(folder: Path, bank: Path, **executor) -> Path:
+    text = job_toml(job_for_preset("tiny", str(folder / "out")))
+    text = text.replace("resolution = [128, 128]", "resolution = [64, 64]").replace("samples = 8", "samples = 1")
+    text = text.replace('hdri_bank = "hdri_bank"', f'hdri_bank = "{bank}"')
+    for key, value in executor.items():
+        text = text.replace(f"\n{key} = ", f"\n{key} = {json.dumps(value)}\n# was: ", 1)
+    path = folder / "job.toml"
+    path.write_text(text)
+    return path
+
+
+def render(*args, timeout=600, **kw):
+    return subprocess.run([sys.executable, "-m", "datagen", "render", *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout, **kw)
+
+
+@pytest.fixture(scope="module")
+def bank(tmp_path_factory):
+    from datagen.hdri import build_bank
+
+    folder = tmp_path_factory.mktemp("bank")
+    build_bank(folder, count=4, width=64)
+    return folder
+
+
+def task_folders(job_file: Path) -> list[Path]:
+    return sorted((job_file.parent / "out" / "tiny-job").glob("tiny-job-*"))
+
+
+def test_a_run_killed_mid_task_resumes_without_redoing_finished_work(bank, tmp_path):
+    job_file = write_job(tmp_path, bank)
+    out = tmp_path / "out" / "tiny-job"
+    proc = subprocess.Popen([sys.executable, "-m", "datagen", "render", "run", str(job_file)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    partial_frames = out / ".tiny-job-000001.partial" / "frames"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and not list(partial_frames.glob("*.exr")):
+        assert proc.poll() is None, "the run ended before it could be killed mid-task"
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the executor and its worker, mid-way through task 1
+    proc.wait()
+    assert (out / "tiny-job-000000" / "done.json").is_file()
+    assert not (out / "tiny-job-000001").exists() and partial_frames.parent.is_dir()
+    finished = (out / "tiny-job-000000" / "ground_truth.npz").stat().st_mtime_ns
+
+    result = render("run", "--json", job_file)
+    assert result.returncode == 0, result.stderr[-2000:]
+    summary = json.loads(result.stdout)
+    assert (summary["done"], summary["skipped"], summary["failed"]) == (1, 1, {})
+    assert (out / "tiny-job-000000" / "ground_truth.npz").stat().st_mtime_ns == finished
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []  # no half-written leftovers
+    for folder in task_folders(job_file):
+        assert (folder / "done.json").is_file()
+        assert len(list((folder / "frames").glob("*.exr"))) == 4
+
+
+def test_a_task_that_always_fails_is_reported_and_the_others_finish(bank, tmp_path):
+    from datagen.farm.job import load_job
+    from datagen.farm.sources import job_clips
+    from datagen.farm.tasks import expand_tasks
+
+    # Task 0 first renders fine and tells us its HDRI; then that file is corrupted in a copy of the bank.
+    first = tmp_path / "first"
+    first.mkdir()
+    job_file = write_job(first, bank)
+    job = load_job(job_file)
+    tasks, _ = expand_tasks(job, job_clips(job))
+    assert render("run", job_file).returncode == 0
+    used = [json.loads((f / "task.json").read_text())["hdri_id"] for f in task_folders(job_file)]
+    assert used[0] != used[1], "the test needs the two tasks lit by different HDRIs"
+    broken_bank = tmp_path / "bank"
+    shutil.copytree(bank, broken_bank)
+    from datagen.hdri.bank import load_bank
+
+    bad = next(Path(e.path) for e in load_bank(broken_bank) if e.id == used[0])
+    bad.write_bytes(b"not an image" * 10)
+
+    second = tmp_path / "second"
+    second.mkdir()
+    job_file = write_job(second, broken_bank, attempts=2)
+    result = render("run", "--json", job_file)
+    assert result.returncode == 1
+    summary = json.loads(result.stdout)
+    assert summary["done"] == 1 and list(summary["failed"]) == [tasks[0].task_id]
+    assert bad.name in summary["failed"][tasks[0].task_id] and "log " in summary["failed"][tasks[0].task_id]
+    folders = task_folders(job_file)
+    assert [f.name for f in folders] == [tasks[1].task_id] and (folders[0] / "done.json").is_file()
+    status = json.loads(render("status", "--json", job_file).stdout)
+    assert (status["done"], status["failed"], status["pending"]) == (1, 1, 0)
+    assert bad.name in status["failures"][tasks[0].task_id]
+    logs = sorted((second / "out" / "tiny-job" / "logs").glob("*.log"))
+    assert any("Traceback" in log.read_text() and bad.name in log.read_text() for log in logs)
+
+
+def test_a_task_past_its_timeout_is_killed_and_reported(bank, tmp_path):
+    job_file = write_job(tmp_path, bank, attempts=1, task_timeout_s=1.0)
+    start = time.monotonic()
+    result = render("run", "--json", job_file)
+    assert result.returncode == 1, result.stderr[-2000:]
+    failed = json.loads(result.stdout)["failed"]
+    assert sorted(failed) == ["tiny-job-000000", "tiny-job-000001"]
+    assert all("timed out after 1 s" in reason for reason in failed.values())
+    assert time.monotonic() - start < 120
+    out = tmp_path / "out" / "tiny-job"
+    assert not any(out.glob("*/done.json"))
+    # A later run with a sane timeout finishes the job over the killed tasks' leftovers.
+    write_job(tmp_path, bank, attempts=1)
+    result = render("run", "--json", job_file)
+    assert result.returncode == 0 and json.loads(result.stdout)["done"] == 2
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []
+
+
+def _can_isolate_network() -> str:
+    if os.geteuid() != 0:
+        return "the Ray test needs root to run Ray in a loopback-only network namespace (unshare -n)"
+    if not shutil.which("unshare") or not shutil.which("ip"):
+        return "the Ray test needs unshare and ip (util-linux, iproute2)"
+    if not (VENV_BIN / "ray").exists():
+        return "the Ray test needs ray (pip install -e '.[datagen]')"
+    return ""
+
+
+@pytest.mark.skipif(bool(_can_isolate_network()), reason=_can_isolate_network() or "ok")
+def test_the_job_renders_on_a_local_ray_cluster_kept_on_loopback(bank, tmp_path):
+    job_file = write_job(tmp_path, bank)
+    token = tmp_path / "ray_token"
+    token.write_text(os.urandom(32).hex())
+    ray, python = VENV_BIN / "ray", sys.executable
+    ray_temp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # Ray's socket paths must stay under 108 bytes
+    # Only lo exists in the namespace, so every Ray socket is on 127.0.0.1.
+    script = f"""
+set -e
+ip link set lo up
+export RAY_AUTH_TOKEN_PATH={token} RAY_USAGE_STATS_ENABLED=0
+"{ray}" start --head --port 6399 --num-cpus 2 --include-dashboard=false --disable-usage-stats \
+    --temp-dir {ray_temp} > {tmp_path / "ray_start.log"} 2>&1
+trap '"{ray}" stop --force > /dev/null 2>&1' EXIT
+ip -brief addr > {tmp_path / "interfaces.txt"}
+"{python}" -m datagen render run --executor ray --address 127.0.0.1:6399 --json {job_file} > {tmp_path / "run1.json"}
+"{python}" -m datagen render run --executor ray --address 127.0.0.1:6399 --json {job_file} > {tmp_path / "run2.json"}
+"""
+    try:
+        result = subprocess.run(["unshare", "-n", "bash", "-c", script], capture_output=True, text=True, timeout=600,
+                                cwd=tmp_path)
+    finally:
+        shutil.rmtree(ray_temp, ignore_errors=True)
+    assert result.returncode == 0, result.stderr[-3000:] + (tmp_path / "ray_start.log").read_text()[-2000:]
+    interfaces = (tmp_path / "interfaces.txt").read_text().split()
+    assert interfaces[0] == "lo" and len(interfaces) <= 4  # lo alone
+    first, second = (json.loads((tmp_path / f"run{k}.json").read_text()) for k in (1, 2))
+    assert (first["executor"], first["done"], first["failed"]) == ("ray", 2, {})
+    assert (second["done"], second["skipped"]) == (0, 2)
+    for folder in task_folders(job_file):
+        info = json.loads((folder / "task.json").read_text())
+        assert (folder / "done.json").is_file() and (folder / "contact_sheet.png").is_file()
+        assert len(info["frames"]) == 4 and Path(info["job"]["output_root"]).is_absolute()
+    status = json.loads(render("status", "--json", job_file).stdout)
+    assert (status["done"], status["pending"]) == (2, 0)
