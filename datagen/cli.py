@@ -9,6 +9,7 @@ from datagen import __version__
 from datagen.shards import cli as shards_cli
 from datagen.shards.schema import ShardError
 from datagen import scene_cli, skeleton_cli
+from datagen.estimate import cli as estimate_cli
 from datagen.farm import cli as render_cli
 from datagen.motion import cli as motions_cli
 from datagen.motion.library import LibraryError
@@ -26,6 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     scene_cli.add_parsers(sub)
     render_cli.add_parser(sub)
+    estimate_cli.add_parser(sub)
     motions_cli.add_parser(sub)
     shards_cli.add_parser(sub)
     skeleton_cli.add_parser(sub)

@@ -1,0 +1,189 @@
+"""``datagen estimate``: every finished render task not yet estimated becomes a paired clip.
+
+SHARDS_DIR holds::
+
+    manifest.json          which task is in which shard, and tasks that could not be paired
+    shard-000000.h5 ...    schema v1 pairs, up to ``clips_per_shard`` clips each, immutable
+    .pending/<task>.h5     one-clip shards estimated but not yet gathered into a shard
+
+Each task's pair is written to ``.pending/`` as soon as it is estimated (atomically), so
+a killed run loses at most the task in progress; the pending clips are gathered into a
+numbered shard once there are ``clips_per_shard`` of them and at the end of a run, the
+shard renamed into place, then the manifest rewritten, then the pending files removed.
+A shard on disk that the manifest does not list (a run killed between those steps) is
+adopted on the next run, never rewritten.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from datagen.atomic_file import write_text_atomic
+from datagen.rendered_task import DONE_NAME, TASK_FORMAT, load_rendered_task
+
+MANIFEST_NAME = "manifest.json"
+MANIFEST_FORMAT = "mocap-refinery/shard-manifest"
+SHARD_PATTERN = "shard-{:06d}.h5"
+
+
+def find_rendered_tasks(output_root: str | Path) -> list[Path]:
+    """Finished task folders under a render output root (``<root>/<job>/<task>/``), a job folder, or one task."""
+    root = Path(output_root)
+    if not root.is_dir():
+        raise FileNotFoundError(f"{root}: no such folder (the render job's output root)")
+    found = []
+    for done in sorted([*root.glob(DONE_NAME), *root.glob(f"*/{DONE_NAME}"), *root.glob(f"*/*/{DONE_NAME}")]):
+        info = done.parent / "task.json"
+        if info.is_file() and not done.parent.name.startswith("."):
+            try:
+                if json.loads(info.read_text()).get("format") == TASK_FORMAT:
+                    found.append(done.parent)
+            except (json.JSONDecodeError, OSError):
+                continue
+    return found
+
+
+@dataclass
+class Manifest:
+    shards: dict[str, list[str]] = field(default_factory=dict)  # shard file name -> task ids
+    failed: dict[str, str] = field(default_factory=dict)  # task id -> why it has no pair
+
+    @property
+    def tasks(self) -> set[str]:
+        return {t for ids in self.shards.values() for t in ids}
+
+    @classmethod
+    def load(cls, folder: Path) -> "Manifest":
+        path = folder / MANIFEST_NAME
+        if not path.is_file():
+            return cls()
+        try:
+            data = json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{path}: not valid JSON ({exc}); move it aside to rebuild it from the shards") from None
+        if data.get("format") != MANIFEST_FORMAT:
+            raise ValueError(f"{path}: format {data.get('format')!r}, expected {MANIFEST_FORMAT!r}")
+        return cls(dict(data.get("shards", {})), dict(data.get("failed", {})))
+
+    def save(self, folder: Path) -> None:
+        data = {"format": MANIFEST_FORMAT, "version": 1, "shards": self.shards, "failed": self.failed}
+        write_text_atomic(folder / MANIFEST_NAME, json.dumps(data, indent=1, sort_keys=True) + "\n")
+
+
+@dataclass
+class EstimateReport:
+    estimated: list[str] = field(default_factory=list)
+    already: int = 0
+    failed: dict[str, str] = field(default_factory=dict)
+    new_shards: list[str] = field(default_factory=list)
+    timings: list[dict] = field(default_factory=list)
+
+
+def _shard_clip_ids(path: Path) -> list[str]:
+    from datagen.shards.reader import ShardReader
+
+    with ShardReader(path) as reader:
+        return [clip.clip_id for clip in reader]
+
+
+def _gather(folder: Path, manifest: Manifest, pending: list[Path], settings: dict) -> str:
+    """Write the clips of ``pending`` one-clip shards into the next numbered shard; its name."""
+    from datagen.shards.reader import read_shard
+    from datagen.shards.writer import ShardWriter
+
+    index = 0
+    while SHARD_PATTERN.format(index) in manifest.shards or (folder / SHARD_PATTERN.format(index)).exists():
+        index += 1
+    name = SHARD_PATTERN.format(index)
+    clips, fps, jobs = [], None, {}
+    for path in pending:
+        header, (clip,) = read_shard(path)
+        fps = header.fps if fps is None else fps
+        if header.fps != fps:
+            raise ValueError(f"{path}: {header.fps} fps, the other clips of {name} have {fps}; "
+                             f"estimate jobs of different frame rates into different folders")
+        jobs.update(header.job.get("render_jobs", {}))
+        clips.append(clip)
+    with ShardWriter(folder / name, fps=fps, job={"estimate": settings, "render_jobs": jobs}) as writer:
+        for clip in clips:
+            writer.add_clip(clip)
+    manifest.shards[name] = [c.clip_id for c in clips]
+    manifest.save(folder)
+    for path in pending:
+        path.unlink(missing_ok=True)
+    return name
+
+
+def run_estimate(output_root: str | Path, shards_dir: str | Path, estimator_name: str = "mediapipe",
+                 gravity: str = "level", clips_per_shard: int = 64,
+                 on_task: Callable[[str, dict], None] | None = None, on_start: Callable[[int], None] | None = None
+                 ) -> EstimateReport:
+    """Estimate every finished task under ``output_root`` not yet in ``shards_dir``'s manifest."""
+    from datagen.estimate.ground_frame import GRAVITY_CHOICES
+    from datagen.estimate.mediapipe_pose import ESTIMATORS, make_estimator
+    from datagen.estimate.rendered_pair import estimate_rendered_task
+    from datagen.shards.writer import ShardWriter
+
+    if gravity not in GRAVITY_CHOICES:
+        raise ValueError(f"--gravity {gravity!r}: allowed {', '.join(GRAVITY_CHOICES)}")
+    if estimator_name not in ESTIMATORS:
+        raise ValueError(f"--estimator {estimator_name!r}: allowed {', '.join(ESTIMATORS)}")
+    if not 1 <= clips_per_shard <= 100_000:
+        raise ValueError(f"--clips-per-shard {clips_per_shard}: allowed 1 to 100000")
+    folder = Path(shards_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    pending_dir = folder / ".pending"
+    pending_dir.mkdir(exist_ok=True)
+    manifest = Manifest.load(folder)
+    for path in sorted(folder.glob("shard-*.h5")):  # complete shards a killed run did not record
+        if path.name not in manifest.shards:
+            manifest.shards[path.name] = _shard_clip_ids(path)
+            manifest.save(folder)
+    done_ids = manifest.tasks
+    for path in pending_dir.glob("*.h5"):
+        if path.stem in done_ids:
+            path.unlink()
+    tasks = find_rendered_tasks(output_root)
+    report = EstimateReport()
+    todo = []
+    for task_folder in tasks:
+        task_id = json.loads((task_folder / "task.json").read_text())["task"]["task_id"]
+        if task_id in done_ids or (pending_dir / f"{task_id}.h5").is_file():
+            report.already += task_id in done_ids
+        else:
+            todo.append(task_folder)
+    if on_start:
+        on_start(len(todo))
+    settings = {"estimator": estimator_name, "gravity": gravity, "output_root": str(Path(output_root).resolve())}
+    estimator = make_estimator(estimator_name) if todo else None
+    for task_folder in todo:
+        task = load_rendered_task(task_folder)
+        try:
+            clip, timing = estimate_rendered_task(task, estimator, gravity)
+        except ValueError as exc:  # e.g. no detection in any frame: recorded, the rest go on
+            manifest.failed[task.task_id] = str(exc)
+            report.failed[task.task_id] = str(exc)
+            manifest.save(folder)
+            if on_task:
+                on_task(task.task_id, {"failed": str(exc)})
+            continue
+        with ShardWriter(pending_dir / f"{task.task_id}.h5", fps=float(task.info["fps"]),
+                         job={"render_jobs": {task.info["job"]["name"]: task.info["job"]}}) as writer:
+            writer.add_clip(clip)
+        manifest.failed.pop(task.task_id, None)
+        report.estimated.append(task.task_id)
+        report.timings.append(timing)
+        if on_task:
+            on_task(task.task_id, timing)
+        waiting = sorted(pending_dir.glob("*.h5"))
+        if len(waiting) >= clips_per_shard:
+            report.new_shards.append(_gather(folder, manifest, waiting[:clips_per_shard], settings))
+    waiting = sorted(pending_dir.glob("*.h5"))
+    while waiting:
+        report.new_shards.append(_gather(folder, manifest, waiting[:clips_per_shard], settings))
+        waiting = waiting[clips_per_shard:]
+    manifest.save(folder)
+    return report

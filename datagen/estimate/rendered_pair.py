@@ -1,0 +1,85 @@
+"""One rendered task -> one paired clip: the estimator on its frames, the fit, the clean motion.
+
+Both motions are expressed in the clip's ground frame (``datagen.estimate.ground_frame``);
+the stored camera extrinsics map that frame to the camera, so projecting the clean
+joints with them gives the task's ``joints_2d``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from datagen.estimate.ground_frame import ground_from_world, landmarks_in_ground_frame, root_in_camera
+from datagen.estimate.landmark_fit import fit_landmarks
+from datagen.estimate.landmark_track import LandmarkTrack, fill_missing
+from datagen.estimate.mediapipe_pose import PoseEstimator
+from datagen.rendered_task import RenderedTask
+from datagen.rotations import matrix_to_quat_wxyz, quat_wxyz_multiply
+from datagen.shards.schema import Camera, Clip, Motion
+from datagen.skeleton import canonical_rest_offsets
+
+
+def to_uint8(srgb: np.ndarray) -> np.ndarray:
+    """(H, W, 3) display sRGB in [0, 1] -> (H, W, 3) uint8."""
+    return np.clip(np.round(srgb * 255.0), 0, 255).astype(np.uint8)
+
+
+def clean_in_ground_frame(rotations_quat_wxyz: np.ndarray, root_translation: np.ndarray,
+                          ground_from_world_matrix: np.ndarray) -> Motion:
+    """The ground-truth motion (world frame) moved rigidly into the ground frame."""
+    R, t = ground_from_world_matrix[:3, :3], ground_from_world_matrix[:3, 3]
+    q = rotations_quat_wxyz.astype(np.float64).copy()
+    q[:, 0] = quat_wxyz_multiply(matrix_to_quat_wxyz(R), q[:, 0])
+    return Motion(q.astype(np.float32), (root_translation @ R.T + t).astype(np.float32))
+
+
+def pair_from_track(task: RenderedTask, track: LandmarkTrack, estimator_name: str, estimator_version: str,
+                    gravity: str) -> Clip:
+    """The paired clip of ``task`` from the estimator's ``track`` over its frames."""
+    gt = task.ground_truth
+    if track.num_frames != len(gt["rotations_quat_wxyz"]):
+        raise ValueError(f"{task.folder}: the estimator returned {track.num_frames} frames for "
+                         f"{len(gt['rotations_quat_wxyz'])}")
+    filled = fill_missing(track)
+    world_to_camera = gt["extrinsics_world_to_camera"][0].astype(np.float64)
+    root_cam = root_in_camera(filled.world, filled.pixels, filled.visibility, gt["intrinsics"])
+    points = landmarks_in_ground_frame(filled.world, root_cam, filled.visibility, gravity, world_to_camera)
+    canonical = canonical_rest_offsets()
+    fit = fit_landmarks(points, filled.visibility, canonical)
+    ground = ground_from_world(world_to_camera)
+    clean = clean_in_ground_frame(gt["rotations_quat_wxyz"], gt["root_translation"], ground)
+    camera_from_ground = gt["extrinsics_world_to_camera"].astype(np.float64) @ np.linalg.inv(ground)
+    info, t = task.info, task.info["task"]
+    confidence = fit.confidence * track.detected[:, None]
+    return Clip(
+        clip_id=t["task_id"], subject_id=info["subject_id"], performer_id=t["performer_id"],
+        category=t["category"], motion_source=t["motion_source"], seed=int(t["seed"]) & ((1 << 63) - 1),
+        estimator_name=estimator_name, estimator_version=estimator_version, gravity_mode=gravity,
+        hdri_id=info["hdri_id"], rest_offsets=gt["rest_offsets"].astype(np.float32),
+        canonical_offsets=canonical.astype(np.float32),
+        noisy=Motion(fit.rotations_quat_wxyz.astype(np.float32), fit.root_translation.astype(np.float32)),
+        noisy_confidence=confidence.astype(np.float32), clean=clean,
+        camera=Camera(gt["intrinsics"].astype(np.float64), camera_from_ground, *info["image_size"]),
+        landmarks=filled.as_array(), ground_truth_2d=gt["joints_2d"].astype(np.float32),
+        ground_truth_2d_visibility=gt["visibility"].astype(np.float32),
+    )
+
+
+def estimate_rendered_task(task: RenderedTask, estimator: PoseEstimator, gravity: str = "level") -> tuple[Clip, dict]:
+    """Run ``estimator`` over the task's frames and pair its fit with the ground truth.
+
+    Returns the clip and timings: ``read_s`` (EXR to sRGB), ``estimate_s``, ``fit_s``, ``detected``.
+    """
+    start = time.perf_counter()
+    frames = [to_uint8(task.display_frame(t)) for t in range(len(task.frame_paths))]
+    read_s = time.perf_counter() - start
+    start = time.perf_counter()
+    track = estimator.track(frames)
+    estimate_s = time.perf_counter() - start
+    start = time.perf_counter()
+    clip = pair_from_track(task, track, estimator.name, estimator.version, gravity)
+    fit_s = time.perf_counter() - start
+    return clip, {"read_s": read_s, "estimate_s": estimate_s, "fit_s": fit_s, "frames": len(frames),
+                  "detected": int(track.detected.sum())}
