@@ -133,6 +133,7 @@ def run_estimate(output_root: str | Path, shards_dir: str | Path, estimator_name
         raise ValueError(f"--estimator {estimator_name!r}: allowed {', '.join(ESTIMATORS)}")
     if not 1 <= clips_per_shard <= 100_000:
         raise ValueError(f"--clips-per-shard {clips_per_shard}: allowed 1 to 100000")
+    tasks = find_rendered_tasks(output_root)
     folder = Path(shards_dir)
     folder.mkdir(parents=True, exist_ok=True)
     pending_dir = folder / ".pending"
@@ -146,7 +147,6 @@ def run_estimate(output_root: str | Path, shards_dir: str | Path, estimator_name
     for path in pending_dir.glob("*.h5"):
         if path.stem in done_ids:
             path.unlink()
-    tasks = find_rendered_tasks(output_root)
     report = EstimateReport()
     todo = []
     for task_folder in tasks:

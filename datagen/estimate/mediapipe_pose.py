@@ -7,12 +7,30 @@ carries; 0 and 2 try to download and fail offline.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 from typing import Iterable, Protocol
 
 import numpy as np
 
 from datagen.estimate.blazepose import NUM_LANDMARKS
 from datagen.estimate.landmark_track import LandmarkTrack
+
+
+@contextlib.contextmanager
+def native_stderr_silenced():
+    """File descriptor 2 to /dev/null for the block (native libraries' logging, not Python's)."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
 
 
 class PoseEstimator(Protocol):
@@ -40,15 +58,21 @@ class MediaPipePose:
         import mediapipe as mp
 
         pixels, world, visibility, detected = [], [], [], []
-        with mp.solutions.pose.Pose(static_image_mode=False, model_complexity=1, smooth_landmarks=True,
-                                    enable_segmentation=False,
-                                    min_detection_confidence=self.min_detection_confidence,
-                                    min_tracking_confidence=self.min_tracking_confidence) as pose:
-            for frame in frames:
+        with native_stderr_silenced():  # TFLite and absl print a dozen start-up lines on fd 2
+            pose = mp.solutions.pose.Pose(static_image_mode=False, model_complexity=1, smooth_landmarks=True,
+                                          enable_segmentation=False,
+                                          min_detection_confidence=self.min_detection_confidence,
+                                          min_tracking_confidence=self.min_tracking_confidence)
+        with pose:
+            for k, frame in enumerate(frames):
                 if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
                     raise ValueError(f"MediaPipePose.track: frames must be (H, W, 3) uint8, got {frame.shape} {frame.dtype}")
                 h, w = frame.shape[:2]
-                result = pose.process(np.ascontiguousarray(frame))
+                if k == 0:
+                    with native_stderr_silenced():
+                        result = pose.process(np.ascontiguousarray(frame))
+                else:
+                    result = pose.process(np.ascontiguousarray(frame))
                 if result.pose_landmarks is None or result.pose_world_landmarks is None:
                     pixels.append(np.zeros((NUM_LANDMARKS, 2)))
                     world.append(np.zeros((NUM_LANDMARKS, 3)))

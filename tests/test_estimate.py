@@ -1,0 +1,170 @@
+"""The estimate stage on real renders: MediaPipe detects the rendered body, the fit lands
+near the ground truth, and ``datagen estimate`` writes valid shards, resumably."""
+
+import json
+import shutil
+import subprocess
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from datagen.farm.job import job_for_preset, job_toml
+
+pytest.importorskip("mediapipe")
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory):
+    """Two 12-frame clips at 256 px (the size MediaPipe needs), rendered by the local executor."""
+    from datagen.hdri import build_bank
+
+    root = tmp_path_factory.mktemp("estimate")
+    build_bank(root / "bank", count=4, width=128)
+    text = job_toml(job_for_preset("tiny", str(root / "out")))
+    text = text.replace("resolution = [128, 128]", "resolution = [256, 256]").replace("clip_frames = 4", "clip_frames = 12")
+    text = text.replace('hdri_bank = "hdri_bank"', f'hdri_bank = "{root / "bank"}"')
+    (root / "job.toml").write_text(text)
+    result = subprocess.run([sys.executable, "-m", "datagen", "render", "run", str(root / "job.toml")],
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    return root
+
+
+def estimate(*args):
+    return subprocess.run([sys.executable, "-m", "datagen", "estimate", *map(str, args), "--json"],
+                          capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def shards(rendered):
+    result = estimate(rendered / "out", "--out", rendered / "shards")
+    assert result.returncode == 0, result.stderr[-2000:]
+    return rendered / "shards", json.loads(result.stdout)
+
+
+def test_mediapipe_finds_the_rendered_body_where_the_ground_truth_puts_it(shards):
+    from datagen.estimate.blazepose import LANDMARK_INDEX
+    from datagen.shards.reader import read_shard
+    from datagen.skeleton import JOINT_INDEX
+
+    folder, summary = shards
+    assert summary["estimated"] == 2 and summary["detected_frames"] >= 0.9 * summary["frames"]
+    _, clips = read_shard(folder / "shard-000000.h5")
+    for clip in clips:
+        for name in ("left_knee", "right_knee", "left_ankle", "right_ankle", "left_elbow", "right_elbow"):
+            seen = clip.ground_truth_2d_visibility[:, JOINT_INDEX[name]] > 0
+            if seen.sum() < 3:
+                continue
+            error = np.linalg.norm(clip.landmarks[seen, LANDMARK_INDEX[name], :2]
+                                   - clip.ground_truth_2d[seen, JOINT_INDEX[name]], axis=-1)
+            assert np.median(error) < 8.0, (clip.clip_id, name, np.median(error))  # pixels, of 256
+
+
+def test_the_fitted_pose_is_near_the_ground_truth(shards):
+    """Measured on these renders: 57-97 mm root-aligned MPJPE, PA-MPJPE 18-71 mm."""
+    from datagen.kinematics import forward_kinematics
+    from datagen.metrics import mpjpe, pa_mpjpe
+    from datagen.shards.reader import read_shard
+
+    folder, _ = shards
+    _, clips = read_shard(folder / "shard-000000.h5")
+    for clip in clips:
+        clean = forward_kinematics(clip.clean.rotations_quat_wxyz, clip.rest_offsets, clip.clean.root_translation)
+        noisy = forward_kinematics(clip.noisy.rotations_quat_wxyz, clip.canonical_offsets, clip.noisy.root_translation)
+        assert mpjpe(noisy.positions, clean.positions) < 150.0, clip.clip_id
+        assert pa_mpjpe(noisy.positions, clean.positions) < 110.0, clip.clip_id
+        # The ground frame puts both streams under one camera: the pelvis is within a body height.
+        assert np.linalg.norm(clip.noisy.root_translation - clip.clean.root_translation, axis=-1).mean() < 1.0
+        assert clip.estimator_name == "mediapipe-blazepose-full" and clip.gravity_mode == "level"
+        # The stored camera sees the clean motion where the render did.
+        K, E = clip.camera.intrinsics, clip.camera.extrinsics_world_to_camera
+        cam = np.einsum("tij,tkj->tki", E[:, :3, :3], clean.positions) + E[:, None, :3, 3]
+        pixels = cam[..., :2] / cam[..., 2:] * [K[0, 0], K[1, 1]] + K[:2, 2]
+        np.testing.assert_allclose(pixels, clip.ground_truth_2d, atol=0.05)
+
+
+def test_estimated_shards_pass_the_checker_and_the_manifest_lists_every_task(shards):
+    folder, _ = shards
+    check = subprocess.run([sys.executable, "-m", "datagen", "shards", "check", str(folder / "shard-000000.h5")],
+                           capture_output=True, text=True, timeout=120)
+    assert check.returncode == 0, check.stdout + check.stderr
+    manifest = json.loads((folder / "manifest.json").read_text())
+    assert manifest["shards"] == {"shard-000000.h5": ["tiny-job-000000", "tiny-job-000001"]}
+    assert list((folder / ".pending").iterdir()) == []
+
+
+def test_a_rerun_adds_new_shards_for_new_tasks_only(rendered, shards, tmp_path):
+    folder, _ = shards
+    out = tmp_path / "out"
+    shutil.copytree(rendered / "out", out)
+    shards_dir = tmp_path / "shards"
+    shutil.copytree(folder, shards_dir)
+    first = (shards_dir / "shard-000000.h5").stat().st_mtime_ns
+    again = json.loads(estimate(out, "--out", shards_dir).stdout)
+    assert (again["estimated"], again["already_estimated"], again["new_shards"]) == (0, 2, [])
+    # A newly finished task (a copy under a new id) is estimated into a new shard of its own.
+    task = out / "tiny-job" / "tiny-job-000002"
+    shutil.copytree(out / "tiny-job" / "tiny-job-000001", task)
+    info = json.loads((task / "task.json").read_text())
+    info["task"]["task_id"] = "tiny-job-000002"
+    (task / "task.json").write_text(json.dumps(info))
+    more = json.loads(estimate(out, "--out", shards_dir).stdout)
+    assert (more["estimated"], more["already_estimated"], more["new_shards"]) == (1, 2, ["shard-000001.h5"])
+    assert (shards_dir / "shard-000000.h5").stat().st_mtime_ns == first
+    manifest = json.loads((shards_dir / "manifest.json").read_text())
+    assert manifest["shards"]["shard-000001.h5"] == ["tiny-job-000002"]
+
+
+def test_a_killed_run_resumes_from_its_pending_clips_and_unrecorded_shards(shards, tmp_path):
+    """A run killed after writing a shard but before the manifest, or with estimated clips
+    still pending, loses none of that work."""
+    from datagen.estimate.estimate_run import Manifest
+
+    folder, _ = shards
+    shards_dir = tmp_path / "shards"
+    shutil.copytree(folder, shards_dir)
+    Manifest().save(shards_dir)  # as if killed before the manifest was written
+    empty_root = tmp_path / "empty"
+    empty_root.mkdir()
+    summary = json.loads(estimate(empty_root, "--out", shards_dir).stdout)
+    assert summary["estimated"] == 0
+    assert json.loads((shards_dir / "manifest.json").read_text())["shards"] == {
+        "shard-000000.h5": ["tiny-job-000000", "tiny-job-000001"]}
+    # A clip estimated into .pending/ by a killed run is gathered, not estimated again.
+    from datagen.shards.reader import read_shard
+    from datagen.shards.writer import ShardWriter
+
+    header, clips = read_shard(shards_dir / "shard-000000.h5")
+    pending = replace(clips[0], clip_id="tiny-job-000007")
+    with ShardWriter(shards_dir / ".pending" / "tiny-job-000007.h5", fps=header.fps) as writer:
+        writer.add_clip(pending)
+    summary = json.loads(estimate(empty_root, "--out", shards_dir).stdout)
+    assert summary["estimated"] == 0 and summary["new_shards"] == ["shard-000001.h5"]
+    assert json.loads((shards_dir / "manifest.json").read_text())["shards"]["shard-000001.h5"] == ["tiny-job-000007"]
+
+
+def test_undetected_frames_stay_in_the_pair_with_no_confidence(rendered):
+    from datagen.estimate.mediapipe_pose import MediaPipePose
+    from datagen.estimate.rendered_pair import pair_from_track, to_uint8
+    from datagen.rendered_task import load_rendered_task
+
+    task = load_rendered_task(rendered / "out" / "tiny-job" / "tiny-job-000000")
+    frames = [to_uint8(task.display_frame(t)) for t in range(len(task.frame_paths))]
+    frames[3:6] = [np.zeros_like(f) for f in frames[3:6]]  # nobody in these frames
+    estimator = MediaPipePose()
+    track = estimator.track(frames)
+    assert not track.detected[3:6].any() and track.detected[:3].all()
+    clip = pair_from_track(task, track, estimator.name, estimator.version, "level")
+    assert clip.num_frames == clip.clean.num_frames == len(frames)
+    assert np.all(clip.noisy_confidence[3:6] == 0) and clip.noisy_confidence[:3].min() > 0
+    assert np.isfinite(clip.noisy.rotations_quat_wxyz).all()
+
+
+def test_bad_arguments_name_what_is_allowed(tmp_path):
+    result = estimate(tmp_path / "missing", "--out", tmp_path / "s")
+    assert result.returncode == 2 and "no such folder" in result.stderr
+    tmp_path.joinpath("r").mkdir()
+    result = estimate(tmp_path / "r", "--out", tmp_path / "s", "--estimator", "openpose")
+    assert result.returncode == 2 and "allowed mediapipe" in result.stderr
