@@ -168,3 +168,72 @@ def test_bad_arguments_name_what_is_allowed(tmp_path):
     tmp_path.joinpath("r").mkdir()
     result = estimate(tmp_path / "r", "--out", tmp_path / "s", "--estimator", "openpose")
     assert result.returncode == 2 and "allowed mediapipe" in result.stderr
+
+
+def _video_of_task(task, folder, mp4=False):
+    import cv2
+
+    from datagen.estimate.rendered_pair import to_uint8
+
+    folder.mkdir()
+    frames = [cv2.cvtColor(to_uint8(task.display_frame(t)), cv2.COLOR_RGB2BGR) for t in range(len(task.frame_paths))]
+    if not mp4:
+        for t, frame in enumerate(frames):
+            assert cv2.imwrite(str(folder / f"frame_{t:04d}.png"), frame)
+        return folder
+    path = folder / "clip.mp4"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 30.0, frames[0].shape[1::-1])
+    for frame in frames:
+        writer.write(frame)
+    writer.release()
+    assert path.stat().st_size > 1000
+    return path
+
+
+def test_video_footage_gives_the_stream_the_render_path_gives(rendered, shards, tmp_path):
+    """PNG frames of a render (lossless) reproduce the EXR path's stream; an mp4 of them comes close."""
+    from datagen.kinematics import forward_kinematics
+    from datagen.metrics import mpjpe
+    from datagen.rendered_task import load_rendered_task
+    from datagen.shards.reader import read_shard
+
+    folder, _ = shards
+    task = load_rendered_task(rendered / "out" / "tiny-job" / "tiny-job-000000")
+    _, clips = read_shard(folder / "shard-000000.h5")
+    reference = next(c for c in clips if c.clip_id == "tiny-job-000000")
+    f_px, width = task.ground_truth["intrinsics"][0, 0], task.info["image_size"][0]
+    lens = ["--focal-mm", f_px, "--sensor-mm", width]  # f_px = focal / sensor * width
+    streams = {}
+    for kind in ("png", "mp4"):
+        source = _video_of_task(task, tmp_path / kind, mp4=kind == "mp4")
+        result = estimate("--video", source, *lens, "--out", tmp_path / f"{kind}.h5")
+        assert result.returncode == 0, result.stderr[-2000:]
+        header, (clip,) = read_shard(tmp_path / f"{kind}.h5")
+        assert header.kind == "stream" and clip.clean is None and clip.num_frames == reference.num_frames
+        streams[kind] = clip
+    png = streams["png"]
+    np.testing.assert_allclose(png.landmarks, reference.landmarks, atol=1e-4)
+    np.testing.assert_allclose(png.noisy.root_translation, reference.noisy.root_translation, atol=1e-4)
+    np.testing.assert_allclose(np.abs(np.sum(png.noisy.rotations_quat_wxyz * reference.noisy.rotations_quat_wxyz, -1)),
+                               1.0, atol=1e-5)
+    # mp4 (lossy): the 2D landmarks within a couple of pixels and the pose within a few centimetres.
+    mp4 = streams["mp4"]
+    pixel_error = np.linalg.norm(mp4.landmarks[..., :2] - reference.landmarks[..., :2], axis=-1)
+    assert np.median(pixel_error) < 2.5
+    fk = lambda c: forward_kinematics(c.noisy.rotations_quat_wxyz, c.canonical_offsets, c.noisy.root_translation).positions
+    assert mpjpe(fk(mp4), fk(reference)) < 40.0
+    check = subprocess.run([sys.executable, "-m", "datagen", "shards", "check", str(tmp_path / "mp4.h5")],
+                           capture_output=True, text=True, timeout=120)
+    assert check.returncode == 0, check.stdout + check.stderr
+
+
+def test_video_arguments_are_checked(tmp_path):
+    result = estimate("--video", tmp_path / "none.mp4", "--out", tmp_path / "x.h5")
+    assert result.returncode == 2 and "no such video file" in result.stderr
+    (tmp_path / "frames").mkdir()
+    result = estimate("--video", tmp_path / "frames", "--out", tmp_path / "x.h5")
+    assert result.returncode == 2 and "no frames" in result.stderr
+    result = estimate("--video", tmp_path / "frames", "--focal-mm", "50", "--out", tmp_path / "x.h5")
+    assert result.returncode == 2 and "--sensor-mm" in result.stderr
+    result = estimate(tmp_path, "--video", tmp_path / "frames", "--out", tmp_path / "x.h5")
+    assert result.returncode == 2 and "one of them" in result.stderr

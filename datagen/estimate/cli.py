@@ -16,9 +16,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     "and pair them with the clean ground truth in schema v1 shards in SHARDS_DIR. A rerun adds new "
                     "shards for new tasks only; a killed run resumes.",
     )
-    p.add_argument("output_root", type=Path, metavar="OUTPUT_ROOT",
+    p.add_argument("output_root", type=Path, metavar="OUTPUT_ROOT", nargs="?",
                    help="a render job's output root (or one job's folder, or one task's folder)")
-    p.add_argument("--out", type=Path, required=True, metavar="SHARDS_DIR", help="folder of shards and manifest.json")
+    p.add_argument("--out", type=Path, required=True, metavar="SHARDS_DIR|FILE.h5",
+                   help="folder of shards and manifest.json; with --video, the stream file to write")
+    video = p.add_argument_group("footage (instead of OUTPUT_ROOT)")
+    video.add_argument("--video", type=Path, metavar="FILE.mp4|FRAMES_DIR",
+                       help="estimate a video file or a folder of frames into a noisy-only stream file")
+    video.add_argument("--fov", type=float, metavar="DEG", help="horizontal field of view (default 65)")
+    video.add_argument("--focal-mm", type=float, metavar="F", help="lens focal length, mm (with --sensor-mm)")
+    video.add_argument("--sensor-mm", type=float, metavar="S", help="sensor width, mm (with --focal-mm)")
+    video.add_argument("--fps", type=float, help="frame rate (default: the video's; 30 for a frames folder)")
     p.add_argument("--estimator", default="mediapipe", help="pose estimator (default mediapipe)")
     p.add_argument("--gravity", choices=("level", "known"), default="level",
                    help="level: assume a level camera of unknown height, as on real footage (default); "
@@ -29,6 +37,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if (args.video is None) == (args.output_root is None):
+        raise ValueError("give OUTPUT_ROOT (rendered tasks) or --video FILE.mp4|FRAMES_DIR, one of them")
+    if args.video is not None:
+        return run_video(args)
+    if args.fov or args.focal_mm or args.sensor_mm or args.fps:
+        raise ValueError("--fov, --focal-mm, --sensor-mm and --fps go with --video; renders record their camera")
     from tqdm import tqdm
 
     from datagen.estimate.estimate_run import run_estimate
@@ -67,3 +81,20 @@ def run(args: argparse.Namespace) -> int:
         for task_id, why in report.failed.items():
             print(f"  failed {task_id}: {why}")
     return 1 if report.failed else 0
+
+
+def run_video(args: argparse.Namespace) -> int:
+    from datagen.estimate.mediapipe_pose import make_estimator
+    from datagen.estimate.video_stream import estimate_video
+
+    if args.out.suffix != ".h5":
+        raise ValueError(f"--out {args.out}: with --video, the stream file to write (ending in .h5)")
+    summary = estimate_video(args.video, args.out, make_estimator(args.estimator), args.fov, args.focal_mm,
+                             args.sensor_mm, args.fps)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f"{args.video}: {summary['frames']} frames at {summary['fps']:g} fps, {summary['detected_frames']} "
+              f"with a detection; focal {summary['focal_px']:.0f} px, camera {summary['camera_height_m']:.2f} m "
+              f"above the floor; wrote {args.out}")
+    return 0 if summary["detected_frames"] else 1

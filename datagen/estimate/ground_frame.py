@@ -77,26 +77,34 @@ def foot_landmark_floor_height() -> float:
     return float(rest[list(FOOT_LANDMARKS), 2].min() + canonical_pelvis_height())
 
 
-def landmarks_in_ground_frame(world: np.ndarray, root_camera: np.ndarray, visibility: np.ndarray, gravity: str,
-                              world_to_camera: np.ndarray | None = None) -> np.ndarray:
-    """(T, L, 3) landmark positions in the ground frame.
+def ground_from_camera(world: np.ndarray, root_camera: np.ndarray, visibility: np.ndarray, gravity: str,
+                       world_to_camera: np.ndarray | None = None) -> np.ndarray:
+    """(4, 4) rigid transform from the camera frame to the ground frame, as ``gravity`` allows.
 
-    world (T, L, 3) hip-centred camera-axes landmarks; root_camera (T, 3) from ``root_in_camera``;
-    ``world_to_camera`` (4, 4), needed for ``known``.
+    world (T, L, 3) hip-centred camera-axes landmarks and root_camera (T, 3) from
+    ``root_in_camera`` (``level`` finds the camera height from the feet); ``world_to_camera``
+    (4, 4) is needed for ``known``.
     """
-    camera_points = world + root_camera[:, None, :]
+    out = np.eye(4)
     if gravity == "level":
-        points = camera_points @ LEVEL_GROUND_FROM_CAMERA.T
+        out[:3, :3] = LEVEL_GROUND_FROM_CAMERA
+        points = (world + root_camera[:, None, :]) @ LEVEL_GROUND_FROM_CAMERA.T
         # The camera height: the clip's lowest well-seen foot landmarks rest on the floor.
         feet = points[:, FOOT_LANDMARKS, 2]
         seen = visibility[:, FOOT_LANDMARKS] > 0.5
         lowest = np.where(seen, feet, np.inf).min(axis=1)
         lowest = lowest[np.isfinite(lowest)] if np.isfinite(lowest).any() else feet.min(axis=1)
-        height = foot_landmark_floor_height() - np.percentile(lowest, 10)
-        return points + np.array([0.0, 0.0, height])
+        out[2, 3] = foot_landmark_floor_height() - np.percentile(lowest, 10)
+        return out
     if gravity == "known":
         if world_to_camera is None:
             raise ValueError("gravity 'known' needs the camera's extrinsics")
-        ground_from_camera = ground_from_world(world_to_camera) @ np.linalg.inv(world_to_camera)
-        return camera_points @ ground_from_camera[:3, :3].T + ground_from_camera[:3, 3]
+        return ground_from_world(world_to_camera) @ np.linalg.inv(world_to_camera)
     raise ValueError(f"gravity {gravity!r}: allowed {', '.join(GRAVITY_CHOICES)}")
+
+
+def landmarks_in_ground_frame(world: np.ndarray, root_camera: np.ndarray, visibility: np.ndarray, gravity: str,
+                              world_to_camera: np.ndarray | None = None) -> np.ndarray:
+    """(T, L, 3) landmark positions in the ground frame (see ``ground_from_camera``)."""
+    transform = ground_from_camera(world, root_camera, visibility, gravity, world_to_camera)
+    return (world + root_camera[:, None, :]) @ transform[:3, :3].T + transform[:3, 3]

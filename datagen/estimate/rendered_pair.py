@@ -8,11 +8,12 @@ joints with them gives the task's ``joints_2d``.
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
-from datagen.estimate.ground_frame import ground_from_world, landmarks_in_ground_frame, root_in_camera
-from datagen.estimate.landmark_fit import fit_landmarks
+from datagen.estimate.ground_frame import ground_from_camera, ground_from_world, root_in_camera
+from datagen.estimate.landmark_fit import FittedPose, fit_landmarks
 from datagen.estimate.landmark_track import LandmarkTrack, fill_missing
 from datagen.estimate.mediapipe_pose import PoseEstimator
 from datagen.rendered_task import RenderedTask
@@ -35,6 +36,21 @@ def clean_in_ground_frame(rotations_quat_wxyz: np.ndarray, root_translation: np.
     return Motion(q.astype(np.float32), (root_translation @ R.T + t).astype(np.float32))
 
 
+def fit_track(track: LandmarkTrack, intrinsics: np.ndarray, gravity: str,
+              world_to_camera: np.ndarray | None = None) -> tuple[FittedPose, LandmarkTrack, np.ndarray]:
+    """The estimator's track fitted on the canonical body in the ground frame.
+
+    Returns the fit, the track with undetected frames filled in, and the (4, 4)
+    ground-from-camera transform the gravity mode gave.
+    """
+    filled = fill_missing(track)
+    root_cam = root_in_camera(filled.world, filled.pixels, filled.visibility, intrinsics)
+    transform = ground_from_camera(filled.world, root_cam, filled.visibility, gravity, world_to_camera)
+    points = (filled.world + root_cam[:, None, :]) @ transform[:3, :3].T + transform[:3, 3]
+    fit = fit_landmarks(points, filled.visibility, canonical_rest_offsets())
+    return replace(fit, confidence=fit.confidence * track.detected[:, None]), filled, transform
+
+
 def pair_from_track(task: RenderedTask, track: LandmarkTrack, estimator_name: str, estimator_version: str,
                     gravity: str) -> Clip:
     """The paired clip of ``task`` from the estimator's ``track`` over its frames."""
@@ -42,17 +58,14 @@ def pair_from_track(task: RenderedTask, track: LandmarkTrack, estimator_name: st
     if track.num_frames != len(gt["rotations_quat_wxyz"]):
         raise ValueError(f"{task.folder}: the estimator returned {track.num_frames} frames for "
                          f"{len(gt['rotations_quat_wxyz'])}")
-    filled = fill_missing(track)
     world_to_camera = gt["extrinsics_world_to_camera"][0].astype(np.float64)
-    root_cam = root_in_camera(filled.world, filled.pixels, filled.visibility, gt["intrinsics"])
-    points = landmarks_in_ground_frame(filled.world, root_cam, filled.visibility, gravity, world_to_camera)
+    fit, filled, _ = fit_track(track, gt["intrinsics"], gravity, world_to_camera)
     canonical = canonical_rest_offsets()
-    fit = fit_landmarks(points, filled.visibility, canonical)
     ground = ground_from_world(world_to_camera)
     clean = clean_in_ground_frame(gt["rotations_quat_wxyz"], gt["root_translation"], ground)
     camera_from_ground = gt["extrinsics_world_to_camera"].astype(np.float64) @ np.linalg.inv(ground)
     info, t = task.info, task.info["task"]
-    confidence = fit.confidence * track.detected[:, None]
+    confidence = fit.confidence
     return Clip(
         clip_id=t["task_id"], subject_id=info["subject_id"], performer_id=t["performer_id"],
         category=t["category"], motion_source=t["motion_source"], seed=int(t["seed"]) & ((1 << 63) - 1),
