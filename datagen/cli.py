@@ -28,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     scene_cli.add_parsers(sub)
     render_cli.add_parser(sub)
     estimate_cli.add_parser(sub)
+    estimate_cli.add_noise_parsers(sub)
     motions_cli.add_parser(sub)
     shards_cli.add_parser(sub)
     skeleton_cli.add_parser(sub)

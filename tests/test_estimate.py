@@ -17,13 +17,13 @@ pytest.importorskip("mediapipe")
 
 @pytest.fixture(scope="module")
 def rendered(tmp_path_factory):
-    """Two 12-frame clips at 256 px (the size MediaPipe needs), rendered by the local executor."""
+    """Two 24-frame clips at 256 px (the size MediaPipe needs), rendered by the local executor."""
     from datagen.hdri import build_bank
 
     root = tmp_path_factory.mktemp("estimate")
     build_bank(root / "bank", count=4, width=128)
     text = job_toml(job_for_preset("tiny", str(root / "out")))
-    text = text.replace("resolution = [128, 128]", "resolution = [256, 256]").replace("clip_frames = 4", "clip_frames = 12")
+    text = text.replace("resolution = [128, 128]", "resolution = [256, 256]").replace("clip_frames = 4", "clip_frames = 24")
     text = text.replace('hdri_bank = "hdri_bank"', f'hdri_bank = "{root / "bank"}"')
     (root / "job.toml").write_text(text)
     result = subprocess.run([sys.executable, "-m", "datagen", "render", "run", str(root / "job.toml")],
@@ -237,3 +237,35 @@ def test_video_arguments_are_checked(tmp_path):
     assert result.returncode == 2 and "--sensor-mm" in result.stderr
     result = estimate(tmp_path, "--video", tmp_path / "frames", "--out", tmp_path / "x.h5")
     assert result.returncode == 2 and "one of them" in result.stderr
+
+
+def test_calibrate_then_simulate_reproduces_the_real_error_statistics(shards, tmp_path):
+    from datagen.estimate.noise_model import error_statistics
+    from datagen.shards.reader import read_shard
+
+    folder, _ = shards
+    noise = tmp_path / "noise.json"
+    result = subprocess.run([sys.executable, "-m", "datagen", "calibrate", str(folder), "--out", str(noise), "--json"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert json.loads(result.stdout)["clips"] == 2
+    _, real = read_shard(folder / "shard-000000.h5")
+    result = subprocess.run([sys.executable, "-m", "datagen", "simulate", "procedural", "--noise", str(noise),
+                             "--out", str(tmp_path / "sim"), "--clips", "60", "--frames", str(real[0].num_frames),
+                             "--seed", "3", "--json"], capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    _, simulated = read_shard(next((tmp_path / "sim").glob("*.h5")))
+    assert len(simulated) == 60 and all(c.estimator_name == "simulated:mediapipe-blazepose-full" for c in simulated)
+    want, got = error_statistics(real), error_statistics(simulated)
+    measured = np.array(want["mean_deg"]) >= 1.0  # joints the fit leaves at rest have no error to match
+    assert measured.sum() >= 15
+    mean_ratio = np.array(got["mean_deg"])[measured] / np.array(want["mean_deg"])[measured]
+    spread_ratio = np.array(got["spread_deg"])[measured] / np.array(want["spread_deg"])[measured]
+    assert np.all(np.abs(mean_ratio - 1) <= 0.2), mean_ratio
+    assert np.all(np.abs(spread_ratio - 1) <= 0.2), spread_ratio
+    assert np.all(np.abs(np.array(got["autocorrelation"]) - want["autocorrelation"]) <= 0.1)
+    report = subprocess.run([sys.executable, "-m", "datagen", "shards", "report", str(folder), str(tmp_path / "sim"),
+                             "--json"], capture_output=True, text=True, timeout=300)
+    assert report.returncode == 0, report.stderr[-2000:]
+    comparison = json.loads(report.stdout)["comparison"]["simulated:mediapipe-blazepose-full"]
+    assert comparison["reference"] == "mediapipe-blazepose-full" and comparison["joints_compared"] >= 15

@@ -42,6 +42,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     info.add_argument("--json", action="store_true", help="print JSON: one entry per shard plus totals")
     info.set_defaults(func=run_info)
 
+    report = sub.add_parser(
+        "report",
+        help="noisy-vs-clean error per estimator and category (the raw estimator's row)",
+        description="MPJPE, PA-MPJPE, acceleration error and foot skating of the noisy stream against the clean "
+                    "motion, per estimator and category. Given real and simulated shards together, compares their "
+                    "error statistics (per-joint rotation error mean and spread, autocorrelation at lags 1-5).",
+    )
+    report.add_argument("paths", nargs="+", metavar="PATH", help="shard files, or directories searched for *.h5")
+    report.add_argument("--json", action="store_true", help="print JSON")
+    report.set_defaults(func=run_report)
+
     example = sub.add_parser(
         "example",
         help="write a small valid shard of analytic example motion",
@@ -88,6 +99,15 @@ def run_check(args: argparse.Namespace) -> int:
                     print(f"     {p}")
         print(f"{len(reports) - len(bad)} of {len(reports)} shards valid")
     return 1 if bad else 0
+
+
+def run_report(args: argparse.Namespace) -> int:
+    from datagen.shards.report import format_report, pairs_report
+    from datagen.shards.validator import find_shard_files
+
+    report = pairs_report(find_shard_files(args.paths))
+    print(json.dumps(report, indent=2) if args.json else format_report(report))
+    return 0
 
 
 def run_info(args: argparse.Namespace) -> int:

@@ -1,0 +1,399 @@
+"""A noise model of the real estimator, fitted from real pairs and sampled for simulated ones.
+
+The error of a pair is, per frame, 75 channels: each joint's local rotation error
+``e = log(q_clean^-1 q_noisy)`` (axis-angle, the joint's own frame, 24 x 3) and the root
+translation error ``noisy - clean`` (ground frame, metres, 3). The model keeps:
+
+- ``bias``: the mean error; each calibration clip's mean error (``clip_means``, a
+  view-dependent offset correlated across joints) and how large its within-clip error
+  was per channel (``clip_scales``, relative): a simulated clip takes both from one
+  calibration clip drawn in proportion to its frames, so calm and hard clips keep
+  their share and the pooled statistics come out as measured; so does its share of
+  low-confidence frames per joint (``clip_low_confidence``);
+- the within-clip error (each clip's mean removed, each low-confidence joint's error
+  divided by its ``occluded_scale``): its ``covariance`` across channels, so errors that
+  go together (a twist the fit cannot see, shared by a hip and a knee) stay together,
+  and each channel's ``autocorrelation`` at lags 0..MAX_LAG. Sampling filters
+  cross-correlated white innovations through one AR(5) filter per channel, fitted to
+  that channel's lags 1-5 (Yule-Walker): each channel's autocorrelation comes out as
+  measured at those lags, its variance exactly, and the innovations' covariance is
+  chosen so the channels' covariance comes out as measured (nearest valid matrix);
+- ``occluded_scale``: how much larger a joint's error is where its confidence is < 0.5;
+- dropouts (frames without a detection: rate and mean burst length, a two-state
+  Markov chain; the fit holds the pose through them), each joint's low-confidence rate
+  and burst length, and the rate of left/right limb swaps.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from datagen.mirror import mirror_local_quat_wxyz
+from datagen.rotations import axis_angle_to_quat_wxyz, quat_wxyz_conjugate, quat_wxyz_multiply, quat_wxyz_to_axis_angle
+from datagen.skeleton import JOINT_NAMES, NUM_JOINTS
+
+NOISE_MODEL_FORMAT = "mocap-refinery/estimator-noise"
+NOISE_MODEL_VERSION = 1
+MAX_LAG = 30
+AR_ORDER = 5
+CHANNELS = NUM_JOINTS * 3 + 3  # joint rotation axes, then the root translation axes
+LOW_CONFIDENCE = 0.5
+OCCLUSION_RAMP_FRAMES = 5  # the extra error of an occluded joint fades in and out over this many frames
+
+
+@dataclass(frozen=True)
+class NoiseModel:
+    source: str  # the estimator the model was fitted to, e.g. "mediapipe-blazepose-full"
+    clips: int
+    frames: int
+    fps: float
+    bias: list  # (C,) radians for rotations, metres for the root
+    clip_means: list  # (N, C) each calibration clip's mean error
+    clip_scales: list  # (N, C) each calibration clip's within-clip error RMS over the pooled one
+    clip_frames: list  # (N,)
+    clip_low_confidence: list  # (N, J) each calibration clip's share of low-confidence frames per joint
+    covariance: list  # (C, C) of the within-clip error (occlusion factor taken out)
+    autocorrelation: list  # (C, MAX_LAG + 1) of each channel's within-clip error, lag 0 = 1
+    occluded_scale: list  # (NUM_JOINTS,)
+    dropout_rate: float  # fraction of frames without a detection
+    dropout_burst: float  # mean length of a run of such frames
+    low_confidence_rate: list  # (NUM_JOINTS,)
+    low_confidence_burst: list  # (NUM_JOINTS,)
+    swap_rate: float  # fraction of frames whose left and right limbs came out swapped
+    confidence_mean: list  # (NUM_JOINTS,) mean confidence where not low
+
+    def save(self, path: str | Path) -> None:
+        from datagen.atomic_file import write_text_atomic
+
+        data = {"format": NOISE_MODEL_FORMAT, "version": NOISE_MODEL_VERSION, **asdict(self)}
+        write_text_atomic(Path(path), json.dumps(data) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> "NoiseModel":
+        path = Path(path)
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{path}: cannot read the noise model: {exc}") from None
+        if data.get("format") != NOISE_MODEL_FORMAT or data.get("version") != NOISE_MODEL_VERSION:
+            raise ValueError(f"{path}: format {data.get('format')!r} version {data.get('version')!r}; "
+                             f"expected {NOISE_MODEL_FORMAT!r} version {NOISE_MODEL_VERSION}")
+        fields = {k: data[k] for k in cls.__dataclass_fields__ if k in data}
+        missing = set(cls.__dataclass_fields__) - set(fields)
+        if missing:
+            raise ValueError(f"{path}: missing {', '.join(sorted(missing))}")
+        return cls(**fields)
+
+
+def pair_errors(clean_q: np.ndarray, clean_root: np.ndarray, noisy_q: np.ndarray, noisy_root: np.ndarray) -> np.ndarray:
+    """(T, CHANNELS) error channels of a pair: local rotation errors (axis-angle) then root translation."""
+    rel = quat_wxyz_multiply(quat_wxyz_conjugate(clean_q.astype(np.float64)), noisy_q.astype(np.float64))
+    rotation = quat_wxyz_to_axis_angle(rel).reshape(len(clean_q), -1)
+    return np.concatenate([rotation, (noisy_root - clean_root).astype(np.float64)], axis=1)
+
+
+def _runs(mask: np.ndarray) -> list[int]:
+    """Lengths of the runs of True in a (T,) bool array."""
+    padded = np.concatenate([[False], mask, [False]])
+    edges = np.flatnonzero(np.diff(padded.astype(int)))
+    return list(edges[1::2] - edges[::2])
+
+
+def _autocorrelation(x: np.ndarray, max_lag: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sums of lagged products and their counts of a (T, C) zero-mean series, lags 0..max_lag."""
+    T = len(x)
+    sums = np.zeros((max_lag + 1, x.shape[1]))
+    counts = np.zeros(max_lag + 1)
+    for lag in range(min(max_lag, T - 1) + 1):
+        sums[lag] = np.sum(x[lag:] * x[:T - lag], axis=0)
+        counts[lag] = T - lag
+    return sums, counts
+
+
+def swapped_frames(clean_positions: np.ndarray, noisy_positions: np.ndarray) -> np.ndarray:
+    """(T,) True where the noisy joints are far closer to the clean ones with left and right exchanged."""
+    from datagen.skeleton import MIRROR_INDICES
+
+    centred = lambda p: p - p[:, :1]  # noqa: E731
+    c, n = centred(clean_positions), centred(noisy_positions)
+    straight = np.linalg.norm(n - c, axis=-1).mean(-1)
+    exchanged = np.linalg.norm(n[:, list(MIRROR_INDICES)] - c, axis=-1).mean(-1)
+    return exchanged < 0.5 * straight
+
+
+def _autocorrelation(x: np.ndarray, max_lag: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sums of lagged products (max_lag + 1, C) and their counts of a (T, C) zero-mean series."""
+    T = len(x)
+    sums = np.zeros((max_lag + 1, x.shape[1]))
+    counts = np.zeros(max_lag + 1)
+    for lag in range(min(max_lag, T - 1) + 1):
+        sums[lag] = np.sum(x[lag:] * x[:T - lag], axis=0)
+        counts[lag] = T - lag
+    return sums, counts
+
+
+def swapped_frames(clean_positions: np.ndarray, noisy_positions: np.ndarray) -> np.ndarray:
+    """(T,) True where the noisy joints are far closer to the clean ones with left and right exchanged."""
+    from datagen.skeleton import MIRROR_INDICES
+
+    centred = lambda p: p - p[:, :1]  # noqa: E731
+    c, n = centred(clean_positions), centred(noisy_positions)
+    straight = np.linalg.norm(n - c, axis=-1).mean(-1)
+    exchanged = np.linalg.norm(n[:, list(MIRROR_INDICES)] - c, axis=-1).mean(-1)
+    return exchanged < 0.5 * straight
+
+
+def _occlusion_scale_per_frame(low: np.ndarray, occluded_scale: np.ndarray) -> np.ndarray:
+    """(T, J) error multiplier: ``occluded_scale`` on low-confidence frames, ramped at the edges."""
+    scale = np.where(low, occluded_scale, 1.0)
+    if len(scale) >= OCCLUSION_RAMP_FRAMES:
+        kernel = np.ones(OCCLUSION_RAMP_FRAMES) / OCCLUSION_RAMP_FRAMES
+        padded = np.pad(scale, ((OCCLUSION_RAMP_FRAMES // 2,) * 2, (0, 0)), mode="edge")
+        scale = np.stack([np.convolve(padded[:, j], kernel, mode="valid") for j in range(scale.shape[1])], 1)
+    return scale
+
+
+def _channel_scale(joint_scale: np.ndarray) -> np.ndarray:
+    """(T, J) per-joint multiplier -> (T, C) per channel (the root's channels unscaled)."""
+    return np.concatenate([np.repeat(joint_scale, 3, axis=1), np.ones((len(joint_scale), 3))], axis=1)
+
+
+def fit_noise_model(clips: list, fps: float) -> NoiseModel:
+    """Fit the model to paired clips (schema ``Clip`` with clean motion)."""
+    from datagen.kinematics import forward_kinematics
+
+    pairs = [c for c in clips if c.clean is not None]
+    if not pairs:
+        raise ValueError("calibration needs paired clips (with clean motion); got streams only")
+    per_clip = []  # (centred error of kept frames, low mask of kept frames)
+    clip_low = []
+    means = []
+    frames = dropped_frames = swaps = 0
+    drop_runs, low_runs = [], [[] for _ in range(NUM_JOINTS)]
+    low_frames, conf_sum, conf_count = np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS)
+    for clip in pairs:
+        e = pair_errors(clip.clean.rotations_quat_wxyz, clip.clean.root_translation, clip.noisy.rotations_quat_wxyz,
+                        clip.noisy.root_translation)
+        conf = clip.noisy_confidence
+        dropped = conf.max(axis=1) == 0
+        frames += len(e)
+        dropped_frames += int(dropped.sum())
+        drop_runs += _runs(dropped)
+        kept = ~dropped
+        low = conf < LOW_CONFIDENCE
+        for j in range(NUM_JOINTS):
+            low_runs[j] += _runs(low[:, j] & kept)
+            low_frames[j] += (low[:, j] & kept).sum()
+        high = ~low & kept[:, None]
+        conf_sum += np.where(high, conf, 0).sum(0)
+        conf_count += high.sum(0)
+        if kept.sum() < 2:
+            continue
+        mean = e[kept].mean(axis=0)
+        means.append(mean)
+        clip_low.append(low[kept].mean(axis=0))
+        per_clip.append((e[kept] - mean, low[kept]))
+        clean_p = forward_kinematics(clip.clean.rotations_quat_wxyz, clip.rest_offsets, clip.clean.root_translation).positions
+        noisy_p = forward_kinematics(clip.noisy.rotations_quat_wxyz, clip.canonical_offsets,
+                                     clip.noisy.root_translation).positions
+        swaps += int(swapped_frames(clean_p[kept], noisy_p[kept]).sum())
+    if not per_clip:
+        raise ValueError("calibration needs clips with at least two detected frames")
+    # How much larger an occluded joint's error is: RMS over low-confidence frames vs well-seen ones.
+    occluded_sq, occluded_n, seen_sq, seen_n = (np.zeros(NUM_JOINTS) for _ in range(4))
+    for centred, low in per_clip:
+        magnitude = np.sum(centred[:, :NUM_JOINTS * 3].reshape(len(centred), NUM_JOINTS, 3) ** 2, axis=-1)
+        occluded_sq += np.where(low, magnitude, 0).sum(0)
+        occluded_n += low.sum(0)
+        seen_sq += np.where(~low, magnitude, 0).sum(0)
+        seen_n += (~low).sum(0)
+    ratio = np.sqrt((occluded_sq / np.maximum(occluded_n, 1)) / np.maximum(seen_sq / np.maximum(seen_n, 1), 1e-12))
+    occluded_scale = np.clip(np.where((occluded_n > 0) & (seen_n > 0), ratio, 1.0), 1.0, 100.0)
+    # The within-clip error with the occlusion factor taken out: its covariance and components.
+    normalised = [centred / _channel_scale(_occlusion_scale_per_frame(low, occluded_scale)) for centred, low in per_clip]
+    frames_per_clip = np.array([len(x) for x in normalised], float)
+    rms = np.stack([np.sqrt(np.mean(x**2, axis=0)) for x in normalised])  # (N, C)
+    pooled = np.sqrt(np.sum(frames_per_clip[:, None] * rms**2, axis=0) / frames_per_clip.sum())
+    clip_scales = np.where(pooled > 0, rms / np.maximum(pooled, 1e-30), 1.0)
+    normalised = [x / np.maximum(r, 1e-9) for x, r in zip(normalised, clip_scales)]
+    stacked = np.concatenate(normalised)
+    covariance = stacked.T @ stacked / max(len(stacked) - len(normalised), 1)
+    sums, counts = np.zeros((MAX_LAG + 1, CHANNELS)), np.zeros(MAX_LAG + 1)
+    for x in normalised:
+        s, n = _autocorrelation(x, MAX_LAG)
+        sums += s
+        counts += n
+    # Each clip's mean was removed, which lowers every lagged product by about the variance of
+    # that mean (and that depends on the autocovariance itself): estimate it back, iteratively.
+    measured = sums / np.maximum(counts[:, None], 1)  # (MAX_LAG + 1, C) autocovariance of mean-removed clips
+    clip_length = float(np.average(frames_per_clip, weights=frames_per_clip))
+    lags = np.arange(1, min(MAX_LAG + 1, int(clip_length)))
+    autocovariance = measured.copy()
+    for _ in range(20):
+        variance_of_mean = (autocovariance[0] + 2 * np.sum((1 - lags / clip_length)[:, None] * autocovariance[lags],
+                                                           axis=0)) / clip_length
+        autocovariance = measured + np.clip(variance_of_mean, 0.0, None)
+    acf = np.where(autocovariance[:1] > 1e-18, autocovariance / np.maximum(autocovariance[:1], 1e-18),
+                   np.eye(MAX_LAG + 1, 1))
+    correction = np.sqrt(np.where(measured[0] > 1e-18, autocovariance[0] / np.maximum(measured[0], 1e-18), 1.0))
+    covariance = covariance * correction[:, None] * correction[None, :]
+    means = np.stack(means)
+    bias = np.average(means, axis=0, weights=frames_per_clip)
+    return NoiseModel(
+        source=",".join(sorted({c.estimator_name for c in pairs})), clips=len(pairs), frames=frames, fps=float(fps),
+        bias=bias.tolist(), clip_means=means.tolist(), clip_scales=clip_scales.tolist(),
+        clip_frames=frames_per_clip.astype(int).tolist(), clip_low_confidence=np.stack(clip_low).tolist(),
+        covariance=covariance.tolist(),
+        autocorrelation=acf.T.tolist(),
+        occluded_scale=occluded_scale.tolist(), dropout_rate=dropped_frames / max(frames, 1),
+        dropout_burst=float(np.mean(drop_runs)) if drop_runs else 1.0,
+        low_confidence_rate=(low_frames / max(frames, 1)).tolist(),
+        low_confidence_burst=[float(np.mean(r)) if r else 1.0 for r in low_runs],
+        swap_rate=swaps / max(frames, 1),
+        confidence_mean=np.where(conf_count > 0, conf_sum / np.maximum(conf_count, 1), 0.9).tolist(),
+    )
+
+
+def _markov_mask(rng: np.random.Generator, T: int, rate: float, burst: float) -> np.ndarray:
+    """(T,) bool runs with stationary fraction ``rate`` and mean run length ``burst``."""
+    if rate <= 0:
+        return np.zeros(T, bool)
+    leave = 1.0 / max(burst, 1.0)
+    enter = min(1.0, leave * rate / max(1.0 - rate, 1e-9))
+    state = rng.random() < rate
+    out = np.empty(T, bool)
+    draws = rng.random(T)
+    for t in range(T):
+        out[t] = state
+        state = draws[t] >= leave if state else draws[t] < enter
+    return out
+
+
+def ar_coefficients(autocorrelation: np.ndarray, order: int = AR_ORDER) -> np.ndarray:
+    """AR coefficients (order,) whose process has ``autocorrelation[1..order]`` (Yule-Walker).
+
+    Lowers the order until the Toeplitz system is positive definite (a noisy estimate may not be).
+    """
+    from scipy.linalg import solve_toeplitz
+
+    for p in range(order, 0, -1):
+        rho = np.asarray(autocorrelation[:p + 1], dtype=np.float64)
+        toeplitz = np.array([[rho[abs(i - j)] for j in range(p)] for i in range(p)])
+        if np.linalg.eigvalsh(toeplitz).min() > 1e-6:
+            coefficients = solve_toeplitz(rho[:p], rho[1:p + 1])
+            if np.all(np.abs(np.roots(np.concatenate([[1.0], -coefficients]))) < 0.999):
+                return coefficients
+    return np.zeros(1)
+
+
+IMPULSE_LENGTH = 256  # frames of each channel's AR impulse response kept for the covariance match
+
+
+def _impulse_response(a: np.ndarray) -> np.ndarray:
+    from scipy.signal import lfilter
+
+    impulse = np.zeros(IMPULSE_LENGTH)
+    impulse[0] = 1.0
+    return lfilter([1.0], np.concatenate([[1.0], -a]), impulse)
+
+
+def correlated_noise(rng: np.random.Generator, T: int, autocorrelation: np.ndarray, covariance: np.ndarray) -> np.ndarray:
+    """(T, C) Gaussian noise: channel c an AR(5) process with ``autocorrelation[c]`` at lags 1-5,
+    the channels' covariance (nearly) ``covariance`` (C, C)."""
+    from scipy.signal import lfilter
+
+    filters = [np.concatenate([[1.0], -ar_coefficients(rho)]) for rho in np.asarray(autocorrelation)]
+    h = np.stack([_impulse_response(-f[1:]) for f in filters])  # (C, L)
+    gain = h @ h.T  # covariance of the filtered series per unit innovation covariance
+    target = covariance / gain
+    innovation = _nearest_covariance(target)
+    # Making it valid moved its diagonal; scale it back so every channel's variance is exact.
+    scale = np.sqrt(np.diag(target) / np.maximum(np.diag(innovation), 1e-30))
+    innovation = innovation * scale[:, None] * scale[None, :]
+    burn_in = IMPULSE_LENGTH
+    u = rng.standard_normal((T + burn_in, len(filters))) @ _psd_sqrt(innovation).T
+    return np.stack([lfilter([1.0], f, u[:, c])[burn_in:] for c, f in enumerate(filters)], axis=1)
+
+
+def _nearest_covariance(matrix: np.ndarray) -> np.ndarray:
+    """The symmetric matrix with ``matrix``'s eigenvectors and its negative eigenvalues set to 0."""
+    values, vectors = np.linalg.eigh((matrix + matrix.T) / 2)
+    return (vectors * np.clip(values, 0.0, None)) @ vectors.T
+
+
+def _psd_sqrt(matrix: np.ndarray) -> np.ndarray:
+    values, vectors = np.linalg.eigh(matrix)
+    return vectors * np.sqrt(np.clip(values, 0.0, None))
+
+
+def sample_noisy(model: NoiseModel, clean_q: np.ndarray, clean_root: np.ndarray, rng: np.random.Generator
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A noisy stream for a clean motion: (T, J, 4) rotations, (T, 3) root, (T, J) confidence."""
+    T = len(clean_q)
+    weights = np.asarray(model.clip_frames, float)
+    like = int(rng.choice(len(weights), p=weights / weights.sum()))  # the calibration clip this one is like
+    within = correlated_noise(rng, T, np.asarray(model.autocorrelation), np.asarray(model.covariance))  # (T, C)
+    within *= np.asarray(model.clip_scales)[like]
+    offset = np.asarray(model.clip_means)[like]
+    # Occlusion follows the same calibration clip (a side view hides the far arm for most of a clip).
+    low = np.stack([_markov_mask(rng, T, r, b) for r, b in zip(model.clip_low_confidence[like],
+                                                                 model.low_confidence_burst)], axis=1)  # (T, J)
+    error = within * _channel_scale(_occlusion_scale_per_frame(low, np.asarray(model.occluded_scale))) + offset
+    noisy_q = quat_wxyz_multiply(clean_q.astype(np.float64),
+                                 axis_angle_to_quat_wxyz(error[:, :NUM_JOINTS * 3].reshape(T, NUM_JOINTS, 3)))
+    noisy_root = clean_root.astype(np.float64) + error[:, NUM_JOINTS * 3:]
+    confidence = np.where(low, rng.uniform(0.05, LOW_CONFIDENCE, (T, NUM_JOINTS)),
+                          np.clip(np.asarray(model.confidence_mean) + rng.normal(0, 0.03, (T, NUM_JOINTS)),
+                                  LOW_CONFIDENCE, 1.0))
+    swapped = _markov_mask(rng, T, model.swap_rate, 3.0)
+    if swapped.any():  # the limbs exchange sides; the trunk stays
+        limbs = np.array([JOINT_NAMES[j].startswith(("left_", "right_")) for j in range(NUM_JOINTS)])
+        exchanged = mirror_local_quat_wxyz(noisy_q)
+        noisy_q = np.where((swapped[:, None] & limbs[None])[..., None], exchanged, noisy_q)
+    dropped = _markov_mask(rng, T, model.dropout_rate, model.dropout_burst)
+    if dropped.any() and not dropped.all():  # the fit holds the pose between detections
+        kept = np.flatnonzero(~dropped)
+        nearest = kept[np.clip(np.searchsorted(kept, np.arange(T)), 0, len(kept) - 1)]
+        noisy_q, noisy_root = noisy_q[nearest], noisy_root[nearest]
+        confidence[dropped] = 0.0
+    norm = np.linalg.norm(noisy_q, axis=-1, keepdims=True)
+    return (noisy_q / norm).astype(np.float32), noisy_root.astype(np.float32), confidence.astype(np.float32)
+
+
+def error_statistics(clips: list, lags: int = 5) -> dict:
+    """The statistics a simulator must reproduce, from paired clips.
+
+    Returns per-joint ``mean_deg`` (mean geodesic rotation error), ``spread_deg`` (RMS over
+    the axes of the axis-angle error's spread around each clip's mean, pooled) as (24,)
+    lists, ``root_spread_m`` (3,), and ``autocorrelation`` (lags 1..``lags``) of the
+    within-clip rotation error, averaged over joints and axes.
+    """
+    pairs = [c for c in clips if c.clean is not None]
+    if not pairs:
+        raise ValueError("error statistics need paired clips")
+    angles, within, counts = [], [], 0
+    sums = np.zeros((lags + 1, CHANNELS))
+    lag_counts = np.zeros(lags + 1)
+    for clip in pairs:
+        e = pair_errors(clip.clean.rotations_quat_wxyz, clip.clean.root_translation, clip.noisy.rotations_quat_wxyz,
+                        clip.noisy.root_translation)
+        rotation = e[:, :NUM_JOINTS * 3].reshape(len(e), NUM_JOINTS, 3)
+        angles.append(np.linalg.norm(rotation, axis=-1))
+        centred = e - e.mean(axis=0)
+        within.append(centred)
+        s, n = _autocorrelation(centred, lags)
+        sums += s
+        lag_counts += n
+        counts += len(e)
+    angles = np.concatenate(angles)
+    within = np.concatenate(within)
+    acf = sums / np.maximum(lag_counts[:, None], 1)
+    acf = acf[:, :NUM_JOINTS * 3] / np.maximum(acf[:1, :NUM_JOINTS * 3], 1e-18)
+    spread = np.sqrt(np.mean(within[:, :NUM_JOINTS * 3].reshape(-1, NUM_JOINTS, 3) ** 2, axis=(0, 2)))
+    return {"clips": len(pairs), "frames": counts, "mean_deg": np.degrees(angles.mean(axis=0)).tolist(),
+            "spread_deg": np.degrees(spread).tolist(), "root_spread_m": within[:, NUM_JOINTS * 3:].std(axis=0).tolist(),
+            "autocorrelation": acf[1:].mean(axis=1).tolist()}
