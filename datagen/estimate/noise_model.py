@@ -5,7 +5,8 @@ The error of a pair is, per frame, 75 channels: each joint's local rotation erro
 translation error ``noisy - clean`` (ground frame, metres, 3). The model keeps:
 
 - ``bias``: the mean error; each calibration clip's mean error (``clip_means``, a
-  view-dependent offset correlated across joints) and how large its within-clip error
+  view-dependent offset correlated across joints), its linear drift over the clip
+  (``clip_drifts``) and how large its remaining within-clip error
   was per channel (``clip_scales``, relative): a simulated clip takes both from one
   calibration clip drawn in proportion to its frames, so calm and hard clips keep
   their share and the pooled statistics come out as measured; so does its share of
@@ -53,6 +54,7 @@ class NoiseModel:
     fps: float
     bias: list  # (C,) radians for rotations, metres for the root
     clip_means: list  # (N, C) each calibration clip's mean error
+    clip_drifts: list  # (N, C) each calibration clip's linear drift of the error over the whole clip
     clip_scales: list  # (N, C) each calibration clip's within-clip error RMS over the pooled one
     clip_frames: list  # (N,)
     clip_low_confidence: list  # (N, J) each calibration clip's share of low-confidence frames per joint
@@ -169,8 +171,8 @@ def fit_noise_model(clips: list, fps: float) -> NoiseModel:
     pairs = [c for c in clips if c.clean is not None]
     if not pairs:
         raise ValueError("calibration needs paired clips (with clean motion); got streams only")
-    per_clip = []  # (centred error of kept frames, low mask of kept frames)
-    clip_low = []
+    per_clip = []  # (centred, detrended error of kept frames, low mask of kept frames)
+    clip_low, spans = [], []
     means = []
     frames = dropped_frames = swaps = 0
     drop_runs, low_runs = [], [[] for _ in range(NUM_JOINTS)]
@@ -196,7 +198,11 @@ def fit_noise_model(clips: list, fps: float) -> NoiseModel:
         mean = e[kept].mean(axis=0)
         means.append(mean)
         clip_low.append(low[kept].mean(axis=0))
-        per_clip.append((e[kept] - mean, low[kept]))
+        # A drift over the clip (depth creeping as the person walks off) is kept apart from the jitter.
+        t = np.flatnonzero(kept) - np.flatnonzero(kept).mean()
+        slope = (t @ (e[kept] - mean)) / max(float(t @ t), 1e-9)  # (C,) per frame
+        spans.append(slope * len(e))
+        per_clip.append((e[kept] - mean - t[:, None] * slope, low[kept]))
         clean_p = forward_kinematics(clip.clean.rotations_quat_wxyz, clip.rest_offsets, clip.clean.root_translation).positions
         noisy_p = forward_kinematics(clip.noisy.rotations_quat_wxyz, clip.canonical_offsets,
                                      clip.noisy.root_translation).positions
@@ -227,25 +233,17 @@ def fit_noise_model(clips: list, fps: float) -> NoiseModel:
         s, n = _autocorrelation(x, MAX_LAG)
         sums += s
         counts += n
-    # Each clip's mean was removed, which lowers every lagged product by about the variance of
-    # that mean (and that depends on the autocovariance itself): estimate it back, iteratively.
-    measured = sums / np.maximum(counts[:, None], 1)  # (MAX_LAG + 1, C) autocovariance of mean-removed clips
-    clip_length = float(np.average(frames_per_clip, weights=frames_per_clip))
-    lags = np.arange(1, min(MAX_LAG + 1, int(clip_length)))
-    autocovariance = measured.copy()
-    for _ in range(20):
-        variance_of_mean = (autocovariance[0] + 2 * np.sum((1 - lags / clip_length)[:, None] * autocovariance[lags],
-                                                           axis=0)) / clip_length
-        autocovariance = measured + np.clip(variance_of_mean, 0.0, None)
+    # The residual's own autocorrelation, as measured (mean and drift removed per clip): the
+    # drift is simulated apart, so what is left to match is exactly this.
+    autocovariance = sums / np.maximum(counts[:, None], 1)  # (MAX_LAG + 1, C)
     acf = np.where(autocovariance[:1] > 1e-18, autocovariance / np.maximum(autocovariance[:1], 1e-18),
                    np.eye(MAX_LAG + 1, 1))
-    correction = np.sqrt(np.where(measured[0] > 1e-18, autocovariance[0] / np.maximum(measured[0], 1e-18), 1.0))
-    covariance = covariance * correction[:, None] * correction[None, :]
     means = np.stack(means)
     bias = np.average(means, axis=0, weights=frames_per_clip)
     return NoiseModel(
         source=",".join(sorted({c.estimator_name for c in pairs})), clips=len(pairs), frames=frames, fps=float(fps),
-        bias=bias.tolist(), clip_means=means.tolist(), clip_scales=clip_scales.tolist(),
+        bias=bias.tolist(), clip_means=means.tolist(), clip_drifts=np.stack(spans).tolist(),
+        clip_scales=clip_scales.tolist(),
         clip_frames=frames_per_clip.astype(int).tolist(), clip_low_confidence=np.stack(clip_low).tolist(),
         covariance=covariance.tolist(),
         autocorrelation=acf.T.tolist(),
@@ -271,6 +269,19 @@ def _markov_mask(rng: np.random.Generator, T: int, rate: float, burst: float) ->
         out[t] = state
         state = draws[t] >= leave if state else draws[t] < enter
     return out
+
+
+def _interpolate_gaps(q: np.ndarray, root: np.ndarray, gap: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotations (T, J, 4) and root (T, 3) with the ``gap`` frames interpolated from their neighbours
+    (normalised linear interpolation of sign-aligned quaternions; held at the ends)."""
+    from datagen.rotations import make_quat_continuous
+
+    t, kept = np.arange(len(q)), np.flatnonzero(~gap)
+    q = make_quat_continuous(q, axis=0)
+    flat = q.reshape(len(q), -1)
+    q_out = np.stack([np.interp(t, kept, flat[kept, k]) for k in range(flat.shape[1])], 1).reshape(q.shape)
+    root_out = np.stack([np.interp(t, kept, root[kept, k]) for k in range(3)], 1)
+    return q_out / np.linalg.norm(q_out, axis=-1, keepdims=True), root_out
 
 
 def ar_coefficients(autocorrelation: np.ndarray, order: int = AR_ORDER) -> np.ndarray:
@@ -338,7 +349,9 @@ def sample_noisy(model: NoiseModel, clean_q: np.ndarray, clean_root: np.ndarray,
     like = int(rng.choice(len(weights), p=weights / weights.sum()))  # the calibration clip this one is like
     within = correlated_noise(rng, T, np.asarray(model.autocorrelation), np.asarray(model.covariance))  # (T, C)
     within *= np.asarray(model.clip_scales)[like]
-    offset = np.asarray(model.clip_means)[like]
+    # The drift spans the simulated clip as it spanned the calibration clip, whatever the lengths.
+    offset = np.asarray(model.clip_means)[like] + np.outer(np.arange(T) / max(T - 1, 1) - 0.5,
+                                                           np.asarray(model.clip_drifts)[like])
     # Occlusion follows the same calibration clip (a side view hides the far arm for most of a clip).
     low = np.stack([_markov_mask(rng, T, r, b) for r, b in zip(model.clip_low_confidence[like],
                                                                  model.low_confidence_burst)], axis=1)  # (T, J)
@@ -355,10 +368,8 @@ def sample_noisy(model: NoiseModel, clean_q: np.ndarray, clean_root: np.ndarray,
         exchanged = mirror_local_quat_wxyz(noisy_q)
         noisy_q = np.where((swapped[:, None] & limbs[None])[..., None], exchanged, noisy_q)
     dropped = _markov_mask(rng, T, model.dropout_rate, model.dropout_burst)
-    if dropped.any() and not dropped.all():  # the fit holds the pose between detections
-        kept = np.flatnonzero(~dropped)
-        nearest = kept[np.clip(np.searchsorted(kept, np.arange(T)), 0, len(kept) - 1)]
-        noisy_q, noisy_root = noisy_q[nearest], noisy_root[nearest]
+    if dropped.any() and not dropped.all():  # the estimate is interpolated between detections
+        noisy_q, noisy_root = _interpolate_gaps(noisy_q, noisy_root, dropped)
         confidence[dropped] = 0.0
     norm = np.linalg.norm(noisy_q, axis=-1, keepdims=True)
     return (noisy_q / norm).astype(np.float32), noisy_root.astype(np.float32), confidence.astype(np.float32)

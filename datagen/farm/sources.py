@@ -25,7 +25,9 @@ def job_hdri_bank(job: JobSpec) -> list:
     from datagen.hdri import build_bank
     from datagen.hdri.bank import load_bank
 
-    bank = load_bank(job.lighting.hdri_bank)
+    from pathlib import Path
+
+    bank = load_bank(job.lighting.hdri_bank) if Path(job.lighting.hdri_bank).is_dir() else []
     if not bank:
         build_bank(job.lighting.hdri_bank)
         bank = load_bank(job.lighting.hdri_bank)
