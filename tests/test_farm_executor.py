@@ -176,3 +176,30 @@ ip -brief addr > {tmp_path / "interfaces.txt"}
         assert len(info["frames"]) == 4 and Path(info["job"]["output_root"]).is_absolute()
     status = json.loads(render("status", "--json", job_file).stdout)
     assert (status["done"], status["pending"]) == (2, 0)
+
+
+def test_a_changed_job_does_not_reuse_tasks_rendered_from_the_old_one(bank, tmp_path):
+    job_file = write_job(tmp_path, bank)
+    assert render("run", job_file).returncode == 0
+    job_file.write_text(job_file.read_text().replace("samples = 1", "samples = 2"))
+    result = render("run", job_file)
+    assert result.returncode == 2
+    assert "rendered from a different job ([render] samples differs: 1 then, 2 now)" in result.stderr
+    # The executor settings are not part of what was rendered: changing them is fine.
+    job_file.write_text(job_file.read_text().replace("samples = 2", "samples = 1").replace("attempts = 2", "attempts = 3"))
+    result = render("run", "--json", job_file)
+    assert result.returncode == 0 and json.loads(result.stdout)["skipped"] == 2
+
+
+def test_a_missing_hdri_bank_is_built_on_first_use(tmp_path):
+    from dataclasses import replace
+
+    from datagen.farm.job import JobSpec, LightingSettings
+    from datagen.farm.sources import job_hdri_bank
+
+    folder = tmp_path / "not-yet" / "bank"
+    job = replace(JobSpec(), lighting=replace(LightingSettings(), hdri_bank=str(folder)))
+    bank = job_hdri_bank(job)
+    assert len(bank) == 30 and (folder / "manifest.json").is_file()
+    assert all(e.path.is_file() for e in bank)
+    assert [e.id for e in job_hdri_bank(job)] == [e.id for e in bank]  # the second call reuses it

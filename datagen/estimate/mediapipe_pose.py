@@ -34,13 +34,14 @@ def native_stderr_silenced():
 
 
 class PoseEstimator(Protocol):
-    """Frames of one clip -> per-frame landmarks with confidences."""
+    """Frames of one clip (and the camera's intrinsics) -> per-frame landmarks with confidences."""
 
     name: str
     version: str
 
-    def track(self, frames: Iterable[np.ndarray]) -> LandmarkTrack:
-        """frames: (H, W, 3) uint8 display sRGB, in order."""
+    def track(self, frames: Iterable[np.ndarray], intrinsics: np.ndarray | None = None) -> LandmarkTrack:
+        """frames: (H, W, 3) uint8 display sRGB, in order; intrinsics (3, 3) pixels, for
+        estimators that use them (BlazePose does not: its 3D is metric but camera-free)."""
         ...
 
 
@@ -54,7 +55,7 @@ class MediaPipePose:
         self.min_detection_confidence = min_detection_confidence
         self.min_tracking_confidence = min_tracking_confidence
 
-    def track(self, frames: Iterable[np.ndarray]) -> LandmarkTrack:
+    def track(self, frames: Iterable[np.ndarray], intrinsics: np.ndarray | None = None) -> LandmarkTrack:
         import mediapipe as mp
 
         pixels, world, visibility, detected = [], [], [], []

@@ -89,7 +89,7 @@ def estimate_rendered_task(task: RenderedTask, estimator: PoseEstimator, gravity
     frames = [to_uint8(task.display_frame(t)) for t in range(len(task.frame_paths))]
     read_s = time.perf_counter() - start
     start = time.perf_counter()
-    track = estimator.track(frames)
+    track = estimator.track(frames, task.ground_truth["intrinsics"])
     estimate_s = time.perf_counter() - start
     start = time.perf_counter()
     clip = pair_from_track(task, track, estimator.name, estimator.version, gravity)

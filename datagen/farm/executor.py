@@ -65,9 +65,46 @@ def task_is_done(job: JobSpec, task: RenderTask) -> bool:
     return (job_folder(job) / task.task_id / DONE_NAME).is_file()
 
 
+def _comparable(resolved: dict) -> dict:
+    """A resolved job without what may change between runs of the same job (executor, path spelling)."""
+    out = {k: v for k, v in resolved.items() if k != "executor"}
+    out["output_root"] = str(Path(out["output_root"]).resolve())
+    out["lighting"] = {**out["lighting"], "hdri_bank": str(Path(out["lighting"]["hdri_bank"]).resolve())}
+    if out["motion"]["library"] != "procedural":
+        out["motion"] = {**out["motion"], "library": str(Path(out["motion"]["library"]).resolve())}
+    return json.loads(json.dumps(out))  # tuples as lists, as task.json holds them
+
+
+def check_done_tasks_match(job: JobSpec, tasks: list[RenderTask]) -> None:
+    """Refuse to go on when a finished task was rendered from a different job description:
+    skipping it would mix two jobs' outputs under one name."""
+    want = _comparable(job.resolved())
+    for task in tasks:
+        info = job_folder(job) / task.task_id / "task.json"
+        if not task_is_done(job, task) or not info.is_file():
+            continue
+        have = _comparable(json.loads(info.read_text())["job"])
+        if have != want:
+            diff = next(f"[{table}] {key}" if isinstance(want[table], dict) else table
+                        for table in want for key in (want[table] if isinstance(want[table], dict) else [None])
+                        if (have.get(table, {}).get(key) if key else have.get(table)) !=
+                        (want[table][key] if key else want[table]))
+            raise ValueError(f"{info}: this task was rendered from a different job ({diff} differs: "
+                             f"{_field(have, diff)!r} then, {_field(want, diff)!r} now); give the changed job a new "
+                             f"name or output_root, or delete {job_folder(job)} to render it again")
+
+
+def _field(resolved: dict, where: str):
+    if where.startswith("["):
+        table, key = where[1:].split("] ")
+        return resolved.get(table, {}).get(key)
+    return resolved.get(where)
+
+
 def run_tasks(job: JobSpec, tasks: list[RenderTask], pool: WorkerPool,
               on_record: Callable[[dict], None] | None = None) -> RunReport:
     """Render every task of ``tasks`` not yet done on ``pool``; ``on_record`` sees each finished task."""
+    check_done_tasks_match(job, tasks)
     report = RunReport()
     start = time.perf_counter()
     pending = deque(t for t in tasks if not task_is_done(job, t))
