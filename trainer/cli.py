@@ -17,7 +17,10 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    from trainer import fit_cli
+
+    fit_cli.add_parser(sub)
     return parser
 
 
@@ -27,7 +30,11 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "func", None) is None:
         parser.print_help()
         return 0
-    return args.func(args)
+    try:
+        return args.func(args)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"trainer: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -1,0 +1,204 @@
+"""The trainer on real shards and real torch: identity at start, overfitting, yaw and mirror
+handling, finite FK gradients, exact resume, grouped splits and a 2-process DDP run."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from datagen.shards.example import example_clip
+from datagen.shards.writer import ShardWriter
+from trainer.config import PRESETS, ConfigError, load_config
+from trainer.dataset import WindowDataset, load_shards
+from trainer.losses import refiner_loss
+from trainer.model import Refiner
+from trainer.split import SplitError, split_clips
+
+
+@pytest.fixture(scope="module")
+def shard_dir(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("shards")
+    with ShardWriter(folder / "shard-000000.h5", fps=30.0) as writer:
+        for i in range(12):
+            writer.add_clip(example_clip(i, num_frames=48, seed=1))
+    return folder
+
+
+def tiny(**optim):
+    c = PRESETS["tiny"]
+    return replace(c, optim=replace(c.optim, **optim))
+
+
+def test_the_untrained_model_is_the_identity_and_max_steps_0_writes_it(shard_dir, tmp_path):
+    model = Refiner(PRESETS["tiny"].model)
+    x, conf, root = torch.randn(2, 16, 24, 6), torch.rand(2, 16, 24), torch.randn(2, 16, 3)
+    rot, out_root = model(x, conf, root)
+    assert torch.equal(rot, x) and torch.equal(out_root, root)
+    result = subprocess.run([sys.executable, "-m", "trainer", "fit", "--shards", str(shard_dir), "--out",
+                             str(tmp_path / "run"), "--preset", "tiny", "--max-steps", "0", "--json"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    from trainer.checkpoint import load_checkpoint
+
+    state = load_checkpoint(tmp_path / "run")
+    assert state["step"] == 0 and state["config"]["preset"] == "tiny" and state["skeleton"]["name"] == "smpl24"
+    loaded = Refiner(PRESETS["tiny"].model)
+    loaded.load_state_dict(state["model"])
+    assert torch.equal(loaded(x, conf, root)[0], x)
+    assert set(state["split"]) == {"train", "val", "test"}
+
+
+def test_training_overfits_a_few_windows(shard_dir, tmp_path):
+    from trainer.train import fit
+
+    config = tiny(learning_rate=3e-3, warmup_steps=10, log_every=1, val_every=10_000, batch_size=4)
+    config = replace(config, data=replace(config.data, mirror_probability=0.0, stride=32, split=(1.0, 0.0, 0.0)))
+    fit([shard_dir], tmp_path / "run", config, max_steps=150)
+    rows = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    losses = [r["loss"] for r in rows if "split" not in r]
+    assert np.mean(losses[-10:]) < 0.5 * np.mean(losses[:5]), (losses[:5], losses[-10:])
+    assert all(set(r) >= {"step", "loss", "rotation", "root", "position", "velocity", "acceleration", "lr"}
+               for r in rows if "split" not in r)
+
+
+def _rotated_shard(folder: Path, angle: float) -> Path:
+    """The example clips turned about +Z by ``angle`` (clean and noisy alike)."""
+    from datagen.yaw import rotate_about_z
+
+    with ShardWriter(folder / "turned.h5", fps=30.0) as writer:
+        for i in range(3):
+            clip = example_clip(i, num_frames=48, seed=1)
+            nq, nr = rotate_about_z(clip.noisy.rotations_quat_wxyz, clip.noisy.root_translation, angle)
+            cq, cr = rotate_about_z(clip.clean.rotations_quat_wxyz, clip.clean.root_translation, angle)
+            writer.add_clip(replace(clip, noisy=replace(clip.noisy, rotations_quat_wxyz=nq.astype(np.float32),
+                                                        root_translation=(nr + [3.0, -2.0, 0]).astype(np.float32)),
+                                    clean=replace(clip.clean, rotations_quat_wxyz=cq.astype(np.float32),
+                                                  root_translation=(cr + [3.0, -2.0, 0]).astype(np.float32))))
+    return folder / "turned.h5"
+
+
+def test_yaw_canonicalisation_makes_the_loss_invariant_to_a_global_yaw(tmp_path):
+    torch.manual_seed(0)
+    model = Refiner(PRESETS["tiny"].model)
+    for head in (model.rotation_head, model.root_head):  # a model that changes its input
+        torch.nn.init.normal_(head.weight, std=0.05)
+    losses = []
+    for k, angle in enumerate((0.0, 1.1, -2.7)):
+        (tmp_path / str(k)).mkdir()
+        data = load_shards([_rotated_shard(tmp_path / str(k), angle)])
+        dataset = WindowDataset(data, [c.clip_id for c in data.clips], window=16, stride=16)
+        batch = {key: torch.stack([dataset[i][key] for i in range(len(dataset))]) for key in dataset[0]}
+        rot, root = model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"])
+        losses.append(refiner_loss(rot, root, batch, PRESETS["tiny"].loss, data.parents)[0].item())
+    assert losses[0] > 0.01
+    np.testing.assert_allclose(losses, losses[0], rtol=1e-4)
+
+
+def test_mirrored_windows_are_valid_motion(shard_dir):
+    from datagen.kinematics import forward_kinematics
+    from datagen.mirror import mirror_vectors
+    from datagen.rotations import rot6d_to_quat_wxyz
+    from datagen.skeleton import MIRROR_INDICES
+
+    data = load_shards([shard_dir])
+    ids = [c.clip_id for c in data.clips[:2]]
+    plain = WindowDataset(data, ids, window=16, stride=16)
+    mirrored = WindowDataset(data, ids, window=16, stride=16, mirror_probability=1.0)
+    for i in range(len(plain)):
+        a, b = plain[i], mirrored[i]
+        for stream, offsets in (("clean", "rest_offsets"), ("noisy", "canonical_offsets")):
+            fk = lambda item: forward_kinematics(rot6d_to_quat_wxyz(item[f"{stream}_rot6d"].double().numpy()),  # noqa: E731
+                                                 item[offsets].double().numpy(), item[f"{stream}_root"].double().numpy()).positions
+            expected = mirror_vectors(fk(a))[:, list(MIRROR_INDICES)]
+            np.testing.assert_allclose(fk(b), expected, atol=1e-4)
+        np.testing.assert_array_equal(b["confidence"].numpy(), a["confidence"].numpy()[:, list(MIRROR_INDICES)])
+
+
+def test_fk_loss_gradients_are_finite(shard_dir):
+    data = load_shards([shard_dir])
+    dataset = WindowDataset(data, [data.clips[0].clip_id], window=16, stride=16)
+    batch = {k: torch.stack([dataset[i][k] for i in range(2)]) for k in dataset[0]}
+    model = Refiner(PRESETS["tiny"].model)
+    rot, root = model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"])
+    loss, terms = refiner_loss(rot, root, batch, PRESETS["tiny"].loss, data.parents)
+    loss.backward()
+    grads = [p.grad for p in model.parameters() if p.grad is not None]
+    assert grads and all(torch.isfinite(g).all() for g in grads)
+    assert any(g.abs().sum() > 0 for g in grads) and terms["position"] > 0
+
+
+def test_a_resumed_run_matches_an_uninterrupted_one(shard_dir, tmp_path):
+    from trainer.train import fit
+
+    config = tiny(checkpoint_every=6, log_every=1, val_every=6, warmup_steps=4)
+    fit([shard_dir], tmp_path / "straight", config, max_steps=12)
+    # A run killed right after its step-6 checkpoint: that checkpoint is all it left.
+    straight6 = tmp_path / "straight" / "checkpoints" / "step-00000006.pt"
+    (tmp_path / "resumed" / "checkpoints").mkdir(parents=True)
+    shutil.copy(straight6, tmp_path / "resumed" / "checkpoints")
+    (tmp_path / "resumed" / "checkpoints" / "latest").write_text("step-00000006.pt\n")
+    fit([shard_dir], tmp_path / "resumed", config, resume=True)
+    a = torch.load(tmp_path / "straight" / "checkpoints" / "step-00000012.pt", weights_only=False)
+    b = torch.load(tmp_path / "resumed" / "checkpoints" / "step-00000012.pt", weights_only=False)
+    for k in a["model"]:
+        torch.testing.assert_close(b["model"][k], a["model"][k], rtol=1e-5, atol=1e-6)
+    rows = [json.loads(r) for r in (tmp_path / "resumed" / "metrics.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in rows if "split" not in r] == list(range(7, 13))
+
+
+def test_splits_keep_subjects_and_performers_apart():
+    ids = [f"c{i}" for i in range(9)]
+    subjects = ["s0", "s0", "s1", "s2", "s3", "s4", "s5", "s6", "s6"]
+    performers = ["p0", "p1", "p1", "p2", "p3", "p4", "p5", "p6", "p7"]  # c0-c2 chained through s0 and p1
+    split = split_clips(ids, subjects, performers, [100] * 9, (0.6, 0.2, 0.2), seed=0)
+    assert sorted(sum(split.values(), [])) == ids and all(split.values())
+    where = {c: s for s, cs in split.items() for c in cs}
+    assert where["c0"] == where["c1"] == where["c2"] and where["c7"] == where["c8"]
+    assert split == split_clips(ids, subjects, performers, [100] * 9, (0.6, 0.2, 0.2), seed=0)
+    with pytest.raises(SplitError, match="2 independent subject/performer group"):
+        split_clips(ids[:3] + ["x"], subjects[:3] + ["s9"], performers[:3] + ["p9"], [1] * 4, (0.8, 0.1, 0.1), 0)
+
+
+def test_config_errors_name_the_field(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[optim]\nlearning_rate = -1\n")
+    with pytest.raises(ConfigError, match=r"\[optim\] learning_rate = -1.0: allowed above 0"):
+        load_config("tiny", bad)
+    bad.write_text("[loss]\nacceleraton = 0.5\n")
+    with pytest.raises(ConfigError, match=r"unknown field \[loss\] acceleraton; allowed: acceleration"):
+        load_config("tiny", bad)
+    good = tmp_path / "good.toml"
+    good.write_text("[loss]\nacceleration = 0.25\n")
+    assert load_config("tiny", good).loss.acceleration == 0.25 and load_config("tiny", good).model.d_model == 32
+
+
+def test_fine_tuning_from_a_checkpoint_with_new_loss_weights(shard_dir, tmp_path):
+    from trainer.train import fit
+
+    fit([shard_dir], tmp_path / "base", tiny(), max_steps=4)
+    config = replace(tiny(), loss=replace(PRESETS["tiny"].loss, acceleration=0.1))
+    fit([shard_dir], tmp_path / "tuned", config, init=tmp_path / "base", max_steps=3)
+    state = torch.load(tmp_path / "tuned" / "checkpoints" / "step-00000003.pt", weights_only=False)
+    assert state["config"]["loss"]["acceleration"] == 0.1
+
+
+@pytest.mark.skipif(os.geteuid() != 0 or not shutil.which("unshare"),
+                    reason="the DDP test runs gloo in a loopback-only network namespace (needs root and unshare)")
+def test_a_two_process_gloo_ddp_run_trains(shard_dir, tmp_path):
+    torchrun = Path(sys.executable).parent / "torchrun"
+    script = (f"ip link set lo up && GLOO_SOCKET_IFNAME=lo OMP_NUM_THREADS=1 {torchrun} --nnodes 1 --nproc_per_node 2 "
+              f"--master_addr 127.0.0.1 --master_port 29533 -m trainer fit --shards {shard_dir} "
+              f"--out {tmp_path / 'ddp'} --preset tiny --max-steps 6 --json")
+    result = subprocess.run(["unshare", "-n", "bash", "-c", script], capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    state = torch.load(tmp_path / "ddp" / "checkpoints" / "step-00000006.pt", weights_only=False)
+    assert state["step"] == 6
+    rows = [json.loads(r) for r in (tmp_path / "ddp" / "metrics.jsonl").read_text().splitlines()]
+    assert rows and all(np.isfinite(r["loss"]) for r in rows if "loss" in r)

@@ -1,0 +1,173 @@
+"""The training configuration: every choice of a run, saved inside each checkpoint.
+
+Presets ``tiny`` (tests, CPU demos), ``small`` (~4.8 M parameters) and ``scaled``
+(~4-5x small) share the seed's recipe: batch 32 windows of 96 frames, 80 epochs,
+AdamW (weight decay 0.01), cosine schedule after a 1k-step linear warm-up, gradient
+clipping at 1.0, bf16 autocast on CUDA. A TOML file overrides any field
+(``[model]``, ``[data]``, ``[optim]``, ``[loss]`` tables).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+
+
+class ConfigError(ValueError):
+    """An invalid config field; the message names the file, the field, its value and what is allowed."""
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    d_model: int = 256
+    layers: int = 6
+    heads: int = 8
+    feedforward: int = 1024
+    dropout: float = 0.1
+    max_frames: int = 512  # the longest window the time embedding covers
+    causal: bool = False  # no token sees later frames (online refinement)
+
+
+@dataclass(frozen=True)
+class DataConfig:
+    window: int = 96
+    stride: int = 48
+    mirror_probability: float = 0.5
+    split: tuple[float, float, float] = (0.8, 0.1, 0.1)  # train, val, test share of subject/performer groups
+    split_seed: int = 0
+    in_memory: bool = True  # load shards into memory (see benchmarks/loader.py) instead of lazy h5py reads
+
+
+@dataclass(frozen=True)
+class OptimConfig:
+    batch_size: int = 32
+    epochs: int = 80
+    max_steps: int = 0  # > 0 stops there (and shortens the warm-up proportionally)
+    learning_rate: float = 3e-4
+    weight_decay: float = 0.01
+    warmup_steps: int = 1000
+    grad_clip: float = 1.0
+    seed: int = 0
+    log_every: int = 10
+    val_every: int = 500
+    checkpoint_every: int = 1000
+
+
+@dataclass(frozen=True)
+class LossConfig:
+    rotation: float = 1.0  # L1 on 6D rotation
+    root: float = 1.0  # L1 on root translation, metres
+    position: float = 1.0  # L1 on FK joint positions, metres
+    velocity: float = 1.0  # L1 on joint velocity, metres per frame
+    acceleration: float = 1.0  # L1 on joint acceleration, metres per frame^2
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    preset: str = "small"
+    model: ModelConfig = field(default_factory=ModelConfig)
+    data: DataConfig = field(default_factory=DataConfig)
+    optim: OptimConfig = field(default_factory=OptimConfig)
+    loss: LossConfig = field(default_factory=LossConfig)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict, where: str = "<config>") -> "TrainConfig":
+        return _build(data, where)
+
+
+PRESETS: dict[str, TrainConfig] = {
+    "tiny": TrainConfig(preset="tiny", model=ModelConfig(d_model=32, layers=2, heads=4, feedforward=64, dropout=0.0),
+                        data=DataConfig(window=16, stride=8),
+                        optim=OptimConfig(batch_size=8, epochs=2, learning_rate=1e-3, warmup_steps=20, log_every=5,
+                                          val_every=50, checkpoint_every=100)),
+    "small": TrainConfig(preset="small"),
+    "scaled": TrainConfig(preset="scaled", model=ModelConfig(d_model=512, layers=7, heads=8, feedforward=2048)),
+}
+TABLES = {"model": ModelConfig, "data": DataConfig, "optim": OptimConfig, "loss": LossConfig}
+
+
+def _coerce(where: str, value, default):
+    if isinstance(default, bool):
+        ok = isinstance(value, bool)
+    elif isinstance(default, int):
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif isinstance(default, float):
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        value = float(value) if ok else value
+    elif isinstance(default, tuple):
+        ok = isinstance(value, (list, tuple)) and len(value) == len(default)
+        value = tuple(float(v) for v in value) if ok else value
+    else:
+        ok = isinstance(value, str)
+    if not ok:
+        raise ConfigError(f"{where} = {value!r}: expected {type(default).__name__} like {default!r}")
+    return value
+
+
+def _build(data: dict, where: str, base: TrainConfig | None = None) -> TrainConfig:
+    preset = data.get("preset", base.preset if base else "small")
+    if preset not in PRESETS:
+        raise ConfigError(f"{where}: preset = {preset!r}: allowed {', '.join(PRESETS)}")
+    config = base if base is not None and "preset" not in data else PRESETS[preset]
+    unknown = sorted(set(data) - set(TABLES) - {"preset"})
+    if unknown:
+        raise ConfigError(f"{where}: unknown field {unknown[0]}; allowed: preset, {', '.join(f'[{t}]' for t in TABLES)}")
+    values = {}
+    for name, cls in TABLES.items():
+        table = data.get(name, {})
+        if not isinstance(table, dict):
+            raise ConfigError(f"{where}: {name} must be a table [{name}]")
+        known = {f.name for f in fields(cls)}
+        bad = sorted(set(table) - known)
+        if bad:
+            raise ConfigError(f"{where}: unknown field [{name}] {bad[0]}; allowed: {', '.join(sorted(known))}")
+        current = getattr(config, name)
+        values[name] = replace(current, **{k: _coerce(f"{where}: [{name}] {k}", v, getattr(current, k))
+                                           for k, v in table.items()})
+    out = replace(config, preset=preset, **values)
+    validate(out, where)
+    return out
+
+
+def validate(config: TrainConfig, where: str = "<config>") -> None:
+    m, d, o = config.model, config.data, config.optim
+    checks = [
+        (m.d_model % m.heads == 0, "[model] d_model", m.d_model, f"a multiple of [model] heads ({m.heads})"),
+        (m.layers >= 1, "[model] layers", m.layers, "1 or more"),
+        (0 <= m.dropout < 1, "[model] dropout", m.dropout, "0 to below 1"),
+        (d.window >= 3, "[data] window", d.window, "3 frames or more (acceleration needs 3)"),
+        (d.window <= m.max_frames, "[data] window", d.window, f"at most [model] max_frames ({m.max_frames})"),
+        (d.stride >= 1, "[data] stride", d.stride, "1 or more"),
+        (0 <= d.mirror_probability <= 1, "[data] mirror_probability", d.mirror_probability, "0 to 1"),
+        (abs(sum(d.split) - 1) < 1e-6 and min(d.split) >= 0, "[data] split", list(d.split),
+         "three shares (train, val, test) summing to 1"),
+        (o.batch_size >= 1, "[optim] batch_size", o.batch_size, "1 or more"),
+        (o.learning_rate > 0, "[optim] learning_rate", o.learning_rate, "above 0"),
+        (o.max_steps >= 0, "[optim] max_steps", o.max_steps, "0 (epochs decide) or more"),
+        (o.grad_clip > 0, "[optim] grad_clip", o.grad_clip, "above 0"),
+    ]
+    checks += [(getattr(config.loss, f.name) >= 0, f"[loss] {f.name}", getattr(config.loss, f.name), "0 or more")
+               for f in fields(LossConfig)]
+    for ok, name, value, allowed in checks:
+        if not ok:
+            raise ConfigError(f"{where}: {name} = {value!r}: allowed {allowed}")
+
+
+def load_config(preset: str = "small", path: str | Path | None = None) -> TrainConfig:
+    """The preset, overridden by the TOML file at ``path`` when given."""
+    if preset not in PRESETS:
+        raise ConfigError(f"--preset {preset!r}: allowed {', '.join(PRESETS)}")
+    if path is None:
+        return PRESETS[preset]
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the config: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    return _build(data, str(path), base=PRESETS[preset])

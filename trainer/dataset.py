@@ -1,0 +1,144 @@
+"""Windows of paired clips from shards, canonicalised and augmented, as torch tensors.
+
+Shards are read once into memory (numpy; the loader benchmark, ``benchmarks/loader.py``,
+measured lazy per-window h5py reads against it). A clip yields windows of ``window``
+frames every ``stride`` frames (the last one flush with the clip's end); clips shorter
+than a window are skipped and counted. Each window is turned about +Z so the *noisy*
+stream's frame 0 has zero yaw and moved so its frame-0 root is over the origin; the
+clean stream gets the same turn and shift, so the pair stays aligned and the target is
+in the input's frame (what refinement can use on real footage, where only the noisy
+stream exists). Training windows are mirrored left/right with ``mirror_probability``
+(clean, noisy, confidences and both bodies together).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from datagen.mirror import mirror_joint_values, mirror_motion
+from datagen.rotations import quat_wxyz_to_rot6d
+from datagen.yaw import remove_yaw, yaw_from_root_quat_wxyz
+
+
+@dataclass
+class ClipArrays:
+    clip_id: str
+    subject_id: str
+    performer_id: str
+    category: str
+    noisy_q: np.ndarray  # (T, J, 4)
+    noisy_root: np.ndarray  # (T, 3)
+    confidence: np.ndarray  # (T, J)
+    clean_q: np.ndarray
+    clean_root: np.ndarray
+    rest_offsets: np.ndarray  # (J, 3)
+    canonical_offsets: np.ndarray  # (J, 3)
+
+    @property
+    def num_frames(self) -> int:
+        return len(self.noisy_q)
+
+
+@dataclass
+class LoadedShards:
+    clips: list[ClipArrays]
+    fps: float
+    skeleton: str
+    parents: tuple[int, ...]
+    mirror_indices: tuple[int, ...]
+    streams_skipped: int = 0
+    shards: list[str] = field(default_factory=list)
+
+
+def load_shards(paths: list[str | Path]) -> LoadedShards:
+    """Every paired clip of the shards under ``paths`` (files or folders), in memory."""
+    from datagen.shards.reader import ShardReader
+    from datagen.shards.validator import find_shard_files
+
+    files = find_shard_files(paths)
+    clips, fps, header0, streams = [], None, None, 0
+    for path in files:
+        with ShardReader(path) as reader:
+            header = reader.header
+            if header0 is None:
+                header0, fps = header, header.fps
+            elif header.skeleton != header0.skeleton or abs(header.fps - fps) > 1e-6:
+                raise ValueError(f"{path}: skeleton {header.skeleton} at {header.fps} fps; the other shards are "
+                                 f"{header0.skeleton} at {fps} fps: train on one skeleton and frame rate")
+            for clip in reader:
+                if clip.clean is None:
+                    streams += 1
+                    continue
+                clips.append(ClipArrays(
+                    clip.clip_id, clip.subject_id, clip.performer_id, clip.category,
+                    clip.noisy.rotations_quat_wxyz.astype(np.float64), clip.noisy.root_translation.astype(np.float64),
+                    clip.noisy_confidence.astype(np.float32), clip.clean.rotations_quat_wxyz.astype(np.float64),
+                    clip.clean.root_translation.astype(np.float64), clip.rest_offsets.astype(np.float64),
+                    clip.canonical_offsets.astype(np.float64)))
+    if not clips:
+        raise ValueError(f"no paired clips in {len(files)} shard file(s)" + (f" ({streams} stream clips)" if streams else ""))
+    ids = [c.clip_id for c in clips]
+    if len(set(ids)) != len(ids):
+        dup = next(i for i in ids if ids.count(i) > 1)
+        raise ValueError(f"clip id {dup} appears in more than one shard: train on each clip once")
+    return LoadedShards(clips, float(fps), header0.skeleton, tuple(header0.parents), tuple(header0.mirror_indices),
+                        streams, [str(f) for f in files])
+
+
+def canonical_window(noisy_q, noisy_root, clean_q, clean_root):
+    """The window turned and shifted by the noisy stream's frame 0 (see the module docstring)."""
+    yaw = yaw_from_root_quat_wxyz(noisy_q[0, 0])
+    nq, nr, _ = remove_yaw(noisy_q, noisy_root, yaw=yaw)
+    cq, cr, _ = remove_yaw(clean_q, clean_root, yaw=yaw)
+    shift = np.array([nr[0, 0], nr[0, 1], 0.0])
+    return nq, nr - shift, cq, cr - shift
+
+
+class WindowDataset(torch.utils.data.Dataset):
+    """Windows of the clips in ``clip_ids``; items are dicts of float32 tensors::
+
+        noisy_rot6d (T, J, 6), noisy_root (T, 3), confidence (T, J),
+        clean_rot6d (T, J, 6), clean_root (T, 3), rest_offsets (J, 3), canonical_offsets (J, 3)
+    """
+
+    def __init__(self, data: LoadedShards, clip_ids: list[str], window: int, stride: int,
+                 mirror_probability: float = 0.0, seed: int = 0):
+        wanted = set(clip_ids)
+        self.clips = [c for c in data.clips if c.clip_id in wanted]
+        self.window, self.mirror_probability = window, mirror_probability
+        self.mirror_indices = data.mirror_indices
+        self.skipped_short = [c.clip_id for c in self.clips if c.num_frames < window]
+        self.index: list[tuple[int, int]] = []
+        for k, clip in enumerate(self.clips):
+            if clip.num_frames < window:
+                continue
+            starts = list(range(0, clip.num_frames - window + 1, stride))
+            if starts[-1] != clip.num_frames - window:
+                starts.append(clip.num_frames - window)
+            self.index += [(k, s) for s in starts]
+        self.seed = seed
+        self.epoch = 0  # set by the training loop so mirroring differs per epoch, reproducibly
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        k, start = self.index[i]
+        clip = self.clips[k]
+        w = slice(start, start + self.window)
+        nq, nr, cq, cr = canonical_window(clip.noisy_q[w], clip.noisy_root[w], clip.clean_q[w], clip.clean_root[w])
+        conf, rest, canon = clip.confidence[w], clip.rest_offsets, clip.canonical_offsets
+        if self.mirror_probability > 0:
+            rng = np.random.default_rng([self.seed, self.epoch, i])
+            if rng.random() < self.mirror_probability:
+                nq, nr, canon = mirror_motion(nq, nr, canon, self.mirror_indices)
+                cq, cr, rest = mirror_motion(cq, cr, rest, self.mirror_indices)
+                conf = mirror_joint_values(conf, self.mirror_indices)
+        f32 = lambda a: torch.as_tensor(np.ascontiguousarray(a), dtype=torch.float32)  # noqa: E731
+        return {"noisy_rot6d": f32(quat_wxyz_to_rot6d(nq)), "noisy_root": f32(nr), "confidence": f32(conf),
+                "clean_rot6d": f32(quat_wxyz_to_rot6d(cq)), "clean_root": f32(cr), "rest_offsets": f32(rest),
+                "canonical_offsets": f32(canon)}

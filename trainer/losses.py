@@ -1,0 +1,35 @@
+"""The five-term refiner loss, each term logged.
+
+L1 on the 6D rotation (the refined rotation re-orthonormalised), on the root
+translation, on the forward-kinematics joint positions (each clip's own rest offsets for
+both prediction and target), on joint velocity and on joint acceleration (first and
+second differences per frame). Positions are in metres, not centimetres, so they share
+the rotation term's order of magnitude.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from trainer.config import LossConfig
+from trainer.torch_rotations import forward_kinematics, matrix_to_rot6d, rot6d_to_matrix
+
+TERMS = ("rotation", "root", "position", "velocity", "acceleration")
+
+
+def refiner_loss(pred_rot6d: torch.Tensor, pred_root: torch.Tensor, batch: dict, weights: LossConfig,
+                 parents: tuple[int, ...]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    """(weighted total, {term: value}) for predictions (B, T, J, 6) and (B, T, 3)."""
+    pred_matrix = rot6d_to_matrix(pred_rot6d.float())
+    clean_matrix = rot6d_to_matrix(batch["clean_rot6d"])
+    pred_pos = forward_kinematics(pred_matrix, batch["rest_offsets"], pred_root.float(), parents)
+    clean_pos = forward_kinematics(clean_matrix, batch["rest_offsets"], batch["clean_root"], parents)
+    terms = {
+        "rotation": (matrix_to_rot6d(pred_matrix) - batch["clean_rot6d"]).abs().mean(),
+        "root": (pred_root.float() - batch["clean_root"]).abs().mean(),
+        "position": (pred_pos - clean_pos).abs().mean(),
+        "velocity": (pred_pos.diff(dim=1) - clean_pos.diff(dim=1)).abs().mean(),
+        "acceleration": (pred_pos.diff(n=2, dim=1) - clean_pos.diff(n=2, dim=1)).abs().mean(),
+    }
+    total = sum(getattr(weights, name) * value for name, value in terms.items())
+    return total, terms

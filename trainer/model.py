@@ -1,0 +1,84 @@
+"""The refiner: a transformer over (frame, joint) tokens with residual heads.
+
+Each frame has J joint tokens (the noisy 6D rotation and its confidence, plus a
+learned joint embedding) and one translation token (the noisy root translation, plus
+its own learned query embedding); every token adds a learned embedding of its frame's
+position in the window. A pre-norm encoder attends over all T*(J+1) tokens at once
+(``scaled_dot_product_attention``; with ``causal`` a token sees only its own and
+earlier frames, for online refinement over a sliding history). Two heads output a 6D
+delta per joint and a translation delta per frame, added to the noisy input; both are
+zero-initialised, so the untrained model returns its input exactly.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from trainer.config import ModelConfig
+
+
+class EncoderLayer(nn.Module):
+    def __init__(self, d: int, heads: int, feedforward: int, dropout: float):
+        super().__init__()
+        self.heads = heads
+        self.norm1, self.norm2 = nn.LayerNorm(d), nn.LayerNorm(d)
+        self.qkv, self.out = nn.Linear(d, 3 * d), nn.Linear(d, d)
+        self.ff = nn.Sequential(nn.Linear(d, feedforward), nn.GELU(), nn.Dropout(dropout), nn.Linear(feedforward, d))
+        self.dropout = nn.Dropout(dropout)
+        self.attention_dropout = dropout
+
+    def forward(self, x: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
+        B, N, D = x.shape
+        q, k, v = self.qkv(self.norm1(x)).view(B, N, 3, self.heads, D // self.heads).permute(2, 0, 3, 1, 4)
+        attended = F.scaled_dot_product_attention(q, k, v, attn_mask=mask,
+                                                  dropout_p=self.attention_dropout if self.training else 0.0)
+        x = x + self.dropout(self.out(attended.transpose(1, 2).reshape(B, N, D)))
+        return x + self.dropout(self.ff(self.norm2(x)))
+
+
+class Refiner(nn.Module):
+    def __init__(self, config: ModelConfig, num_joints: int = 24):
+        super().__init__()
+        self.config, self.num_joints = config, num_joints
+        d = config.d_model
+        self.joint_input = nn.Linear(6 + 1, d)
+        self.root_input = nn.Linear(3, d)
+        self.joint_embedding = nn.Parameter(torch.randn(num_joints, d) * 0.02)
+        self.root_query = nn.Parameter(torch.randn(d) * 0.02)
+        self.time_embedding = nn.Parameter(torch.randn(config.max_frames, d) * 0.02)
+        self.layers = nn.ModuleList(EncoderLayer(d, config.heads, config.feedforward, config.dropout)
+                                    for _ in range(config.layers))
+        self.norm = nn.LayerNorm(d)
+        self.rotation_head, self.root_head = nn.Linear(d, 6), nn.Linear(d, 3)
+        for head in (self.rotation_head, self.root_head):  # the untrained model is the identity
+            nn.init.zeros_(head.weight)
+            nn.init.zeros_(head.bias)
+
+    def frame_mask(self, T: int, device) -> torch.Tensor | None:
+        """(N, N) bool, True where attention is allowed: own and earlier frames (causal) or None."""
+        if not self.config.causal:
+            return None
+        frame = torch.arange(T, device=device).repeat_interleave(self.num_joints + 1)
+        return frame[None, :] <= frame[:, None]
+
+    def forward(self, noisy_rot6d: torch.Tensor, confidence: torch.Tensor, noisy_root: torch.Tensor
+                ) -> tuple[torch.Tensor, torch.Tensor]:
+        """(B, T, J, 6), (B, T, J), (B, T, 3) -> refined (B, T, J, 6) and (B, T, 3)."""
+        B, T, J, _ = noisy_rot6d.shape
+        if T > self.config.max_frames:
+            raise ValueError(f"window of {T} frames: this model's time embedding covers {self.config.max_frames}")
+        time = self.time_embedding[:T]
+        joints = self.joint_input(torch.cat([noisy_rot6d, confidence[..., None]], -1)) + self.joint_embedding + time[:, None]
+        root = self.root_input(noisy_root) + self.root_query + time
+        x = torch.cat([joints, root[:, :, None]], dim=2).reshape(B, T * (J + 1), -1)  # frame-major tokens
+        mask = self.frame_mask(T, x.device)
+        for layer in self.layers:
+            x = layer(x, mask)
+        x = self.norm(x).view(B, T, J + 1, -1)
+        return noisy_rot6d + self.rotation_head(x[:, :, :J]), noisy_root + self.root_head(x[:, :, J])
+
+
+def parameter_count(model: nn.Module) -> int:
+    return sum(p.numel() for p in model.parameters())
