@@ -269,3 +269,20 @@ def test_calibrate_then_simulate_reproduces_the_real_error_statistics(shards, tm
     assert report.returncode == 0, report.stderr[-2000:]
     comparison = json.loads(report.stdout)["comparison"]["simulated:mediapipe-blazepose-full"]
     assert comparison["reference"] == "mediapipe-blazepose-full" and comparison["joints_compared"] >= 15
+
+
+def test_simulate_without_a_noise_file_uses_the_default_model(tmp_path):
+    from datagen.estimate.simulate import DEFAULT_NOISE_MODEL
+    from datagen.shards.reader import read_shard
+
+    result = subprocess.run([sys.executable, "-m", "datagen", "simulate", "procedural", "--out", str(tmp_path),
+                             "--clips", "3", "--frames", "40", "--json"], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    header, clips = read_shard(next(tmp_path.glob("*.h5")))
+    assert len(clips) == 3 and all(c.num_frames == 40 and c.gravity_mode == "none" for c in clips)
+    assert header.job["simulate"]["noise"] == str(DEFAULT_NOISE_MODEL)
+    assert len({c.subject_id for c in clips}) == 3  # each clip on its own body
+    again = json.loads(subprocess.run([sys.executable, "-m", "datagen", "simulate", "procedural", "--out", str(tmp_path),
+                                       "--clips", "3", "--frames", "40", "--json"], capture_output=True, text=True,
+                                      timeout=300).stdout)
+    assert again["new_shards"] == [] and len(again["kept_shards"]) == 1

@@ -19,9 +19,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from datagen.mirror import mirror_joint_values, mirror_motion
 from datagen.rotations import quat_wxyz_to_rot6d
-from datagen.yaw import remove_yaw, yaw_from_root_quat_wxyz
+from datagen.yaw import yaw_from_root_quat_wxyz
 
 
 @dataclass
@@ -89,13 +88,14 @@ def load_shards(paths: list[str | Path]) -> LoadedShards:
                         streams, [str(f) for f in files])
 
 
-def canonical_window(noisy_q, noisy_root, clean_q, clean_root):
-    """The window turned and shifted by the noisy stream's frame 0 (see the module docstring)."""
-    yaw = yaw_from_root_quat_wxyz(noisy_q[0, 0])
-    nq, nr, _ = remove_yaw(noisy_q, noisy_root, yaw=yaw)
-    cq, cr, _ = remove_yaw(clean_q, clean_root, yaw=yaw)
-    shift = np.array([nr[0, 0], nr[0, 1], 0.0])
-    return nq, nr - shift, cq, cr - shift
+# Mirroring a rotation matrix R through the YZ plane is M R M, M = diag(-1, 1, 1): in 6D
+# (first and second columns) the first column becomes (x, -y, -z) and the second (-x, y, z).
+_MIRROR_6D = np.array([1, -1, -1, -1, 1, 1], dtype=np.float32)
+
+
+def _about_z(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 class WindowDataset(torch.utils.data.Dataset):
@@ -103,23 +103,35 @@ class WindowDataset(torch.utils.data.Dataset):
 
         noisy_rot6d (T, J, 6), noisy_root (T, 3), confidence (T, J),
         clean_rot6d (T, J, 6), clean_root (T, 3), rest_offsets (J, 3), canonical_offsets (J, 3)
+
+    Every clip's 6D rotations are made once; a window only turns its root joint and
+    translation (and, mirrored, flips signs and swaps joints), so loading stays cheap.
     """
 
     def __init__(self, data: LoadedShards, clip_ids: list[str], window: int, stride: int,
                  mirror_probability: float = 0.0, seed: int = 0):
+        from datagen.rotations import quat_wxyz_to_matrix
+
         wanted = set(clip_ids)
         self.clips = [c for c in data.clips if c.clip_id in wanted]
         self.window, self.mirror_probability = window, mirror_probability
-        self.mirror_indices = data.mirror_indices
+        self.mirror_indices = list(data.mirror_indices)
         self.skipped_short = [c.clip_id for c in self.clips if c.num_frames < window]
         self.index: list[tuple[int, int]] = []
+        self.arrays = []
         for k, clip in enumerate(self.clips):
             if clip.num_frames < window:
+                self.arrays.append(None)
                 continue
             starts = list(range(0, clip.num_frames - window + 1, stride))
             if starts[-1] != clip.num_frames - window:
                 starts.append(clip.num_frames - window)
             self.index += [(k, s) for s in starts]
+            self.arrays.append({
+                "noisy6d": quat_wxyz_to_rot6d(clip.noisy_q).astype(np.float32),
+                "clean6d": quat_wxyz_to_rot6d(clip.clean_q).astype(np.float32),
+                "noisy_root_rot": quat_wxyz_to_matrix(clip.noisy_q[:, 0]), "clean_root_rot": quat_wxyz_to_matrix(clip.clean_q[:, 0]),
+            })
         self.seed = seed
         self.epoch = 0  # set by the training loop so mirroring differs per epoch, reproducibly
 
@@ -128,17 +140,29 @@ class WindowDataset(torch.utils.data.Dataset):
 
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
         k, start = self.index[i]
-        clip = self.clips[k]
+        clip, arrays = self.clips[k], self.arrays[k]
         w = slice(start, start + self.window)
-        nq, nr, cq, cr = canonical_window(clip.noisy_q[w], clip.noisy_root[w], clip.clean_q[w], clip.clean_root[w])
-        conf, rest, canon = clip.confidence[w], clip.rest_offsets, clip.canonical_offsets
+        # The noisy stream's frame 0 sets the turn and the shift, for both streams.
+        turn = _about_z(-float(yaw_from_root_quat_wxyz(clip.noisy_q[start, 0])))
+        out = {}
+        for stream in ("noisy", "clean"):
+            rot6d = arrays[f"{stream}6d"][w].copy()
+            root_rot = turn @ arrays[f"{stream}_root_rot"][w]
+            rot6d[:, 0] = np.concatenate([root_rot[:, :, 0], root_rot[:, :, 1]], axis=-1)
+            out[f"{stream}_rot6d"] = rot6d
+            out[f"{stream}_root"] = getattr(clip, f"{stream}_root")[w] @ turn.T
+        shift = np.array([out["noisy_root"][0, 0], out["noisy_root"][0, 1], 0.0])
+        out["noisy_root"], out["clean_root"] = out["noisy_root"] - shift, out["clean_root"] - shift
+        out["confidence"], out["rest_offsets"], out["canonical_offsets"] = (
+            clip.confidence[w], clip.rest_offsets, clip.canonical_offsets)
         if self.mirror_probability > 0:
             rng = np.random.default_rng([self.seed, self.epoch, i])
             if rng.random() < self.mirror_probability:
-                nq, nr, canon = mirror_motion(nq, nr, canon, self.mirror_indices)
-                cq, cr, rest = mirror_motion(cq, cr, rest, self.mirror_indices)
-                conf = mirror_joint_values(conf, self.mirror_indices)
-        f32 = lambda a: torch.as_tensor(np.ascontiguousarray(a), dtype=torch.float32)  # noqa: E731
-        return {"noisy_rot6d": f32(quat_wxyz_to_rot6d(nq)), "noisy_root": f32(nr), "confidence": f32(conf),
-                "clean_rot6d": f32(quat_wxyz_to_rot6d(cq)), "clean_root": f32(cr), "rest_offsets": f32(rest),
-                "canonical_offsets": f32(canon)}
+                m = self.mirror_indices
+                for stream in ("noisy", "clean"):
+                    out[f"{stream}_rot6d"] = out[f"{stream}_rot6d"][:, m] * _MIRROR_6D
+                    out[f"{stream}_root"] = out[f"{stream}_root"] * [-1.0, 1.0, 1.0]
+                out["confidence"] = out["confidence"][:, m]
+                for name in ("rest_offsets", "canonical_offsets"):
+                    out[name] = out[name][m] * [-1.0, 1.0, 1.0]
+        return {k: torch.as_tensor(np.ascontiguousarray(v), dtype=torch.float32) for k, v in out.items()}

@@ -10,7 +10,9 @@ translation error ``noisy - clean`` (ground frame, metres, 3). The model keeps:
   was per channel (``clip_scales``, relative): a simulated clip takes both from one
   calibration clip drawn in proportion to its frames, so calm and hard clips keep
   their share and the pooled statistics come out as measured; so does its share of
-  low-confidence frames per joint (``clip_low_confidence``);
+  low-confidence frames per joint (``clip_low_confidence``). A simulated clip of a
+  category the calibration has takes a calibration clip of that category (an idle
+  clip's noise from an idle clip);
 - the within-clip error (each clip's mean removed, each low-confidence joint's error
   divided by its ``occluded_scale``): its ``covariance`` across channels, so errors that
   go together (a twist the fit cannot see, shared by a hip and a knee) stay together,
@@ -43,6 +45,7 @@ MAX_LAG = 30
 AR_ORDER = 5
 CHANNELS = NUM_JOINTS * 3 + 3  # joint rotation axes, then the root translation axes
 LOW_CONFIDENCE = 0.5
+MAX_ROTATION_ERROR = 0.9 * np.pi
 OCCLUSION_RAMP_FRAMES = 5  # the extra error of an occluded joint fades in and out over this many frames
 
 
@@ -57,6 +60,7 @@ class NoiseModel:
     clip_drifts: list  # (N, C) each calibration clip's linear drift of the error over the whole clip
     clip_scales: list  # (N, C) each calibration clip's within-clip error RMS over the pooled one
     clip_frames: list  # (N,)
+    clip_categories: list  # (N,) motion category of each calibration clip
     clip_low_confidence: list  # (N, J) each calibration clip's share of low-confidence frames per joint
     covariance: list  # (C, C) of the within-clip error (occlusion factor taken out)
     autocorrelation: list  # (C, MAX_LAG + 1) of each channel's within-clip error, lag 0 = 1
@@ -172,7 +176,7 @@ def fit_noise_model(clips: list, fps: float) -> NoiseModel:
     if not pairs:
         raise ValueError("calibration needs paired clips (with clean motion); got streams only")
     per_clip = []  # (centred, detrended error of kept frames, low mask of kept frames)
-    clip_low, spans = [], []
+    clip_low, spans, categories = [], [], []
     means = []
     frames = dropped_frames = swaps = 0
     drop_runs, low_runs = [], [[] for _ in range(NUM_JOINTS)]
@@ -198,11 +202,17 @@ def fit_noise_model(clips: list, fps: float) -> NoiseModel:
         mean = e[kept].mean(axis=0)
         means.append(mean)
         clip_low.append(low[kept].mean(axis=0))
+        categories.append(clip.category)
         # A drift over the clip (depth creeping as the person walks off) is kept apart from the jitter.
         t = np.flatnonzero(kept) - np.flatnonzero(kept).mean()
         slope = (t @ (e[kept] - mean)) / max(float(t @ t), 1e-9)  # (C,) per frame
-        spans.append(slope * len(e))
-        per_clip.append((e[kept] - mean - t[:, None] * slope, low[kept]))
+        # A trend cannot explain more than the clip's own spread (a few detections at the
+        # ends of a long dropout would extrapolate wildly otherwise).
+        span = slope * len(e)
+        limit = np.sqrt(12.0) * np.sqrt(np.mean((e[kept] - mean) ** 2, axis=0))
+        span = np.clip(span, -limit, limit)
+        spans.append(span)
+        per_clip.append((e[kept] - mean - t[:, None] * (span / len(e)), low[kept]))
         clean_p = forward_kinematics(clip.clean.rotations_quat_wxyz, clip.rest_offsets, clip.clean.root_translation).positions
         noisy_p = forward_kinematics(clip.noisy.rotations_quat_wxyz, clip.canonical_offsets,
                                      clip.noisy.root_translation).positions
@@ -244,7 +254,7 @@ def fit_noise_model(clips: list, fps: float) -> NoiseModel:
         source=",".join(sorted({c.estimator_name for c in pairs})), clips=len(pairs), frames=frames, fps=float(fps),
         bias=bias.tolist(), clip_means=means.tolist(), clip_drifts=np.stack(spans).tolist(),
         clip_scales=clip_scales.tolist(),
-        clip_frames=frames_per_clip.astype(int).tolist(), clip_low_confidence=np.stack(clip_low).tolist(),
+        clip_frames=frames_per_clip.astype(int).tolist(), clip_categories=categories, clip_low_confidence=np.stack(clip_low).tolist(),
         covariance=covariance.tolist(),
         autocorrelation=acf.T.tolist(),
         occluded_scale=occluded_scale.tolist(), dropout_rate=dropped_frames / max(frames, 1),
@@ -341,12 +351,17 @@ def _psd_sqrt(matrix: np.ndarray) -> np.ndarray:
     return vectors * np.sqrt(np.clip(values, 0.0, None))
 
 
-def sample_noisy(model: NoiseModel, clean_q: np.ndarray, clean_root: np.ndarray, rng: np.random.Generator
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A noisy stream for a clean motion: (T, J, 4) rotations, (T, 3) root, (T, J) confidence."""
+def sample_noisy(model: NoiseModel, clean_q: np.ndarray, clean_root: np.ndarray, rng: np.random.Generator,
+                 like: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A noisy stream for a clean motion: (T, J, 4) rotations, (T, 3) root, (T, J) confidence.
+
+    ``like``: the calibration clip whose offset, drift, size and occlusion it takes (drawn
+    in proportion to the clips' frames when None; a set of clips should take them in turn).
+    """
     T = len(clean_q)
-    weights = np.asarray(model.clip_frames, float)
-    like = int(rng.choice(len(weights), p=weights / weights.sum()))  # the calibration clip this one is like
+    if like is None:
+        weights = np.asarray(model.clip_frames, float)
+        like = int(rng.choice(len(weights), p=weights / weights.sum()))
     within = correlated_noise(rng, T, np.asarray(model.autocorrelation), np.asarray(model.covariance))  # (T, C)
     within *= np.asarray(model.clip_scales)[like]
     # The drift spans the simulated clip as it spanned the calibration clip, whatever the lengths.
@@ -356,8 +371,11 @@ def sample_noisy(model: NoiseModel, clean_q: np.ndarray, clean_root: np.ndarray,
     low = np.stack([_markov_mask(rng, T, r, b) for r, b in zip(model.clip_low_confidence[like],
                                                                  model.low_confidence_burst)], axis=1)  # (T, J)
     error = within * _channel_scale(_occlusion_scale_per_frame(low, np.asarray(model.occluded_scale))) + offset
-    noisy_q = quat_wxyz_multiply(clean_q.astype(np.float64),
-                                 axis_angle_to_quat_wxyz(error[:, :NUM_JOINTS * 3].reshape(T, NUM_JOINTS, 3)))
+    rotation_error = error[:, :NUM_JOINTS * 3].reshape(T, NUM_JOINTS, 3)
+    # Past half a turn an axis-angle error wraps round to a small one of the other sign: keep it short of that.
+    norm = np.linalg.norm(rotation_error, axis=-1, keepdims=True)
+    rotation_error *= np.minimum(1.0, MAX_ROTATION_ERROR / np.maximum(norm, 1e-12))
+    noisy_q = quat_wxyz_multiply(clean_q.astype(np.float64), axis_angle_to_quat_wxyz(rotation_error))
     noisy_root = clean_root.astype(np.float64) + error[:, NUM_JOINTS * 3:]
     confidence = np.where(low, rng.uniform(0.05, LOW_CONFIDENCE, (T, NUM_JOINTS)),
                           np.clip(np.asarray(model.confidence_mean) + rng.normal(0, 0.03, (T, NUM_JOINTS)),

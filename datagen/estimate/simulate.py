@@ -74,7 +74,13 @@ def simulated_clip(index: int, seed: int, library_clips: list, model: NoiseModel
     window = slice(start, start + length)
     q, root = motion_on_subject(source.rotations_quat_wxyz[window], source.root_translation[window], source.offsets,
                                 offsets, source.fps)
-    noisy_q, noisy_root, confidence = sample_noisy(model, q, root, rng)
+    # Calibration clips of the same category are taken in turn (in a seeded order): every one
+    # as often, so the set's statistics follow the calibration's without the spread of random draws.
+    candidates = [k for k, c in enumerate(model.clip_categories) if c == source.category] or \
+        list(range(len(model.clip_frames)))
+    order = [candidates[k] for k in np.random.default_rng([seed, len(candidates)]).permutation(len(candidates))]
+    turn = index // len(usable)  # clips of one library clip come round once per pass over the library
+    noisy_q, noisy_root, confidence = sample_noisy(model, q, root, rng, like=int(order[turn % len(order)]))
     return Clip(
         clip_id=f"sim-{seed}-{index:06d}", subject_id=f"body:{subject:04d}", performer_id=source.performer_id,
         category=source.category, motion_source=source.source, seed=int(np.random.SeedSequence([seed, index])

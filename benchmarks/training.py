@@ -1,0 +1,92 @@
+"""Training throughput of each preset on this machine, and parameter counts.
+
+    .venv/bin/python benchmarks/training.py [--json] [--steps 3] [--presets tiny small]
+
+Times full training steps (forward, the five-term loss with FK, backward, clipping,
+AdamW) on windows from the trainer's dataset over analytic example shards, after one
+warm-up step; bf16 autocast on CUDA, fp32 on CPU. ``tiny`` runs at its own recipe
+(batch 8 x 16 frames) and at the seed's shape (batch 32 x 96 frames); ``small`` and
+``scaled`` at 4 x 96 frames on CPU (a 32 x 96 step takes minutes there) and 32 x 96 on
+a GPU. Samples are windows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--steps", type=int, default=3)
+    parser.add_argument("--presets", nargs="+", default=["tiny", "small"])
+    args = parser.parse_args()
+    import torch
+
+    from datagen.shards.example import example_clip
+    from datagen.shards.writer import ShardWriter
+    from trainer.config import PRESETS
+    from trainer.dataset import WindowDataset, load_shards
+    from trainer.losses import refiner_loss
+    from trainer.model import Refiner, parameter_count
+
+    path = Path(tempfile.mkdtemp(prefix="train-bench-")) / "shard.h5"
+    with ShardWriter(path, fps=30.0) as writer:
+        for i in range(16):
+            writer.add_clip(example_clip(i, num_frames=200, seed=3))
+    data = load_shards([path])
+    cuda = torch.cuda.is_available()
+    device = torch.device("cuda" if cuda else "cpu")
+    shapes = {"tiny": [(8, 16), (32, 96)], "small": [(32, 96)] if cuda else [(4, 96)],
+              "scaled": [(32, 96)] if cuda else [(4, 96)]}
+    out = {"benchmark": "training", "device": torch.cuda.get_device_name() if cuda else "cpu",
+           "threads": torch.get_num_threads(), "presets": {}}
+    for name in args.presets:
+        config = PRESETS[name]
+        model = Refiner(config.model).to(device)
+        optimizer = torch.optim.AdamW(model.parameters(), lr=1e-4, weight_decay=0.01)
+        rows = []
+        for batch_size, window in shapes[name]:
+            dataset = WindowDataset(data, [c.clip_id for c in data.clips], window, window // 2, mirror_probability=0.5)
+            batch = {k: torch.stack([dataset[i % len(dataset)][k] for i in range(batch_size)]).to(device)
+                     for k in dataset[0]}
+            autocast = torch.autocast("cuda", dtype=torch.bfloat16) if cuda else torch.autocast("cpu", enabled=False)
+
+            def step():
+                with autocast:
+                    rot, root = model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"])
+                loss, _ = refiner_loss(rot, root, batch, config.loss, data.parents)
+                optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+                optimizer.step()
+                if cuda:
+                    torch.cuda.synchronize()
+
+            step()
+            start = time.perf_counter()
+            for _ in range(args.steps):
+                step()
+            seconds = (time.perf_counter() - start) / args.steps
+            rows.append({"batch": batch_size, "window": window, "step_s": round(seconds, 3),
+                         "samples_per_s": round(batch_size / seconds, 2),
+                         "frames_per_s": round(batch_size * window / seconds, 1)})
+        out["presets"][name] = {"parameters": parameter_count(model), "steps": rows}
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    for name, p in out["presets"].items():
+        for r in p["steps"]:
+            print(f"{name:<7} {p['parameters']:>10,} params  batch {r['batch']:>2} x {r['window']} frames: "
+                  f"{r['step_s']:.2f} s/step, {r['samples_per_s']:.1f} samples/s ({out['device']}, {out['threads']} threads)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
