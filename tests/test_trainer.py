@@ -202,3 +202,20 @@ def test_a_two_process_gloo_ddp_run_trains(shard_dir, tmp_path):
     assert state["step"] == 6
     rows = [json.loads(r) for r in (tmp_path / "ddp" / "metrics.jsonl").read_text().splitlines()]
     assert rows and all(np.isfinite(r["loss"]) for r in rows if "loss" in r)
+
+
+def test_a_causal_model_does_not_see_later_frames():
+    config = replace(PRESETS["tiny"].model, causal=True)
+    torch.manual_seed(0)
+    model = Refiner(config).eval()
+    for head in (model.rotation_head, model.root_head):
+        torch.nn.init.normal_(head.weight, std=0.1)
+    x, conf, root = torch.randn(1, 12, 24, 6), torch.rand(1, 12, 24), torch.randn(1, 12, 3)
+    changed = x.clone()
+    changed[:, 8:] += 1.0  # only frames 8 and later differ
+    a, b = model(x, conf, root)[0], model(changed, conf, root)[0]
+    torch.testing.assert_close(a[:, :8], b[:, :8])
+    assert not torch.allclose(a[:, 8:], b[:, 8:])
+    bidirectional = Refiner(PRESETS["tiny"].model).eval()
+    bidirectional.load_state_dict(model.state_dict())
+    assert not torch.allclose(bidirectional(x, conf, root)[0][:, :8], bidirectional(changed, conf, root)[0][:, :8])
