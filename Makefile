@@ -62,9 +62,24 @@ demo: $(STAMP) assets  ## run the pipeline stages that exist so far, at a small 
 	$(PY) -m datagen shards check $(DEMO_DIR)/example.h5
 	$(PY) -m datagen shards info $(DEMO_DIR)/example.h5
 	@echo
-	@echo "== still to come: render farm, MediaPipe estimate -> paired shards, trainer, evaluation report,"
-	@echo "   refine + BVH/USD export."
+	@echo "== render farm: a tiny job (2 clips x 24 frames, 256 px) on the local executor"
+	$(PY) -m datagen render init --preset tiny --clips 2 --frames 24 --resolution 256 256 --out $(DEMO_DIR)/renders --force $(DEMO_DIR)/job.toml
+	$(PY) -m datagen render run $(DEMO_DIR)/job.toml
+	$(PY) -m datagen render status $(DEMO_DIR)/job.toml
+	@echo
+	@echo "== estimate: MediaPipe on the renders, fitted and paired; the raw estimator's error"
+	$(PY) -m datagen estimate $(DEMO_DIR)/renders --out $(DEMO_DIR)/shards
+	$(PY) -m datagen shards report $(DEMO_DIR)/shards
+	@echo
+	@echo "== simulate: 16 pairs from the procedural library with the default noise model"
+	$(PY) -m datagen simulate procedural --out $(DEMO_DIR)/sim --clips 16 --frames 48
+	@echo
+	@echo "== train: the tiny refiner for 40 steps"
+	$(PY) -m trainer fit --shards $(DEMO_DIR)/shards $(DEMO_DIR)/sim --out $(DEMO_DIR)/run --preset tiny --max-steps 40 $(if $(wildcard $(DEMO_DIR)/run/checkpoints/latest),--resume,)
+	@echo
+	@echo "== still to come: evaluation report with baselines, refine + BVH/USD export."
 	@echo "motion library: $(DEMO_DIR)/library   BVH export: $(DEMO_DIR)/exports/   still: $(DEMO_DIR)/preview.png"
+	@echo "renders + contact sheets: $(DEMO_DIR)/renders/   shards: $(DEMO_DIR)/shards/   run: $(DEMO_DIR)/run/"
 	@echo "HDRI bank: hdri_bank/ (contact_sheet.png)   rig: blender_assets/"
 
 assets: hdri_bank/manifest.json blender_assets/assets.json  ## build the HDRI bank and the Blender rig template (skips what exists)

@@ -44,7 +44,7 @@ class OptimConfig:
     batch_size: int = 32
     epochs: int = 80
     max_steps: int = 0  # > 0 stops there (and shortens the warm-up proportionally)
-    learning_rate: float = 3e-4
+    learning_rate: float = 3e-4  # tiny: 3e-3 (benchmarks/recipe.py); small/scaled: to measure on a GPU
     weight_decay: float = 0.01
     warmup_steps: int = 1000
     grad_clip: float = 1.0
@@ -82,7 +82,7 @@ class TrainConfig:
 PRESETS: dict[str, TrainConfig] = {
     "tiny": TrainConfig(preset="tiny", model=ModelConfig(d_model=32, layers=2, heads=4, feedforward=64, dropout=0.0),
                         data=DataConfig(window=16, stride=8),
-                        optim=OptimConfig(batch_size=8, epochs=2, learning_rate=1e-3, warmup_steps=20, log_every=5,
+                        optim=OptimConfig(batch_size=8, epochs=2, learning_rate=3e-3, warmup_steps=20, log_every=5,
                                           val_every=50, checkpoint_every=100)),
     "small": TrainConfig(preset="small"),
     "scaled": TrainConfig(preset="scaled", model=ModelConfig(d_model=512, layers=7, heads=8, feedforward=2048)),

@@ -26,14 +26,13 @@ class EncoderLayer(nn.Module):
         self.norm1, self.norm2 = nn.LayerNorm(d), nn.LayerNorm(d)
         self.qkv, self.out = nn.Linear(d, 3 * d), nn.Linear(d, d)
         self.ff = nn.Sequential(nn.Linear(d, feedforward), nn.GELU(), nn.Dropout(dropout), nn.Linear(feedforward, d))
-        self.dropout = nn.Dropout(dropout)
-        self.attention_dropout = dropout
+        self.dropout = nn.Dropout(dropout)  # on the residual branches; none on the attention weights
 
     def forward(self, x: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
         B, N, D = x.shape
         q, k, v = self.qkv(self.norm1(x)).view(B, N, 3, self.heads, D // self.heads).permute(2, 0, 3, 1, 4)
-        attended = F.scaled_dot_product_attention(q, k, v, attn_mask=mask,
-                                                  dropout_p=self.attention_dropout if self.training else 0.0)
+        # Dropout on the attention weights sends CPU attention down its slow math path (6x slower here).
+        attended = F.scaled_dot_product_attention(q, k, v, attn_mask=mask)
         x = x + self.dropout(self.out(attended.transpose(1, 2).reshape(B, N, D)))
         return x + self.dropout(self.ff(self.norm2(x)))
 

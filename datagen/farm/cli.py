@@ -25,6 +25,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                       help="render preset and job size: tiny renders in well under a minute (default tiny)")
     init.add_argument("--out", default="build/renders", metavar="OUTPUT_ROOT", help="output root written into the job")
     init.add_argument("--force", action="store_true", help="overwrite an existing job file")
+    init.add_argument("--clips", type=int, metavar="N", help="rendered clips (overrides the preset's)")
+    init.add_argument("--frames", type=int, metavar="N", help="frames per clip (overrides the preset's)")
+    init.add_argument("--resolution", type=int, nargs=2, metavar=("W", "H"), help="image size (overrides the preset's)")
+    init.add_argument("--samples", type=int, metavar="N", help="samples per pixel (overrides the preset's)")
     init.set_defaults(func=run_init)
 
     run = sub.add_parser("run", help="render a job's pending tasks (local workers or a Ray cluster)",
@@ -60,7 +64,14 @@ def run_init(args: argparse.Namespace) -> int:
 
     if args.job.exists() and not args.force:
         raise ValueError(f"{args.job}: exists; pass --force to overwrite it")
-    text = job_toml(job_for_preset(args.preset, args.out))
+    from dataclasses import replace
+
+    job = job_for_preset(args.preset, args.out)
+    job = replace(job, motion=replace(job.motion, clips=args.clips or job.motion.clips,
+                                      clip_frames=args.frames or job.motion.clip_frames),
+                  render=replace(job.render, resolution=tuple(args.resolution or job.render.resolution),
+                                 samples=args.samples or job.render.samples))
+    text = job_toml(job)
     parse_job(text, str(args.job))  # what we write must load
     args.job.parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(args.job, text)
