@@ -18,9 +18,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    from trainer import fit_cli
+    from trainer import eval_cli, fit_cli
 
     fit_cli.add_parser(sub)
+    eval_cli.add_parser(sub)
     return parser
 
 

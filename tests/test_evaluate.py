@@ -1,0 +1,145 @@
+"""Evaluation: the filter baselines and the over-smoothing check on known signals, the
+SmoothNet-style baseline, and ``trainer eval`` writing a complete report."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from trainer.evaluate import METHODS, OVER_SMOOTHING_RATIO, mean_joint_speed, over_smoothing
+from trainer.filters import FILTERS, gaussian, one_euro, savitzky_golay
+
+
+def noisy_trajectory(rng, T=240, fps=30.0):
+    t = np.arange(T) / fps
+    clean = np.stack([np.sin(2 * np.pi * 0.5 * t), np.cos(2 * np.pi * 0.3 * t), 0.2 * t], axis=1)
+    return clean, clean + rng.normal(0, 0.03, clean.shape)
+
+
+def accel(x, ref):
+    return np.linalg.norm(np.diff(x, 2, axis=0) - np.diff(ref, 2, axis=0), axis=-1).mean()
+
+
+def test_every_filter_reduces_acceleration_error_on_a_noisy_known_trajectory(rng):
+    clean, noisy = noisy_trajectory(rng)
+    raw_accel, raw_error = accel(noisy, clean), np.abs(noisy - clean).mean()
+    for spec in FILTERS:
+        results = [(accel(x, clean), np.abs(x - clean).mean()) for x in
+                   (spec.apply(noisy, 30.0, **params) for params in spec.grid)]
+        # Some setting of each halves the acceleration error while staying near the truth: the
+        # two-sided filters closer than the raw stream, One-Euro (causal: it pays in lag) within 2x.
+        bound = 1.0 if spec.name != "one_euro" else 2.0
+        assert any(a < 0.5 * raw_accel and e < bound * raw_error for a, e in results), (spec.name, results)
+        # And more smoothing always means less acceleration error at the grid's strong end.
+        assert min(a for a, _ in results) < 0.3 * raw_accel, spec.name
+
+
+def test_filters_keep_what_they_should():
+    t = np.arange(50, dtype=float)[:, None]
+    np.testing.assert_allclose(one_euro(np.full((50, 2), 3.0), 30.0), 3.0)
+    quadratic = 0.01 * t**2 - t
+    np.testing.assert_allclose(savitzky_golay(quadratic, window=9, order=2), quadratic, atol=1e-8)
+    line = 2.0 * t + 1
+    np.testing.assert_allclose(gaussian(line, sigma=2.0)[10:-10], line[10:-10], atol=1e-8)
+    # One-Euro lags a step more with a low cutoff than with a high one, and beta makes it catch up.
+    step = (t >= 10).astype(float)
+    slow, fast = one_euro(step, 30.0, min_cutoff=0.5), one_euro(step, 30.0, min_cutoff=5.0)
+    assert slow[12, 0] < fast[12, 0] < 1.0
+    assert one_euro(step, 30.0, min_cutoff=0.5, beta=1.0)[12, 0] > slow[12, 0]
+
+
+def test_the_over_smoothing_check_flags_damped_motion_only():
+    from datagen.shards.example import example_motion
+    from datagen.skeleton import canonical_rest_offsets
+
+    offsets = canonical_rest_offsets()
+    speeds_clean, speeds_damped, speeds_same = [], [], []
+    for k in range(8):
+        m = example_motion(120, 30.0, np.random.default_rng(k))
+        q, root = m.rotations_quat_wxyz, m.root_translation
+        # Damping: every frame pulled towards a heavily smoothed copy (real motion lost).
+        from datagen.rotations import matrix_to_quat_wxyz, quat_wxyz_to_rot6d, rot6d_to_matrix
+
+        damped_q = matrix_to_quat_wxyz(rot6d_to_matrix(gaussian(quat_wxyz_to_rot6d(q), sigma=12.0)))
+        speeds_clean.append(mean_joint_speed(q, root, offsets))
+        speeds_damped.append(mean_joint_speed(damped_q, gaussian(root, sigma=12.0), offsets))
+        speeds_same.append(mean_joint_speed(q, root, offsets))
+    assert over_smoothing(speeds_clean, speeds_damped)["flagged"]
+    assert over_smoothing(speeds_clean, speeds_damped)["speed_ratio"] < OVER_SMOOTHING_RATIO
+    assert not over_smoothing(speeds_clean, speeds_same)["flagged"]
+    assert len(over_smoothing(speeds_clean, speeds_same)["fastest"]) == 2
+
+
+def test_the_smoothnet_baseline_starts_as_the_identity_and_learns(tmp_path):
+    from datagen.shards.example import example_clip
+    from datagen.shards.writer import ShardWriter
+    from trainer.dataset import WindowDataset, load_shards
+    from trainer.smoothnet import WINDOW, SmoothNetBaseline, train_smoothnet
+
+    model = SmoothNetBaseline()
+    x, conf, root = torch.randn(2, WINDOW, 24, 6), torch.rand(2, WINDOW, 24), torch.randn(2, WINDOW, 3)
+    a, b = model(x, conf, root)
+    assert torch.equal(a, x) and torch.equal(b, root)
+    with ShardWriter(tmp_path / "s.h5", fps=30.0) as writer:
+        for i in range(4):
+            writer.add_clip(example_clip(i, num_frames=96, seed=4))
+    data = load_shards([tmp_path / "s.h5"])
+    windows = WindowDataset(data, [c.clip_id for c in data.clips], WINDOW, WINDOW // 2)
+    trained = train_smoothnet(windows, data.parents, steps=200, batch_size=8)
+    batch = {k: torch.stack([windows[i][k] for i in range(len(windows))]) for k in windows[0]}
+    from trainer.torch_rotations import forward_kinematics, rot6d_to_matrix
+
+    fk = lambda r6, tr: forward_kinematics(rot6d_to_matrix(r6), batch["rest_offsets"], tr, data.parents)  # noqa: E731
+    clean = fk(batch["clean_rot6d"], batch["clean_root"])
+    with torch.no_grad():
+        out = fk(*trained(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"]))
+    raw = fk(batch["noisy_rot6d"], batch["noisy_root"])
+    acc = lambda p: (p.diff(n=2, dim=1) - clean.diff(n=2, dim=1)).abs().mean()  # noqa: E731
+    assert acc(out) < 0.7 * acc(raw)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    from datagen.shards.example import example_clip
+    from datagen.shards.writer import ShardWriter
+    from trainer.config import PRESETS
+    from trainer.train import fit
+
+    folder = tmp_path_factory.mktemp("eval")
+    with ShardWriter(folder / "shards" / "s.h5", fps=30.0) as writer:
+        for i in range(16):
+            writer.add_clip(example_clip(i, num_frames=72, seed=5))
+    fit([folder / "shards"], folder / "run", PRESETS["tiny"], max_steps=20)
+    return folder
+
+
+def test_eval_writes_complete_metrics_and_a_report(tiny_run):
+    out = tiny_run / "report"
+    result = subprocess.run([sys.executable, "-m", "trainer", "eval", str(tiny_run / "run"), "--shards",
+                             str(tiny_run / "shards"), "--out", str(out), "--smoothnet-steps", "10", "--json"],
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["methods"] == list(METHODS) and metrics["split"] == "test"
+    expected = {"mpjpe_mm", "pa_mpjpe_mm", "global_mpjpe_mm", "acceleration_error_mm", "jitter",
+                "foot_skating_mm_per_frame", "floor_penetration_mm", "joint_limit_violation_fraction",
+                "rotation_error_deg", "root_error_mm"}
+    for method in METHODS:
+        assert set(metrics["metrics"][method]) >= {"all", "locomotion"}
+        for row in metrics["metrics"][method].values():
+            assert expected <= set(row) and all(np.isfinite(row[k]) for k in expected)
+    # The raw method is the noisy stream itself; the untrained-ish refiner is close to it.
+    assert metrics["metrics"]["raw"]["all"]["mpjpe_mm"] > 0
+    assert set(metrics["filter_tuning"]) == {"one_euro", "savitzky_golay", "gaussian"}
+    assert all(t["tuned_on_clips"] >= 1 for t in metrics["filter_tuning"].values())
+    html = (out / "report.html").read_text()
+    images = [line.split('src="')[1].split('"')[0] for line in html.splitlines() if 'src="' in line]
+    assert {"mpjpe_by_category.png", "acceleration_over_time.png", "loss_curves.png"} <= set(images)
+    assert any(i.startswith("sticks_") for i in images)
+    for name in images:
+        assert (out / name).stat().st_size > 5000, name
+    summary = json.loads(result.stdout)
+    assert set(summary["all"]) == set(METHODS) and "speed_ratio" in summary["over_smoothing"]

@@ -1,0 +1,48 @@
+"""``trainer eval``: metrics and a report for a trained refiner against the raw stream and baselines."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "eval",
+        help="evaluate a run against raw, filters and a SmoothNet-style baseline; write metrics.json and a report",
+        description="Evaluate the run's refiner on a split (default test: subjects and performers never seen in "
+                    "training) against the raw estimator stream, One-Euro, Savitzky-Golay and Gaussian filters "
+                    "(tuned on the validation split) and a SmoothNet-style MLP trained on the same split and budget. "
+                    "Writes REPORT_DIR/metrics.json and REPORT_DIR/report.html with its PNGs.",
+    )
+    p.add_argument("run", type=Path, metavar="RUN", help="a run folder (its latest checkpoint) or a checkpoint file")
+    p.add_argument("--shards", nargs="+", required=True, metavar="DIR", help="the shards the run was trained from")
+    p.add_argument("--out", type=Path, required=True, metavar="REPORT_DIR")
+    p.add_argument("--split", default="test", choices=("train", "val", "test"))
+    p.add_argument("--smoothnet-steps", type=int, metavar="N", help="training steps of the SmoothNet-style baseline "
+                                                                     "(default: as many as the run)")
+    p.add_argument("--json", action="store_true", help="print the summary table as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+
+    from trainer.evaluate import evaluate_run
+
+    result = evaluate_run(args.run, args.shards, args.out, args.split, args.smoothnet_steps,
+                          on_progress=lambda m: print(m, file=sys.stderr))
+    table = {m: result["metrics"][m]["all"] for m in result["methods"]}
+    if args.json:
+        print(json.dumps({"out": str(args.out), "all": table, "over_smoothing": result["over_smoothing"]}, indent=2))
+        return 0
+    print(f"{'method':<15} {'MPJPE':>7} {'PA':>7} {'accel':>7} {'skating':>8}   ({len(result['clips'])} {args.split} clips)")
+    for method, m in table.items():
+        print(f"{method:<15} {m['mpjpe_mm']:7.1f} {m['pa_mpjpe_mm']:7.1f} {m['acceleration_error_mm']:7.2f} "
+              f"{m['foot_skating_mm_per_frame']:8.2f}")
+    flag = result["over_smoothing"]
+    print(f"over-smoothing: refined speed {flag['speed_ratio']:.2f}x clean on the fastest clips"
+          + (" - FLAGGED" if flag["flagged"] else ""))
+    print(f"report: {args.out / 'report.html'}")
+    return 0
