@@ -185,10 +185,13 @@ def test_a_changed_job_does_not_reuse_tasks_rendered_from_the_old_one(bank, tmp_
     result = render("run", job_file)
     assert result.returncode == 2
     assert "rendered from a different job ([render] samples differs: 1 then, 2 now)" in result.stderr
-    # The executor settings are not part of what was rendered: changing them is fine.
+    # The executor settings are not part of what was rendered, and a job may grow: both are fine.
     job_file.write_text(job_file.read_text().replace("samples = 2", "samples = 1").replace("attempts = 2", "attempts = 3"))
     result = render("run", "--json", job_file)
     assert result.returncode == 0 and json.loads(result.stdout)["skipped"] == 2
+    job_file.write_text(job_file.read_text().replace("\nclips = 2\n", "\nclips = 3\n"))
+    result = render("run", "--json", job_file)
+    assert result.returncode == 0 and (json.loads(result.stdout)["skipped"], json.loads(result.stdout)["done"]) == (2, 1)
 
 
 def test_a_missing_hdri_bank_is_built_on_first_use(tmp_path):
