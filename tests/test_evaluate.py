@@ -143,3 +143,24 @@ def test_eval_writes_complete_metrics_and_a_report(tiny_run):
         assert (out / name).stat().st_size > 5000, name
     summary = json.loads(result.stdout)
     assert set(summary["all"]) == set(METHODS) and "speed_ratio" in summary["over_smoothing"]
+
+
+def test_eval_on_held_out_subjects_and_performers(tiny_run):
+    from dataclasses import replace
+
+    from datagen.shards.example import example_clip
+    from datagen.shards.writer import ShardWriter
+
+    held = tiny_run / "held"
+    with ShardWriter(held / "h.h5", fps=30.0) as writer:
+        for i in range(2):  # new bodies and performers, plus one clip of a training subject (excluded)
+            writer.add_clip(replace(example_clip(40 + i, num_frames=72, seed=6), clip_id=f"held-{i}",
+                                    subject_id=f"body:90{i}", performer_id=f"new:{i}"))
+        writer.add_clip(replace(example_clip(50, num_frames=72, seed=6), clip_id="held-seen"))
+    out = tiny_run / "held-report"
+    result = subprocess.run([sys.executable, "-m", "trainer", "eval", str(tiny_run / "run"), "--shards",
+                             str(tiny_run / "shards"), str(held), "--out", str(out), "--split", "heldout",
+                             "--smoothnet-steps", "5", "--json"], capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["split"] == "heldout" and sorted(metrics["clips"]) == ["held-0", "held-1"]

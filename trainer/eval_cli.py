@@ -19,7 +19,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("run", type=Path, metavar="RUN", help="a run folder (its latest checkpoint) or a checkpoint file")
     p.add_argument("--shards", nargs="+", required=True, metavar="DIR", help="the shards the run was trained from")
     p.add_argument("--out", type=Path, required=True, metavar="REPORT_DIR")
-    p.add_argument("--split", default="test", choices=("train", "val", "test"))
+    p.add_argument("--split", default="test", choices=("train", "val", "test", "heldout"),
+                   help="which clips: the run's test split (default), or heldout: clips it never split whose "
+                        "subjects and performers it never trained on (give their shards with the training ones)")
     p.add_argument("--smoothnet-steps", type=int, metavar="N", help="training steps of the SmoothNet-style baseline "
                                                                      "(default: as many as the run)")
     p.add_argument("--json", action="store_true", help="print the summary table as JSON")

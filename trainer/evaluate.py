@@ -1,7 +1,8 @@
 """``trainer eval``: the refiner against the raw stream and every baseline, per category.
 
 Methods, on exactly the same clips of the chosen split (default ``test``, never seen in
-training): ``raw`` (the estimator's stream), ``one_euro``, ``savitzky_golay`` and
+training; ``heldout``: clips the run never split whose subject and performer it never
+trained on, e.g. a render job with new subject ids and motion): ``raw`` (the estimator's stream), ``one_euro``, ``savitzky_golay`` and
 ``gaussian`` (each filter's parameters tuned on the validation split by MPJPE, the
 tuning recorded), ``smoothnet`` (the SmoothNet-style temporal MLP trained on the run's
 training split for as many steps as the run) and ``refiner``. Every method's motion is
@@ -100,14 +101,24 @@ def evaluate_run(run: str | Path, shards: list, out_dir: str | Path, split: str 
     say = on_progress or (lambda _: None)
     state = load_checkpoint(run)
     config = TrainConfig.from_dict(state["config"], state["path"])
-    if split not in state["split"]:
-        raise ValueError(f"--split {split!r}: allowed {', '.join(state['split'])}")
+    if split not in (*state["split"], "heldout"):
+        raise ValueError(f"--split {split!r}: allowed {', '.join(state['split'])}, heldout")
     data = load_shards(shards)
     by_id = {c.clip_id: c for c in data.clips}
-    clips = [by_id[i] for i in state["split"][split] if i in by_id]
+    if split == "heldout":
+        # Clips the run never split, whose subject and performer it never trained on.
+        known = {i for ids in state["split"].values() for i in ids}
+        seen = state.get("train_identities")
+        if seen is None:
+            raise ValueError(f"{state['path']}: this checkpoint does not record its training subjects and "
+                             f"performers; evaluate --split test instead")
+        clips = [c for c in data.clips if c.clip_id not in known and c.subject_id not in seen["subjects"]
+                 and c.performer_id not in seen["performers"]]
+    else:
+        clips = [by_id[i] for i in state["split"][split] if i in by_id]
     if not clips:
-        raise ValueError(f"none of the run's {len(state['split'][split])} {split} clips is in these shards: "
-                         f"evaluate on the shards the run was trained from")
+        raise ValueError(f"no {split} clip in these shards: for test/val/train give the shards the run was trained "
+                         f"from; for heldout, shards of subjects and performers it never trained on")
     val = [by_id[i] for i in state["split"]["val"] if i in by_id]
     model = Refiner(config.model, num_joints=len(data.parents))
     model.load_state_dict(state["model"])

@@ -104,6 +104,9 @@ def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False
         split = split_clips([c.clip_id for c in data.clips], [c.subject_id for c in data.clips],
                             [c.performer_id for c in data.clips], [c.num_frames for c in data.clips],
                             config.data.split, config.data.split_seed)
+    train_ids = set(split["train"])
+    train_identities = {"subjects": sorted({c.subject_id for c in data.clips if c.clip_id in train_ids}),
+                        "performers": sorted({c.performer_id for c in data.clips if c.clip_id in train_ids})}
     d, o = config.data, config.optim
     train = WindowDataset(data, split["train"], d.window, d.stride, d.mirror_probability, seed=o.seed)
     val = WindowDataset(data, split["val"], d.window, d.stride)
@@ -153,6 +156,7 @@ def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False
             "step": at, "config": config.to_dict(), "split": split, "fps": data.fps, "code_version": code_version(),
             "skeleton": {"name": data.skeleton, "parents": list(parents), "mirror_indices": list(data.mirror_indices)},
             "rng": {"torch": torch.get_rng_state()}, "parameters": parameter_count(model), "total_steps": total,
+            "train_identities": train_identities,
         })
 
     def log(row: dict) -> None:
