@@ -164,3 +164,16 @@ def test_eval_on_held_out_subjects_and_performers(tiny_run):
     assert result.returncode == 0, result.stderr[-3000:]
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["split"] == "heldout" and sorted(metrics["clips"]) == ["held-0", "held-1"]
+
+
+def test_ablate_retrains_without_each_loss_term(tiny_run, tmp_path):
+    result = subprocess.run([sys.executable, "-m", "trainer", "ablate", "--shards", str(tiny_run / "shards"), "--out",
+                             str(tmp_path / "ablate"), "--max-steps", "4", "--json"], capture_output=True, text=True,
+                            timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    table = json.loads((tmp_path / "ablate" / "ablation.json").read_text())
+    assert [r["run"] for r in table["runs"]] == ["full", "no_rotation", "no_root", "no_position", "no_velocity",
+                                                 "no_acceleration"]
+    configs = [json.loads((tmp_path / "ablate" / r["run"] / "config.json").read_text())["loss"] for r in table["runs"]]
+    assert configs[0]["acceleration"] == 1.0 and configs[5]["acceleration"] == 0.0 and configs[1]["rotation"] == 0.0
+    assert table["runs"][0]["mpjpe_change_mm"] == 0.0 and all(np.isfinite(r["mpjpe_mm"]) for r in table["runs"])
