@@ -110,6 +110,14 @@ def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False
     d, o = config.data, config.optim
     train = WindowDataset(data, split["train"], d.window, d.stride, d.mirror_probability, seed=o.seed)
     val = WindowDataset(data, split["val"], d.window, d.stride)
+    import sys
+
+    for name, dataset in (("training", train), ("validation", val)):
+        if dataset.skipped_short and rank == 0:  # said at the start, not only in the summary
+            print(f"trainer: {len(dataset.skipped_short)} {name} clips are shorter than the {d.window}-frame window "
+                  f"and are skipped ([data] window)", file=sys.stderr)
+    if len(val) == 0 and split["val"] and rank == 0:
+        print("trainer: no validation windows: validation is skipped", file=sys.stderr)
     if len(train) == 0:
         raise ValueError(f"no training windows: {len(split['train'])} training clips, {len(train.skipped_short)} of "
                          f"them shorter than the {d.window}-frame window ([data] window)")
