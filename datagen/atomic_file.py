@@ -25,3 +25,17 @@ def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> Path:
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
     return write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def write_image_atomic(image, path: str | os.PathLike, data_format) -> Path:
+    """Write an OpenImageIO ``ImageBuf`` to ``path`` through a temporary sibling that keeps
+    the extension (OpenImageIO picks the file format from it)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
+    try:
+        if not image.write(str(tmp), data_format):
+            raise OSError(f"cannot write {path}: {image.geterror()}")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path

@@ -8,11 +8,12 @@ operator sees at a glance whether the body, the camera and the ground truth agre
 
 from __future__ import annotations
 
-import os
 import warnings
 from pathlib import Path
 
 import numpy as np
+
+from datagen.atomic_file import write_image_atomic
 
 from datagen.skeleton import PARENTS
 
@@ -67,11 +68,5 @@ def write_task_contact_sheet(frames_srgb: list[np.ndarray], frame_numbers: list[
                 warnings.warn(f"contact sheet without labels: OpenImageIO text rendering failed "
                               f"({sheet.geterror() or 'no font'})", stacklevel=2)
     out_png = Path(out_png)
-    tmp = out_png.with_name(f".{out_png.stem}.{os.getpid()}.tmp.png")  # OIIO picks the format from the extension
-    try:
-        if not sheet.write(str(tmp), oiio.UINT8):
-            raise OSError(f"cannot write contact sheet {out_png}: {sheet.geterror()}")
-        os.replace(tmp, out_png)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_image_atomic(sheet, out_png, oiio.UINT8)
     return out_png

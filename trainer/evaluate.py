@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-import torch
 
 from datagen.kinematics import forward_kinematics
 from datagen.rotations import matrix_to_quat_wxyz, quat_wxyz_to_rot6d, rot6d_to_matrix

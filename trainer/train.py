@@ -16,11 +16,9 @@ import json
 import math
 import os
 import time
-from dataclasses import replace
 from pathlib import Path
 from typing import Callable
 
-import numpy as np
 import torch
 
 from datagen.atomic_file import write_text_atomic

@@ -110,28 +110,6 @@ def _runs(mask: np.ndarray) -> list[int]:
 
 
 def _autocorrelation(x: np.ndarray, max_lag: int) -> tuple[np.ndarray, np.ndarray]:
-    """Sums of lagged products and their counts of a (T, C) zero-mean series, lags 0..max_lag."""
-    T = len(x)
-    sums = np.zeros((max_lag + 1, x.shape[1]))
-    counts = np.zeros(max_lag + 1)
-    for lag in range(min(max_lag, T - 1) + 1):
-        sums[lag] = np.sum(x[lag:] * x[:T - lag], axis=0)
-        counts[lag] = T - lag
-    return sums, counts
-
-
-def swapped_frames(clean_positions: np.ndarray, noisy_positions: np.ndarray) -> np.ndarray:
-    """(T,) True where the noisy joints are far closer to the clean ones with left and right exchanged."""
-    from datagen.skeleton import MIRROR_INDICES
-
-    centred = lambda p: p - p[:, :1]  # noqa: E731
-    c, n = centred(clean_positions), centred(noisy_positions)
-    straight = np.linalg.norm(n - c, axis=-1).mean(-1)
-    exchanged = np.linalg.norm(n[:, list(MIRROR_INDICES)] - c, axis=-1).mean(-1)
-    return exchanged < 0.5 * straight
-
-
-def _autocorrelation(x: np.ndarray, max_lag: int) -> tuple[np.ndarray, np.ndarray]:
     """Sums of lagged products (max_lag + 1, C) and their counts of a (T, C) zero-mean series."""
     T = len(x)
     sums = np.zeros((max_lag + 1, x.shape[1]))

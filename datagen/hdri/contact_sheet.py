@@ -9,16 +9,17 @@ fails (no font), the sheet is written without labels and ``labelled`` says so.
 
 from __future__ import annotations
 
-import os
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from datagen.atomic_file import write_image_atomic
+
 from datagen.hdri.bank import HdriEntry, load_bank
 from datagen.hdri.equirect import luminance, pixel_solid_angles
-from datagen.hdri.image_files import read_hdri, temporary_path
+from datagen.hdri.image_files import read_hdri
 
 PAD = 6  # pixels between and around the cells
 LABEL_HEIGHT = 18
@@ -103,11 +104,5 @@ def write_contact_sheet(bank_folder: str | Path, out_png: str | Path, columns: i
                               f"({sheet.geterror() or 'no font'})", stacklevel=2)
     out_png = Path(out_png)
     out_png.parent.mkdir(parents=True, exist_ok=True)
-    tmp = temporary_path(out_png).with_suffix(".png")  # OIIO picks the format from the extension
-    try:
-        if not sheet.write(str(tmp), oiio.UINT8):
-            raise OSError(f"cannot write contact sheet {out_png}: {sheet.geterror()}")
-        os.replace(tmp, out_png)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_image_atomic(sheet, out_png, oiio.UINT8)
     return ContactSheet(out_png, width, height, labelled)
