@@ -13,6 +13,7 @@ stream exists). Training windows are mirrored left/right with ``mirror_probabili
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -40,6 +41,13 @@ class ClipArrays:
     @property
     def num_frames(self) -> int:
         return len(self.noisy_q)
+
+    @functools.cached_property
+    def clean_positions(self) -> np.ndarray:
+        """(T, J, 3) the clean motion on the subject's body (made once: evaluation scores many methods)."""
+        from datagen.kinematics import forward_kinematics
+
+        return forward_kinematics(self.clean_q, self.rest_offsets, self.clean_root).positions
 
 
 @dataclass
@@ -93,9 +101,21 @@ def load_shards(paths: list[str | Path]) -> LoadedShards:
 _MIRROR_6D = np.array([1, -1, -1, -1, 1, 1], dtype=np.float32)
 
 
-def _about_z(angle: float) -> np.ndarray:
+def canonical_turn(noisy_root_quat_wxyz: np.ndarray) -> np.ndarray:
+    """(3, 3) turn about +Z that gives the window's first noisy root rotation (4,) zero yaw."""
+    angle = -float(yaw_from_root_quat_wxyz(noisy_root_quat_wxyz))
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def turned_stream(rot6d: np.ndarray, root_rotation: np.ndarray, root: np.ndarray, turn: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """A stream's window turned: (T, J, 6) with the root joint's 6D replaced by ``turn @ root_rotation``
+    (T, 3, 3), and the root translation (T, 3) turned."""
+    rot6d = rot6d.copy()
+    turned = turn @ root_rotation
+    rot6d[:, 0] = np.concatenate([turned[:, :, 0], turned[:, :, 1]], axis=-1)
+    return rot6d, root @ turn.T
 
 
 class WindowDataset(torch.utils.data.Dataset):
@@ -143,14 +163,11 @@ class WindowDataset(torch.utils.data.Dataset):
         clip, arrays = self.clips[k], self.arrays[k]
         w = slice(start, start + self.window)
         # The noisy stream's frame 0 sets the turn and the shift, for both streams.
-        turn = _about_z(-float(yaw_from_root_quat_wxyz(clip.noisy_q[start, 0])))
+        turn = canonical_turn(clip.noisy_q[start, 0])
         out = {}
         for stream in ("noisy", "clean"):
-            rot6d = arrays[f"{stream}6d"][w].copy()
-            root_rot = turn @ arrays[f"{stream}_root_rot"][w]
-            rot6d[:, 0] = np.concatenate([root_rot[:, :, 0], root_rot[:, :, 1]], axis=-1)
-            out[f"{stream}_rot6d"] = rot6d
-            out[f"{stream}_root"] = getattr(clip, f"{stream}_root")[w] @ turn.T
+            out[f"{stream}_rot6d"], out[f"{stream}_root"] = turned_stream(
+                arrays[f"{stream}6d"][w], arrays[f"{stream}_root_rot"][w], getattr(clip, f"{stream}_root")[w], turn)
         shift = np.array([out["noisy_root"][0, 0], out["noisy_root"][0, 1], 0.0])
         out["noisy_root"], out["clean_root"] = out["noisy_root"] - shift, out["clean_root"] - shift
         out["confidence"], out["rest_offsets"], out["canonical_offsets"] = (

@@ -38,7 +38,7 @@ def clip_metrics(q: np.ndarray, root: np.ndarray, clip, fps: float) -> dict:
     from datagen import metrics
 
     pred = forward_kinematics(q, clip.rest_offsets, root).positions
-    clean = forward_kinematics(clip.clean_q, clip.rest_offsets, clip.clean_root).positions
+    clean = clip.clean_positions
     limits = metrics.joint_limit_violations(q)
     return {
         "mpjpe_mm": float(metrics.mpjpe(pred, clean)), "pa_mpjpe_mm": float(metrics.pa_mpjpe(pred, clean)),

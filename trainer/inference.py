@@ -13,12 +13,7 @@ import numpy as np
 import torch
 
 from datagen.rotations import quat_wxyz_to_matrix, quat_wxyz_to_rot6d
-from datagen.yaw import yaw_from_root_quat_wxyz
-
-
-def _about_z(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+from trainer.dataset import canonical_turn, turned_stream
 
 
 def window_starts(T: int, window: int) -> list[int]:
@@ -48,11 +43,8 @@ def refine_clip(model, noisy_q: np.ndarray, noisy_root: np.ndarray, confidence: 
         chunk = starts[k:k + batch_size]
         turns, shifts, inputs = [], [], []
         for s in chunk:
-            turn = _about_z(-float(yaw_from_root_quat_wxyz(noisy_q[s, 0])))
-            r6 = rot6d[s:s + w].copy()
-            rr = turn @ root_rot[s:s + w]
-            r6[:, 0] = np.concatenate([rr[:, :, 0], rr[:, :, 1]], axis=-1)
-            root = noisy_root[s:s + w] @ turn.T
+            turn = canonical_turn(noisy_q[s, 0])
+            r6, root = turned_stream(rot6d[s:s + w], root_rot[s:s + w], noisy_root[s:s + w], turn)
             shift = np.array([root[0, 0], root[0, 1], 0.0])
             turns.append(turn)
             shifts.append(shift)

@@ -30,13 +30,6 @@ def rot6d_to_matrix(r: torch.Tensor) -> torch.Tensor:
     return torch.stack([b1, b2, torch.cross(b1, b2, dim=-1)], dim=-1)
 
 
-def matrix_to_quat_wxyz(m: torch.Tensor) -> torch.Tensor:
-    """(..., 3, 3) -> (..., 4) unit quat_wxyz with w >= 0 (via datagen's scipy path on CPU numpy)."""
-    from datagen.rotations import matrix_to_quat_wxyz as numpy_matrix_to_quat
-
-    return torch.as_tensor(numpy_matrix_to_quat(m.detach().cpu().double().numpy()), dtype=m.dtype, device=m.device)
-
-
 def forward_kinematics(local_rotations: torch.Tensor, offsets: torch.Tensor, root_translation: torch.Tensor,
                        parents: tuple[int, ...]) -> torch.Tensor:
     """Joint positions (..., T, J, 3) from local rotation matrices (..., T, J, 3, 3), rest offsets

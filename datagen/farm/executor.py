@@ -86,21 +86,20 @@ def check_done_tasks_match(job: JobSpec, tasks: list[RenderTask]) -> None:
         if not task_is_done(job, task) or not info.is_file():
             continue
         have = _comparable(json.loads(info.read_text())["job"])
-        if have != want:
-            diff = next(f"[{table}] {key}" if isinstance(want[table], dict) else table
-                        for table in want for key in (want[table] if isinstance(want[table], dict) else [None])
-                        if (have.get(table, {}).get(key) if key else have.get(table)) !=
-                        (want[table][key] if key else want[table]))
-            raise ValueError(f"{info}: this task was rendered from a different job ({diff} differs: "
-                             f"{_field(have, diff)!r} then, {_field(want, diff)!r} now); give the changed job a new "
-                             f"name or output_root, or delete {job_folder(job)} to render it again")
+        for where, then, now in _differences(have, want):
+            raise ValueError(f"{info}: this task was rendered from a different job ({where} differs: {then!r} then, "
+                             f"{now!r} now); give the changed job a new name or output_root, or delete "
+                             f"{job_folder(job)} to render it again")
 
 
-def _field(resolved: dict, where: str):
-    if where.startswith("["):
-        table, key = where[1:].split("] ")
-        return resolved.get(table, {}).get(key)
-    return resolved.get(where)
+def _differences(have: dict, want: dict):
+    """(``[table] field`` or field, old value, new value) for every field that differs."""
+    for key, value in want.items():
+        if isinstance(value, dict):
+            old = have.get(key, {})
+            yield from ((f"[{key}] {k}", old.get(k), v) for k, v in value.items() if old.get(k) != v)
+        elif have.get(key) != value:
+            yield key, have.get(key), value
 
 
 def run_tasks(job: JobSpec, tasks: list[RenderTask], pool: WorkerPool,
