@@ -18,7 +18,7 @@ from datagen.shards.writer import ShardWriter
 from trainer.config import PRESETS, ConfigError, load_config
 from trainer.dataset import WindowDataset, load_shards
 from trainer.losses import refiner_loss
-from trainer.model import Refiner
+from trainer.model import RefinerNetwork
 from trainer.split import SplitError, split_clips
 
 
@@ -37,7 +37,7 @@ def tiny(**optim):
 
 
 def test_the_untrained_model_is_the_identity_and_max_steps_0_writes_it(shard_dir, tmp_path):
-    model = Refiner(PRESETS["tiny"].model)
+    model = RefinerNetwork(PRESETS["tiny"].model)
     x, conf, root = torch.randn(2, 16, 24, 6), torch.rand(2, 16, 24), torch.randn(2, 16, 3)
     rot, out_root = model(x, conf, root)
     assert torch.equal(rot, x) and torch.equal(out_root, root)
@@ -49,7 +49,7 @@ def test_the_untrained_model_is_the_identity_and_max_steps_0_writes_it(shard_dir
 
     state = load_checkpoint(tmp_path / "run")
     assert state["step"] == 0 and state["config"]["preset"] == "tiny" and state["skeleton"]["name"] == "smpl24"
-    loaded = Refiner(PRESETS["tiny"].model)
+    loaded = RefinerNetwork(PRESETS["tiny"].model)
     loaded.load_state_dict(state["model"])
     assert torch.equal(loaded(x, conf, root)[0], x)
     assert set(state["split"]) == {"train", "val", "test"}
@@ -86,7 +86,7 @@ def _rotated_shard(folder: Path, angle: float) -> Path:
 
 def test_yaw_canonicalisation_makes_the_loss_invariant_to_a_global_yaw(tmp_path):
     torch.manual_seed(0)
-    model = Refiner(PRESETS["tiny"].model)
+    model = RefinerNetwork(PRESETS["tiny"].model)
     for head in (model.rotation_head, model.root_head):  # a model that changes its input
         torch.nn.init.normal_(head.weight, std=0.05)
     losses = []
@@ -125,7 +125,7 @@ def test_fk_loss_gradients_are_finite(shard_dir):
     data = load_shards([shard_dir])
     dataset = WindowDataset(data, [data.clips[0].clip_id], window=16, stride=16)
     batch = {k: torch.stack([dataset[i][k] for i in range(2)]) for k in dataset[0]}
-    model = Refiner(PRESETS["tiny"].model)
+    model = RefinerNetwork(PRESETS["tiny"].model)
     rot, root = model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"])
     loss, terms = refiner_loss(rot, root, batch, PRESETS["tiny"].loss, data.parents)
     loss.backward()
@@ -207,7 +207,7 @@ def test_a_two_process_gloo_ddp_run_trains(shard_dir, tmp_path):
 def test_a_causal_model_does_not_see_later_frames():
     config = replace(PRESETS["tiny"].model, causal=True)
     torch.manual_seed(0)
-    model = Refiner(config).eval()
+    model = RefinerNetwork(config).eval()
     for head in (model.rotation_head, model.root_head):
         torch.nn.init.normal_(head.weight, std=0.1)
     x, conf, root = torch.randn(1, 12, 24, 6), torch.rand(1, 12, 24), torch.randn(1, 12, 3)
@@ -216,6 +216,6 @@ def test_a_causal_model_does_not_see_later_frames():
     a, b = model(x, conf, root)[0], model(changed, conf, root)[0]
     torch.testing.assert_close(a[:, :8], b[:, :8])
     assert not torch.allclose(a[:, 8:], b[:, 8:])
-    bidirectional = Refiner(PRESETS["tiny"].model).eval()
+    bidirectional = RefinerNetwork(PRESETS["tiny"].model).eval()
     bidirectional.load_state_dict(model.state_dict())
     assert not torch.allclose(bidirectional(x, conf, root)[0][:, :8], bidirectional(changed, conf, root)[0][:, :8])

@@ -18,11 +18,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    from trainer import ablate_cli, eval_cli, fit_cli
+    from trainer import ablate_cli, eval_cli, fit_cli, refine_cli
 
     fit_cli.add_parser(sub)
     eval_cli.add_parser(sub)
     ablate_cli.add_parser(sub)
+    refine_cli.add_parser(sub)
     return parser
 
 

@@ -93,8 +93,8 @@ def evaluate_run(run: str | Path, shards: list, out_dir: str | Path, split: str 
     from trainer.config import TrainConfig
     from trainer.dataset import WindowDataset, load_shards
     from trainer.filters import FILTERS, filter_motion
-    from trainer.inference import refine_clip
-    from trainer.model import Refiner
+    from trainer.refine import refine_windows
+    from trainer.model import RefinerNetwork
     from trainer.smoothnet import WINDOW, train_smoothnet
 
     say = on_progress or (lambda _: None)
@@ -119,7 +119,7 @@ def evaluate_run(run: str | Path, shards: list, out_dir: str | Path, split: str 
         raise ValueError(f"no {split} clip in these shards: for test/val/train give the shards the run was trained "
                          f"from; for heldout, shards of subjects and performers it never trained on")
     val = [by_id[i] for i in state["split"]["val"] if i in by_id]
-    model = Refiner(config.model, num_joints=len(data.parents))
+    model = RefinerNetwork(config.model, num_joints=len(data.parents))
     model.load_state_dict(state["model"])
     fps = data.fps
     say(f"tuning {len(FILTERS)} filters on {len(val)} validation clips")
@@ -137,9 +137,9 @@ def evaluate_run(run: str | Path, shards: list, out_dir: str | Path, split: str 
             r6, rt = filter_motion(quat_wxyz_to_rot6d(clip.noisy_q), clip.noisy_root, spec, tuning[spec.name]["best"], fps)
             outputs[spec.name][clip.clip_id] = (rot6d_to_quat(r6), rt)
         if smoothnet is not None:
-            r6, rt = refine_clip(smoothnet, clip.noisy_q, clip.noisy_root, clip.confidence, WINDOW)
+            r6, rt = refine_windows(smoothnet, clip.noisy_q, clip.noisy_root, clip.confidence, WINDOW)
             outputs["smoothnet"][clip.clip_id] = (rot6d_to_quat(r6), rt)
-        r6, rt = refine_clip(model, clip.noisy_q, clip.noisy_root, clip.confidence, config.data.window)
+        r6, rt = refine_windows(model, clip.noisy_q, clip.noisy_root, clip.confidence, config.data.window)
         outputs["refiner"][clip.clip_id] = (rot6d_to_quat(r6), rt)
 
     per_clip = {m: {cid: clip_metrics(q, r, by_id[cid], fps) for cid, (q, r) in outs.items()} for m, outs in outputs.items()}

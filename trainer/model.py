@@ -37,7 +37,7 @@ class EncoderLayer(nn.Module):
         return x + self.dropout(self.ff(self.norm2(x)))
 
 
-class Refiner(nn.Module):
+class RefinerNetwork(nn.Module):
     def __init__(self, config: ModelConfig, num_joints: int = 24):
         super().__init__()
         self.config, self.num_joints = config, num_joints

@@ -6,7 +6,7 @@ window, residual blocks of linear + LeakyReLU, and a linear decoder back to the 
 added to the input. Trained with L1 on FK positions plus L1 on acceleration, on the same
 training windows as the refiner, for the same number of steps. It has the refiner's
 ``forward(noisy_rot6d, confidence, noisy_root)`` signature, so clips are refined the
-same way (``trainer.inference.refine_clip``).
+same way (``trainer.refine.refine_windows``).
 """
 
 from __future__ import annotations

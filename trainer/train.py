@@ -27,7 +27,7 @@ from trainer.checkpoint import load_checkpoint, save_checkpoint
 from trainer.config import TrainConfig
 from trainer.dataset import WindowDataset, load_shards
 from trainer.losses import TERMS, refiner_loss
-from trainer.model import Refiner, parameter_count
+from trainer.model import RefinerNetwork, parameter_count
 from trainer.split import split_clips
 
 
@@ -120,7 +120,7 @@ def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False
         raise ValueError(f"no training windows: {len(split['train'])} training clips, {len(train.skipped_short)} of "
                          f"them shorter than the {d.window}-frame window ([data] window)")
     torch.manual_seed(o.seed)
-    model = Refiner(config.model, num_joints=len(data.parents)).to(device)
+    model = RefinerNetwork(config.model, num_joints=len(data.parents)).to(device)
     if init is not None and state is None:
         model.load_state_dict(load_checkpoint(init)["model"])
     optimizer = torch.optim.AdamW(model.parameters(), lr=o.learning_rate, weight_decay=o.weight_decay)

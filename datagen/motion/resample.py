@@ -37,7 +37,17 @@ def resample_motion(
     T = rotations_quat_wxyz.shape[0]
     if abs(source_fps - target_fps) < 1e-6 * target_fps or T < 2:
         return rotations_quat_wxyz.copy(), root_translation.copy()
-    pos = resample_times(T, source_fps, target_fps)
+    return interpolate_motion(rotations_quat_wxyz, root_translation, resample_times(T, source_fps, target_fps))
+
+
+def interpolate_motion(
+    rotations_quat_wxyz: np.ndarray, root_translation: np.ndarray, positions: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(T, J, 4), (T, 3) sampled at fractional frame ``positions`` (T',), clamped to [0, T-1]."""
+    T = rotations_quat_wxyz.shape[0]
+    pos = np.clip(np.asarray(positions, dtype=np.float64), 0.0, T - 1)
+    if T < 2:
+        return rotations_quat_wxyz[np.zeros(len(pos), int)].copy(), root_translation[np.zeros(len(pos), int)].copy()
     i0 = np.minimum(np.floor(pos).astype(int), T - 2)
     frac = pos - i0
     q = make_quat_continuous(rotations_quat_wxyz, axis=0)
