@@ -25,7 +25,7 @@ def joint_paths() -> list[str]:
     return paths
 
 
-def _matrix(translation) -> "Gf.Matrix4d":  # noqa: F821
+def _matrix(translation):
     from pxr import Gf
 
     m = Gf.Matrix4d(1.0)
