@@ -14,10 +14,14 @@ PYTEST_ARGS ?=
 DEMO_DIR ?= build/demo
 # make demo LIB=../shared/motions/cmu imports a BVH folder into the demo's library too.
 LIB ?=
+# make refine VIDEO=clip.mp4 CKPT=runs/x: your own footage through the estimator and a refiner.
+VIDEO ?=
+CKPT ?=
+REFINE_DIR ?= build/refine
 STAMP := $(VENV)/.installed-$(EXTRAS)
 
 .DEFAULT_GOAL := help
-.PHONY: help setup test demo bench clean assets
+.PHONY: help setup test demo bench clean assets refine
 
 help:  ## list the targets and their variables
 	@echo "mocap-refinery targets:"
@@ -25,6 +29,7 @@ help:  ## list the targets and their variables
 	@echo
 	@echo "variables: PYTHON=$(PYTHON) VENV=$(VENV) EXTRAS=$(EXTRAS) (datagen|train|test|all)"
 	@echo "           TORCH_VERSION=$(TORCH_VERSION) PYTEST_ARGS='$(PYTEST_ARGS)' DEMO_DIR=$(DEMO_DIR) LIB=$(LIB)"
+	@echo "           VIDEO=$(VIDEO) CKPT=$(CKPT) REFINE_DIR=$(REFINE_DIR) (make refine)"
 
 $(STAMP): pyproject.toml $(CONSTRAINTS)
 	@test -n "$(PYTHON)" || { echo "make setup: no python3.11 or python3 on PATH" >&2; exit 1; }
@@ -77,7 +82,14 @@ demo: $(STAMP) assets  ## run the pipeline stages that exist so far, at a small 
 	@echo "== train: the tiny refiner for 40 steps"
 	$(PY) -m trainer fit --shards $(DEMO_DIR)/shards $(DEMO_DIR)/sim --out $(DEMO_DIR)/run --preset tiny --max-steps 40 $(if $(wildcard $(DEMO_DIR)/run/checkpoints/latest),--resume,)
 	@echo
-	@echo "== still to come: evaluation report with baselines, refine + BVH/USD export."
+	@echo "== eval: the refiner against raw, filters and a SmoothNet-style baseline on the run's test split"
+	$(PY) -m trainer eval $(DEMO_DIR)/run --shards $(DEMO_DIR)/shards $(DEMO_DIR)/sim --out $(DEMO_DIR)/report
+	@echo
+	@echo "== refine: the rendered clips -> BVH and USD"
+	$(PY) -m trainer refine $(DEMO_DIR)/run $$(ls $(DEMO_DIR)/shards/*.h5 | head -1) --out $(DEMO_DIR)/refined --format bvh
+	$(PY) -m trainer refine $(DEMO_DIR)/run $$(ls $(DEMO_DIR)/shards/*.h5 | head -1) --out $(DEMO_DIR)/refined --format usd
+	@echo
+	@echo "report: $(DEMO_DIR)/report/report.html   refined BVH + USD: $(DEMO_DIR)/refined/"
 	@echo "motion library: $(DEMO_DIR)/library   BVH export: $(DEMO_DIR)/exports/   still: $(DEMO_DIR)/preview.png"
 	@echo "renders + contact sheets: $(DEMO_DIR)/renders/   shards: $(DEMO_DIR)/shards/   run: $(DEMO_DIR)/run/"
 	@echo "HDRI bank: hdri_bank/ (contact_sheet.png)   rig: blender_assets/"
@@ -86,6 +98,14 @@ assets: hdri_bank/manifest.json blender_assets/assets.json  ## build the HDRI ba
 
 hdri_bank/manifest.json blender_assets/assets.json &: | $(STAMP)
 	$(PY) -m datagen assets --out .
+
+refine: $(STAMP)  ## your footage -> MediaPipe -> a refiner -> BVH + USD (VIDEO=clip.mp4|frames/ CKPT=run)
+	@test -n "$(VIDEO)" -a -n "$(CKPT)" || \
+		{ echo "make refine: give VIDEO=clip.mp4 (or a folder of frames) and CKPT=a run folder or checkpoint" >&2; exit 2; }
+	$(PY) -m datagen estimate --video $(VIDEO) --out $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).h5
+	$(PY) -m trainer refine $(CKPT) $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).h5 --out $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).bvh
+	$(PY) -m trainer refine $(CKPT) $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).h5 --out $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).usda
+	@echo "refined: $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).bvh and .usda"
 
 bench: $(STAMP)  ## run every benchmark in benchmarks/ and write benchmarks/results.json
 	$(PY) benchmarks/run_all.py --out benchmarks/results.json

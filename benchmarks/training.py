@@ -33,7 +33,7 @@ def main() -> int:
     from trainer.config import PRESETS
     from trainer.dataset import WindowDataset, load_shards
     from trainer.losses import refiner_loss
-    from trainer.model import Refiner, parameter_count
+    from trainer.model import RefinerNetwork, parameter_count
 
     path = Path(tempfile.mkdtemp(prefix="train-bench-")) / "shard.h5"
     with ShardWriter(path, fps=30.0) as writer:
@@ -48,7 +48,7 @@ def main() -> int:
            "threads": torch.get_num_threads(), "presets": {}}
     for name in args.presets:
         config = PRESETS[name]
-        model = Refiner(config.model).to(device)
+        model = RefinerNetwork(config.model).to(device)
         optimizer = torch.optim.AdamW(model.parameters(), lr=1e-4, weight_decay=0.01)
         rows = []
         for batch_size, window in shapes[name]:

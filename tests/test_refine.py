@@ -310,3 +310,27 @@ def test_several_clips_go_to_a_folder_or_one_shard(identity_run, tmp_path):
     header, clips = read_shard(tmp_path / "both.h5")
     assert header.kind == "stream" and [c.clip_id for c in clips] == ["example-0000", "example-0001"]
     assert trainer_main(["refine", str(identity_run), str(path), "--out", str(tmp_path / "one.bvh")]) == 2
+
+
+def test_a_causal_run_streams_from_the_cli_and_is_scored_as_it_streams(tmp_path, pairs_shard):
+    from trainer.evaluate import evaluate_run
+    from trainer.train import fit
+
+    shards = tmp_path / "shards"
+    with ShardWriter(shards / "s.h5", fps=30.0) as writer:
+        for i in range(12):
+            writer.add_clip(example_clip(i, num_frames=48, seed=8))
+    tiny = PRESETS["tiny"]
+    fit([shards], tmp_path / "run", replace(tiny, model=replace(tiny.model, causal=True)), max_steps=5)
+    out = tmp_path / "streamed.npz"
+    assert trainer_main(["refine", str(tmp_path / "run"), str(pairs_shard), "--out", str(out), "--causal"]) == 0
+    (clip,) = load_input(out)
+    (source,) = load_input(pairs_shard)
+    assert clip.num_frames == source.num_frames
+    # The file holds exactly what the stream gives frame by frame.
+    q, root = Refiner.load(tmp_path / "run").stream().run(source.rotations_quat_wxyz, source.root_translation,
+                                                           source.confidence)
+    assert np.abs(clip.root_translation - root).max() < 1e-5
+    result = evaluate_run(tmp_path / "run", [shards], tmp_path / "report", "test", smoothnet_steps=2)
+    assert result["refiner_mode"] == "causal stream"
+    assert np.isfinite(result["metrics"]["refiner"]["all"]["mpjpe_mm"])

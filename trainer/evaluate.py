@@ -93,7 +93,7 @@ def evaluate_run(run: str | Path, shards: list, out_dir: str | Path, split: str 
     from trainer.config import TrainConfig
     from trainer.dataset import WindowDataset, load_shards
     from trainer.filters import FILTERS, filter_motion
-    from trainer.refine import refine_windows
+    from trainer.refine import Refiner, refine_windows
     from trainer.model import RefinerNetwork
     from trainer.smoothnet import WINDOW, train_smoothnet
 
@@ -121,6 +121,7 @@ def evaluate_run(run: str | Path, shards: list, out_dir: str | Path, split: str 
     val = [by_id[i] for i in state["split"]["val"] if i in by_id]
     model = RefinerNetwork(config.model, num_joints=len(data.parents))
     model.load_state_dict(state["model"])
+    streaming = Refiner(model, config.data.window, data.fps, causal=True) if config.model.causal else None
     fps = data.fps
     say(f"tuning {len(FILTERS)} filters on {len(val)} validation clips")
     tuning = tune_filters(val, fps)
@@ -139,8 +140,11 @@ def evaluate_run(run: str | Path, shards: list, out_dir: str | Path, split: str 
         if smoothnet is not None:
             r6, rt = refine_windows(smoothnet, clip.noisy_q, clip.noisy_root, clip.confidence, WINDOW)
             outputs["smoothnet"][clip.clip_id] = (rot6d_to_quat(r6), rt)
-        r6, rt = refine_windows(model, clip.noisy_q, clip.noisy_root, clip.confidence, config.data.window)
-        outputs["refiner"][clip.clip_id] = (rot6d_to_quat(r6), rt)
+        if streaming is not None:  # a causal model is scored as it is used online: each frame from its past only
+            outputs["refiner"][clip.clip_id] = streaming.stream().run(clip.noisy_q, clip.noisy_root, clip.confidence)
+        else:
+            r6, rt = refine_windows(model, clip.noisy_q, clip.noisy_root, clip.confidence, config.data.window)
+            outputs["refiner"][clip.clip_id] = (rot6d_to_quat(r6), rt)
 
     per_clip = {m: {cid: clip_metrics(q, r, by_id[cid], fps) for cid, (q, r) in outs.items()} for m, outs in outputs.items()}
     table = {}
@@ -157,6 +161,7 @@ def evaluate_run(run: str | Path, shards: list, out_dir: str | Path, split: str 
     result = {"run": str(run), "checkpoint": state["path"], "step": int(state["step"]), "split": split, "fps": fps,
               "clips": [c.clip_id for c in clips], "methods": [m for m in METHODS if m in table], "metrics": table,
               "per_clip": per_clip, "filter_tuning": tuning, "smoothnet_steps": steps if smoothnet else 0,
+              "refiner_mode": "causal stream" if streaming is not None else "windows",
               "over_smoothing": {"fastest_clips": [clips[k].clip_id for k in smoothing["fastest"]],
                                  **{k: v for k, v in smoothing.items() if k != "fastest"}}}
     out = Path(out_dir)
