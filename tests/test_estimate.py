@@ -6,6 +6,7 @@ import shutil
 import subprocess
 import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -286,3 +287,32 @@ def test_simulate_without_a_noise_file_uses_the_default_model(tmp_path):
                                        "--clips", "3", "--frames", "40", "--json"], capture_output=True, text=True,
                                       timeout=300).stdout)
     assert again["new_shards"] == [] and len(again["kept_shards"]) == 1
+
+
+def test_make_refine_takes_footage_to_bvh_and_usd(rendered, tmp_path):
+    """`make refine VIDEO=... CKPT=...`: the studio's one command, on an mp4 of a render."""
+    import torch  # noqa: F401  (the trainer's checkpoint needs it)
+
+    from datagen.rendered_task import load_rendered_task
+    from datagen.skeleton import PARENTS
+    from trainer.checkpoint import save_checkpoint
+    from trainer.config import PRESETS
+    from trainer.model import RefinerNetwork
+
+    venv = Path(sys.prefix)
+    if not (venv / "bin" / "python").exists() or not (venv / ".installed-all").exists():
+        pytest.skip(f"make refine runs in a venv made by `make setup`; {venv} is not one")
+    task = load_rendered_task(rendered / "out" / "tiny-job" / "tiny-job-000000")
+    video = _video_of_task(task, tmp_path / "footage", mp4=True)
+    save_checkpoint(tmp_path / "run", 0, {"model": RefinerNetwork(PRESETS["tiny"].model).state_dict(),
+                                          "config": PRESETS["tiny"].to_dict(), "step": 0, "fps": 30.0,
+                                          "skeleton": {"name": "smpl24", "parents": list(PARENTS)}})
+    root = Path(__file__).resolve().parents[1]
+    result = subprocess.run(["make", "-s", "-C", str(root), "refine", f"VENV={venv}", f"VIDEO={video}",
+                             f"CKPT={tmp_path / 'run'}", f"REFINE_DIR={tmp_path / 'out'}"],
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    for name in ("clip.h5", "clip.bvh", "clip.usda"):
+        assert (tmp_path / "out" / name).stat().st_size > 1000, name
+    missing = subprocess.run(["make", "-s", "-C", str(root), "refine", f"VENV={venv}"], capture_output=True, text=True)
+    assert missing.returncode != 0 and "give VIDEO=" in missing.stderr
