@@ -6,9 +6,9 @@ Refines one clip of ``--seconds`` at 30 fps with each preset's network (weights 
 change the cost) through ``Refiner.refine`` - windows of the preset's training length,
 canonicalised, batched, cross-faded - at the default overlap (0.5) and at zero
 overlap, and reports frames per second and the multiple of real time (30 fps). The
-causal variant of each preset streams frames one at a time from a full history of one
-window; its latency is the median (and 95th percentile) time per pushed frame after
-the history has filled. On CUDA the same runs use the GPU.
+causal variant of each preset streams frames one at a time from a history of one
+window and of 16 frames; its latency is the median (and 95th percentile) time per
+pushed frame after the history has filled. On CUDA the same runs use the GPU.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from dataclasses import replace
 import numpy as np
 
 REAL_TIME_FPS = 30.0
+SHORT_HISTORY = 16  # a causal stream may keep less history than it was trained on: fewer tokens per frame
 
 
 def main() -> int:
@@ -56,22 +57,26 @@ def main() -> int:
             seconds = time.perf_counter() - start
             row[label] = {"frames_per_s": frames / seconds, "x_real_time": frames / seconds / REAL_TIME_FPS}
         causal = Refiner(RefinerNetwork(replace(config.model, causal=True)).to(device), window, REAL_TIME_FPS, causal=True)
-        stream = causal.stream()
-        latencies = []
-        for t in range(window + args.stream_frames):
-            start = time.perf_counter()
-            stream.push(q[t % frames], root[t % frames])
-            if t >= window:
-                latencies.append(time.perf_counter() - start)
-        row["causal"] = {"history_frames": window, "latency_ms_median": 1e3 * float(np.median(latencies)),
-                         "latency_ms_p95": 1e3 * float(np.percentile(latencies, 95)),
-                         "x_real_time": 1.0 / float(np.median(latencies)) / REAL_TIME_FPS}
+        row["causal"] = {}
+        for history in sorted({window, min(window, SHORT_HISTORY)}, reverse=True):
+            stream = causal.stream(history)
+            latencies = []
+            for t in range(history + args.stream_frames):
+                start = time.perf_counter()
+                stream.push(q[t % frames], root[t % frames])
+                if t >= history:
+                    latencies.append(time.perf_counter() - start)
+            row["causal"][f"history_{history}"] = {
+                "latency_ms_median": 1e3 * float(np.median(latencies)),
+                "latency_ms_p95": 1e3 * float(np.percentile(latencies, 95)),
+                "x_real_time": 1.0 / float(np.median(latencies)) / REAL_TIME_FPS}
         out["presets"][name] = row
         if not args.json:
+            causal_text = ", ".join(f"{k.split('_')[1]} frames of history {v['latency_ms_median']:.1f} ms/frame median "
+                                    f"({v['latency_ms_p95']:.1f} p95)" for k, v in row["causal"].items())
             print(f"{name}: window {window}; overlap 0.5 {row['overlap_0.5']['frames_per_s']:.0f} frames/s "
                   f"({row['overlap_0.5']['x_real_time']:.1f}x real time), overlap 0 {row['overlap_0']['frames_per_s']:.0f} "
-                  f"({row['overlap_0']['x_real_time']:.1f}x); causal {row['causal']['latency_ms_median']:.1f} ms/frame "
-                  f"median, {row['causal']['latency_ms_p95']:.1f} p95", file=sys.stderr)
+                  f"({row['overlap_0']['x_real_time']:.1f}x); causal: {causal_text}", file=sys.stderr)
     if args.json:
         print(json.dumps(out, indent=2))
     return 0

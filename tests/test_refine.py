@@ -264,6 +264,8 @@ def test_camera_and_world_frame_estimator_layouts(known_motion, tmp_path):
     ({"poses": np.zeros((10, 72)), "trans": np.zeros((12, 3)), "mocap_framerate": 30.0}, "disagree on the frame count"),
     ({"poses": np.zeros((10, 72)), "trans": np.zeros((10, 3))}, "mocap_framerate"),
     ({"joints": np.zeros((10, 24, 3))}, "cannot tell the layout"),
+    ({"global_orient": np.tile(np.eye(3), (10, 1, 1)), "body_pose": np.tile(np.eye(3), (10, 10, 1, 1)),
+      "transl": np.zeros((10, 3))}, "'body_pose' has 10 joints, expected 21 or 23"),
 ])
 def test_bad_input_names_the_field(tmp_path, fields, match, identity_run, capsys):
     path = tmp_path / "bad.npz"
