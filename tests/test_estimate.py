@@ -291,8 +291,6 @@ def test_simulate_without_a_noise_file_uses_the_default_model(tmp_path):
 
 def test_make_refine_takes_footage_to_bvh_and_usd(rendered, tmp_path):
     """`make refine VIDEO=... CKPT=...`: the studio's one command, on an mp4 of a render."""
-    import torch  # noqa: F401  (the trainer's checkpoint needs it)
-
     from datagen.rendered_task import load_rendered_task
     from datagen.skeleton import PARENTS
     from trainer.checkpoint import save_checkpoint
