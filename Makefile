@@ -48,7 +48,7 @@ test: $(STAMP)  ## run the whole test suite (sets up first when needed)
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests (exit 5): that is a failure" >&2; fi; \
 	exit $$rc
 
-demo: $(STAMP) assets  ## run the pipeline stages that exist so far, at a small scale (LIB=folder of BVH to import)
+demo: $(STAMP) assets  ## the closed loop at a small scale: render, estimate, simulate, train, eval, refine to BVH + USD (LIB=BVH folder)
 	@echo "== skeleton: smpl24, canonical body"
 	@$(PY) -m datagen skeleton
 	@echo
