@@ -108,6 +108,11 @@ def canonical_turn(noisy_root_quat_wxyz: np.ndarray) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def canonical_shift(turned_root: np.ndarray) -> np.ndarray:
+    """(3,) the floor offset that puts a turned window's (T, 3) root over the origin at its frame 0."""
+    return np.array([turned_root[0, 0], turned_root[0, 1], 0.0])
+
+
 def turned_stream(rot6d: np.ndarray, root_rotation: np.ndarray, root: np.ndarray, turn: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray]:
     """A stream's window turned: (T, J, 6) with the root joint's 6D replaced by ``turn @ root_rotation``
@@ -168,7 +173,7 @@ class WindowDataset(torch.utils.data.Dataset):
         for stream in ("noisy", "clean"):
             out[f"{stream}_rot6d"], out[f"{stream}_root"] = turned_stream(
                 arrays[f"{stream}6d"][w], arrays[f"{stream}_root_rot"][w], getattr(clip, f"{stream}_root")[w], turn)
-        shift = np.array([out["noisy_root"][0, 0], out["noisy_root"][0, 1], 0.0])
+        shift = canonical_shift(out["noisy_root"])
         out["noisy_root"], out["clean_root"] = out["noisy_root"] - shift, out["clean_root"] - shift
         out["confidence"], out["rest_offsets"], out["canonical_offsets"] = (
             clip.confidence[w], clip.rest_offsets, clip.canonical_offsets)

@@ -23,14 +23,10 @@ from typing import Callable
 import numpy as np
 
 from datagen.kinematics import forward_kinematics
-from datagen.rotations import matrix_to_quat_wxyz, quat_wxyz_to_rot6d, rot6d_to_matrix
+from datagen.rotations import quat_wxyz_to_rot6d, rot6d_to_quat_wxyz
 
 OVER_SMOOTHING_RATIO = 0.85
 METHODS = ("raw", "one_euro", "savitzky_golay", "gaussian", "smoothnet", "refiner")
-
-
-def rot6d_to_quat(rot6d: np.ndarray) -> np.ndarray:
-    return matrix_to_quat_wxyz(rot6d_to_matrix(rot6d))
 
 
 def clip_metrics(q: np.ndarray, root: np.ndarray, clip, fps: float) -> dict:
@@ -71,6 +67,7 @@ def over_smoothing(clean_speeds: list[float], refined_speeds: list[float]) -> di
 
 def tune_filters(clips, fps: float) -> dict:
     """For each filter, the grid point with the lowest mean MPJPE over ``clips``; the whole grid recorded."""
+    from datagen.metrics import mpjpe
     from trainer.filters import FILTERS, filter_motion
 
     tuning = {}
@@ -80,7 +77,8 @@ def tune_filters(clips, fps: float) -> dict:
             errors = []
             for clip in clips:
                 r6, rt = filter_motion(quat_wxyz_to_rot6d(clip.noisy_q), clip.noisy_root, spec, params, fps)
-                errors.append(clip_metrics(rot6d_to_quat(r6), rt, clip, fps)["mpjpe_mm"])
+                pred = forward_kinematics(rot6d_to_quat_wxyz(r6), clip.rest_offsets, rt).positions
+                errors.append(float(mpjpe(pred, clip.clean_positions)))  # only what the choice needs
             scores.append({"params": params, "mpjpe_mm": float(np.mean(errors)) if errors else None})
         best = min(scores, key=lambda s: s["mpjpe_mm"]) if clips else {"params": spec.grid[len(spec.grid) // 2]}
         tuning[spec.name] = {"best": best["params"], "grid": scores, "tuned_on_clips": len(clips)}
@@ -136,15 +134,15 @@ def evaluate_run(run: str | Path, shards: list, out_dir: str | Path, split: str 
         outputs["raw"][clip.clip_id] = (clip.noisy_q, clip.noisy_root)
         for spec in FILTERS:
             r6, rt = filter_motion(quat_wxyz_to_rot6d(clip.noisy_q), clip.noisy_root, spec, tuning[spec.name]["best"], fps)
-            outputs[spec.name][clip.clip_id] = (rot6d_to_quat(r6), rt)
+            outputs[spec.name][clip.clip_id] = (rot6d_to_quat_wxyz(r6), rt)
         if smoothnet is not None:
             r6, rt = refine_windows(smoothnet, clip.noisy_q, clip.noisy_root, clip.confidence, WINDOW)
-            outputs["smoothnet"][clip.clip_id] = (rot6d_to_quat(r6), rt)
+            outputs["smoothnet"][clip.clip_id] = (rot6d_to_quat_wxyz(r6), rt)
         if streaming is not None:  # a causal model is scored as it is used online: each frame from its past only
             outputs["refiner"][clip.clip_id] = streaming.stream().run(clip.noisy_q, clip.noisy_root, clip.confidence)
         else:
             r6, rt = refine_windows(model, clip.noisy_q, clip.noisy_root, clip.confidence, config.data.window)
-            outputs["refiner"][clip.clip_id] = (rot6d_to_quat(r6), rt)
+            outputs["refiner"][clip.clip_id] = (rot6d_to_quat_wxyz(r6), rt)
 
     per_clip = {m: {cid: clip_metrics(q, r, by_id[cid], fps) for cid, (q, r) in outs.items()} for m, outs in outputs.items()}
     table = {}

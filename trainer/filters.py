@@ -3,7 +3,7 @@
 Each smooths a clip's motion channels over time: the 6D rotation of every joint (then
 re-orthonormalised) and the root translation. One-Euro (Casiez et al. 2012: a low-pass
 whose cutoff rises with speed), Savitzky-Golay (local polynomial fit) and Gaussian
-smoothing. ``tune_filter`` picks each filter's parameters on validation clips.
+smoothing. ``trainer.evaluate.tune_filters`` picks each filter's parameters on validation clips.
 """
 
 from __future__ import annotations
@@ -29,8 +29,7 @@ def one_euro(x: np.ndarray, fps: float, min_cutoff: float = 1.0, beta: float = 0
         raw_derivative = (x[t] - previous) / dt
         derivative = derivative + alpha(d_cutoff) * (raw_derivative - derivative)
         cutoff = min_cutoff + beta * np.abs(derivative)
-        a = 1.0 / (1.0 + 1.0 / (2 * np.pi * cutoff * dt))
-        previous = previous + a * (x[t] - previous)
+        previous = previous + alpha(cutoff) * (x[t] - previous)
         out[t] = previous
     return out
 

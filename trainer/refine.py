@@ -23,7 +23,7 @@ import torch
 from datagen.motion.resample import interpolate_motion
 from datagen.rotations import quat_wxyz_to_matrix, quat_wxyz_to_rot6d, rot6d_to_quat_wxyz
 from datagen.skeleton import NUM_JOINTS, PARENTS, SKELETON_NAME
-from trainer.dataset import canonical_turn, turned_stream
+from trainer.dataset import canonical_shift, canonical_turn, turned_stream
 from trainer.motion_input import check_motion
 
 DEFAULT_OVERLAP = 0.5
@@ -44,7 +44,7 @@ def _canonical_window(rot6d, root_rot, root, confidence, s, w, first_q):
     """One window turned and shifted by its noisy first frame -> (inputs, turn, shift)."""
     turn = canonical_turn(first_q)
     r6, turned_root = turned_stream(rot6d[s:s + w], root_rot[s:s + w], root[s:s + w], turn)
-    shift = np.array([turned_root[0, 0], turned_root[0, 1], 0.0])
+    shift = canonical_shift(turned_root)
     return (r6, turned_root - shift, confidence[s:s + w]), turn, shift
 
 

@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     if not 0 <= args.overlap < 1:
         raise ValueError(f"--overlap {args.overlap}: allowed 0 up to below 1")
     clips = load_input(args.input, args.layout, args.up, args.frame, args.fps)
-    fmt = format_of(args.out, args.format) if (len(clips) == 1 or args.format is None) else args.format
+    fmt = format_of(args.out, args.format)
     if len(clips) > 1 and fmt != "h5" and args.out.suffix.lower() in SUFFIXES:
         raise ValueError(f"{args.input} holds {len(clips)} clips: give --out a folder (one file per clip) or a .h5 file")
     paths = output_paths(args.out, fmt, clips)
@@ -72,8 +72,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         for path, clip, (q, root) in zip(paths, clips, results):
             write_clip(path, fmt, clip, q, root)
-    for row, path in zip(rows, paths * (len(rows) if fmt == "h5" else 1)):
-        row["out"] = str(path)
+    for k, row in enumerate(rows):
+        row["out"] = str(paths[0] if fmt == "h5" else paths[k])
     if args.json:
         print(json.dumps({"checkpoint": refiner.path, "format": fmt, "causal": args.causal, "clips": rows}, indent=2))
     else:

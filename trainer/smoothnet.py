@@ -34,8 +34,8 @@ class SmoothNetBaseline(nn.Module):
                 ) -> tuple[torch.Tensor, torch.Tensor]:
         B, T, J, _ = noisy_rot6d.shape
         x = torch.cat([noisy_rot6d.reshape(B, T, J * 6), noisy_root], dim=-1).transpose(1, 2)  # (B, C, T)
-        if T != self.window:  # a clip shorter than the window: pad with its last frame
-            x = torch.cat([x, x[..., -1:].expand(B, x.shape[1], self.window - T)], dim=-1) if T < self.window else x
+        if T < self.window:  # a clip shorter than the window: pad with its last frame
+            x = torch.cat([x, x[..., -1:].expand(B, x.shape[1], self.window - T)], dim=-1)
         h = self.encode(x)
         for block in self.blocks:
             h = h + block(h)
