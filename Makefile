@@ -20,8 +20,43 @@ CKPT ?=
 REFINE_DIR ?= build/refine
 STAMP := $(VENV)/.installed-$(EXTRAS)
 
+# Regeneration at any scale (`make all` = assets datagen estimate calibrate simulate train eval).
+WORK ?= build/work
+# the render job; `make datagen` writes it with `datagen render init` when missing
+JOB ?= $(WORK)/job.toml
+JOB_PRESET ?= demo
+# more `datagen render init` flags for a new JOB (--clips N --frames N --library DIR ...)
+JOB_ARGS ?=
+# more `datagen render run` flags (--executor ray --address auto, --workers N)
+RUN_ARGS ?=
+SHARDS ?= $(WORK)/shards
+NOISE ?= $(WORK)/noise.json
+# simulated pairs from SIM_LIB with the calibrated noise (0: none)
+SIM_CLIPS ?= 0
+SIM_LIB ?= procedural
+SIM_FRAMES ?= 120
+SIM ?= $(WORK)/sim
+PRESET ?= tiny
+CONFIG ?=
+STEPS ?=
+RUN ?= $(WORK)/run
+TRAIN_SHARDS ?= $(SHARDS) $(if $(filter-out 0,$(SIM_CLIPS)),$(SIM))
+EVAL_SHARDS ?= $(TRAIN_SHARDS)
+SPLIT ?= test
+SMOOTHNET_STEPS ?=
+REPORT ?= $(WORK)/report
+
+# make demo: the closed loop at a small scale (DEMO_* size it; the test suite runs a smaller one).
+DEMO_CLIPS ?= 6
+DEMO_FRAMES ?= 48
+DEMO_HELDOUT_CLIPS ?= 2
+DEMO_SIM ?= 120
+DEMO_STEPS ?= 800
+DEMO_CONFIG ?= configs/cpu-tiny.toml
+
 .DEFAULT_GOAL := help
-.PHONY: help setup test demo bench clean assets refine
+.PHONY: help setup test demo bench clean assets refine datagen estimate calibrate simulate train eval all
+.NOTPARALLEL:
 
 help:  ## list the targets and their variables
 	@echo "mocap-refinery targets:"
@@ -30,6 +65,13 @@ help:  ## list the targets and their variables
 	@echo "variables: PYTHON=$(PYTHON) VENV=$(VENV) EXTRAS=$(EXTRAS) (datagen|train|test|all)"
 	@echo "           TORCH_VERSION=$(TORCH_VERSION) PYTEST_ARGS='$(PYTEST_ARGS)' DEMO_DIR=$(DEMO_DIR) LIB=$(LIB)"
 	@echo "           VIDEO=$(VIDEO) CKPT=$(CKPT) REFINE_DIR=$(REFINE_DIR) (make refine)"
+	@echo "           DEMO_CLIPS=$(DEMO_CLIPS) DEMO_FRAMES=$(DEMO_FRAMES) DEMO_HELDOUT_CLIPS=$(DEMO_HELDOUT_CLIPS) DEMO_SIM=$(DEMO_SIM)"
+	@echo "           DEMO_STEPS=$(DEMO_STEPS) DEMO_CONFIG=$(DEMO_CONFIG) (make demo)"
+	@echo "  regeneration (make all and its stages), each stage keeping what is already done:"
+	@echo "           WORK=$(WORK) JOB=$(JOB) JOB_PRESET=$(JOB_PRESET) JOB_ARGS='$(JOB_ARGS)' RUN_ARGS='$(RUN_ARGS)'"
+	@echo "           SHARDS=$(SHARDS) NOISE=$(NOISE) SIM_CLIPS=$(SIM_CLIPS) SIM_LIB=$(SIM_LIB) SIM_FRAMES=$(SIM_FRAMES) SIM=$(SIM)"
+	@echo "           PRESET=$(PRESET) CONFIG=$(CONFIG) STEPS=$(STEPS) RUN=$(RUN) TRAIN_SHARDS='$(TRAIN_SHARDS)'"
+	@echo "           EVAL_SHARDS='$(EVAL_SHARDS)' SPLIT=$(SPLIT) SMOOTHNET_STEPS=$(SMOOTHNET_STEPS) REPORT=$(REPORT)"
 
 $(STAMP): pyproject.toml $(CONSTRAINTS)
 	@test -n "$(PYTHON)" || { echo "make setup: no python3.11 or python3 on PATH" >&2; exit 1; }
@@ -48,13 +90,13 @@ test: $(STAMP)  ## run the whole test suite (sets up first when needed)
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests (exit 5): that is a failure" >&2; fi; \
 	exit $$rc
 
-demo: $(STAMP) assets  ## the closed loop at a small scale: render, estimate, simulate, train, eval, refine to BVH + USD (LIB=BVH folder)
+demo: $(STAMP) assets  ## the closed loop, small: library, render, estimate, calibrate, simulate, train, eval on held-out subjects, refine to BVH + USD (LIB=BVH folder)
 	@echo "== skeleton: smpl24, canonical body"
 	@$(PY) -m datagen skeleton
 	@echo
 	@echo "== motion library: procedural clips$(if $(LIB), + BVH from $(LIB))"
 	$(PY) -m datagen motions generate --out $(DEMO_DIR)/library --count 8 --seed 0
-	$(if $(LIB),$(PY) -m datagen motions import $(LIB) --out $(DEMO_DIR)/library || true)
+	$(if $(LIB),$(PY) -m datagen motions import $(LIB) --out $(DEMO_DIR)/library)
 	$(PY) -m datagen motions list $(DEMO_DIR)/library
 	@clip=$$($(PY) -c "import json; print(sorted(json.load(open('$(DEMO_DIR)/library/library.json'))['clips'])[0])"); \
 	$(PY) -m datagen motions export $(DEMO_DIR)/library $$clip --out $(DEMO_DIR)/exports/$$clip.bvh
@@ -62,33 +104,36 @@ demo: $(STAMP) assets  ## the closed loop at a small scale: render, estimate, si
 	@echo "== scene: one Cycles still of a sampled subject mid-walk under a bank HDRI"
 	$(PY) -m datagen preview --subject 42 --hdri 7 --out $(DEMO_DIR)/preview.png
 	@echo
-	@echo "== shards: write an analytic example shard, validate it, summarise it"
-	$(PY) -m datagen shards example $(DEMO_DIR)/example.h5 --clips 8 --frames 240
-	$(PY) -m datagen shards check $(DEMO_DIR)/example.h5
-	$(PY) -m datagen shards info $(DEMO_DIR)/example.h5
-	@echo
-	@echo "== render farm: a tiny job (2 clips x 24 frames, 256 px) on the local executor"
-	$(PY) -m datagen render init --preset tiny --clips 2 --frames 24 --resolution 256 256 --out $(DEMO_DIR)/renders --force $(DEMO_DIR)/job.toml
-	$(PY) -m datagen render run $(DEMO_DIR)/job.toml
-	$(PY) -m datagen render status $(DEMO_DIR)/job.toml
+	@echo "== render farm: $(DEMO_CLIPS) clips x $(DEMO_FRAMES) frames of the library at 256 px on the local executor"
+	@$(MAKE) --no-print-directory datagen WORK=$(DEMO_DIR) JOB_PRESET=tiny \
+		JOB_ARGS="--library $(DEMO_DIR)/library --clips $(DEMO_CLIPS) --frames $(DEMO_FRAMES) --resolution 256 256"
 	@echo
 	@echo "== estimate: MediaPipe on the renders, fitted and paired; the raw estimator's error"
-	$(PY) -m datagen estimate $(DEMO_DIR)/renders --out $(DEMO_DIR)/shards
+	@$(MAKE) --no-print-directory estimate WORK=$(DEMO_DIR)
 	$(PY) -m datagen shards report $(DEMO_DIR)/shards
 	@echo
-	@echo "== simulate: 16 pairs from the procedural library with the default noise model"
-	$(PY) -m datagen simulate procedural --out $(DEMO_DIR)/sim --clips 16 --frames 48
+	@echo "== calibrate + simulate: the estimator's noise model, then $(DEMO_SIM) simulated pairs from the library"
+	@$(MAKE) --no-print-directory simulate WORK=$(DEMO_DIR) SIM_CLIPS=$(DEMO_SIM) SIM_LIB=$(DEMO_DIR)/library SIM_FRAMES=64
 	@echo
-	@echo "== train: the tiny refiner for 40 steps"
-	$(PY) -m trainer fit --shards $(DEMO_DIR)/shards $(DEMO_DIR)/sim --out $(DEMO_DIR)/run --preset tiny --max-steps 40 $(if $(wildcard $(DEMO_DIR)/run/checkpoints/latest),--resume,)
+	@echo "== held-out: $(DEMO_HELDOUT_CLIPS) clips of other subjects and performers, rendered and estimated"
+	@$(MAKE) --no-print-directory datagen estimate WORK=$(DEMO_DIR) JOB=$(DEMO_DIR)/heldout.toml SHARDS=$(DEMO_DIR)/heldout-shards \
+		JOB_PRESET=tiny JOB_ARGS="--name heldout --out $(DEMO_DIR)/heldout-renders --clips $(DEMO_HELDOUT_CLIPS) --frames $(DEMO_FRAMES) \
+		--resolution 256 256 --first-subject 900 --motion-seed 900"
 	@echo
-	@echo "== eval: the refiner against raw, filters and a SmoothNet-style baseline on the run's test split"
-	$(PY) -m trainer eval $(DEMO_DIR)/run --shards $(DEMO_DIR)/shards $(DEMO_DIR)/sim --out $(DEMO_DIR)/report
+	@echo "== train: the tiny refiner ($(DEMO_CONFIG)) for $(DEMO_STEPS) steps on rendered + simulated pairs"
+	@$(MAKE) --no-print-directory train WORK=$(DEMO_DIR) SIM_CLIPS=$(DEMO_SIM) CONFIG=$(DEMO_CONFIG) STEPS=$(DEMO_STEPS)
 	@echo
-	@echo "== refine: the rendered clips -> BVH and USD"
-	$(PY) -m trainer refine $(DEMO_DIR)/run $$(ls $(DEMO_DIR)/shards/*.h5 | head -1) --out $(DEMO_DIR)/refined --format bvh
-	$(PY) -m trainer refine $(DEMO_DIR)/run $$(ls $(DEMO_DIR)/shards/*.h5 | head -1) --out $(DEMO_DIR)/refined --format usd
+	@echo "== eval: the refiner against raw, filters and a SmoothNet-style baseline on the held-out clips"
+	@$(MAKE) --no-print-directory eval WORK=$(DEMO_DIR) SIM_CLIPS=$(DEMO_SIM) SPLIT=heldout \
+		EVAL_SHARDS="$(DEMO_DIR)/shards $(DEMO_DIR)/sim $(DEMO_DIR)/heldout-shards"
 	@echo
+	@echo "== refine: one held-out clip -> BVH and USD"
+	@clip=$$($(PY) -c "import json; print(json.load(open('$(DEMO_DIR)/report/metrics.json'))['clips'][0])"); \
+	shard=$$(ls $(DEMO_DIR)/heldout-shards/*.h5 | head -1); \
+	$(PY) -m trainer refine $(DEMO_DIR)/run $$shard --clip $$clip --out $(DEMO_DIR)/refined/$$clip.bvh && \
+	$(PY) -m trainer refine $(DEMO_DIR)/run $$shard --clip $$clip --out $(DEMO_DIR)/refined/$$clip.usda
+	@echo
+	@$(PY) -m trainer headline $(DEMO_DIR)/report
 	@echo "report: $(DEMO_DIR)/report/report.html   refined BVH + USD: $(DEMO_DIR)/refined/"
 	@echo "motion library: $(DEMO_DIR)/library   BVH export: $(DEMO_DIR)/exports/   still: $(DEMO_DIR)/preview.png"
 	@echo "renders + contact sheets: $(DEMO_DIR)/renders/   shards: $(DEMO_DIR)/shards/   run: $(DEMO_DIR)/run/"
@@ -106,6 +151,43 @@ refine: $(STAMP)  ## your footage -> MediaPipe -> a refiner -> BVH + USD (VIDEO=
 	$(PY) -m trainer refine $(CKPT) $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).h5 --out $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).bvh
 	$(PY) -m trainer refine $(CKPT) $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).h5 --out $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).usda
 	@echo "refined: $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).bvh and .usda"
+
+datagen: $(STAMP) assets  ## render JOB (written from JOB_PRESET + JOB_ARGS when missing); finished tasks are kept
+	@test -f $(JOB) || $(PY) -m datagen render init --preset $(JOB_PRESET) --out $(WORK)/renders $(JOB_ARGS) $(JOB)
+	$(PY) -m datagen render run $(JOB) $(RUN_ARGS)
+	$(PY) -m datagen render status $(JOB)
+
+estimate: $(STAMP)  ## MediaPipe on JOB's finished renders -> paired shards in SHARDS (tasks already estimated are kept)
+	@test -f $(JOB) || { echo "make estimate: no job file $(JOB): make datagen JOB=$(JOB) first" >&2; exit 2; }
+	@root=$$($(PY) -m datagen render status $(JOB) --json | $(PY) -c "import json, sys; print(json.load(sys.stdin)['output_root'])") && \
+	echo "$(PY) -m datagen estimate $$root --out $(SHARDS)" && $(PY) -m datagen estimate $$root --out $(SHARDS)
+
+calibrate: $(NOISE)  ## fit the estimator's noise model from SHARDS into NOISE (again when SHARDS change)
+
+$(NOISE): $(SHARDS)/manifest.json
+	$(PY) -m datagen calibrate $(SHARDS) --out $(NOISE)
+
+$(SHARDS)/manifest.json:
+	@echo "make: no shards in $(SHARDS) (no manifest.json): make estimate SHARDS=$(SHARDS) first" >&2; exit 2
+
+simulate: $(if $(filter-out 0,$(SIM_CLIPS)),calibrate)  ## SIM_CLIPS pairs from SIM_LIB with NOISE into SIM (shards already made are kept)
+	$(if $(filter-out 0,$(SIM_CLIPS)),$(PY) -m datagen simulate $(SIM_LIB) --noise $(NOISE) --out $(SIM) \
+		--clips $(SIM_CLIPS) --frames $(SIM_FRAMES),@echo "make simulate: SIM_CLIPS=0: no simulated pairs")
+
+train: $(STAMP)  ## train a PRESET refiner (CONFIG=file.toml STEPS=N) on TRAIN_SHARDS into RUN; a stopped run resumes
+	$(PY) -m trainer fit --shards $(TRAIN_SHARDS) --out $(RUN) $(if $(wildcard $(RUN)/checkpoints/latest),--resume,\
+		--preset $(PRESET) $(if $(CONFIG),--config $(CONFIG)) $(if $(STEPS),--max-steps $(STEPS)))
+
+eval: $(STAMP)  ## RUN on SPLIT against raw, filters and SmoothNet -> REPORT (redone only when RUN has a newer checkpoint)
+	@if [ -f $(REPORT)/metrics.json ] && [ $(REPORT)/metrics.json -nt $(RUN)/checkpoints/latest ]; then \
+		echo "make eval: $(REPORT) is newer than $(RUN)'s latest checkpoint: kept"; \
+	else \
+		echo "$(PY) -m trainer eval $(RUN) --shards $(EVAL_SHARDS) --split $(SPLIT) --out $(REPORT)"; \
+		$(PY) -m trainer eval $(RUN) --shards $(EVAL_SHARDS) --split $(SPLIT) --out $(REPORT) \
+			$(if $(SMOOTHNET_STEPS),--smoothnet-steps $(SMOOTHNET_STEPS)); \
+	fi
+
+all: assets datagen estimate calibrate simulate train eval  ## regenerate everything at the scale the variables set
 
 bench: $(STAMP)  ## run every benchmark in benchmarks/ and write benchmarks/results.json
 	$(PY) benchmarks/run_all.py --out benchmarks/results.json

@@ -65,3 +65,11 @@ def test_render_init_and_check_commands(tmp_path):
     assert bad.returncode == 2 and f"{job_file}: [render] samples = -1: allowed 1 to 4096" in bad.stderr
     with pytest.raises(JobError, match="cannot read the job file"):
         load_job(tmp_path / "missing.toml")
+    # A held-out job: its own name (clip ids), bodies and procedural performers.
+    heldout = tmp_path / "heldout.toml"
+    assert run("init", "--name", "heldout", "--first-subject", "900", "--motion-seed", "9", str(heldout)).returncode == 0
+    job = load_job(heldout)
+    assert (job.name, job.subjects.first_id, job.motion.procedural_seed, job.motion.library) == ("heldout", 900, 9,
+                                                                                                "procedural")
+    missing = run("init", "--library", str(tmp_path / "nolib"), str(tmp_path / "lib.toml"))
+    assert missing.returncode == 2 and "nolib" in missing.stderr and not (tmp_path / "lib.toml").exists()

@@ -12,6 +12,7 @@ import pytest
 import torch
 
 from datagen.kinematics import forward_kinematics
+from datagen.motion.bvh import read_bvh
 from datagen.rotations import quat_wxyz_to_matrix
 from datagen.shards import ShardWriter, read_shard
 from datagen.shards.example import example_clip
@@ -300,7 +301,7 @@ def test_incompatible_checkpoints_are_refused(tmp_path, pairs_shard):
         Refiner.load(tmp_path / "junk.pt")
 
 
-def test_several_clips_go_to_a_folder_or_one_shard(identity_run, tmp_path):
+def test_several_clips_go_to_a_folder_or_one_shard(identity_run, tmp_path, capsys):
     path = tmp_path / "two.h5"
     with ShardWriter(path, fps=30.0, kind="stream") as writer:
         for i in range(2):
@@ -312,6 +313,12 @@ def test_several_clips_go_to_a_folder_or_one_shard(identity_run, tmp_path):
     header, clips = read_shard(tmp_path / "both.h5")
     assert header.kind == "stream" and [c.clip_id for c in clips] == ["example-0000", "example-0001"]
     assert trainer_main(["refine", str(identity_run), str(path), "--out", str(tmp_path / "one.bvh")]) == 2
+    # --clip picks one clip of the shard; an id the shard lacks is named with the ones it has.
+    assert trainer_main(["refine", str(identity_run), str(path), "--clip", "example-0001",
+                         "--out", str(tmp_path / "one.bvh")]) == 0
+    assert read_bvh(tmp_path / "one.bvh").num_frames == 20
+    assert trainer_main(["refine", str(identity_run), str(path), "--clip", "nope", "--out", str(tmp_path / "x.bvh")]) == 2
+    assert "--clip nope: not in" in capsys.readouterr().err
 
 
 def test_a_causal_run_streams_from_the_cli_and_is_scored_as_it_streams(tmp_path, pairs_shard):

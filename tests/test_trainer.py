@@ -219,3 +219,23 @@ def test_a_causal_model_does_not_see_later_frames():
     bidirectional = RefinerNetwork(PRESETS["tiny"].model).eval()
     bidirectional.load_state_dict(model.state_dict())
     assert not torch.allclose(bidirectional(x, conf, root)[0][:, :8], bidirectional(changed, conf, root)[0][:, :8])
+
+
+def test_the_output_low_pass_is_the_gaussian_baseline_and_trains_through(tmp_path):
+    from trainer.filters import gaussian
+
+    config = replace(PRESETS["tiny"].model, output_sigma=3.0)
+    model = RefinerNetwork(config)
+    x, conf, root = torch.randn(2, 20, 24, 6), torch.rand(2, 20, 24), torch.randn(2, 20, 3)
+    rot, out_root = model(x, conf, root)  # untrained: the heads add nothing, so this is the low-pass alone
+    np.testing.assert_allclose(rot[1].detach().numpy(), gaussian(x[1].reshape(20, -1).numpy(), 3.0).reshape(20, 24, 6),
+                               atol=1e-5)
+    np.testing.assert_allclose(out_root[0].detach().numpy(), gaussian(root[0].numpy(), 3.0), atol=1e-5)
+    # The heads are trained through the low-pass, and checkpoints keep the unsmoothed model's keys.
+    (rot.square().sum() + out_root.square().sum()).backward()
+    assert model.rotation_head.weight.grad.abs().sum() > 0
+    assert set(model.state_dict()) == set(RefinerNetwork(PRESETS["tiny"].model).state_dict())
+    bad = tmp_path / "causal.toml"
+    bad.write_text("[model]\ncausal = true\noutput_sigma = 2.0\n")
+    with pytest.raises(ConfigError, match=r"\[model\] output_sigma = 2.0: allowed 0 with \[model\] causal = true"):
+        load_config("tiny", bad)

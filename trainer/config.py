@@ -27,6 +27,7 @@ class ModelConfig:
     dropout: float = 0.1
     max_frames: int = 512  # the longest window the time embedding covers
     causal: bool = False  # no token sees later frames (online refinement)
+    output_sigma: float = 0.0  # frames; > 0 low-passes the refined stream inside the network (Gaussian), trained through
 
 
 @dataclass(frozen=True)
@@ -139,6 +140,9 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
         (m.d_model % m.heads == 0, "[model] d_model", m.d_model, f"a multiple of [model] heads ({m.heads})"),
         (m.layers >= 1, "[model] layers", m.layers, "1 or more"),
         (0 <= m.dropout < 1, "[model] dropout", m.dropout, "0 to below 1"),
+        (m.output_sigma >= 0, "[model] output_sigma", m.output_sigma, "0 (off) or more frames"),
+        (not (m.causal and m.output_sigma > 0), "[model] output_sigma", m.output_sigma,
+         "0 with [model] causal = true (a centred Gaussian needs later frames)"),
         (d.window >= 3, "[data] window", d.window, "3 frames or more (acceleration needs 3)"),
         (d.window <= m.max_frames, "[data] window", d.window, f"at most [model] max_frames ({m.max_frames})"),
         (d.stride >= 1, "[data] stride", d.stride, "1 or more"),

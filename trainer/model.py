@@ -7,7 +7,11 @@ position in the window. A pre-norm encoder attends over all T*(J+1) tokens at on
 (``scaled_dot_product_attention``; with ``causal`` a token sees only its own and
 earlier frames, for online refinement over a sliding history). Two heads output a 6D
 delta per joint and a translation delta per frame, added to the noisy input; both are
-zero-initialised, so the untrained model returns its input exactly.
+zero-initialised, so the untrained model returns its input exactly. With
+``output_sigma`` > 0 the refined stream then passes a fixed Gaussian low-pass over time
+(the same kernel and edge handling as the Gaussian baseline), inside the network so
+training learns residuals that survive it: the heads correct pose, the low-pass keeps
+the estimator's frame-to-frame jitter out (measured in the README's evaluation).
 """
 
 from __future__ import annotations
@@ -54,6 +58,9 @@ class RefinerNetwork(nn.Module):
         for head in (self.rotation_head, self.root_head):  # the untrained model is the identity
             nn.init.zeros_(head.weight)
             nn.init.zeros_(head.bias)
+        # Not saved: the taps follow from the config, so checkpoints keep their keys.
+        taps = gaussian_taps(config.output_sigma) if config.output_sigma > 0 else torch.ones(1)
+        self.register_buffer("low_pass_taps", taps, persistent=False)
 
     def frame_mask(self, T: int, device) -> torch.Tensor | None:
         """(N, N) bool, True where attention is allowed: own and earlier frames (causal) or None."""
@@ -76,7 +83,28 @@ class RefinerNetwork(nn.Module):
         for layer in self.layers:
             x = layer(x, mask)
         x = self.norm(x).view(B, T, J + 1, -1)
-        return noisy_rot6d + self.rotation_head(x[:, :, :J]), noisy_root + self.root_head(x[:, :, J])
+        rot6d, root = noisy_rot6d + self.rotation_head(x[:, :, :J]), noisy_root + self.root_head(x[:, :, J])
+        if self.config.output_sigma <= 0:
+            return rot6d, root
+        smoothed = low_pass_over_time(torch.cat([rot6d.reshape(B, T, J * 6), root], -1), self.low_pass_taps)
+        return smoothed[..., :J * 6].reshape(B, T, J, 6), smoothed[..., J * 6:]
+
+
+def gaussian_taps(sigma: float) -> torch.Tensor:
+    """(2r+1,) normalised Gaussian taps, r = round(4 sigma) as ``scipy.ndimage.gaussian_filter1d``."""
+    radius = int(4.0 * sigma + 0.5)
+    t = torch.arange(-radius, radius + 1, dtype=torch.float64)
+    taps = torch.exp(-0.5 * (t / sigma) ** 2)
+    return (taps / taps.sum()).float()
+
+
+def low_pass_over_time(x: torch.Tensor, taps: torch.Tensor) -> torch.Tensor:
+    """(B, T, C) -> (B, T, C) convolved over T with ``taps``, edges repeated (scipy's ``nearest``)."""
+    B, T, C = x.shape
+    r = (len(taps) - 1) // 2
+    channels = F.pad(x.transpose(1, 2), (r, r), mode="replicate")  # (B, C, T + 2r)
+    kernel = taps.to(x.dtype).expand(C, 1, -1)
+    return F.conv1d(channels, kernel, groups=C).transpose(1, 2)
 
 
 def parameter_count(model: nn.Module) -> int:

@@ -36,6 +36,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--fps", type=float, help="the input's frame rate where the file does not say (default 30)")
     p.add_argument("--overlap", type=float, default=DEFAULT_OVERLAP,
                    help=f"share of a window the next one overlaps, 0 to below 1 (default {DEFAULT_OVERLAP})")
+    p.add_argument("--clip", nargs="+", metavar="ID", help="refine only these clips of INPUT (default: all)")
     p.add_argument("--causal", action="store_true", help="stream frame by frame from past frames only (a causal run)")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.set_defaults(func=run)
@@ -53,6 +54,12 @@ def run(args: argparse.Namespace) -> int:
     if not 0 <= args.overlap < 1:
         raise ValueError(f"--overlap {args.overlap}: allowed 0 up to below 1")
     clips = load_input(args.input, args.layout, args.up, args.frame, args.fps)
+    if args.clip:
+        unknown = sorted(set(args.clip) - {c.clip_id for c in clips})
+        if unknown:
+            raise ValueError(f"--clip {unknown[0]}: not in {args.input}; its clips: "
+                             f"{', '.join(c.clip_id for c in clips[:20])}{' ...' if len(clips) > 20 else ''}")
+        clips = [c for c in clips if c.clip_id in set(args.clip)]
     fmt = format_of(args.out, args.format)
     if len(clips) > 1 and fmt != "h5" and args.out.suffix.lower() in SUFFIXES:
         raise ValueError(f"{args.input} holds {len(clips)} clips: give --out a folder (one file per clip) or a .h5 file")

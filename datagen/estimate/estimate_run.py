@@ -70,7 +70,11 @@ class Manifest:
 
     def save(self, folder: Path) -> None:
         data = {"format": MANIFEST_FORMAT, "version": 1, "shards": self.shards, "failed": self.failed}
-        write_text_atomic(folder / MANIFEST_NAME, json.dumps(data, indent=1, sort_keys=True) + "\n")
+        text = json.dumps(data, indent=1, sort_keys=True) + "\n"
+        path = folder / MANIFEST_NAME
+        if path.is_file() and path.read_text() == text:  # unchanged: keep its time, so `make calibrate` is not redone
+            return
+        write_text_atomic(path, text)
 
 
 @dataclass

@@ -29,6 +29,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     init.add_argument("--frames", type=int, metavar="N", help="frames per clip (overrides the preset's)")
     init.add_argument("--resolution", type=int, nargs=2, metavar=("W", "H"), help="image size (overrides the preset's)")
     init.add_argument("--samples", type=int, metavar="N", help="samples per pixel (overrides the preset's)")
+    init.add_argument("--name", help="job name, which prefixes its clip ids (default: the preset's): jobs whose "
+                                     "shards are used together need different names")
+    init.add_argument("--library", metavar="LIB", help='motion library folder, or "procedural" (the default)')
+    init.add_argument("--motion-seed", type=int, metavar="S",
+                      help="seed of the procedural library: another seed gives other performers (a held-out set)")
+    init.add_argument("--first-subject", type=int, metavar="ID",
+                      help="first subject id: a range no other job used gives held-out bodies")
     init.set_defaults(func=run_init)
 
     run = sub.add_parser("run", help="render a job's pending tasks (local workers or a Ray cluster)",
@@ -67,8 +74,13 @@ def run_init(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     job = job_for_preset(args.preset, args.out)
-    job = replace(job, motion=replace(job.motion, clips=args.clips or job.motion.clips,
-                                      clip_frames=args.frames or job.motion.clip_frames),
+    job = replace(job, name=args.name or job.name, motion=replace(job.motion, clips=args.clips or job.motion.clips,
+                                      clip_frames=args.frames or job.motion.clip_frames,
+                                      library=args.library or job.motion.library,
+                                      procedural_seed=job.motion.procedural_seed if args.motion_seed is None
+                                      else args.motion_seed),
+                  subjects=replace(job.subjects, first_id=job.subjects.first_id if args.first_subject is None
+                                   else args.first_subject),
                   render=replace(job.render, resolution=tuple(args.resolution or job.render.resolution),
                                  samples=args.samples or job.render.samples))
     text = job_toml(job)
@@ -145,7 +157,7 @@ def run_status(args: argparse.Namespace) -> int:
     from datagen.farm.executor import job_status
 
     job, tasks = _job_and_tasks(args.job)
-    status = job_status(job, tasks)
+    status = job_status(job, tasks) | {"output_root": str(Path(job.output_root).resolve())}  # for `make estimate`
     if args.json:
         print(json.dumps(status, indent=2))
     else:

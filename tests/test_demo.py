@@ -1,0 +1,109 @@
+"""`make demo` at CI size: every stage of the closed loop runs through the Makefile, its
+output exists and validates, and a second run keeps what the first one finished."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+CI_SIZE = ["DEMO_CLIPS=2", "DEMO_FRAMES=32", "DEMO_HELDOUT_CLIPS=1", "DEMO_SIM=16", "DEMO_STEPS=20"]
+
+
+def make_demo(venv: Path, demo: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(["make", "-C", str(REPO), "demo", f"VENV={venv}", f"DEMO_DIR={demo}", *CI_SIZE],
+                          capture_output=True, text=True, timeout=1200)
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    venv = Path(sys.prefix)
+    if not (venv / "bin" / "python").exists() or not (venv / ".installed-all").exists():
+        pytest.skip(f"make demo runs in a venv made by `make setup`; {venv} is not one")
+    out = tmp_path_factory.mktemp("demo")
+    first = make_demo(venv, out)
+    assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
+    return venv, out, first.stdout
+
+
+def test_the_demo_ends_with_the_headline_and_where_things_are(demo):
+    _, out, stdout = demo
+    assert re.search(r"MPJPE +raw +[\d.]+ -> refined +[\d.]+ mm \([\d.]+x raw", stdout), stdout[-2000:]
+    assert re.search(r"acceleration error +raw +[\d.]+ -> refined +[\d.]+", stdout)
+    assert f"report: {out}/report/report.html" in stdout and f"refined BVH + USD: {out}/refined/" in stdout
+
+
+def test_each_stage_wrote_output_that_validates(demo):
+    from datagen.estimate.noise_model import NoiseModel
+    from datagen.motion.bvh import read_bvh
+    from datagen.shards.reader import read_shard
+    from trainer.checkpoint import load_checkpoint
+    from trainer.usd_skel import validation_errors
+
+    venv, out, _ = demo
+    python = str(venv / "bin" / "python")
+    library = json.loads((out / "library" / "library.json").read_text())
+    assert len(library["clips"]) == 8
+    assert read_bvh(next((out / "exports").glob("*.bvh"))).num_frames > 0
+    assert (out / "preview.png").stat().st_size > 1000
+    for job, tasks in (("job.toml", 2), ("heldout.toml", 1)):
+        status = json.loads(subprocess.run([python, "-m", "datagen", "render", "status", str(out / job), "--json"],
+                                           capture_output=True, text=True, check=True).stdout)
+        assert status["done"] == tasks and status["failed"] == 0, status
+    for shards, clips in (("shards", 2), ("sim", 16), ("heldout-shards", 1)):
+        files = sorted((out / shards).glob("*.h5"))
+        check = subprocess.run([python, "-m", "datagen", "shards", "check", *map(str, files)], capture_output=True,
+                               text=True)
+        assert check.returncode == 0, check.stdout + check.stderr
+        assert sum(len(read_shard(f)[1]) for f in files) == clips, shards
+    assert NoiseModel.load(out / "noise.json").fps == 30.0
+    state = load_checkpoint(out / "run")
+    assert state["step"] == 20 and state["config"]["model"]["output_sigma"] == 3.0
+    metrics = json.loads((out / "report" / "metrics.json").read_text())
+    assert metrics["split"] == "heldout" and metrics["clips"] == ["heldout-000000"]
+    assert set(metrics["methods"]) == {"raw", "one_euro", "savitzky_golay", "gaussian", "smoothnet", "refiner"}
+    assert all(np.isfinite(metrics["metrics"][m]["all"]["mpjpe_mm"]) for m in metrics["methods"])
+    html = (out / "report" / "report.html").read_text()
+    images = re.findall(r'src="([^"]+\.png)"', html)
+    assert images and all((out / "report" / name).stat().st_size > 1000 for name in images)
+    refined_bvh = read_bvh(out / "refined" / "heldout-000000.bvh")
+    assert refined_bvh.num_frames == 32
+    assert validation_errors(out / "refined" / "heldout-000000.usda") == []
+
+
+def test_a_second_demo_run_keeps_finished_work(demo):
+    venv, out, _ = demo
+    checkpoint = (out / "run" / "checkpoints" / "latest").read_text()
+    noise_time = (out / "noise.json").stat().st_mtime
+    report_time = (out / "report" / "metrics.json").stat().st_mtime
+    again = make_demo(venv, out)
+    assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
+    assert re.search(r"0 rendered, 2 already done", again.stdout) and re.search(r"0 rendered, 1 already done", again.stdout)
+    assert re.search(r"0 clips estimated.*2 already in", again.stdout)
+    assert "16 simulated clips in" in again.stdout and "0 shards written, 1 kept" in again.stdout
+    assert "is newer than" in again.stdout and "kept" in again.stdout
+    assert (out / "run" / "checkpoints" / "latest").read_text() == checkpoint
+    assert (out / "report" / "metrics.json").stat().st_mtime == report_time
+    assert (out / "noise.json").stat().st_mtime == noise_time and "datagen calibrate" not in again.stdout
+
+
+def test_make_all_runs_the_stages_in_order_with_the_variables(tmp_path):
+    venv = Path(sys.prefix)
+    plan = subprocess.run(["make", "-n", "-C", str(REPO), "all", f"VENV={venv}", f"WORK={tmp_path}", "SIM_CLIPS=5",
+                           "PRESET=small", "STEPS=7"], capture_output=True, text=True, timeout=60)
+    assert plan.returncode == 0, plan.stderr
+    order = re.findall(r"render init|render run|datagen estimate|datagen calibrate|datagen simulate|trainer fit|"
+                       r"trainer eval", plan.stdout)
+    assert list(dict.fromkeys(order)) == ["render init", "render run", "datagen estimate", "datagen calibrate",
+                                          "datagen simulate", "trainer fit", "trainer eval"]
+    assert f"--shards {tmp_path}/shards {tmp_path}/sim --out {tmp_path}/run" in plan.stdout
+    assert "--preset small" in plan.stdout and "--max-steps 7" in plan.stdout
+    no_sim = subprocess.run(["make", "-n", "-C", str(REPO), "simulate", f"VENV={venv}", f"WORK={tmp_path}"],
+                            capture_output=True, text=True, timeout=60)
+    assert "SIM_CLIPS=0: no simulated pairs" in no_sim.stdout and "datagen calibrate" not in no_sim.stdout
