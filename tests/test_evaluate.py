@@ -143,6 +143,9 @@ def test_eval_writes_complete_metrics_and_a_report(tiny_run):
         assert (out / name).stat().st_size > 5000, name
     summary = json.loads(result.stdout)
     assert set(summary["all"]) == set(METHODS) and "speed_ratio" in summary["over_smoothing"]
+    by_method = summary["over_smoothing"]["speed_ratio_by_method"]
+    assert set(by_method) == set(METHODS) and by_method["refiner"] == summary["over_smoothing"]["speed_ratio"]
+    assert by_method["gaussian"] < by_method["raw"]  # the wide filter damps limb speed; the noisy stream does not
 
 
 def test_eval_on_held_out_subjects_and_performers(tiny_run):

@@ -154,14 +154,18 @@ def evaluate_run(run: str | Path, shards: list, out_dir: str | Path, split: str 
         table[method] = {cat: {k: float(np.average([r[k] for _, r in e], weights=[n for n, _ in e])) for k in e[0][1]}
                          | {"clips": len(e), "frames": int(sum(n for n, _ in e))} for cat, e in groups.items()}
     # Over-smoothing: the refined speed against the clean one on the fastest clips.
-    smoothing = over_smoothing([mean_joint_speed(c.clean_q, c.clean_root, c.rest_offsets) for c in clips],
-                               [mean_joint_speed(*outputs["refiner"][c.clip_id], c.rest_offsets) for c in clips])
+    clean_speeds = [mean_joint_speed(c.clean_q, c.clean_root, c.rest_offsets) for c in clips]
+    speeds = {m: [mean_joint_speed(*outs[c.clip_id], c.rest_offsets) for c in clips] for m, outs in outputs.items()}
+    smoothing = over_smoothing(clean_speeds, speeds["refiner"])
+    # The same ratio for every method, for scale: how much each one damps the fastest clips.
+    by_method = {m: over_smoothing(clean_speeds, s)["speed_ratio"] for m, s in speeds.items()}
     result = {"run": str(run), "checkpoint": state["path"], "step": int(state["step"]), "split": split, "fps": fps,
               "clips": [c.clip_id for c in clips], "methods": [m for m in METHODS if m in table], "metrics": table,
               "per_clip": per_clip, "filter_tuning": tuning, "smoothnet_steps": steps if smoothnet else 0,
               "refiner_mode": "causal stream" if streaming is not None else "windows",
               "over_smoothing": {"fastest_clips": [clips[k].clip_id for k in smoothing["fastest"]],
-                                 **{k: v for k, v in smoothing.items() if k != "fastest"}}}
+                                 **{k: v for k, v in smoothing.items() if k != "fastest"},
+                                 "speed_ratio_by_method": by_method}}
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     from datagen.atomic_file import write_text_atomic

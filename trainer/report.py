@@ -152,7 +152,8 @@ td,th{{border:1px solid #ccc;padding:3px 6px;font-size:13px;text-align:right}}im
 Every method posed on each subject's own body.</p>
 <table><tr><th>category</th><th>method</th><th>clips</th>{''.join(f'<th>{k}</th>' for k in keys)}</tr>{''.join(rows)}</table>
 <p>Over-smoothing check on the fastest clips: refined joint speed is {smooth['speed_ratio']:.2f}x the clean one
-({'<b>flagged</b>: lower the acceleration weight and fine-tune' if smooth['flagged'] else 'not flagged'}).</p>
+({'<b>flagged</b>: lower the acceleration weight and fine-tune' if smooth['flagged'] else 'not flagged'});
+every method on the same clips: {', '.join(f"{html.escape(m)} {r:.2f}x" for m, r in smooth.get('speed_ratio_by_method', {}).items())}.</p>
 <p>Filter parameters tuned on the validation split:</p><ul>{tuning}</ul>
 <p>SmoothNet-style baseline trained for {result['smoothnet_steps']} steps.</p>
 {chr(10).join(f'<p><img src="{name}" alt="{name}"></p>' for name in images)}
