@@ -107,3 +107,40 @@ def test_make_all_runs_the_stages_in_order_with_the_variables(tmp_path):
     no_sim = subprocess.run(["make", "-n", "-C", str(REPO), "simulate", f"VENV={venv}", f"WORK={tmp_path}"],
                             capture_output=True, text=True, timeout=60)
     assert "SIM_CLIPS=0: no simulated pairs" in no_sim.stdout and "datagen calibrate" not in no_sim.stdout
+
+
+def dry_run(*args) -> str:
+    plan = subprocess.run(["make", "-n", "-C", str(REPO), f"VENV={Path(sys.prefix)}", *args], capture_output=True,
+                          text=True, timeout=60)
+    assert plan.returncode == 0, plan.stderr
+    return plan.stdout
+
+
+def test_the_readme_make_lines(tmp_path):
+    """`make help`, `make demo LIB=...`, `make datagen RUN_ARGS=...`, `make bench` and `make setup` as the README
+    shows them (dry runs: their stages are run for real by the demo, the benchmark and CI)."""
+    helped = subprocess.run(["make", "-s", "-C", str(REPO), "help"], capture_output=True, text=True, timeout=60).stdout
+    for target in ("setup", "test", "demo", "assets", "refine", "datagen", "estimate", "calibrate", "simulate", "train",
+                   "eval", "all", "bench", "clean"):
+        assert re.search(rf"^  make {target} ", helped, re.M), target
+    assert "DEMO_STEPS=" in helped and "SIM_CLIPS=" in helped
+    assert f"motions import /lib/cmu --out {tmp_path}/library" in dry_run("demo", "LIB=/lib/cmu", f"DEMO_DIR={tmp_path}")
+    assert "render run build/work/job.toml --executor ray --address auto" in dry_run(
+        "datagen", "RUN_ARGS=--executor ray --address auto")
+    assert "benchmarks/run_all.py --out benchmarks/results.json" in dry_run("bench")
+    setup = dry_run("setup", f"VENV={tmp_path / 'venv'}")
+    torch_at, package_at = setup.index("torch==2.13.0"), setup.index("-e '.[all]'")
+    assert torch_at < package_at and setup.count("-c constraints.txt") == 2
+
+
+@pytest.mark.parametrize("script,args,keys", [
+    ("shard_io.py", ["--clips", "2", "--frames", "30", "--repeats", "1"], {"frames", "clips"}),
+    ("refine.py", ["--presets", "tiny", "--seconds", "2", "--stream-frames", "4"], set()),
+    ("loader.py", ["--clips", "2", "--frames", "120", "--window", "32"], set()),
+])
+def test_the_cheap_benchmarks_run_and_print_json(script, args, keys):
+    result = subprocess.run([sys.executable, str(REPO / "benchmarks" / script), *args, "--json"], capture_output=True,
+                            text=True, timeout=300, cwd=REPO)
+    assert result.returncode == 0, result.stderr[-2000:]
+    figures = json.loads(result.stdout)
+    assert isinstance(figures, dict) and figures and keys <= set(figures)

@@ -226,6 +226,21 @@ def test_video_footage_gives_the_stream_the_render_path_gives(rendered, shards, 
     check = subprocess.run([sys.executable, "-m", "datagen", "shards", "check", str(tmp_path / "mp4.h5")],
                            capture_output=True, text=True, timeout=120)
     assert check.returncode == 0, check.stdout + check.stderr
+    # A frames folder with the lens as a field of view and its own frame rate.
+    result = estimate("--video", tmp_path / "png", "--fov", "65", "--fps", "25", "--out", tmp_path / "fov.h5")
+    assert result.returncode == 0, result.stderr[-2000:]
+    header, (clip,) = read_shard(tmp_path / "fov.h5")
+    assert header.fps == 25.0 and clip.num_frames == reference.num_frames
+
+
+def test_known_gravity_and_one_clip_per_shard(rendered, tmp_path):
+    from datagen.shards.reader import read_shard
+
+    result = estimate(rendered / "out", "--out", tmp_path / "known", "--gravity", "known", "--clips-per-shard", "1")
+    assert result.returncode == 0, result.stderr[-2000:]
+    files = sorted((tmp_path / "known").glob("shard-*.h5"))
+    assert len(files) == 2
+    assert all(c.gravity_mode == "known" for f in files for c in read_shard(f)[1])
 
 
 def test_video_arguments_are_checked(tmp_path):

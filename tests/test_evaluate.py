@@ -116,7 +116,7 @@ def tiny_run(tmp_path_factory):
     return folder
 
 
-def test_eval_writes_complete_metrics_and_a_report(tiny_run):
+def test_eval_writes_complete_metrics_and_a_report(tiny_run, capsys):
     out = tiny_run / "report"
     result = subprocess.run([sys.executable, "-m", "trainer", "eval", str(tiny_run / "run"), "--shards",
                              str(tiny_run / "shards"), "--out", str(out), "--smoothnet-steps", "10", "--json"],
@@ -143,6 +143,14 @@ def test_eval_writes_complete_metrics_and_a_report(tiny_run):
         assert (out / name).stat().st_size > 5000, name
     summary = json.loads(result.stdout)
     assert set(summary["all"]) == set(METHODS) and "speed_ratio" in summary["over_smoothing"]
+    from trainer.cli import main as trainer_main
+
+    assert trainer_main(["headline", str(out), "--json"]) == 0
+    head = json.loads(capsys.readouterr().out)
+    raw, refined = metrics["metrics"]["raw"]["all"], metrics["metrics"]["refiner"]["all"]
+    assert head["metrics"]["mpjpe_mm"]["raw"] == raw["mpjpe_mm"] and head["metrics"]["mpjpe_mm"]["refiner"] == refined["mpjpe_mm"]
+    assert head["metrics"]["acceleration_error_mm"]["ratio"] == pytest.approx(
+        refined["acceleration_error_mm"] / raw["acceleration_error_mm"])
     by_method = summary["over_smoothing"]["speed_ratio_by_method"]
     assert set(by_method) == set(METHODS) and by_method["refiner"] == summary["over_smoothing"]["speed_ratio"]
     assert by_method["gaussian"] < by_method["raw"]  # the wide filter damps limb speed; the noisy stream does not
@@ -171,7 +179,7 @@ def test_eval_on_held_out_subjects_and_performers(tiny_run):
 
 def test_ablate_retrains_without_each_loss_term(tiny_run, tmp_path):
     result = subprocess.run([sys.executable, "-m", "trainer", "ablate", "--shards", str(tiny_run / "shards"), "--out",
-                             str(tmp_path / "ablate"), "--max-steps", "4", "--json"], capture_output=True, text=True,
+                             str(tmp_path / "ablate"), "--preset", "tiny", "--max-steps", "4", "--json"], capture_output=True, text=True,
                             timeout=600)
     assert result.returncode == 0, result.stderr[-3000:]
     table = json.loads((tmp_path / "ablate" / "ablation.json").read_text())

@@ -97,6 +97,8 @@ def test_generate_fills_every_category_reproducibly(tmp_path):
     entries = json.loads(datagen("motions", "list", str(a), "--json").stdout)
     assert sorted(e["category"] for e in entries) == ["dynamic", "edge-case", "idle", "locomotion"]
     assert all(e["performer_id"].startswith("proc:11-") for e in entries)
+    dynamic = json.loads(datagen("motions", "list", str(a), "--category", "dynamic", "--json").stdout)
+    assert [e["category"] for e in dynamic] == ["dynamic"]
     for e in entries:
         assert e["quality"]["foot_skating_mm_per_frame"] < 2.0 and e["quality"]["floor_penetration_mm"] < 10.0
         x, y = MotionLibrary(a).load(e["clip_id"]), MotionLibrary(b).load(e["clip_id"])

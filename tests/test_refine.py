@@ -256,6 +256,38 @@ def test_camera_and_world_frame_estimator_layouts(known_motion, tmp_path):
     assert_same_motion(load_input(tmp_path / "world.npz", up="y")[0], q, root)
 
 
+def test_the_readme_refine_commands_with_every_input_flag(identity_run, known_motion, tmp_path, capsys):
+    """Each estimator file through `trainer refine` with the flags the README shows; the identity
+    checkpoint must hand back the motion the file holds."""
+    from trainer.usd_skel import validation_errors
+
+    q, root = known_motion
+    poses, trans = smpl24_to_smpl(q, root, "z")
+    np.savez(tmp_path / "clip.npz", poses=poses, trans=trans)  # no frame rate in the file: --fps gives it
+    assert trainer_main(["refine", str(identity_run), str(tmp_path / "clip.npz"), "--out", str(tmp_path / "clip.bvh"),
+                         "--fps", "30", "--overlap", "0", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["clips"][0]["frames"] == 30 and summary["clips"][0]["fps"] == 30.0
+    assert read_bvh(tmp_path / "clip.bvh").num_frames == 30
+    world_poses, world_trans = smpl24_to_smpl(q, root, "y")
+    wmats = to_matrices(world_poses)
+    np.savez(tmp_path / "world.npz", global_orient=wmats[:, 0], body_pose=wmats[:, 1:], transl=world_trans)
+    assert trainer_main(["refine", str(identity_run), str(tmp_path / "world.npz"), "--layout", "hmr2", "--up", "y",
+                         "--out", str(tmp_path / "world.npz.out.npz")]) == 0
+    assert_same_motion(load_input(tmp_path / "world.npz.out.npz")[0], q, root)
+    cam_poses, cam_trans = smpl24_to_smpl(q, root + [0.0, 5.0, 0.0], "-y")
+    with open(tmp_path / "wham.pkl", "wb") as f:
+        pickle.dump({0: {"pose": cam_poses, "trans": cam_trans, "pose_world": world_poses, "trans_world": world_trans},
+                     1: {"pose": cam_poses, "trans": cam_trans, "pose_world": world_poses, "trans_world": world_trans}}, f)
+    assert trainer_main(["refine", str(identity_run), str(tmp_path / "wham.pkl"), "--frame", "camera",
+                         "--out", str(tmp_path / "tracks"), "--format", "usd"]) == 0
+    usds = sorted((tmp_path / "tracks").glob("*.usda"))
+    assert len(usds) == 2 and all(validation_errors(u) == [] for u in usds)
+    assert trainer_main(["refine", str(identity_run), str(tmp_path / "clip.bvh"), "--out", str(tmp_path / "take.npz")]) == 0
+    (take,) = load_input(tmp_path / "take.npz")
+    assert take.num_frames == 30
+
+
 @pytest.mark.parametrize("fields, match", [
     ({"poses": np.zeros((10, 72)), "trans": np.zeros((10, 2)), "mocap_framerate": 30.0}, "'trans' shape"),
     ({"poses": np.zeros((10, 30)), "trans": np.zeros((10, 3)), "mocap_framerate": 30.0}, "'poses' shape"),

@@ -144,7 +144,9 @@ def test_a_resumed_run_matches_an_uninterrupted_one(shard_dir, tmp_path):
     (tmp_path / "resumed" / "checkpoints").mkdir(parents=True)
     shutil.copy(straight6, tmp_path / "resumed" / "checkpoints")
     (tmp_path / "resumed" / "checkpoints" / "latest").write_text("step-00000006.pt\n")
-    fit([shard_dir], tmp_path / "resumed", config, resume=True)
+    from trainer.cli import main as trainer_main  # as the README runs it: `trainer fit ... --resume`
+
+    assert trainer_main(["fit", "--shards", str(shard_dir), "--out", str(tmp_path / "resumed"), "--resume"]) == 0
     a = torch.load(tmp_path / "straight" / "checkpoints" / "step-00000012.pt", weights_only=False)
     b = torch.load(tmp_path / "resumed" / "checkpoints" / "step-00000012.pt", weights_only=False)
     for k in a["model"]:
@@ -182,11 +184,21 @@ def test_config_errors_name_the_field(tmp_path):
 def test_fine_tuning_from_a_checkpoint_with_new_loss_weights(shard_dir, tmp_path):
     from trainer.train import fit
 
+    from trainer.cli import main as trainer_main
+
     fit([shard_dir], tmp_path / "base", tiny(), max_steps=4)
-    config = replace(tiny(), loss=replace(PRESETS["tiny"].loss, acceleration=0.1))
-    fit([shard_dir], tmp_path / "tuned", config, init=tmp_path / "base", max_steps=3)
+    low_accel = tmp_path / "low_accel.toml"
+    low_accel.write_text("[loss]\nacceleration = 0.1\n")
+    # The README's fine-tuning command: `trainer fit ... --init RUN --config low_accel.toml --max-steps N`.
+    assert trainer_main(["fit", "--shards", str(shard_dir), "--out", str(tmp_path / "tuned"), "--preset", "tiny",
+                         "--init", str(tmp_path / "base"), "--config", str(low_accel), "--max-steps", "3"]) == 0
     state = torch.load(tmp_path / "tuned" / "checkpoints" / "step-00000003.pt", weights_only=False)
     assert state["config"]["loss"]["acceleration"] == 0.1
+    base = torch.load(tmp_path / "base" / "checkpoints" / "step-00000004.pt", weights_only=False)
+    fresh = RefinerNetwork(PRESETS["tiny"].model).state_dict()
+    # Started from the base weights, not from scratch: after 3 small steps it is nearer the base than a fresh model.
+    near = lambda a, b: sum(float((a[k] - b[k]).abs().sum()) for k in a)  # noqa: E731
+    assert near(state["model"], base["model"]) < near(state["model"], fresh)
 
 
 @pytest.mark.skipif(os.geteuid() != 0 or not shutil.which("unshare"),

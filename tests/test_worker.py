@@ -108,8 +108,23 @@ def test_render_run_and_status_commands(rendered, tmp_path):
     assert summary["done"] == 2 and summary["failed"] == {}
     status = json.loads(datagen("status", "--json", str(other)).stdout)
     assert (status["done"], status["pending"], status["failed"]) == (2, 0, 0) and status["frames_per_second"] > 0
-    again = json.loads(datagen("run", "--json", str(other)).stdout)
+    again = json.loads(datagen("run", "--json", "--workers", "1", str(other)).stdout)
     assert again["done"] == 0 and again["skipped"] == 2
+    assert status["output_root"] == str(tmp_path / "out")  # what `make estimate` reads
+    bad = datagen("run", "--workers", "0", str(other))
+    assert bad.returncode == 2 and "workers" in bad.stderr
+
+
+def test_the_worker_renders_only_the_tasks_it_is_given(rendered, tmp_path):
+    job_file, job, _ = rendered
+    text = job_file.read_text().replace(f'output_root = "{job.output_root}"', f'output_root = "{tmp_path / "out"}"')
+    other = tmp_path / "job.toml"
+    other.write_text(text)
+    result, records = run_worker(other, "--tasks", "1")
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert [r["status"] for r in records] == ["done"] and records[0]["task_id"].endswith("000001")
+    assert sorted(p.name for p in (tmp_path / "out" / job.name).iterdir() if not p.name.startswith(".")) == [
+        records[0]["task_id"]]
 
 
 def test_depth_and_normal_passes_agree_with_the_camera(rendered):

@@ -122,7 +122,7 @@ def run_run(args: argparse.Namespace) -> int:
 
     job, tasks = _job_and_tasks(args.job)
     e = job.executor
-    executor = replace(e, kind=args.executor or e.kind, workers=args.workers or e.workers,
+    executor = replace(e, kind=args.executor or e.kind, workers=e.workers if args.workers is None else args.workers,
                        address=e.address if args.address is None else args.address)
     if executor.workers < 1:
         raise JobError(f"--workers {executor.workers}: allowed 1 to 4096")
