@@ -144,6 +144,13 @@ def test_user_mapping_file(tmp_path):
     mapping = load_mapping_file(tmp_path / "rig.toml")
     result = retarget_bvh(parse_bvh(text, "rig.bvh"), mapping, target_fps=30.0, ground=False)
     assert np.abs(fk_positions(result) - forward_kinematics(written, offsets, root).positions).max() < 1e-4
+    # The same through the CLI: `datagen motions import rig.bvh --out LIB --mapping rig.toml`.
+    (tmp_path / "rig.bvh").write_text(text)
+    imported = subprocess.run([sys.executable, "-m", "datagen", "motions", "import", str(tmp_path / "rig.bvh"), "--out",
+                               str(tmp_path / "lib"), "--mapping", str(tmp_path / "rig.toml"), "--json"],
+                              capture_output=True, text=True, timeout=300)
+    assert imported.returncode == 0, imported.stderr[-2000:]
+    assert json.loads(imported.stdout)["imported"] == 1
     (tmp_path / "bad.toml").write_text('[joints]\nleft_elbo = "X"\n')
     with pytest.raises(ValueError, match="unknown smpl24 joints \\['left_elbo'\\]"):
         load_mapping_file(tmp_path / "bad.toml")
