@@ -47,11 +47,11 @@ SMOOTHNET_STEPS ?=
 REPORT ?= $(WORK)/report
 
 # make demo: the closed loop at a small scale (DEMO_* size it; the test suite runs a smaller one).
-DEMO_CLIPS ?= 6
-DEMO_FRAMES ?= 48
+DEMO_CLIPS ?= 4
+DEMO_FRAMES ?= 40
 DEMO_HELDOUT_CLIPS ?= 2
 DEMO_SIM ?= 120
-DEMO_STEPS ?= 800
+DEMO_STEPS ?= 600
 DEMO_CONFIG ?= configs/cpu-tiny.toml
 
 .DEFAULT_GOAL := help
@@ -175,6 +175,7 @@ simulate: $(if $(filter-out 0,$(SIM_CLIPS)),calibrate)  ## SIM_CLIPS pairs from 
 		--clips $(SIM_CLIPS) --frames $(SIM_FRAMES),@echo "make simulate: SIM_CLIPS=0: no simulated pairs")
 
 train: $(STAMP)  ## train a PRESET refiner (CONFIG=file.toml STEPS=N) on TRAIN_SHARDS into RUN; a stopped run resumes
+	$(if $(wildcard $(RUN)/checkpoints/latest),@echo "make train: $(RUN) holds a run: resuming it with its own config (PRESET, CONFIG and STEPS apply to a new RUN)")
 	$(PY) -m trainer fit --shards $(TRAIN_SHARDS) --out $(RUN) $(if $(wildcard $(RUN)/checkpoints/latest),--resume,\
 		--preset $(PRESET) $(if $(CONFIG),--config $(CONFIG)) $(if $(STEPS),--max-steps $(STEPS)))
 

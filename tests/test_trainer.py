@@ -66,6 +66,13 @@ def test_training_overfits_a_few_windows(shard_dir, tmp_path):
     assert np.mean(losses[-10:]) < 0.5 * np.mean(losses[:5]), (losses[:5], losses[-10:])
     assert all(set(r) >= {"step", "loss", "rotation", "root", "position", "velocity", "acceleration", "lr"}
                for r in rows if "split" not in r)
+    # What `tensorboard --logdir RUN/tensorboard` shows: every logged step of the loss and its terms.
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(tmp_path / "run" / "tensorboard"))
+    events.Reload()
+    assert {"train/loss", "train/rotation", "train/acceleration", "train/lr"} <= set(events.Tags()["scalars"])
+    assert [e.step for e in events.Scalars("train/loss")] == [r["step"] for r in rows if "split" not in r]
 
 
 def _rotated_shard(folder: Path, angle: float) -> Path:
