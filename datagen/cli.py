@@ -39,12 +39,12 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ShardError, LibraryError, ValueError, FileNotFoundError, RuntimeError) as exc:
-        print(f"datagen: error: {exc}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:  # output piped into `head` and the like
+    except BrokenPipeError:  # output piped into `head` and the like (an OSError: caught first)
         sys.stderr.close()
         return 0
+    except (ShardError, LibraryError, ValueError, OSError, RuntimeError) as exc:  # OSError: e.g. a full disk
+        print(f"datagen: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -4,7 +4,8 @@ A checkpoint holds the model, optimiser and scheduler states, the step, the reso
 config, the skeleton, the split, the RNG state and the code version; it is written to a
 temporary name and renamed, then ``latest`` is rewritten, so a killed run never leaves
 a half-written checkpoint that looks finished. Every trainer command takes a run folder
-(its latest checkpoint) or a checkpoint file.
+(its latest checkpoint) or a checkpoint file. Resuming falls back to the kept previous
+checkpoint when the latest one cannot be read (a disk fault after the rename), saying so.
 """
 
 from __future__ import annotations
@@ -31,6 +32,12 @@ def save_checkpoint(run: Path, step: int, state: dict) -> Path:
     try:
         torch.save(state, tmp)
         os.replace(tmp, path)
+    except (OSError, RuntimeError) as exc:  # torch reports a full disk as RuntimeError from its zip writer
+        latest = folder / "latest"
+        kept = latest.read_text().strip() if latest.is_file() else None
+        raise OSError(f"{path}: could not write the step-{step} checkpoint ({exc}); "
+                      + (f"{kept} is intact and `latest` still names it" if kept else "no earlier checkpoint")
+                      ) from None
     finally:
         tmp.unlink(missing_ok=True)
     write_text_atomic(folder / "latest", path.name + "\n")
@@ -67,3 +74,24 @@ def load_checkpoint(path: str | Path) -> dict:
         raise ValueError(f"{file}: not a refiner checkpoint (missing {', '.join(missing)})")
     state["path"] = str(file)
     return state
+
+
+def load_resumable(run: str | Path, warn) -> dict:
+    """The run's latest readable checkpoint, newest first; ``warn(message)`` for each one skipped."""
+    run = Path(run)
+    try:
+        return load_checkpoint(run)
+    except (ValueError, FileNotFoundError) as exc:
+        older = sorted(checkpoint_dir(run).glob("step-*.pt"), reverse=True)
+        if not older:
+            raise
+        first_error = exc
+    for path in older:
+        try:
+            state = load_checkpoint(path)
+        except ValueError as exc:
+            warn(f"{exc}; trying the one before it")
+            continue
+        warn(f"{first_error}; resuming from {path.name} instead")
+        return state
+    raise ValueError(f"{run}: no readable checkpoint to resume from ({first_error})")

@@ -35,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         return args.func(args)
-    except (ValueError, FileNotFoundError) as exc:
+    except (ValueError, OSError) as exc:  # bad input, a missing file, a full disk: said in one line
         print(f"trainer: error: {exc}", file=sys.stderr)
         return 2
 

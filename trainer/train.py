@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
 import time
 from pathlib import Path
 from typing import Callable
@@ -23,7 +24,7 @@ import torch
 
 from datagen.atomic_file import write_text_atomic
 from datagen.version import code_version
-from trainer.checkpoint import load_checkpoint, save_checkpoint
+from trainer.checkpoint import load_checkpoint, load_resumable, save_checkpoint
 from trainer.config import TrainConfig
 from trainer.dataset import WindowDataset, load_shards
 from trainer.losses import TERMS, refiner_loss
@@ -91,7 +92,8 @@ def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False
     device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0))) if torch.cuda.is_available() else torch.device("cpu")
     state = None
     if resume:
-        state = load_checkpoint(run)
+        state = load_resumable(run, lambda message: print(f"trainer: warning: {message}", file=sys.stderr)
+                               if rank == 0 else None)
         config = TrainConfig.from_dict(state["config"], f"{state['path']} (config)")
     elif (run / "checkpoints" / "latest").exists():
         raise ValueError(f"{run}: already holds a training run; pass --resume to continue it or choose another --out")
@@ -108,8 +110,6 @@ def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False
     d, o = config.data, config.optim
     train = WindowDataset(data, split["train"], d.window, d.stride, d.mirror_probability, seed=o.seed)
     val = WindowDataset(data, split["val"], d.window, d.stride)
-    import sys
-
     for name, dataset in (("training", train), ("validation", val)):
         if dataset.skipped_short and rank == 0:  # said at the start, not only in the summary
             print(f"trainer: {len(dataset.skipped_short)} {name} clips are shorter than the {d.window}-frame window "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 from pathlib import Path
@@ -31,6 +32,8 @@ from datagen.shards.schema import (
 )
 from datagen.skeleton import SMPL24, Skeleton
 from datagen.version import code_version
+
+FREE_SPACE_MARGIN = 1 << 20  # bytes kept free for HDF5 metadata and the final flush
 
 # 'latest'-format object headers carry checksums, so metadata corruption is caught too.
 HDF5_LIBVER = ("v110", "latest")
@@ -124,6 +127,7 @@ class ShardWriter:
             problems.append(f"clip_id {clip.clip_id!r} is already in this shard")
         if problems:
             raise ShardError(f"{self.path}: clip {clip.clip_id!r}: " + "; ".join(problems))
+        self._check_free_space(clip)
         g = self._clips.create_group(clip.clip_id)
         for attr in ("clip_id", "subject_id", "performer_id", "category", "motion_source",
                      "estimator_name", "estimator_version", "gravity_mode", "hdri_id"):  # fmt: skip
@@ -149,6 +153,23 @@ class ShardWriter:
             if value is not None:
                 self._dataset(g, name, np.asarray(value, dtype=np.float32))
         self._clip_ids.add(clip.clip_id)
+        self._file.flush()  # a write error surfaces here, in the caller, not inside h5py's object finalisers
+
+    def _check_free_space(self, clip: Clip) -> None:
+        """Refuse a clip the disk cannot hold. HDF5 reports a full disk only from finalisers,
+        where h5py swallows the error and the library's state is left broken, so it is caught
+        before writing: the clip's uncompressed size plus a margin for metadata."""
+        arrays = [clip.rest_offsets, clip.canonical_offsets, clip.noisy_confidence, clip.noisy.rotations_quat_wxyz,
+                  clip.noisy.root_translation]
+        if clip.clean is not None:
+            arrays += [clip.clean.rotations_quat_wxyz, clip.clean.root_translation]
+        arrays += [a for a in (clip.landmarks, clip.ground_truth_2d, clip.ground_truth_2d_visibility) if a is not None]
+        need = sum(np.asarray(a).size * 4 for a in arrays) + FREE_SPACE_MARGIN
+        disk = os.statvfs(self._tmp.parent)
+        free = disk.f_bavail * disk.f_frsize
+        if free < need:
+            raise OSError(errno.ENOSPC, f"{self.path}: no space left on the disk for clip {clip.clip_id!r} "
+                                        f"({free:,} bytes free, about {need:,} needed); nothing was written to {self.path}")
 
     # -- finishing -----------------------------------------------------------------
 
@@ -171,12 +192,16 @@ class ShardWriter:
 
     def abort(self) -> None:
         """Drop the temporary file; nothing appears at ``path``."""
-        if self._file is not None:
-            try:
-                self._file.close()
-            finally:
-                self._file = None
+        # Unlinked first: on a full disk closing can fail (HDF5 cannot flush), and the
+        # half-written file must go whatever happens next.
         self._tmp.unlink(missing_ok=True)
+        self._clips = None
+        if self._file is not None:
+            file, self._file = self._file, None
+            try:
+                file.close()
+            except OSError:  # the flush of a file already deleted: nothing of it is kept
+                pass
 
     def __enter__(self) -> ShardWriter:
         return self
