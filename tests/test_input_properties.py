@@ -4,7 +4,6 @@ or raise the project's own error naming the file; never a traceback from inside 
 
 from __future__ import annotations
 
-import io
 import pickle
 
 import numpy as np
