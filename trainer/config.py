@@ -38,6 +38,7 @@ class DataConfig:
     split: tuple[float, float, float] = (0.8, 0.1, 0.1)  # train, val, test share of subject/performer groups
     split_seed: int = 0
     in_memory: bool = True  # load shards into memory (see benchmarks/loader.py) instead of lazy h5py reads
+    bad_shards: str = "refuse"  # a shard failing its checks: "refuse" (stop, naming it) or "skip" (warn, leave it out)
 
 
 @dataclass(frozen=True)
@@ -146,6 +147,7 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
         (d.window >= 3, "[data] window", d.window, "3 frames or more (acceleration needs 3)"),
         (d.window <= m.max_frames, "[data] window", d.window, f"at most [model] max_frames ({m.max_frames})"),
         (d.stride >= 1, "[data] stride", d.stride, "1 or more"),
+        (d.bad_shards in ("refuse", "skip"), "[data] bad_shards", d.bad_shards, "\"refuse\" or \"skip\""),
         (0 <= d.mirror_probability <= 1, "[data] mirror_probability", d.mirror_probability, "0 to 1"),
         (abs(sum(d.split) - 1) < 1e-6 and min(d.split) >= 0, "[data] split", list(d.split),
          "three shares (train, val, test) summing to 1"),

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, field
+from typing import Callable
 from pathlib import Path
 
 import numpy as np
@@ -59,41 +60,67 @@ class LoadedShards:
     mirror_indices: tuple[int, ...]
     streams_skipped: int = 0
     shards: list[str] = field(default_factory=list)
+    bad_shards: dict[str, str] = field(default_factory=dict)  # skipped file -> why
 
 
-def load_shards(paths: list[str | Path]) -> LoadedShards:
-    """Every paired clip of the shards under ``paths`` (files or folders), in memory."""
+BAD_SHARDS = ("refuse", "skip")
+
+
+def load_shards(paths: list[str | Path], bad_shards: str = "refuse", warn: Callable[[str], None] | None = None
+                ) -> LoadedShards:
+    """Every paired clip of the shards under ``paths`` (files or folders), in memory.
+
+    A shard that fails its checks (cut off, a flipped byte, a newer schema) stops the load
+    with ``bad_shards="refuse"`` (ValueError naming it) or, with ``"skip"``, is left out
+    whole, each one said through ``warn`` and listed in ``LoadedShards.bad_shards``: a
+    shard is read completely before any of its clips is kept, so none of a bad one is used."""
     from datagen.shards.reader import ShardReader
+    from datagen.shards.schema import ShardError
     from datagen.shards.validator import find_shard_files
 
-    files = find_shard_files(paths)
-    clips, fps, header0, streams = [], None, None, 0
+    if bad_shards not in BAD_SHARDS:
+        raise ValueError(f"bad_shards {bad_shards!r}: allowed {', '.join(BAD_SHARDS)}")
+    try:
+        files = find_shard_files(paths)
+    except ShardError as exc:  # e.g. a folder with no shards: the trainer's own error, one line
+        raise ValueError(str(exc)) from None
+    clips, fps, header0, streams, bad = [], None, None, 0, {}
     for path in files:
-        with ShardReader(path) as reader:
-            header = reader.header
-            if header0 is None:
-                header0, fps = header, header.fps
-            elif header.skeleton != header0.skeleton or abs(header.fps - fps) > 1e-6:
-                raise ValueError(f"{path}: skeleton {header.skeleton} at {header.fps} fps; the other shards are "
-                                 f"{header0.skeleton} at {fps} fps: train on one skeleton and frame rate")
-            for clip in reader:
-                if clip.clean is None:
-                    streams += 1
-                    continue
-                clips.append(ClipArrays(
-                    clip.clip_id, clip.subject_id, clip.performer_id, clip.category,
-                    clip.noisy.rotations_quat_wxyz.astype(np.float64), clip.noisy.root_translation.astype(np.float64),
-                    clip.noisy_confidence.astype(np.float32), clip.clean.rotations_quat_wxyz.astype(np.float64),
-                    clip.clean.root_translation.astype(np.float64), clip.rest_offsets.astype(np.float64),
-                    clip.canonical_offsets.astype(np.float64)))
+        try:
+            with ShardReader(path) as reader:
+                header, shard_clips = reader.header, list(reader)
+        except ShardError as exc:
+            if bad_shards == "refuse":
+                raise ValueError(f"{exc}: refusing to train on it (`datagen shards check` lists every bad shard; "
+                                 f"[data] bad_shards = \"skip\" leaves bad shards out with a warning)") from None
+            bad[str(path)] = str(exc)
+            if warn:
+                warn(f"skipping {path}: {exc}")
+            continue
+        if header0 is None:
+            header0, fps = header, header.fps
+        elif header.skeleton != header0.skeleton or abs(header.fps - fps) > 1e-6:
+            raise ValueError(f"{path}: skeleton {header.skeleton} at {header.fps} fps; the other shards are "
+                             f"{header0.skeleton} at {fps} fps: train on one skeleton and frame rate")
+        for clip in shard_clips:
+            if clip.clean is None:
+                streams += 1
+                continue
+            clips.append(ClipArrays(
+                clip.clip_id, clip.subject_id, clip.performer_id, clip.category,
+                clip.noisy.rotations_quat_wxyz.astype(np.float64), clip.noisy.root_translation.astype(np.float64),
+                clip.noisy_confidence.astype(np.float32), clip.clean.rotations_quat_wxyz.astype(np.float64),
+                clip.clean.root_translation.astype(np.float64), clip.rest_offsets.astype(np.float64),
+                clip.canonical_offsets.astype(np.float64)))
     if not clips:
-        raise ValueError(f"no paired clips in {len(files)} shard file(s)" + (f" ({streams} stream clips)" if streams else ""))
+        raise ValueError(f"no paired clips in {len(files)} shard file(s)" + (f" ({streams} stream clips)" if streams else "")
+                         + (f"; {len(bad)} skipped as bad" if bad else ""))
     ids = [c.clip_id for c in clips]
     if len(set(ids)) != len(ids):
         dup = next(i for i in ids if ids.count(i) > 1)
         raise ValueError(f"clip id {dup} appears in more than one shard: train on each clip once")
     return LoadedShards(clips, float(fps), header0.skeleton, tuple(header0.parents), tuple(header0.mirror_indices),
-                        streams, [str(f) for f in files])
+                        streams, [str(f) for f in files if str(f) not in bad], bad)
 
 
 # Mirroring a rotation matrix R through the YZ plane is M R M, M = diag(-1, 1, 1): in 6D

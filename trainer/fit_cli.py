@@ -57,5 +57,6 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"{summary['run']}: {summary['steps']} of {summary['total_steps']} steps, {summary['parameters']:,} "
               f"parameters; {summary['train_clips']}/{summary['val_clips']}/{summary['test_clips']} train/val/test clips "
-              f"({summary['train_windows']} training windows, {summary['skipped_short_clips']} clips too short)")
+              f"({summary['train_windows']} training windows, {summary['skipped_short_clips']} clips too short)"
+              + (f"; {len(summary['bad_shards_skipped'])} bad shards skipped" if summary["bad_shards_skipped"] else ""))
     return 0

@@ -97,7 +97,8 @@ def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False
         config = TrainConfig.from_dict(state["config"], f"{state['path']} (config)")
     elif (run / "checkpoints" / "latest").exists():
         raise ValueError(f"{run}: already holds a training run; pass --resume to continue it or choose another --out")
-    data = load_shards(shards)
+    data = load_shards(shards, config.data.bad_shards,
+                       warn=lambda message: print(f"trainer: warning: {message}", file=sys.stderr) if rank == 0 else None)
     if state is not None:
         split = state["split"]
     else:
@@ -216,4 +217,4 @@ def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False
             "train_clips": len(split["train"]), "val_clips": len(split["val"]), "test_clips": len(split["test"]),
             "skipped_short_clips": len(train.skipped_short), "parameters": parameter_count(model),
             "samples_per_s": samples / seconds if seconds > 0 and samples else None, "seconds": seconds,
-            "warmup_steps": warmup}
+            "warmup_steps": warmup, "bad_shards_skipped": data.bad_shards}
