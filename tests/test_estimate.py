@@ -118,6 +118,30 @@ def test_a_rerun_adds_new_shards_for_new_tasks_only(rendered, shards, tmp_path):
     assert manifest["shards"]["shard-000001.h5"] == ["tiny-job-000002"]
 
 
+@pytest.mark.reliability
+def test_a_corrupt_or_missing_frame_fails_its_task_alone(rendered, tmp_path):
+    """One task with a truncated EXR, one with a frame deleted, one intact: the intact one is
+    paired, each broken one recorded with the frame that broke it, and a rerun retries them."""
+    out = tmp_path / "out" / "tiny-job"
+    shutil.copytree(rendered / "out" / "tiny-job", out)
+    shutil.copytree(out / "tiny-job-000001", out / "tiny-job-000002")
+    info = json.loads((out / "tiny-job-000002" / "task.json").read_text())
+    info["task"]["task_id"] = "tiny-job-000002"
+    (out / "tiny-job-000002" / "task.json").write_text(json.dumps(info))
+    corrupt = out / "tiny-job-000000" / "frames" / "frame_0005.exr"
+    corrupt.write_bytes(corrupt.read_bytes()[: corrupt.stat().st_size // 2])
+    (out / "tiny-job-000001" / "frames" / "frame_0003.exr").unlink()
+    result = estimate(tmp_path / "out", "--out", tmp_path / "shards")
+    summary = json.loads(result.stdout)
+    assert summary["estimated"] == 1 and set(summary["failed"]) == {"tiny-job-000000", "tiny-job-000001"}
+    assert "frame_0005.exr" in summary["failed"]["tiny-job-000000"]
+    assert "frame_0003.exr" in summary["failed"]["tiny-job-000001"]
+    manifest = json.loads((tmp_path / "shards" / "manifest.json").read_text())
+    assert manifest["shards"] == {"shard-000000.h5": ["tiny-job-000002"]} and set(manifest["failed"]) == set(summary["failed"])
+    again = json.loads(estimate(tmp_path / "out", "--out", tmp_path / "shards").stdout)
+    assert again["already_estimated"] == 1 and set(again["failed"]) == set(summary["failed"])  # retried, still broken
+
+
 def test_a_killed_run_resumes_from_its_pending_clips_and_unrecorded_shards(shards, tmp_path):
     """A run killed after writing a shard but before the manifest, or with estimated clips
     still pending, loses none of that work."""

@@ -164,15 +164,16 @@ def run_estimate(output_root: str | Path, shards_dir: str | Path, estimator_name
     settings = {"estimator": estimator_name, "gravity": gravity, "output_root": str(Path(output_root).resolve())}
     estimator = make_estimator(estimator_name) if todo else None
     for task_folder in todo:
-        task = load_rendered_task(task_folder)
         try:
+            task = load_rendered_task(task_folder)
             clip, timing = estimate_rendered_task(task, estimator, gravity)
-        except ValueError as exc:  # e.g. no detection in any frame: recorded, the rest go on
-            manifest.failed[task.task_id] = str(exc)
-            report.failed[task.task_id] = str(exc)
+        except (ValueError, OSError) as exc:  # no detection, a missing or corrupt frame: recorded, the rest go on
+            task_id = json.loads((task_folder / "task.json").read_text())["task"]["task_id"]
+            manifest.failed[task_id] = str(exc)
+            report.failed[task_id] = str(exc)
             manifest.save(folder)
             if on_task:
-                on_task(task.task_id, {"failed": str(exc)})
+                on_task(task_id, {"failed": str(exc)})
             continue
         with ShardWriter(pending_dir / f"{task.task_id}.h5", fps=float(task.info["fps"]),
                          job={"render_jobs": {task.info["job"]["name"]: task.info["job"]}}) as writer:
