@@ -153,14 +153,15 @@ refine: $(STAMP)  ## your footage -> MediaPipe -> a refiner -> BVH + USD (VIDEO=
 	@echo "refined: $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).bvh and .usda"
 
 datagen: $(STAMP) assets  ## render JOB (written from JOB_PRESET + JOB_ARGS when missing); finished tasks are kept
-	@test -f $(JOB) || $(PY) -m datagen render init --preset $(JOB_PRESET) --out $(WORK)/renders $(JOB_ARGS) $(JOB)
+	@if [ -f $(JOB) ]; then $(if $(JOB_ARGS),echo "make datagen: $(JOB) exists: it is the job (JOB_ARGS shape a new one only; edit the file to change it)";,) :; \
+	else $(PY) -m datagen render init --preset $(JOB_PRESET) --out $(WORK)/renders $(JOB_ARGS) $(JOB); fi
 	$(PY) -m datagen render run $(JOB) $(RUN_ARGS)
 	$(PY) -m datagen render status $(JOB)
 
 estimate: $(STAMP)  ## MediaPipe on JOB's finished renders -> paired shards in SHARDS (tasks already estimated are kept)
 	@test -f $(JOB) || { echo "make estimate: no job file $(JOB): make datagen JOB=$(JOB) first" >&2; exit 2; }
-	@root=$$($(PY) -m datagen render status $(JOB) --json | $(PY) -c "import json, sys; print(json.load(sys.stdin)['output_root'])") && \
-	echo "$(PY) -m datagen estimate $$root --out $(SHARDS)" && $(PY) -m datagen estimate $$root --out $(SHARDS)
+	@folder=$$($(PY) -m datagen render status $(JOB) --json | $(PY) -c "import json, sys; print(json.load(sys.stdin)['job_folder'])") && \
+	echo "$(PY) -m datagen estimate $$folder --out $(SHARDS)" && $(PY) -m datagen estimate "$$folder" --out $(SHARDS)
 
 calibrate: $(NOISE)  ## fit the estimator's noise model from SHARDS into NOISE (again when SHARDS change)
 
@@ -180,12 +181,13 @@ train: $(STAMP)  ## train a PRESET refiner (CONFIG=file.toml STEPS=N) on TRAIN_S
 		--preset $(PRESET) $(if $(CONFIG),--config $(CONFIG)) $(if $(STEPS),--max-steps $(STEPS)))
 
 eval: $(STAMP)  ## RUN on SPLIT against raw, filters and SmoothNet -> REPORT (redone only when RUN has a newer checkpoint)
-	@if [ -f $(REPORT)/metrics.json ] && [ $(REPORT)/metrics.json -nt $(RUN)/checkpoints/latest ]; then \
-		echo "make eval: $(REPORT) is newer than $(RUN)'s latest checkpoint: kept"; \
+	@args="$(RUN) --shards $(EVAL_SHARDS) --split $(SPLIT) --out $(REPORT) $(if $(SMOOTHNET_STEPS),--smoothnet-steps $(SMOOTHNET_STEPS))"; \
+	if [ -f $(RUN)/checkpoints/latest ] && [ -f $(REPORT)/metrics.json ] && [ $(REPORT)/metrics.json -nt $(RUN)/checkpoints/latest ] \
+		&& [ "$$(cat $(REPORT)/.eval-args 2>/dev/null)" = "$$args" ]; then \
+		echo "make eval: $(REPORT) is newer than $(RUN)'s latest checkpoint and made with these arguments: kept"; \
 	else \
-		echo "$(PY) -m trainer eval $(RUN) --shards $(EVAL_SHARDS) --split $(SPLIT) --out $(REPORT)"; \
-		$(PY) -m trainer eval $(RUN) --shards $(EVAL_SHARDS) --split $(SPLIT) --out $(REPORT) \
-			$(if $(SMOOTHNET_STEPS),--smoothnet-steps $(SMOOTHNET_STEPS)); \
+		echo "$(PY) -m trainer eval $$args"; \
+		$(PY) -m trainer eval $$args && echo "$$args" > $(REPORT)/.eval-args; \
 	fi
 
 all: assets datagen estimate calibrate simulate train eval  ## regenerate everything at the scale the variables set

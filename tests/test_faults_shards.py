@@ -55,8 +55,7 @@ def test_shards_check_names_each_damaged_shard_and_passes_the_good_one(damaged):
     assert result.returncode == 1
     out = result.stdout + result.stderr
     assert "1 of 4 shards valid" in out
-    assert f"{bad['flipped']}: clip example-0010" in out or f"{bad['flipped']}:" in out
-    assert "corrupted data" in out
+    assert f"{bad['flipped']}: clip example-001" in out and "corrupted data" in out
     assert "truncated file" in out and str(bad["cut"]) in out
     assert "unknown schema version 2; this mocap-refinery reads version 1" in out and str(bad["future"]) in out
     assert check(good).returncode == 0
@@ -77,10 +76,19 @@ def test_skip_leaves_the_bad_shards_out_whole_with_a_warning(damaged):
     assert sorted(c.clip_id for c in data.clips) == [f"example-{i:04d}" for i in range(6)]  # only the good shard's
     assert set(data.bad_shards) == {str(p) for p in bad.values()} and len(warnings) == 3
     assert all(w.startswith("skipping ") for w in warnings)
-    fit = subprocess.run([sys.executable, "-m", "trainer", "fit", "--shards", str(good), *map(str, bad.values()),
-                          "--out", str(damaged[0] / "run"), "--preset", "tiny", "--max-steps", "1"],
-                         capture_output=True, text=True, timeout=300)
-    assert fit.returncode == 2 and "refusing to train on it" in fit.stderr and "Traceback" not in fit.stderr
+    fit = lambda run, *extra: subprocess.run(  # noqa: E731
+        [sys.executable, "-m", "trainer", "fit", "--shards", str(good), *map(str, bad.values()), "--out",
+         str(damaged[0] / run), "--preset", "tiny", "--max-steps", "1", *extra], capture_output=True, text=True,
+        timeout=300)
+    refused = fit("refused")
+    assert refused.returncode == 2 and "refusing to train on it" in refused.stderr and "Traceback" not in refused.stderr
+    assert not (damaged[0] / "refused" / "checkpoints").exists()
+    config = damaged[0] / "skip.toml"
+    config.write_text('[data]\nbad_shards = "skip"\n')
+    for run, extra in (("by-config", ("--config", str(config))), ("by-flag", ("--bad-shards", "skip"))):
+        skipped = fit(run, *extra)
+        assert skipped.returncode == 0, skipped.stderr[-2000:]
+        assert "3 bad shards skipped" in skipped.stdout and skipped.stderr.count("trainer: warning: skipping") == 3
 
 
 def test_a_shard_killed_mid_write_leaves_no_file_that_looks_finished(tmp_path):

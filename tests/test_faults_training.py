@@ -47,11 +47,11 @@ def test_a_sigkilled_run_resumes_to_the_uninterrupted_result(shard_dir, tmp_path
     config = tmp_path / "c.toml"
     config.write_text(CONFIG)
     env = dict(os.environ, OMP_NUM_THREADS="1")
-    straight = subprocess.run(fit_command(shard_dir, tmp_path / "straight", config, "--max-steps", "30"), env=env,
+    straight = subprocess.run(fit_command(shard_dir, tmp_path / "straight", config, "--max-steps", "120"), env=env,
                               capture_output=True, text=True, timeout=600)
     assert straight.returncode == 0, straight.stderr[-2000:]
     run = tmp_path / "killed"
-    proc = subprocess.Popen(fit_command(shard_dir, run, config, "--max-steps", "30"), env=env,
+    proc = subprocess.Popen(fit_command(shard_dir, run, config, "--max-steps", "120"), env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     latest = run / "checkpoints" / "latest"
     deadline = time.time() + 300
@@ -60,18 +60,19 @@ def test_a_sigkilled_run_resumes_to_the_uninterrupted_result(shard_dir, tmp_path
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     kept = sorted(p.name for p in (run / "checkpoints").glob("step-*.pt"))
-    assert kept and "step-00000030.pt" not in kept, kept  # killed before the end
+    assert kept and "step-00000120.pt" not in kept, kept  # killed well before the end
     for name in kept:  # whatever is there under a finished name loads
         assert weights(run / "checkpoints" / name)
     resumed = subprocess.run([sys.executable, "-m", "trainer", "fit", "--shards", str(shard_dir), "--out", str(run),
                               "--resume"], env=env, capture_output=True, text=True, timeout=600)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
-    a, b = weights(tmp_path / "straight" / "checkpoints" / "step-00000030.pt"), weights(run / "checkpoints" / "step-00000030.pt")
+    a = weights(tmp_path / "straight" / "checkpoints" / "step-00000120.pt")
+    b = weights(run / "checkpoints" / "step-00000120.pt")
     for k in a:
         torch.testing.assert_close(b[k], a[k], rtol=1e-5, atol=1e-6)
     rows = [json.loads(r) for r in (run / "metrics.jsonl").read_text().splitlines()]
     steps = [r["step"] for r in rows if "split" not in r]
-    assert steps == list(range(1, 31))  # every step logged once: the rows past the checkpoint were redone, not doubled
+    assert steps == list(range(1, 121))  # every step logged once: the rows past the checkpoint were redone, not doubled
 
 
 def test_a_corrupted_latest_checkpoint_falls_back_to_the_previous_one(shard_dir, tmp_path):
@@ -119,7 +120,7 @@ def test_a_full_disk_under_shard_writing_keeps_the_previous_shard(tmp_path):
     result = in_small_disk("2m", script, disk)
     out = result.stdout + result.stderr
     assert "rc=1" in out or "rc=2" in out, out[-2000:]
-    assert "No space left on device" in out or "ENOSPC" in out or "disk" in out.lower(), out[-2000:]
+    assert "no space left on the disk for clip" in result.stderr, out[-2000:]
     assert "SAME" in result.stdout, out[-2000:]  # the earlier complete shard is untouched and still checks
     assert ".tmp" not in result.stdout.split("SAME")[-1]  # no temporary file left behind
     assert "Traceback" not in result.stderr

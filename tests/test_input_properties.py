@@ -44,7 +44,7 @@ def _lines(text: str) -> list[str]:
 
 @SETTINGS
 @given(line=st.integers(0, 200), value=toml_scalars)
-def test_any_field_value_in_a_job_file_parses_or_names_the_field(line, value):
+def test_any_field_value_in_a_job_file_parses_or_gives_a_job_error_naming_the_file(line, value):
     lines = _lines(VALID_JOB)
     assignments = [i for i, text in enumerate(lines) if " = " in text and not text.startswith("#")]
     i = assignments[line % len(assignments)]
@@ -114,7 +114,7 @@ special = st.sampled_from([np.nan, np.inf, 0.0, 1e30])
 @SETTINGS
 @given(fields=st.dictionaries(st.sampled_from(FIELDS), arrays, min_size=1, max_size=4), poison=st.none() | special,
        container=st.sampled_from(["npz", "pkl", "pkl-tracks"]))
-def test_any_estimator_file_loads_or_names_the_field(tmp_path_factory, fields, poison, container):
+def test_any_estimator_file_loads_or_gives_an_input_error_naming_the_file(tmp_path_factory, fields, poison, container):
     from trainer.motion_input import InputError, load_input
 
     if poison is not None:
@@ -131,7 +131,7 @@ def test_any_estimator_file_loads_or_names_the_field(tmp_path_factory, fields, p
     try:
         clips = load_input(path)
     except InputError as exc:
-        assert str(path) in str(exc) or "--" in str(exc)
+        assert str(path) in str(exc)
         return
     for clip in clips:
         assert np.isfinite(clip.rotations_quat_wxyz).all() and np.isfinite(clip.root_translation).all()

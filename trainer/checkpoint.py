@@ -82,7 +82,11 @@ def load_resumable(run: str | Path, warn) -> dict:
     try:
         return load_checkpoint(run)
     except (ValueError, FileNotFoundError) as exc:
-        older = sorted(checkpoint_dir(run).glob("step-*.pt"), reverse=True)
+        try:
+            failed = resolve_checkpoint(run)
+        except FileNotFoundError:  # `latest` missing or naming a missing file
+            failed = None
+        older = [p for p in sorted(checkpoint_dir(run).glob("step-*.pt"), reverse=True) if p != failed]
         if not older:
             raise
         first_error = exc

@@ -92,7 +92,8 @@ def load_shards(paths: list[str | Path], bad_shards: str = "refuse", warn: Calla
         except ShardError as exc:
             if bad_shards == "refuse":
                 raise ValueError(f"{exc}: refusing to train on it (`datagen shards check` lists every bad shard; "
-                                 f"[data] bad_shards = \"skip\" leaves bad shards out with a warning)") from None
+                                 f"`trainer fit --bad-shards skip`, or [data] bad_shards = \"skip\", leaves bad "
+                                 f"shards out with a warning)") from None
             bad[str(path)] = str(exc)
             if warn:
                 warn(f"skipping {path}: {exc}")

@@ -62,7 +62,7 @@ def run_headline(args: argparse.Namespace) -> int:
     try:
         result = json.loads(path.read_text())
         summary = headline(result)
-    except (json.JSONDecodeError, KeyError, TypeError) as exc:
+    except (json.JSONDecodeError, KeyError, TypeError, StopIteration) as exc:
         raise ValueError(f"{path}: not a `trainer eval` metrics.json ({exc!r})") from None
     if args.json:
         print(json.dumps(summary, indent=2))

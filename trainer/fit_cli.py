@@ -24,6 +24,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its latest checkpoint")
     p.add_argument("--init", type=Path, metavar="CKPT", help="start from these weights (a checkpoint or run folder), "
                                                               "e.g. to fine-tune with other loss weights")
+    p.add_argument("--bad-shards", choices=("refuse", "skip"),
+                   help="a shard failing its checks: refuse (stop, naming it) or skip it with a warning; overrides "
+                        "[data] bad_shards, also when resuming")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
 
@@ -49,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
         bar.set_postfix(loss=f"{row['loss']:.4f}", lr=f"{row['lr']:.2e}")
 
     summary = fit(args.shards, args.out, config, resume=args.resume, init=args.init, max_steps=args.max_steps,
-                  on_step=step)
+                  on_step=step, bad_shards=args.bad_shards)
     if bar is not None:
         bar.close()
     if args.json:

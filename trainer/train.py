@@ -81,11 +81,13 @@ def evaluate(model, dataset: WindowDataset, parents, weights, batch_size: int, d
 
 
 def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False, init: str | Path | None = None,
-        max_steps: int | None = None, on_step: Callable[[int, int, dict], None] | None = None) -> dict:
+        max_steps: int | None = None, on_step: Callable[[int, int, dict], None] | None = None,
+        bad_shards: str | None = None) -> dict:
     """Train a refiner on ``shards`` into ``run``; returns a summary.
 
     ``max_steps`` (``--max-steps``) overrides the run length; 0 writes the untrained
-    (identity) checkpoint. A resumed run keeps the length it started with.
+    (identity) checkpoint. A resumed run keeps the length it started with. ``bad_shards``
+    ("refuse" or "skip") overrides ``[data] bad_shards``, a resumed run's too.
     """
     run = Path(run)
     rank, world = _distributed()
@@ -97,7 +99,7 @@ def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False
         config = TrainConfig.from_dict(state["config"], f"{state['path']} (config)")
     elif (run / "checkpoints" / "latest").exists():
         raise ValueError(f"{run}: already holds a training run; pass --resume to continue it or choose another --out")
-    data = load_shards(shards, config.data.bad_shards,
+    data = load_shards(shards, bad_shards or config.data.bad_shards,
                        warn=lambda message: print(f"trainer: warning: {message}", file=sys.stderr) if rank == 0 else None)
     if state is not None:
         split = state["split"]

@@ -11,6 +11,8 @@ holds clips ``k*n .. k*n+n-1``; a rerun keeps the shards already complete.
 
 from __future__ import annotations
 
+import hashlib
+
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -110,15 +112,19 @@ def run_simulate(library: str, noise: str | Path | None, out_dir: str | Path, cl
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     report = SimulateReport(clips=clips)
+    noise_path = Path(noise or DEFAULT_NOISE_MODEL)
     job = {"simulate": {"library": library, "noise": str(noise or DEFAULT_NOISE_MODEL), "clips": clips, "seed": seed,
-                        "frames": frames, "clips_per_shard": clips_per_shard}}
+                        "frames": frames, "clips_per_shard": clips_per_shard,
+                        # a recalibrated model at the same path makes other pairs: kept shards must match it
+                        "noise_sha256": hashlib.sha256(noise_path.read_bytes()).hexdigest()}}
     for k, first in enumerate(range(0, clips, clips_per_shard)):
         indices = range(first, min(first + clips_per_shard, clips))
         path = out / f"sim-{seed}-{k:06d}.h5"
         if path.is_file():
             try:
                 with ShardReader(path) as reader:
-                    if sorted(c.clip_id for c in reader) == [f"sim-{seed}-{i:06d}" for i in indices]:
+                    same_job = reader.header.job.get("simulate") == job["simulate"]
+                    if same_job and sorted(c.clip_id for c in reader) == [f"sim-{seed}-{i:06d}" for i in indices]:
                         report.kept.append(path.name)
                         if on_clip:
                             for i in indices:

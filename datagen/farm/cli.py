@@ -157,7 +157,9 @@ def run_status(args: argparse.Namespace) -> int:
     from datagen.farm.executor import job_status
 
     job, tasks = _job_and_tasks(args.job)
-    status = job_status(job, tasks) | {"output_root": str(Path(job.output_root).resolve())}  # for `make estimate`
+    root = Path(job.output_root).resolve()
+    # `make estimate` reads job_folder: other jobs may share the output root (a held-out job must not leak in).
+    status = job_status(job, tasks) | {"output_root": str(root), "job_folder": str(root / job.name)}
     if args.json:
         print(json.dumps(status, indent=2))
     else:

@@ -164,7 +164,10 @@ class ShardWriter:
         if clip.clean is not None:
             arrays += [clip.clean.rotations_quat_wxyz, clip.clean.root_translation]
         arrays += [a for a in (clip.landmarks, clip.ground_truth_2d, clip.ground_truth_2d_visibility) if a is not None]
-        need = sum(np.asarray(a).size * 4 for a in arrays) + FREE_SPACE_MARGIN
+        if clip.camera is not None:
+            arrays += [np.asarray(clip.camera.intrinsics, dtype=np.float64),
+                       np.asarray(clip.camera.extrinsics_world_to_camera, dtype=np.float64)]
+        need = sum(max(np.asarray(a).size * 4, np.asarray(a).nbytes) for a in arrays) + FREE_SPACE_MARGIN
         disk = os.statvfs(self._tmp.parent)
         free = disk.f_bavail * disk.f_frsize
         if free < need:
