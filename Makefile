@@ -94,9 +94,8 @@ demo: $(STAMP) assets  ## the closed loop, small: library, render, estimate, cal
 	@echo "== skeleton: smpl24, canonical body"
 	@$(PY) -m datagen skeleton
 	@echo
-	@echo "== motion library: procedural clips$(if $(LIB), + BVH from $(LIB))"
-	$(PY) -m datagen motions generate --out $(DEMO_DIR)/library --count 8 --seed 0
-	$(if $(LIB),$(PY) -m datagen motions import $(LIB) --out $(DEMO_DIR)/library)
+	@echo "== motion library: $(if $(LIB),the BVH clips of $(LIB),8 procedural clips)"
+	$(if $(LIB),$(PY) -m datagen motions import $(LIB) --out $(DEMO_DIR)/library,$(PY) -m datagen motions generate --out $(DEMO_DIR)/library --count 8 --seed 0)
 	$(PY) -m datagen motions list $(DEMO_DIR)/library
 	@clip=$$($(PY) -c "import json; print(sorted(json.load(open('$(DEMO_DIR)/library/library.json'))['clips'])[0])"); \
 	$(PY) -m datagen motions export $(DEMO_DIR)/library $$clip --out $(DEMO_DIR)/exports/$$clip.bvh

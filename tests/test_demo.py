@@ -124,7 +124,8 @@ def test_the_readme_make_lines(tmp_path):
                    "eval", "all", "bench", "clean"):
         assert re.search(rf"^  make {target} ", helped, re.M), target
     assert "DEMO_STEPS=" in helped and "SIM_CLIPS=" in helped
-    assert f"motions import /lib/cmu --out {tmp_path}/library" in dry_run("demo", "LIB=/lib/cmu", f"DEMO_DIR={tmp_path}")
+    with_lib = dry_run("demo", "LIB=/lib/cmu", f"DEMO_DIR={tmp_path}")
+    assert f"motions import /lib/cmu --out {tmp_path}/library" in with_lib and "motions generate" not in with_lib
     assert "render run build/work/job.toml --executor ray --address auto" in dry_run(
         "datagen", "RUN_ARGS=--executor ray --address auto")
     assert "benchmarks/run_all.py --out benchmarks/results.json" in dry_run("bench")
