@@ -52,6 +52,22 @@ def machine() -> dict:
     }
 
 
+def last_json_object(stdout: str) -> dict | None:
+    """The JSON object a script printed last: Blender and other libraries may print log lines to stdout first."""
+    try:
+        return json.loads(stdout)
+    except json.JSONDecodeError:
+        pass
+    lines = stdout.splitlines()
+    for k in range(len(lines) - 1, -1, -1):
+        if lines[k].startswith("{"):
+            try:
+                return json.loads("\n".join(lines[k:]))
+            except json.JSONDecodeError:
+                continue
+    return None
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default=str(HERE / "results.json"), help="results file (default benchmarks/results.json)")
@@ -65,6 +81,14 @@ def main(argv=None) -> int:
             parser.error(f"unknown benchmarks {sorted(unknown)}; available: {[p.stem for p in scripts]}")
         scripts = [p for p in scripts if p.stem in args.only]
     results, failed = {}, []
+
+    def write() -> None:  # after every script: a failure or a kill later keeps what finished
+        out = {"generated": datetime.now(timezone.utc).isoformat(timespec="seconds"), "machine": machine(),
+               "results": results}
+        tmp = Path(args.out).with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(out, indent=2) + "\n")
+        tmp.replace(args.out)
+
     for script in scripts:
         command = [sys.executable, str(script.relative_to(HERE.parent)), "--json"]
         print(f"running {' '.join(command[1:])} ...", flush=True)
@@ -76,13 +100,15 @@ def main(argv=None) -> int:
             failed.append(script.stem)
             results[script.stem] = {"command": " ".join(command[1:]), "error": proc.stderr[-2000:], "seconds": seconds}
             continue
-        results[script.stem] = {"command": " ".join(command[1:]), "seconds": round(seconds, 1),
-                                "figures": json.loads(proc.stdout)}
-    out = {"generated": datetime.now(timezone.utc).isoformat(timespec="seconds"), "machine": machine(),
-           "results": results}
-    tmp = Path(args.out).with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(out, indent=2) + "\n")
-    tmp.replace(args.out)
+        figures = last_json_object(proc.stdout)
+        if figures is None:
+            failed.append(script.stem)
+            results[script.stem] = {"command": " ".join(command[1:]), "seconds": round(seconds, 1),
+                                    "error": "no JSON object in its output: " + proc.stdout[-500:]}
+        else:
+            results[script.stem] = {"command": " ".join(command[1:]), "seconds": round(seconds, 1), "figures": figures}
+        write()
+    write()
     print(f"wrote {args.out} ({len(results) - len(failed)} of {len(results)} benchmarks ok)")
     return 1 if failed else 0
 
