@@ -92,15 +92,18 @@ def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False
     run = Path(run)
     rank, world = _distributed()
     device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0))) if torch.cuda.is_available() else torch.device("cpu")
+
+    def warn(message: str) -> None:  # said once, by the first process
+        if rank == 0:
+            print(f"trainer: warning: {message}", file=sys.stderr)
+
     state = None
     if resume:
-        state = load_resumable(run, lambda message: print(f"trainer: warning: {message}", file=sys.stderr)
-                               if rank == 0 else None)
+        state = load_resumable(run, warn)
         config = TrainConfig.from_dict(state["config"], f"{state['path']} (config)")
     elif (run / "checkpoints" / "latest").exists():
         raise ValueError(f"{run}: already holds a training run; pass --resume to continue it or choose another --out")
-    data = load_shards(shards, bad_shards or config.data.bad_shards,
-                       warn=lambda message: print(f"trainer: warning: {message}", file=sys.stderr) if rank == 0 else None)
+    data = load_shards(shards, bad_shards or config.data.bad_shards, warn=warn)
     if state is not None:
         split = state["split"]
     else:
