@@ -24,7 +24,7 @@ from pathlib import Path
 from datagen.farm.executor import job_folder
 from datagen.farm.job import job_for_preset, job_toml, load_job
 from datagen.farm.local_executor import run_local
-from datagen.farm.sources import job_clips, job_hdri_bank
+from datagen.farm.sources import JobMotion, job_hdri_bank
 from datagen.farm.tasks import expand_tasks
 
 
@@ -38,7 +38,7 @@ def run_job(work: Path, name: str, preset: str, bank: Path, clips: int, frames: 
     job_file = work / f"{name}.toml"
     job_file.write_text(text)
     job = load_job(job_file)
-    tasks, _ = expand_tasks(job, job_clips(job))
+    tasks, _ = expand_tasks(job, JobMotion(job).entries())
     job_hdri_bank(job)
     start = time.perf_counter()
     report = run_local(job_file, job, tasks)

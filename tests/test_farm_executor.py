@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from datagen.farm.job import job_for_preset, job_toml
+from datagen.farm.sources import JobMotion
 
 VENV_BIN = Path(sys.executable).parent
 
@@ -76,7 +77,6 @@ def test_a_run_killed_mid_task_resumes_without_redoing_finished_work(bank, tmp_p
 
 def test_a_task_that_always_fails_is_reported_and_the_others_finish(bank, tmp_path):
     from datagen.farm.job import load_job
-    from datagen.farm.sources import job_clips
     from datagen.farm.tasks import expand_tasks
 
     # Task 0 first renders fine and tells us its HDRI; then that file is corrupted in a copy of the bank.
@@ -84,7 +84,7 @@ def test_a_task_that_always_fails_is_reported_and_the_others_finish(bank, tmp_pa
     first.mkdir()
     job_file = write_job(first, bank)
     job = load_job(job_file)
-    tasks, _ = expand_tasks(job, job_clips(job))
+    tasks, _ = expand_tasks(job, JobMotion(job).entries())
     assert render("run", job_file).returncode == 0
     used = [json.loads((f / "task.json").read_text())["hdri_id"] for f in task_folders(job_file)]
     assert used[0] != used[1], "the test needs the two tasks lit by different HDRIs"
@@ -206,3 +206,52 @@ def test_a_missing_hdri_bank_is_built_on_first_use(tmp_path):
     assert len(bank) == 30 and (folder / "manifest.json").is_file()
     assert all(e.path.is_file() for e in bank)
     assert [e.id for e in job_hdri_bank(job)] == [e.id for e in bank]  # the second call reuses it
+
+
+@pytest.mark.reliability
+def test_an_unreadable_or_nan_clip_in_the_library_fails_its_own_task_alone(bank, tmp_path):
+    import numpy as np
+
+    from datagen.farm.job import load_job
+    from datagen.farm.tasks import expand_tasks
+    from datagen.motion.library import MotionLibrary
+    from datagen.motion.procedural import generate_library
+
+    library = MotionLibrary(tmp_path / "lib", create=True)
+    clips = generate_library(4, seed=3, fps=30.0)
+    for clip in clips:
+        library.add(clip, fingerprint=f"test:{clip.clip_id}", quality={})
+    job_file = write_job(tmp_path, bank, attempts=1)
+    job_file.write_text(job_file.read_text().replace('library = "procedural"', f'library = "{tmp_path / "lib"}"')
+                        .replace("\nclips = 2\n", "\nclips = 4\n"))
+    job = load_job(job_file)
+    tasks, _ = expand_tasks(job, JobMotion(job).entries())
+    cut, nan = tasks[0], tasks[2]
+    cut_file, nan_file = library.clip_path(cut.clip_id), library.clip_path(nan.clip_id)
+    good = {p: p.read_bytes() for p in (cut_file, nan_file)}
+    cut_file.write_bytes(good[cut_file][: len(good[cut_file]) // 2])  # a copy that stopped half-way
+    with np.load(nan_file) as data:
+        arrays = dict(data)
+    arrays["root_translation"][3, 1] = np.nan
+    np.savez(nan_file, **arrays)
+
+    result = render("run", "--json", job_file)
+    assert result.returncode == 1, result.stderr[-2000:]
+    summary = json.loads(result.stdout)
+    assert summary["done"] == 2 and sorted(summary["failed"]) == [cut.task_id, nan.task_id]
+    assert str(cut_file) in summary["failed"][cut.task_id] and "unreadable clip" in summary["failed"][cut.task_id]
+    assert f"{nan.clip_id}: root_translation has NaN" in summary["failed"][nan.task_id]
+    out = tmp_path / "out" / "tiny-job"
+    assert sorted(p.parent.name for p in out.glob("*/done.json")) == sorted({t.task_id for t in tasks} - {cut.task_id, nan.task_id})
+    assert not (out / cut.task_id).exists() and not (out / nan.task_id).exists()
+    status = json.loads(render("status", "--json", job_file).stdout)
+    assert (status["done"], status["failed"], status["pending"]) == (2, 2, 0)
+
+    # With the clips restored, a rerun renders the two failed tasks and leaves the others be.
+    for path, data in good.items():
+        path.write_bytes(data)
+    before = {t.task_id: (out / t.task_id / "done.json").stat().st_mtime_ns for t in (tasks[1], tasks[3])}
+    result = render("run", "--json", job_file)
+    assert result.returncode == 0, result.stdout + result.stderr[-2000:]
+    assert (json.loads(result.stdout)["done"], json.loads(result.stdout)["skipped"]) == (2, 2)
+    assert {t: (out / t / "done.json").stat().st_mtime_ns for t in before} == before

@@ -25,17 +25,21 @@ def bvh_folder(tmp_path):
         write_smpl24_bvh(folder / f"{i + 10}_0{i + 1}.bvh", rotations, root, offsets, 60.0)
     (folder / "index.tsv").write_text("clip\tsubject\tdescription\tcategory\tfps\n10_01\t10\twalk\tlocomotion\t60\n")
     (folder / "broken.bvh").write_text((folder / "10_01.bvh").read_text().rsplit("\n", 5)[0] + "\n")
+    lines = (folder / "11_02.bvh").read_text().splitlines(keepends=True)
+    lines[-3] = " ".join(["nan"] + lines[-3].split()[1:]) + "\n"  # a NaN in the third-last frame's first channel
+    (folder / "nan.bvh").write_text("".join(lines))
     return folder
 
 
 def test_import_list_export_and_resume(bvh_folder, tmp_path):
     lib = tmp_path / "lib"
     result = datagen("motions", "import", str(bvh_folder), "--out", str(lib), "--fps", "30", "--json")
-    assert result.returncode == 1  # one file was skipped
+    assert result.returncode == 1  # two files were skipped, each with its reason; the rest imported
     summary = json.loads(result.stdout)
     assert summary["imported"] == 2 and summary["clips_in_library"] == 2
-    (skipped,) = summary["skipped"]
+    skipped, nan = sorted(summary["skipped"], key=lambda s: s["path"])
     assert skipped["path"].endswith("broken.bvh") and "truncated" in skipped["reason"] and "broken.bvh:" in skipped["reason"]
+    assert nan["path"].endswith("nan.bvh") and "nan.bvh:" in nan["reason"] and "not finite" in nan["reason"]
 
     entries = {e["clip_id"]: e for e in json.loads(datagen("motions", "list", str(lib), "--json").stdout)}
     walk = entries["bvh-10_01"]
@@ -74,6 +78,22 @@ def test_errors_name_what_is_wrong(tmp_path):
     assert nofiles.returncode == 2 and "no such file or folder" in nofiles.stderr
     with pytest.raises(LibraryError, match="no clip"):
         MotionLibrary(lib).load("nope")
+
+
+def test_a_clip_file_that_no_longer_matches_its_index_entry_is_refused(tmp_path):
+    from datagen.motion.procedural import generate_library
+
+    library = MotionLibrary(tmp_path / "lib", create=True)
+    long, short = generate_library(2, seed=1)
+    library.add(long, "a", {})
+    library.add(short, "b", {})
+    library.clip_path(long.clip_id).write_bytes(library.clip_path(short.clip_id).read_bytes())  # a stale copy
+    assert long.num_frames != short.num_frames, "the test needs clips of different lengths"
+    with pytest.raises(LibraryError, match=f"{long.clip_id}.npz: {short.num_frames} frames, the index"):
+        MotionLibrary(tmp_path / "lib").load(long.clip_id)
+    library.clip_path(short.clip_id).write_bytes(b"PK\x03\x04 not a whole zip")
+    with pytest.raises(LibraryError, match=f"{short.clip_id}.npz: unreadable clip"):
+        MotionLibrary(tmp_path / "lib").load(short.clip_id)
 
 
 def test_import_of_the_cmu_folder_uses_its_index(shared_dir, tmp_path):

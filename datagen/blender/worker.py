@@ -20,7 +20,7 @@ import time
 import traceback
 
 from datagen.farm.job import JobSpec, load_job
-from datagen.farm.sources import job_clips, job_hdri_bank
+from datagen.farm.sources import JobMotion, job_hdri_bank
 from datagen.farm.tasks import expand_tasks
 
 # Blender prints its own log to stdout too; task records are the lines with this prefix.
@@ -37,13 +37,13 @@ def resident_memory_mb() -> float:
 
 
 class TaskRunner:
-    """A job loaded once (clips, tasks, HDRI bank); ``run(index)`` renders one task and reports it."""
+    """A job loaded once (its tasks, HDRI bank; each clip on first use); ``run(index)`` renders one task
+    and reports it."""
 
     def __init__(self, job: JobSpec):
         self.job = job
-        clips = job_clips(self.job)
-        self.tasks, _ = expand_tasks(self.job, clips)
-        self.clips = {c.clip_id: c for c in clips}
+        self.motion = JobMotion(self.job)
+        self.tasks, _ = expand_tasks(self.job, self.motion.entries())
         self.bank = job_hdri_bank(self.job)
 
     def run(self, index: int) -> dict:
@@ -60,7 +60,7 @@ class TaskRunner:
             record["status"] = "skipped"
         else:
             try:
-                render_task(task, self.job, self.clips[task.clip_id], self.bank)
+                render_task(task, self.job, self.motion.load(task.clip_id), self.bank)
                 record["status"] = "done"
             except Exception as exc:
                 record.update(status="failed", error=f"{type(exc).__name__}: {exc}",

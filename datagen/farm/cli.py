@@ -103,11 +103,11 @@ def run_check(args: argparse.Namespace) -> int:
 
 def _job_and_tasks(path: Path):
     from datagen.farm.job import load_job
-    from datagen.farm.sources import job_clips
+    from datagen.farm.sources import JobMotion
     from datagen.farm.tasks import expand_tasks
 
     job = load_job(path)
-    tasks, _ = expand_tasks(job, job_clips(job))
+    tasks, _ = expand_tasks(job, JobMotion(job).entries())
     return job, tasks
 
 

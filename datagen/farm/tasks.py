@@ -10,12 +10,14 @@ the floor) the worker draws from the task's seed, in a fixed order.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from datagen.farm.job import JobSpec
 from datagen.motion.clip import MotionClip
+from datagen.motion.library import LibraryEntry
 
 
 @dataclass(frozen=True)
@@ -40,8 +42,11 @@ def task_seed(job_seed: int, index: int) -> int:
     return int(np.random.SeedSequence([job_seed, index]).generate_state(2, np.uint64)[0] >> np.uint64(1))
 
 
-def expand_tasks(job: JobSpec, clips: list[MotionClip]) -> tuple[list[RenderTask], list[str]]:
-    """The job's tasks, and the ids of library clips skipped as shorter than ``clip_frames``."""
+def expand_tasks(job: JobSpec, clips: Sequence[MotionClip | LibraryEntry]) -> tuple[list[RenderTask], list[str]]:
+    """The job's tasks, and the ids of library clips skipped as shorter than ``clip_frames``.
+
+    ``clips`` need only say what a clip is (id, num_frames, category, performer_id, source):
+    library index entries will do, so no clip is loaded to plan the job."""
     frames = job.motion.clip_frames
     usable = sorted((c for c in clips if c.num_frames >= frames), key=lambda c: c.clip_id)
     skipped = sorted(c.clip_id for c in clips if c.num_frames < frames)

@@ -41,6 +41,12 @@ class MotionClip:
             raise ValueError(f"{self.clip_id}: root_translation shape {self.root_translation.shape}, expected ({T}, 3)")
         if self.offsets.shape != (NUM_JOINTS, 3):
             raise ValueError(f"{self.clip_id}: offsets shape {self.offsets.shape}, expected ({NUM_JOINTS}, 3)")
+        for name in ("rotations_quat_wxyz", "root_translation", "offsets"):
+            values = np.asarray(getattr(self, name))
+            if not np.isfinite(values).all():
+                frame = int(np.argwhere(~np.isfinite(values))[0][0])
+                where = f"first at frame {frame}" if name != "offsets" else f"first at joint {frame}"
+                raise ValueError(f"{self.clip_id}: {name} has NaN or infinite values ({where})")
         if self.category not in CATEGORIES:
             raise ValueError(f"{self.clip_id}: category {self.category!r}, allowed: {', '.join(CATEGORIES)}")
         if not (self.fps > 0):

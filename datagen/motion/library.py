@@ -15,6 +15,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,6 +45,10 @@ class LibraryEntry:
     description: str
     fingerprint: str  # identifies the source (file hash + import settings, or generator seed)
     quality: dict
+
+    @property
+    def num_frames(self) -> int:
+        return self.frames
 
     @property
     def duration_s(self) -> float:
@@ -100,7 +105,7 @@ class MotionLibrary:
         try:
             with np.load(path) as data:
                 meta = json.loads(str(data["meta"]))
-                return MotionClip(
+                clip = MotionClip(
                     clip_id=clip_id,
                     rotations_quat_wxyz=data["rotations_quat_wxyz"],
                     root_translation=data["root_translation"],
@@ -111,8 +116,12 @@ class MotionLibrary:
                     performer_id=meta["performer_id"],
                     description=meta.get("description", ""),
                 )
-        except (OSError, ValueError, KeyError) as exc:
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
             raise LibraryError(f"{path}: unreadable clip: {exc}") from None
+        if clip.num_frames != self._entries[clip_id].frames:
+            raise LibraryError(f"{path}: {clip.num_frames} frames, the index ({self.index_path}) lists "
+                               f"{self._entries[clip_id].frames}; re-import the clip")
+        return clip
 
     # -- writing ----------------------------------------------------------------
 
