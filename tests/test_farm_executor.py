@@ -75,6 +75,33 @@ def test_a_run_killed_mid_task_resumes_without_redoing_finished_work(bank, tmp_p
         assert len(list((folder / "frames").glob("*.exr"))) == 4
 
 
+@pytest.mark.reliability
+def test_a_worker_killed_mid_frame_is_replaced_and_its_task_retried(bank, tmp_path):
+    job_file = write_job(tmp_path, bank)
+    job_file.write_text(job_file.read_text().replace("\nclip_frames = 4\n", "\nclip_frames = 8\n"))
+    out = tmp_path / "out" / "tiny-job"
+    proc = subprocess.Popen([sys.executable, "-m", "datagen", "render", "run", "--json", str(job_file)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and not list(out.glob(".tiny-job-*.partial/frames/*.exr")):
+        assert proc.poll() is None, "the run ended before its worker could be killed"
+        time.sleep(0.05)
+    # The worker process alone, not the executor: it must notice, start another and retry.
+    killed = subprocess.run(["pkill", "-KILL", "-f", f"datagen.blender.worker {job_file}"]).returncode
+    stdout, stderr = proc.communicate(timeout=600)
+    assert killed == 0, "no worker process to kill"
+    assert proc.returncode == 0, stderr[-2000:]
+    summary = json.loads(stdout)
+    assert (summary["done"], summary["failed"]) == (2, {})
+    (errors,) = summary["retried"].values()
+    assert "the worker died while rendering it; exit code -9, log " in errors[0]
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []
+    assert sorted(p.name for p in (out / "logs").glob("worker-0-*.log")) == ["worker-0-1.log", "worker-0-2.log"]
+    assert "[worker exited with code -9]" in (out / "logs" / "worker-0-1.log").read_text()
+    for folder in task_folders(job_file):
+        assert len(list((folder / "frames").glob("*.exr"))) == 8 and (folder / "done.json").is_file()
+
+
 def test_a_task_that_always_fails_is_reported_and_the_others_finish(bank, tmp_path):
     from datagen.farm.job import load_job
     from datagen.farm.tasks import expand_tasks
@@ -140,14 +167,19 @@ def _can_isolate_network() -> str:
     return ""
 
 
+@pytest.mark.reliability
 @pytest.mark.skipif(bool(_can_isolate_network()), reason=_can_isolate_network() or "ok")
-def test_the_job_renders_on_a_local_ray_cluster_kept_on_loopback(bank, tmp_path):
+def test_the_job_renders_on_a_local_ray_cluster_kept_on_loopback_and_survives_a_killed_actor(bank, tmp_path):
     job_file = write_job(tmp_path, bank)
+    job_file.write_text(job_file.read_text().replace("\nclip_frames = 4\n", "\nclip_frames = 8\n"))
     token = tmp_path / "ray_token"
     token.write_text(os.urandom(32).hex())
     ray, python = VENV_BIN / "ray", sys.executable
     ray_temp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # Ray's socket paths must stay under 108 bytes
-    # Only lo exists in the namespace, so every Ray socket is on 127.0.0.1.
+    partial_frames = tmp_path / "out" / "tiny-job" / ".tiny-job-*.partial" / "frames" / "*.exr"
+    # Only lo exists in the namespace, so every Ray socket is on 127.0.0.1. The first run's
+    # actor is SIGKILLed once a task has written its first frame: the task must be retried
+    # on a fresh actor and the job still finish; the second run finds nothing left to do.
     script = f"""
 set -e
 ip link set lo up
@@ -156,7 +188,15 @@ export RAY_AUTH_TOKEN_PATH={token} RAY_USAGE_STATS_ENABLED=0
     --temp-dir {ray_temp} > {tmp_path / "ray_start.log"} 2>&1
 trap '"{ray}" stop --force > /dev/null 2>&1' EXIT
 ip -brief addr > {tmp_path / "interfaces.txt"}
-"{python}" -m datagen render run --executor ray --address 127.0.0.1:6399 --json {job_file} > {tmp_path / "run1.json"}
+"{python}" -m datagen render run --executor ray --address 127.0.0.1:6399 --json {job_file} > {tmp_path / "run1.json"} &
+run=$!
+for i in $(seq 3000); do ls {partial_frames} > /dev/null 2>&1 && break; sleep 0.1; done
+ps -eo pid,args > {tmp_path / "ps.txt"}
+pkill -KILL -f '^ray::RenderActor' && touch {tmp_path / "killed"}
+set +e
+wait $run
+echo $? > {tmp_path / "run1.rc"}
+set -e
 "{python}" -m datagen render run --executor ray --address 127.0.0.1:6399 --json {job_file} > {tmp_path / "run2.json"}
 """
     try:
@@ -167,13 +207,20 @@ ip -brief addr > {tmp_path / "interfaces.txt"}
     assert result.returncode == 0, result.stderr[-3000:] + (tmp_path / "ray_start.log").read_text()[-2000:]
     interfaces = (tmp_path / "interfaces.txt").read_text().split()
     assert interfaces[0] == "lo" and len(interfaces) <= 4  # lo alone
+    processes = (tmp_path / "ps.txt").read_text()
+    assert (tmp_path / "killed").exists(), f"no Ray actor process to kill:\n{processes}"
+    assert (tmp_path / "run1.rc").read_text().strip() == "0", result.stderr[-3000:]
     first, second = (json.loads((tmp_path / f"run{k}.json").read_text()) for k in (1, 2))
     assert (first["executor"], first["done"], first["failed"]) == ("ray", 2, {})
+    (errors,) = first["retried"].values()  # the one task its actor died under, rendered again
+    assert "the worker died while rendering it; Ray actor: " in errors[0]
     assert (second["done"], second["skipped"]) == (0, 2)
+    out = tmp_path / "out" / "tiny-job"
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []  # the killed try's partial is gone
     for folder in task_folders(job_file):
         info = json.loads((folder / "task.json").read_text())
         assert (folder / "done.json").is_file() and (folder / "contact_sheet.png").is_file()
-        assert len(info["frames"]) == 4 and Path(info["job"]["output_root"]).is_absolute()
+        assert len(info["frames"]) == 8 and Path(info["job"]["output_root"]).is_absolute()
     status = json.loads(render("status", "--json", job_file).stdout)
     assert (status["done"], status["pending"]) == (2, 0)
 

@@ -119,6 +119,7 @@ def run_run(args: argparse.Namespace) -> int:
 
     from datagen.farm.job import JobError
     from datagen.farm.sources import job_hdri_bank
+    from datagen.json_stdout import stdout_reserved_for_json
 
     job, tasks = _job_and_tasks(args.job)
     e = job.executor
@@ -127,25 +128,29 @@ def run_run(args: argparse.Namespace) -> int:
     if executor.workers < 1:
         raise JobError(f"--workers {executor.workers}: allowed 1 to 4096")
     job = replace(job, executor=executor)
-    job_hdri_bank(job)  # built once here, not raced by the workers
-    bar = tqdm(total=len(tasks), desc=f"rendering {job.name}", unit="task", disable=None)
-    bar.update(0)
-    if executor.kind == "ray":
-        from datagen.farm.ray_executor import run_ray
+    with stdout_reserved_for_json() as json_out:
+        job_hdri_bank(job)  # built once here, not raced by the workers
+        bar = tqdm(total=len(tasks), desc=f"rendering {job.name}", unit="task", disable=None)
+        bar.update(0)
+        if executor.kind == "ray":
+            from datagen.farm.ray_executor import run_ray
 
-        report = run_ray(job, tasks, executor.address, on_record=lambda r: bar.update(1))
-    else:
-        from datagen.farm.local_executor import run_local
+            report = run_ray(job, tasks, executor.address, on_record=lambda r: bar.update(1))
+        else:
+            from datagen.farm.local_executor import run_local
 
-        report = run_local(args.job, job, tasks, on_record=lambda r: bar.update(1))
-    bar.close()
-    summary = {"job": job.name, "executor": executor.kind, "done": len(report.done), "skipped": len(report.skipped),
-               "failed": report.failed, "seconds": round(report.seconds, 1)}
-    if args.json:
-        print(json.dumps(summary, indent=2))
-    else:
+            report = run_local(args.job, job, tasks, on_record=lambda r: bar.update(1))
+        bar.close()
+        summary = {"job": job.name, "executor": executor.kind, "done": len(report.done),
+                   "skipped": len(report.skipped), "failed": report.failed, "retried": report.retried,
+                   "seconds": round(report.seconds, 1)}
+        if args.json:
+            print(json.dumps(summary, indent=2), file=json_out)
+    if not args.json:
         print(f"{job.name}: {len(report.done)} rendered, {len(report.skipped)} already done, "
               f"{len(report.failed)} failed in {report.seconds:.0f} s ({executor.kind} executor)")
+        for task_id, errors in report.retried.items():
+            print(f"  retried {task_id} ({len(errors)}x) after: {errors[-1]}")
         for task_id, error in report.failed.items():
             print(f"  failed {task_id}: {error}")
     return 1 if report.failed else 0

@@ -53,6 +53,7 @@ class RunReport:
     done: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     failed: dict[str, str] = field(default_factory=dict)  # task id -> error
+    retried: dict[str, list[str]] = field(default_factory=dict)  # task id -> errors of the tries that were retried
     seconds: float = 0.0
     records: list[dict] = field(default_factory=list)  # every finished task's record, in order
 
@@ -126,6 +127,7 @@ def run_tasks(job: JobSpec, tasks: list[RenderTask], pool: WorkerPool,
     def fail(task: RenderTask, error: str) -> None:
         tries[task.task_id] += 1
         if tries[task.task_id] < job.executor.attempts:
+            report.retried.setdefault(task.task_id, []).append(error)
             pending.append(task)
         else:
             report.failed[task.task_id] = error
