@@ -33,22 +33,29 @@ def read_pass(path: str | Path, render_pass: str) -> np.ndarray:
     image = oiio.ImageInput.open(str(path))
     if image is None:
         raise OSError(f"{path}: cannot open: {oiio.geterror()}")
-    prefix = f"ViewLayer.{render_pass}."
-    found = []
     try:
-        for sub in range(64):
-            if not image.seek_subimage(sub, 0):
-                break
-            names = image.spec().channelnames
-            found += sorted({n.split(".")[1] for n in names if n.count(".") >= 2})
-            if any(n.startswith(prefix) for n in names):
-                pixels = image.read_image("float")
-                if pixels is None:
-                    raise OSError(f"{path}: cannot read pass {render_pass}: {image.geterror()}")
-                keep = [k for k, n in enumerate(names) if n.startswith(prefix)]
-                return np.ascontiguousarray(pixels[..., keep], dtype=np.float32)
+        return _read_pass_pixels(image, path, render_pass)
+    except UnicodeDecodeError as exc:  # OpenImageIO hands damaged channel names over as bytes that are not text
+        raise OSError(f"{path}: damaged EXR header (channel names are not text: {exc.reason})") from None
     finally:
         image.close()
+
+
+def _read_pass_pixels(image, path, render_pass: str) -> np.ndarray:
+    """The pass's channels from the first subimage that has them, from an open ImageInput."""
+    prefix = f"ViewLayer.{render_pass}."
+    found = []
+    for sub in range(64):
+        if not image.seek_subimage(sub, 0):
+            break
+        names = image.spec().channelnames
+        found += sorted({n.split(".")[1] for n in names if n.count(".") >= 2})
+        if any(n.startswith(prefix) for n in names):
+            pixels = image.read_image("float")
+            if pixels is None:
+                raise OSError(f"{path}: cannot read pass {render_pass}: {image.geterror()}")
+            keep = [k for k, n in enumerate(names) if n.startswith(prefix)]
+            return np.ascontiguousarray(pixels[..., keep], dtype=np.float32)
     raise OSError(f"{path}: no pass {render_pass!r}; passes present: {', '.join(sorted(set(found))) or 'none'}")
 
 

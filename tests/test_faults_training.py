@@ -142,3 +142,23 @@ def test_a_full_disk_under_checkpoint_writing_keeps_the_previous_checkpoint(shar
     assert "could not write the step-10 checkpoint" in result.stderr and "step-00000005.pt is intact" in result.stderr
     assert "step-00000005.pt" in result.stdout and "LOADED 5" in result.stdout
     assert ".tmp" not in result.stdout and "Traceback" not in result.stderr
+
+
+def test_a_checkpoint_whose_weights_changed_after_writing_is_refused(tmp_path):
+    """torch does not check stored tensor bytes: the checkpoint's own SHA-256 must."""
+    from datagen.skeleton import PARENTS
+    from trainer.checkpoint import load_checkpoint, save_checkpoint
+    from trainer.config import PRESETS
+    from trainer.model import RefinerNetwork
+
+    network = RefinerNetwork(PRESETS["tiny"].model)
+    path = save_checkpoint(tmp_path / "run", 0, {
+        "model": network.state_dict(), "config": PRESETS["tiny"].to_dict(), "step": 0,
+        "skeleton": {"name": "smpl24", "parents": list(PARENTS)}})
+    assert load_checkpoint(path)["step"] == 0
+    state = torch.load(path, weights_only=False)
+    name = next(iter(state["model"]))
+    state["model"][name].view(-1)[0] += 1.0  # as a flipped byte in the stored tensor would
+    torch.save(state, path)
+    with pytest.raises(ValueError, match=f"{path.name}: damaged: its contents do not match the SHA-256"):
+        load_checkpoint(path)

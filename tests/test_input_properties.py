@@ -148,3 +148,22 @@ def test_arbitrary_bytes_under_any_suffix_give_an_input_error(tmp_path_factory, 
     with pytest.raises(InputError) as err:
         load_input(path)
     assert str(path) in str(err.value)
+
+
+def test_the_bad_input_survey_finds_no_unclear_error_and_no_silent_garbage():
+    """benchmarks/bad_inputs.py, small: damaged copies of a valid file for every entry point that
+    reads user files (the README's table is its full run)."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "benchmarks" / "bad_inputs.py"
+    result = subprocess.run([sys.executable, str(script), "--count", "30", "--seed", "7", "--json"],
+                            capture_output=True, text=True, timeout=600)
+    figures = json.loads(result.stdout)
+    problems = {name: r["examples"] for name, r in figures["entry_points"].items() if r["unclear"] or r["garbage"]}
+    assert result.returncode == 0 and not problems, problems
+    assert len(figures["entry_points"]) == 13
+    for name, r in figures["entry_points"].items():
+        assert r["tried"] == 30 and r["clear"] + r["loaded"] == 30 and r["clear"] >= 10, (name, r)

@@ -6,13 +6,17 @@ temporary name and renamed, then ``latest`` is rewritten, so a killed run never 
 a half-written checkpoint that looks finished. Every trainer command takes a run folder
 (its latest checkpoint) or a checkpoint file. Resuming falls back to the kept previous
 checkpoint when the latest one cannot be read (a disk fault after the rename), saying so.
+Each checkpoint carries a SHA-256 of its whole contents (``sha256``): torch does not check
+stored tensor bytes, so without it a flipped byte would load as silently different weights.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from datagen.atomic_file import write_text_atomic
@@ -24,7 +28,36 @@ def checkpoint_dir(run: Path) -> Path:
     return Path(run) / "checkpoints"
 
 
+def contents_digest(state) -> str:
+    """SHA-256 over every tensor's bytes and every other value of a checkpoint's state, in order."""
+    h = hashlib.sha256()
+
+    def walk(obj) -> None:
+        if isinstance(obj, torch.Tensor):
+            t = obj.detach().cpu().contiguous()
+            h.update(f"T{t.dtype}{tuple(t.shape)}".encode())
+            h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes())
+        elif isinstance(obj, np.ndarray):
+            h.update(f"A{obj.dtype.str}{obj.shape}".encode())
+            h.update(np.ascontiguousarray(obj).tobytes())
+        elif isinstance(obj, dict):
+            h.update(b"{")
+            for key, value in obj.items():
+                walk(key)
+                walk(value)
+        elif isinstance(obj, (list, tuple)):
+            h.update(b"[")
+            for value in obj:
+                walk(value)
+        else:
+            h.update(repr(obj).encode())
+
+    walk(state)
+    return h.hexdigest()
+
+
 def save_checkpoint(run: Path, step: int, state: dict) -> Path:
+    state = {**state, "sha256": contents_digest(state)}
     folder = checkpoint_dir(run)
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"step-{step:08d}.pt"
@@ -69,6 +102,11 @@ def load_checkpoint(path: str | Path) -> dict:
         state = torch.load(file, map_location="cpu", weights_only=False)
     except Exception as exc:  # a truncated or foreign file
         raise ValueError(f"{file}: not a readable checkpoint ({type(exc).__name__}: {exc})") from None
+    if not isinstance(state, dict):
+        raise ValueError(f"{file}: not a refiner checkpoint (holds a {type(state).__name__})")
+    digest = state.pop("sha256", None)  # checkpoints from before the checksum have none
+    if digest is not None and digest != contents_digest(state):
+        raise ValueError(f"{file}: damaged: its contents do not match the SHA-256 written with it")
     missing = [k for k in ("model", "config", "step", "skeleton") if k not in state]
     if missing:
         raise ValueError(f"{file}: not a refiner checkpoint (missing {', '.join(missing)})")

@@ -137,6 +137,15 @@ def _rotation_matrices(where: str, data: dict, name: str, joints: tuple[int, ...
     x = x[:, None] if x.ndim == 3 else x
     if x.shape[1] not in joints:
         raise InputError(f"{where}: field {name!r} has {x.shape[1]} joints, expected {' or '.join(map(str, joints))}")
+    # Estimators' matrices are orthonormal to float precision; anything far off is not a rotation.
+    with np.errstate(all="ignore"):
+        off = np.abs(np.einsum("tkji,tkjl->tkil", x, x) - np.eye(3)).max(axis=(-1, -2))
+        det = np.linalg.det(x)
+    bad = ~((off < 1e-2) & (det > 0))
+    if bad.any():
+        frame, joint = map(int, np.argwhere(bad)[0])
+        raise InputError(f"{where}: field {name!r} frame {frame} joint {joint} is not a rotation matrix "
+                         f"(|R^T R - I| {off[frame, joint]:.3g}, det {det[frame, joint]:.3g})")
     return x
 
 
@@ -175,8 +184,8 @@ def _load_mapping(path: Path) -> dict:
         else:
             with open(path, "rb") as f:
                 data = pickle.load(f)
-    except (OSError, ValueError, EOFError, pickle.UnpicklingError, ModuleNotFoundError, AttributeError) as exc:
-        raise InputError(f"{path}: cannot read it as {suffix or 'a pickle'}: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - unpickling and npy headers raise anything at all on damaged bytes
+        raise InputError(f"{path}: cannot read it as {suffix or 'a pickle'}: {type(exc).__name__}: {exc}") from None
     if not isinstance(data, dict):
         raise InputError(f"{path}: holds a {type(data).__name__}, expected a dict of arrays")
     return data

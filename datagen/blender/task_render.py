@@ -37,6 +37,7 @@ from datagen.camera import CameraRanges, point_depths, project_points, sample_ca
 from datagen.farm.job import JobSpec
 from datagen.farm.subject_motion import motion_on_subject
 from datagen.farm.tasks import RenderTask
+from datagen.hdri.image_files import read_hdri
 from datagen.hdri.lighting import sample_lighting
 from datagen.kinematics import forward_kinematics
 from datagen.motion.clip import MotionClip
@@ -121,6 +122,7 @@ def render_task(task: RenderTask, job: JobSpec, clip: MotionClip, bank: list) ->
     keyframe_motion(arm, q, root, mesh.joint_positions[0])
     add_ground(scene, ground)
     entry = lighting.entry
+    read_hdri(entry.path)  # read whole and checked finite first: Blender may take a damaged file without a word
     set_world_hdri(scene, str(entry.path), lighting.rotation_z_radians,
                    lighting.intensity_multiplier * 2.0 ** entry.suggested_exposure_ev)
     add_camera(scene, camera)

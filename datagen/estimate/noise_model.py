@@ -83,8 +83,10 @@ class NoiseModel:
         path = Path(path)
         try:
             data = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
+        except (OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise ValueError(f"{path}: cannot read the noise model: {exc}") from None
+        if not isinstance(data, dict):
+            raise ValueError(f"{path}: holds a JSON {type(data).__name__}, expected the noise model's object")
         if data.get("format") != NOISE_MODEL_FORMAT or data.get("version") != NOISE_MODEL_VERSION:
             raise ValueError(f"{path}: format {data.get('format')!r} version {data.get('version')!r}; "
                              f"expected {NOISE_MODEL_FORMAT!r} version {NOISE_MODEL_VERSION}")
@@ -92,7 +94,40 @@ class NoiseModel:
         missing = set(cls.__dataclass_fields__) - set(fields)
         if missing:
             raise ValueError(f"{path}: missing {', '.join(sorted(missing))}")
+        _check_fields(path, fields)
         return cls(**fields)
+
+
+def _check_fields(path: Path, fields: dict) -> None:
+    """Every field's shape and range, so a damaged file is refused here and not deep inside sampling."""
+    n = len(fields["clip_frames"]) if isinstance(fields["clip_frames"], list) else -1
+    shapes = {"bias": (CHANNELS,), "clip_means": (n, CHANNELS), "clip_drifts": (n, CHANNELS),
+              "clip_scales": (n, CHANNELS), "clip_frames": (n,), "clip_low_confidence": (n, NUM_JOINTS),
+              "covariance": (CHANNELS, CHANNELS), "autocorrelation": (CHANNELS, MAX_LAG + 1),
+              "occluded_scale": (NUM_JOINTS,), "low_confidence_rate": (NUM_JOINTS,),
+              "low_confidence_burst": (NUM_JOINTS,), "confidence_mean": (NUM_JOINTS,)}
+    for name, shape in shapes.items():
+        try:
+            values = np.asarray(fields[name], dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"{path}: field {name!r} is not an array of numbers, expected shape {shape}") from None
+        limit = 1e9 if name == "clip_frames" else 1e6  # errors in radians and metres, rates, scales
+        if values.shape != shape or not (np.abs(values) < limit).all():
+            raise ValueError(f"{path}: field {name!r} has shape {values.shape}"
+                             + ("" if values.shape != shape else f" with NaN, inf or values past {limit:g}")
+                             + f", expected finite {shape}")
+        fields[name] = values.tolist()  # floats: an integer too big for float64 would otherwise stay a Python int
+    for name in ("dropout_rate", "swap_rate"):
+        if not (isinstance(fields[name], (int, float)) and 0 <= fields[name] <= 1):
+            raise ValueError(f"{path}: field {name!r} is {fields[name]!r}, expected a fraction 0 to 1")
+    for name, low in (("dropout_burst", 0.0), ("fps", 1e-9)):
+        if not (isinstance(fields[name], (int, float)) and low <= fields[name] < 1e6):
+            raise ValueError(f"{path}: field {name!r} is {fields[name]!r}, expected a number {low:g} to 1e6")
+    if not (np.all(np.asarray(fields["low_confidence_rate"]) >= 0) and np.all(np.asarray(fields["low_confidence_rate"]) <= 1)):
+        raise ValueError(f"{path}: field 'low_confidence_rate' has values outside 0 to 1")
+    categories = fields["clip_categories"]
+    if n < 1 or not isinstance(categories, list) or len(categories) != n:
+        raise ValueError(f"{path}: field 'clip_categories' must list one category per calibration clip ({n})")
 
 
 def pair_errors(clean_q: np.ndarray, clean_root: np.ndarray, noisy_q: np.ndarray, noisy_root: np.ndarray) -> np.ndarray:

@@ -202,6 +202,8 @@ def load_job(path: str | os.PathLike) -> JobSpec:
         text = path.read_text()
     except OSError as exc:
         raise JobError(f"{path}: cannot read the job file: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise JobError(f"{path}: not a text file (byte {exc.start} is not UTF-8); a job file is TOML text") from None
     return parse_job(text, str(path))
 
 

@@ -16,6 +16,8 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from datagen.motion.bvh import BvhError, read_bvh
 from datagen.motion.bvh_mapping import BvhMapping, detect_mapping
 from datagen.motion.categorize import infer_category
@@ -90,6 +92,8 @@ def import_bvh(
     fps_text = (index_row or {}).get("fps", "").strip()
     source_fps = float(fps_text) if fps_text else None
     result = retarget_bvh(bvh, mapping, target_fps=target_fps, source_fps=source_fps, scale=scale, up=up)
+    if not all(np.isfinite(a).all() for a in (result.rotations_quat_wxyz, result.root_translation, result.offsets)):
+        raise RetargetError(f"{path}: retargeting gave NaN or inf (values in the file too large to compute with)")
     namespace = "cmu" if mapping.name == "cmu" else "bvh"
     subject = ((index_row or {}).get("subject") or "").strip() or path.stem.split("_")[0]
     if subject.isdigit():

@@ -16,6 +16,7 @@ import io
 import json
 import os
 import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -75,7 +76,11 @@ class MotionLibrary:
                 raise LibraryError(f"{self.index_path}: library version {data.get('version')!r}, "
                                    f"this mocap-refinery reads {LIBRARY_VERSION}")
             self._entries = {k: LibraryEntry(**v) for k, v in data["clips"].items()}
-        except (OSError, ValueError, KeyError, TypeError) as exc:
+            for key, entry in self._entries.items():
+                if key != entry.clip_id or not isinstance(entry.frames, int) or entry.frames < 1:
+                    raise LibraryError(f"{self.index_path}: entry {key!r} is damaged (clip_id {entry.clip_id!r}, "
+                                       f"frames {entry.frames!r}); re-import the library")
+        except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
             if isinstance(exc, LibraryError):
                 raise
             raise LibraryError(f"{self.index_path}: unreadable index: {exc}") from None
@@ -116,7 +121,7 @@ class MotionLibrary:
                     performer_id=meta["performer_id"],
                     description=meta.get("description", ""),
                 )
-        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
             raise LibraryError(f"{path}: unreadable clip: {exc}") from None
         if clip.num_frames != self._entries[clip_id].frames:
             raise LibraryError(f"{path}: {clip.num_frames} frames, the index ({self.index_path}) lists "

@@ -35,6 +35,9 @@ from datagen.shards.schema import (
 )
 from datagen.skeleton import SKELETONS
 
+# What h5py raises on corrupted metadata (object headers, heaps, B-trees), besides OSError.
+H5PY_ERRORS = (OSError, RuntimeError, KeyError, ValueError, TypeError)
+
 
 def _describe_os_error(exc: OSError) -> str:
     text = str(exc)
@@ -230,17 +233,24 @@ class ShardReader:
         self.path = Path(path)
         self.check = check
         self._file = open_shard_file(self.path)
-        header, problems = read_header(self._file)
+        try:
+            header, problems = read_header(self._file)
+            clip_ids = list(self._file["clips"].keys()) if header is not None and not problems else []
+        except H5PY_ERRORS as exc:  # metadata corrupted past the superblock
+            header, problems = None, [f"corrupted HDF5 metadata: {exc}"]
         if problems or header is None:
             self._file.close()
             raise ShardError(f"{self.path}: " + "; ".join(problems))
         self.header: ShardHeader = header
-        self.clip_ids: list[str] = list(self._file["clips"].keys())
+        self.clip_ids: list[str] = clip_ids
 
     def read_clip(self, clip_id: str) -> Clip:
         if clip_id not in self._file["clips"]:
             raise ShardError(f"{self.path}: no clip {clip_id!r}")
-        clip, problems = load_clip(self._file["clips"][clip_id], self.header)
+        try:
+            clip, problems = load_clip(self._file["clips"][clip_id], self.header)
+        except H5PY_ERRORS as exc:
+            raise ShardError(f"{self.path}: clip {clip_id!r}: corrupted HDF5 metadata: {exc}") from None
         if clip is not None and self.check:
             problems += clip_problems(clip, self.header.kind, len(self.header.joint_names))
         if problems:

@@ -7,11 +7,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from datagen.shards.clip_checks import clip_problems
-from datagen.shards.reader import load_clip, open_shard_file, read_header
+from datagen.shards.reader import H5PY_ERRORS, load_clip, open_shard_file, read_header
 from datagen.shards.schema import ShardError
-
-# What h5py raises on corrupted metadata (object headers, heaps, B-trees), besides OSError.
-H5PY_ERRORS = (OSError, RuntimeError, KeyError, ValueError, TypeError)
 
 
 @dataclass(frozen=True)
