@@ -1,6 +1,6 @@
 """Bad-input survey: damaged copies of a valid file fed to every entry point that reads user files.
 
-    .venv/bin/python benchmarks/bad_inputs.py [--json] [--count 60] [--seed 0] [--only NAME ...]
+    .venv/bin/python benchmarks/bad_inputs.py [--json] [--count 500] [--seed 0] [--only NAME ...]
 
 For each entry point a valid file is made, then ``--count`` damaged copies of it, the damage
 real files arrive with: cut short, bytes flipped, a span deleted, duplicated or overwritten
@@ -363,7 +363,7 @@ def survey(entry: EntryPoint, count: int, seed: int, work: Path) -> dict:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
-    parser.add_argument("--count", type=int, default=60, help="damaged copies per entry point (default 60)")
+    parser.add_argument("--count", type=int, default=500, help="damaged copies per entry point (default 500)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the damage (default 0)")
     parser.add_argument("--only", nargs="*", default=None, metavar="NAME", help="only these entry points")
     args = parser.parse_args(argv)

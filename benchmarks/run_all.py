@@ -2,8 +2,8 @@
 
     .venv/bin/python benchmarks/run_all.py [--out benchmarks/results.json] [--only NAME ...]
 
-Each entry records the script's figures, the exact command and how long it took; the
-file also records the machine (CPU, cores, memory, Python, key package versions).
+Each entry records the script's figures, the exact command, when it ran and how long it
+took (``--only`` reruns some scripts and keeps the other entries); the file also records the machine (CPU, cores, memory, Python, key package versions).
 """
 
 from __future__ import annotations
@@ -71,7 +71,8 @@ def last_json_object(stdout: str) -> dict | None:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default=str(HERE / "results.json"), help="results file (default benchmarks/results.json)")
-    parser.add_argument("--only", nargs="*", default=None, metavar="NAME", help="run only these scripts (stem names)")
+    parser.add_argument("--only", nargs="*", default=None, metavar="NAME",
+                        help="run only these scripts (stem names); the file keeps the other scripts' entries")
     args = parser.parse_args(argv)
 
     scripts = sorted(p for p in HERE.glob("*.py") if p.name != Path(__file__).name and not p.name.startswith("_"))
@@ -81,6 +82,8 @@ def main(argv=None) -> int:
             parser.error(f"unknown benchmarks {sorted(unknown)}; available: {[p.stem for p in scripts]}")
         scripts = [p for p in scripts if p.stem in args.only]
     results, failed = {}, []
+    if args.only and Path(args.out).is_file():  # rerunning some scripts keeps the others' last figures
+        results = json.loads(Path(args.out).read_text()).get("results", {})
 
     def write() -> None:  # after every script: a failure or a kill later keeps what finished
         out = {"generated": datetime.now(timezone.utc).isoformat(timespec="seconds"), "machine": machine(),
@@ -95,21 +98,24 @@ def main(argv=None) -> int:
         start = time.perf_counter()
         proc = subprocess.run(command, capture_output=True, text=True, cwd=HERE.parent)
         seconds = time.perf_counter() - start
+        measured = datetime.now(timezone.utc).isoformat(timespec="seconds")
         if proc.returncode != 0:
             print(proc.stderr, file=sys.stderr)
             failed.append(script.stem)
-            results[script.stem] = {"command": " ".join(command[1:]), "error": proc.stderr[-2000:], "seconds": seconds}
+            results[script.stem] = {"command": " ".join(command[1:]), "error": proc.stderr[-2000:], "seconds": seconds,
+                                    "measured": measured}
             continue
         figures = last_json_object(proc.stdout)
         if figures is None:
             failed.append(script.stem)
-            results[script.stem] = {"command": " ".join(command[1:]), "seconds": round(seconds, 1),
+            results[script.stem] = {"command": " ".join(command[1:]), "seconds": round(seconds, 1), "measured": measured,
                                     "error": "no JSON object in its output: " + proc.stdout[-500:]}
         else:
-            results[script.stem] = {"command": " ".join(command[1:]), "seconds": round(seconds, 1), "figures": figures}
+            results[script.stem] = {"command": " ".join(command[1:]), "seconds": round(seconds, 1), "measured": measured,
+                                    "figures": figures}
         write()
     write()
-    print(f"wrote {args.out} ({len(results) - len(failed)} of {len(results)} benchmarks ok)")
+    print(f"wrote {args.out} ({len(scripts) - len(failed)} of {len(scripts)} benchmarks run ok)")
     return 1 if failed else 0
 
 
