@@ -48,6 +48,7 @@ def task_folders(job_file: Path) -> list[Path]:
     return sorted((job_file.parent / "out" / "tiny-job").glob("tiny-job-*"))
 
 
+@pytest.mark.reliability
 def test_a_run_killed_mid_task_resumes_without_redoing_finished_work(bank, tmp_path):
     job_file = write_job(tmp_path, bank)
     out = tmp_path / "out" / "tiny-job"
@@ -102,6 +103,7 @@ def test_a_worker_killed_mid_frame_is_replaced_and_its_task_retried(bank, tmp_pa
         assert len(list((folder / "frames").glob("*.exr"))) == 8 and (folder / "done.json").is_file()
 
 
+@pytest.mark.reliability
 def test_a_task_that_always_fails_is_reported_and_the_others_finish(bank, tmp_path):
     from datagen.farm.job import load_job
     from datagen.farm.tasks import expand_tasks
@@ -139,6 +141,7 @@ def test_a_task_that_always_fails_is_reported_and_the_others_finish(bank, tmp_pa
     assert any("Traceback" in log.read_text() and bad.name in log.read_text() for log in logs)
 
 
+@pytest.mark.reliability
 def test_a_task_past_its_timeout_is_killed_and_reported(bank, tmp_path):
     job_file = write_job(tmp_path, bank, attempts=1, task_timeout_s=1.0)
     start = time.monotonic()

@@ -150,6 +150,7 @@ def test_arbitrary_bytes_under_any_suffix_give_an_input_error(tmp_path_factory, 
     assert str(path) in str(err.value)
 
 
+@pytest.mark.reliability
 def test_the_bad_input_survey_finds_no_unclear_error_and_no_silent_garbage():
     """benchmarks/bad_inputs.py, small: damaged copies of a valid file for every entry point that
     reads user files (the README's table is its full run)."""

@@ -31,6 +31,7 @@ def bvh_folder(tmp_path):
     return folder
 
 
+@pytest.mark.reliability  # a truncated and a NaN BVH among good ones
 def test_import_list_export_and_resume(bvh_folder, tmp_path):
     lib = tmp_path / "lib"
     result = datagen("motions", "import", str(bvh_folder), "--out", str(lib), "--fps", "30", "--json")

@@ -112,7 +112,9 @@ def _job_and_tasks(path: Path):
 
 
 def run_run(args: argparse.Namespace) -> int:
+    import contextlib
     import json
+    import sys
     from dataclasses import replace
 
     from tqdm import tqdm
@@ -128,7 +130,7 @@ def run_run(args: argparse.Namespace) -> int:
     if executor.workers < 1:
         raise JobError(f"--workers {executor.workers}: allowed 1 to 4096")
     job = replace(job, executor=executor)
-    with stdout_reserved_for_json() as json_out:
+    with stdout_reserved_for_json() if args.json else contextlib.nullcontext(sys.stdout) as json_out:
         job_hdri_bank(job)  # built once here, not raced by the workers
         bar = tqdm(total=len(tasks), desc=f"rendering {job.name}", unit="task", disable=None)
         bar.update(0)
