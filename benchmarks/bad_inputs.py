@@ -22,9 +22,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import pickle
+import re
 import sys
 import tempfile
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -319,8 +322,6 @@ def damage(data: bytes, rng: np.random.Generator, text: bool) -> tuple[str, byte
     if kind == "empty":
         return "empty", b""
     text_data = data.decode("utf-8", errors="replace")
-    import re
-
     numbers = list(re.finditer(r"-?\d+(\.\d+)?(e-?\d+)?", text_data))
     if not numbers:
         return "truncate at 0", b""
@@ -375,9 +376,6 @@ def main(argv=None) -> int:
         if unknown:
             parser.error(f"unknown entry points {sorted(unknown)}; available: {[e.name for e in entries]}")
         entries = [e for e in entries if e.name in args.only]
-    import logging
-    import warnings
-
     logging.disable(logging.WARNING)  # the libraries' own complaints about damaged files
     warnings.simplefilter("ignore")
     results = {}

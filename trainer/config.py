@@ -18,6 +18,9 @@ class ConfigError(ValueError):
     """An invalid config field; the message names the file, the field, its value and what is allowed."""
 
 
+BAD_SHARDS = ("refuse", "skip")  # what training does with a shard that fails its checks
+
+
 @dataclass(frozen=True)
 class ModelConfig:
     d_model: int = 256
@@ -148,7 +151,7 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
         (d.window >= 3, "[data] window", d.window, "3 frames or more (acceleration needs 3)"),
         (d.window <= m.max_frames, "[data] window", d.window, f"at most [model] max_frames ({m.max_frames})"),
         (d.stride >= 1, "[data] stride", d.stride, "1 or more"),
-        (d.bad_shards in ("refuse", "skip"), "[data] bad_shards", d.bad_shards, "\"refuse\" or \"skip\""),
+        (d.bad_shards in BAD_SHARDS, "[data] bad_shards", d.bad_shards, " or ".join(f'"{b}"' for b in BAD_SHARDS)),
         (0 <= d.mirror_probability <= 1, "[data] mirror_probability", d.mirror_probability, "0 to 1"),
         (abs(sum(d.split) - 1) < 1e-6 and min(d.split) >= 0, "[data] split", list(d.split),
          "three shares (train, val, test) summing to 1"),

@@ -15,14 +15,15 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, field
-from typing import Callable
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import torch
 
 from datagen.rotations import quat_wxyz_to_rot6d
 from datagen.yaw import yaw_from_root_quat_wxyz
+from trainer.config import BAD_SHARDS
 
 
 @dataclass
@@ -61,9 +62,6 @@ class LoadedShards:
     streams_skipped: int = 0
     shards: list[str] = field(default_factory=list)
     bad_shards: dict[str, str] = field(default_factory=dict)  # skipped file -> why
-
-
-BAD_SHARDS = ("refuse", "skip")
 
 
 def load_shards(paths: list[str | Path], bad_shards: str = "refuse", warn: Callable[[str], None] | None = None

@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from trainer.config import BAD_SHARDS
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -24,7 +26,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its latest checkpoint")
     p.add_argument("--init", type=Path, metavar="CKPT", help="start from these weights (a checkpoint or run folder), "
                                                               "e.g. to fine-tune with other loss weights")
-    p.add_argument("--bad-shards", choices=("refuse", "skip"),
+    p.add_argument("--bad-shards", choices=BAD_SHARDS,
                    help="a shard failing its checks: refuse (stop, naming it) or skip it with a warning; overrides "
                         "[data] bad_shards, also when resuming")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")

@@ -168,7 +168,7 @@ def run_estimate(output_root: str | Path, shards_dir: str | Path, estimator_name
             task = load_rendered_task(task_folder)
             clip, timing = estimate_rendered_task(task, estimator, gravity)
         except (ValueError, OSError) as exc:  # no detection, a missing or corrupt frame: recorded, the rest go on
-            task_id = json.loads((task_folder / "task.json").read_text())["task"]["task_id"]
+            task_id = task_folder.name  # a task folder is named by its task id
             manifest.failed[task_id] = str(exc)
             report.failed[task_id] = str(exc)
             manifest.save(folder)

@@ -12,7 +12,6 @@ holds clips ``k*n .. k*n+n-1``; a rerun keeps the shards already complete.
 from __future__ import annotations
 
 import hashlib
-
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -113,7 +112,7 @@ def run_simulate(library: str, noise: str | Path | None, out_dir: str | Path, cl
     out.mkdir(parents=True, exist_ok=True)
     report = SimulateReport(clips=clips)
     noise_path = Path(noise or DEFAULT_NOISE_MODEL)
-    job = {"simulate": {"library": library, "noise": str(noise or DEFAULT_NOISE_MODEL), "clips": clips, "seed": seed,
+    job = {"simulate": {"library": library, "noise": str(noise_path), "clips": clips, "seed": seed,
                         "frames": frames, "clips_per_shard": clips_per_shard,
                         # a recalibrated model at the same path makes other pairs: kept shards must match it
                         "noise_sha256": hashlib.sha256(noise_path.read_bytes()).hexdigest()}}
