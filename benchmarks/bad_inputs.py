@@ -168,8 +168,8 @@ def make_exr_frame(folder: Path) -> Path:
 
 
 def make_hdri(folder: Path) -> Path:
-    from datagen.hdri import build_bank
-    from datagen.hdri.bank import load_bank
+    from datagen.scene.hdri import build_bank
+    from datagen.scene.hdri.bank import load_bank
 
     build_bank(folder / "bank", count=1, width=32)
     return Path(load_bank(folder / "bank")[0].path)
@@ -191,7 +191,7 @@ def read_bvh_import(path: Path):
 
 
 def read_refine_input(path: Path):
-    from trainer.motion_input import load_input
+    from trainer.refine.motion_input import load_input
 
     return load_input(path)
 
@@ -215,7 +215,7 @@ def read_config(path: Path):
 
 
 def read_checkpoint(path: Path):
-    from trainer.refine import Refiner
+    from trainer.refine.refiner import Refiner
 
     refiner = Refiner.load(path)
     return {k: v.detach().numpy().copy() for k, v in refiner.network.state_dict().items()}
@@ -226,7 +226,7 @@ def same_weights(a: dict, b: dict) -> bool:
 
 
 def read_noise_model(path: Path):
-    from datagen.estimate.noise_model import NoiseModel, sample_noisy
+    from datagen.simulate.noise_model import NoiseModel, sample_noisy
 
     model = NoiseModel.load(path)
     q, root, _ = _clip(12)
@@ -247,27 +247,27 @@ def read_library_index(path: Path):
 
 
 def read_exr_frame(path: Path):
-    from datagen.rendered_task import read_pass
+    from datagen.render.rendered_task import read_pass
 
     return read_pass(path, "Combined")
 
 
 def read_hdri_file(path: Path):
-    from datagen.hdri.image_files import read_hdri
+    from datagen.scene.hdri.image_files import read_hdri
 
     return read_hdri(path)
 
 
 def entry_points() -> list[EntryPoint]:
     from datagen.farm.job import JobError
-    from datagen.hdri.image_files import HdriReadError
+    from datagen.scene.hdri.image_files import HdriReadError
     from datagen.motion.bvh import BvhError
     from datagen.motion.library import LibraryError
     from datagen.motion.retarget import RetargetError
     from datagen.shards.schema import ShardError
     from trainer.config import ConfigError
-    from trainer.motion_input import InputError
-    from trainer.refine import CheckpointError
+    from trainer.refine.motion_input import InputError
+    from trainer.refine.refiner import CheckpointError
 
     return [
         EntryPoint("job file", "datagen render check|run JOB.toml", make_job, read_job, (JobError,), text=True),

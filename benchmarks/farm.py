@@ -62,7 +62,7 @@ def main() -> int:
     parser.add_argument("--skip-presets", action="store_true", help="skip frames per second per preset")
     parser.add_argument("--memory-tasks", type=int, default=20)
     args = parser.parse_args()
-    from datagen.hdri import build_bank
+    from datagen.scene.hdri import build_bank
 
     work = Path(tempfile.mkdtemp(prefix="farm-bench-"))
     bank = work / "bank"

@@ -45,7 +45,7 @@ def main() -> int:
     from datagen.rotations import quat_wxyz_to_rot6d
     from datagen.shards.example import example_clip
     from datagen.shards.writer import ShardWriter
-    from trainer.dataset import ClipArrays, LoadedShards, WindowDataset, load_shards
+    from trainer.train.dataset import ClipArrays, LoadedShards, WindowDataset, load_shards
 
     work = Path(tempfile.mkdtemp(prefix="loader-bench-"))
     path = work / "shard.h5"

@@ -33,7 +33,7 @@ def main() -> int:
     parser.add_argument("--acceleration-weights", type=float, nargs="+", default=[1.0, 0.25])
     args = parser.parse_args()
     from trainer.config import PRESETS
-    from trainer.train import fit
+    from trainer.train.fit import fit
 
     base = PRESETS[args.preset]
     base = replace(base, optim=replace(base.optim, val_every=args.steps, checkpoint_every=args.steps, log_every=50))

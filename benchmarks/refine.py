@@ -37,7 +37,7 @@ def main() -> int:
     from datagen.shards.example import example_clip
     from trainer.config import PRESETS
     from trainer.model import RefinerNetwork
-    from trainer.refine import Refiner
+    from trainer.refine.refiner import Refiner
 
     device = "cuda" if torch.cuda.is_available() else "cpu"
     frames = int(args.seconds * REAL_TIME_FPS)

@@ -1,7 +1,7 @@
 """Scene and render figures: scene build time, render seconds per frame for each render
 preset, and MediaPipe Pose's detection rate on random subjects x HDRIs x cameras.
 
-Every render is one still of a subject mid-walk (``datagen.blender.preview``). The
+Every render is one still of a subject mid-walk (``datagen.render.preview``). The
 render time of each preset is reported with its ratio to the ``tiny`` preset measured
 in the same run. Detection counts a render as detected when MediaPipe (0.10.21,
 model_complexity=1, static images) finds a person whose shoulders, hips, knees and
@@ -61,10 +61,10 @@ def main(argv=None) -> int:
 
     import mediapipe as mp
 
-    from datagen.blender.preview import render_preview
-    from datagen.hdri import build_bank
-    from datagen.hdri.bank import load_bank
-    from datagen.render_preset import PRESETS
+    from datagen.render.preview import render_preview
+    from datagen.scene.hdri import build_bank
+    from datagen.scene.hdri.bank import load_bank
+    from datagen.scene.render_preset import PRESETS
 
     build_bank(args.bank)
     bank = load_bank(args.bank)

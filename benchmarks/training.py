@@ -31,8 +31,8 @@ def main() -> int:
     from datagen.shards.example import example_clip
     from datagen.shards.writer import ShardWriter
     from trainer.config import PRESETS
-    from trainer.dataset import WindowDataset, load_shards
-    from trainer.losses import refiner_loss
+    from trainer.train.dataset import WindowDataset, load_shards
+    from trainer.train.losses import refiner_loss
     from trainer.model import RefinerNetwork, parameter_count
 
     path = Path(tempfile.mkdtemp(prefix="train-bench-")) / "shard.h5"

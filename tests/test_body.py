@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from datagen.body import (
+from datagen.scene.body import (
     REGION_NAMES,
     Appearance,
     BodyShape,
@@ -22,10 +22,10 @@ from datagen.body import (
     shirt_pattern_mask,
     skin_vertices,
 )
-from datagen.body.mesh import default_voxel_size
-from datagen.body.preview import save_body_preview
-from datagen.body.proportions import ankle_height, head_top_above_head_joint
-from datagen.body.topology import (
+from datagen.scene.body.mesh import default_voxel_size
+from datagen.scene.body.mesh_preview import save_body_preview
+from datagen.scene.body.proportions import ankle_height, head_top_above_head_joint
+from datagen.scene.body.topology import (
     face_normals,
     is_consistently_oriented,
     is_watertight,

@@ -174,7 +174,7 @@ def test_blender_reads_an_exported_clip_where_we_put_it(tmp_path):
     rotations, root, offsets = walk_clip(30)
     path = write_smpl24_bvh(tmp_path / "walk.bvh", rotations, root, offsets, 30.0)
     out = tmp_path / "blender.json"
-    result = subprocess.run([sys.executable, "-m", "datagen.blender.bvh_import", str(path), "--frames", "0", "15", "29",
+    result = subprocess.run([sys.executable, "-m", "datagen.render.bvh_import", str(path), "--frames", "0", "15", "29",
                              "--out", str(out)], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-2000:]
     seen = json.loads(out.read_text())

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from datagen.camera import (
+from datagen.scene.camera import (
     CameraRanges,
     PinholeCamera,
     blender_camera_to_world_to_opencv,

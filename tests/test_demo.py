@@ -40,11 +40,11 @@ def test_the_demo_ends_with_the_headline_and_where_things_are(demo):
 
 
 def test_each_stage_wrote_output_that_validates(demo):
-    from datagen.estimate.noise_model import NoiseModel
+    from datagen.simulate.noise_model import NoiseModel
     from datagen.motion.bvh import read_bvh
     from datagen.shards.reader import read_shard
     from trainer.checkpoint import load_checkpoint
-    from trainer.usd_skel import validation_errors
+    from trainer.refine.usd_skel import validation_errors
 
     venv, out, _ = demo
     python = str(venv / "bin" / "python")

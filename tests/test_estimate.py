@@ -19,7 +19,7 @@ pytest.importorskip("mediapipe")
 @pytest.fixture(scope="module")
 def rendered(tmp_path_factory):
     """Two 24-frame clips at 256 px (the size MediaPipe needs), rendered by the local executor."""
-    from datagen.hdri import build_bank
+    from datagen.scene.hdri import build_bank
 
     root = tmp_path_factory.mktemp("estimate")
     build_bank(root / "bank", count=4, width=128)
@@ -173,7 +173,7 @@ def test_a_killed_run_resumes_from_its_pending_clips_and_unrecorded_shards(shard
 def test_undetected_frames_stay_in_the_pair_with_no_confidence(rendered):
     from datagen.estimate.mediapipe_pose import MediaPipePose
     from datagen.estimate.rendered_pair import pair_from_track, to_uint8
-    from datagen.rendered_task import load_rendered_task
+    from datagen.render.rendered_task import load_rendered_task
 
     task = load_rendered_task(rendered / "out" / "tiny-job" / "tiny-job-000000")
     frames = [to_uint8(task.display_frame(t)) for t in range(len(task.frame_paths))]
@@ -219,7 +219,7 @@ def test_video_footage_gives_the_stream_the_render_path_gives(rendered, shards, 
     """PNG frames of a render (lossless) reproduce the EXR path's stream; an mp4 of them comes close."""
     from datagen.kinematics import forward_kinematics
     from datagen.metrics import mpjpe
-    from datagen.rendered_task import load_rendered_task
+    from datagen.render.rendered_task import load_rendered_task
     from datagen.shards.reader import read_shard
 
     folder, _ = shards
@@ -280,7 +280,7 @@ def test_video_arguments_are_checked(tmp_path):
 
 
 def test_calibrate_then_simulate_reproduces_the_real_error_statistics(shards, tmp_path):
-    from datagen.estimate.noise_model import error_statistics
+    from datagen.simulate.noise_model import error_statistics
     from datagen.shards.reader import read_shard
 
     folder, _ = shards
@@ -312,7 +312,7 @@ def test_calibrate_then_simulate_reproduces_the_real_error_statistics(shards, tm
 
 
 def test_simulate_without_a_noise_file_uses_the_default_model(tmp_path):
-    from datagen.estimate.simulate import DEFAULT_NOISE_MODEL
+    from datagen.simulate.pairs import DEFAULT_NOISE_MODEL
     from datagen.shards.reader import read_shard
 
     result = subprocess.run([sys.executable, "-m", "datagen", "simulate", "procedural", "--out", str(tmp_path),
@@ -330,7 +330,7 @@ def test_simulate_without_a_noise_file_uses_the_default_model(tmp_path):
 
 def test_make_refine_takes_footage_to_bvh_and_usd(rendered, tmp_path):
     """`make refine VIDEO=... CKPT=...`: the studio's one command, on an mp4 of a render."""
-    from datagen.rendered_task import load_rendered_task
+    from datagen.render.rendered_task import load_rendered_task
     from datagen.skeleton import PARENTS
     from trainer.checkpoint import save_checkpoint
     from trainer.config import PRESETS

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import torch
 
-from trainer.evaluate import METHODS, OVER_SMOOTHING_RATIO, mean_joint_speed, over_smoothing
-from trainer.filters import FILTERS, gaussian, one_euro, savitzky_golay
+from trainer.evaluate.evaluation import METHODS, OVER_SMOOTHING_RATIO, mean_joint_speed, over_smoothing
+from trainer.evaluate.filters import FILTERS, gaussian, one_euro, savitzky_golay
 
 
 def noisy_trajectory(rng, T=240, fps=30.0):
@@ -76,8 +76,8 @@ def test_the_over_smoothing_check_flags_damped_motion_only():
 def test_the_smoothnet_baseline_starts_as_the_identity_and_learns(tmp_path):
     from datagen.shards.example import example_clip
     from datagen.shards.writer import ShardWriter
-    from trainer.dataset import WindowDataset, load_shards
-    from trainer.smoothnet import WINDOW, SmoothNetBaseline, train_smoothnet
+    from trainer.train.dataset import WindowDataset, load_shards
+    from trainer.evaluate.smoothnet import WINDOW, SmoothNetBaseline, train_smoothnet
 
     model = SmoothNetBaseline()
     x, conf, root = torch.randn(2, WINDOW, 24, 6), torch.rand(2, WINDOW, 24), torch.randn(2, WINDOW, 3)
@@ -106,7 +106,7 @@ def tiny_run(tmp_path_factory):
     from datagen.shards.example import example_clip
     from datagen.shards.writer import ShardWriter
     from trainer.config import PRESETS
-    from trainer.train import fit
+    from trainer.train.fit import fit
 
     folder = tmp_path_factory.mktemp("eval")
     with ShardWriter(folder / "shards" / "s.h5", fps=30.0) as writer:

@@ -37,7 +37,7 @@ def render(*args, timeout=600, **kw):
 
 @pytest.fixture(scope="module")
 def bank(tmp_path_factory):
-    from datagen.hdri import build_bank
+    from datagen.scene.hdri import build_bank
 
     folder = tmp_path_factory.mktemp("bank")
     build_bank(folder, count=4, width=64)
@@ -88,7 +88,7 @@ def test_a_worker_killed_mid_frame_is_replaced_and_its_task_retried(bank, tmp_pa
         assert proc.poll() is None, "the run ended before its worker could be killed"
         time.sleep(0.05)
     # The worker process alone, not the executor: it must notice, start another and retry.
-    killed = subprocess.run(["pkill", "-KILL", "-f", f"datagen.blender.worker {job_file}"]).returncode
+    killed = subprocess.run(["pkill", "-KILL", "-f", f"datagen.render.worker {job_file}"]).returncode
     stdout, stderr = proc.communicate(timeout=600)
     assert killed == 0, "no worker process to kill"
     assert proc.returncode == 0, stderr[-2000:]
@@ -119,7 +119,7 @@ def test_a_task_that_always_fails_is_reported_and_the_others_finish(bank, tmp_pa
     assert used[0] != used[1], "the test needs the two tasks lit by different HDRIs"
     broken_bank = tmp_path / "bank"
     shutil.copytree(bank, broken_bank)
-    from datagen.hdri.bank import load_bank
+    from datagen.scene.hdri.bank import load_bank
 
     bad = next(Path(e.path) for e in load_bank(broken_bank) if e.id == used[0])
     bad.write_bytes(b"not an image" * 10)

@@ -16,7 +16,7 @@ import pytest
 
 from datagen.shards.example import example_clip
 from datagen.shards.writer import ShardWriter
-from trainer.dataset import load_shards
+from trainer.train.dataset import load_shards
 
 pytestmark = pytest.mark.reliability
 

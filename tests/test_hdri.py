@@ -6,7 +6,7 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
-from datagen.hdri import (
+from datagen.scene.hdri import (
     KIND_LUMINANCE_RANGES,
     KINDS,
     HdriReadError,
@@ -17,9 +17,9 @@ from datagen.hdri import (
     sample_lighting,
     write_contact_sheet,
 )
-from datagen.hdri.bank import MANIFEST_NAME
-from datagen.hdri.contact_sheet import sheet_size
-from datagen.hdri.equirect import (
+from datagen.scene.hdri.bank import MANIFEST_NAME
+from datagen.scene.hdri.bank_contact_sheet import sheet_size
+from datagen.scene.hdri.equirect import (
     direction_to_pixel,
     luminance,
     mean_luminance,

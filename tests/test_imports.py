@@ -11,8 +11,8 @@ DATAGEN_EXTRA = ("bpy", "mediapipe", "ray", "OpenImageIO", "OpenEXR", "cv2", "ja
 LIGHT_MODULES = (
     "datagen", "datagen.skeleton", "datagen.rotations", "datagen.kinematics", "datagen.mirror",
     "datagen.yaw", "datagen.shards", "datagen.cli", "datagen.shards.report", "datagen.estimate.landmark_fit",
-    "datagen.estimate.noise_model", "datagen.rendered_task", "trainer", "trainer.cli", "trainer.train",
-    "trainer.dataset", "trainer.model", "trainer.losses",
+    "datagen.simulate.noise_model", "datagen.render.rendered_task", "trainer", "trainer.cli", "trainer.train.fit",
+    "trainer.train.dataset", "trainer.model", "trainer.train.losses",
 )  # fmt: skip
 
 
@@ -50,7 +50,7 @@ header, clips = read_shard(path)
 assert len(clips) == 1 and header.skeleton == 'smpl24'
 # And it trains: a few steps of the tiny refiner.
 from trainer.config import PRESETS
-from trainer.train import fit
+from trainer.train.fit import fit
 many = write_shard({str(tmp_path / 'many.h5')!r}, [example_clip(i, 40) for i in range(4)], fps=30.0)
 assert fit([many], {str(tmp_path / 'run')!r}, PRESETS['tiny'], max_steps=2)['steps'] == 2
 print(sorted(m for m in BLOCKED if m in sys.modules))

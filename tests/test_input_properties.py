@@ -115,7 +115,7 @@ special = st.sampled_from([np.nan, np.inf, 0.0, 1e30])
 @given(fields=st.dictionaries(st.sampled_from(FIELDS), arrays, min_size=1, max_size=4), poison=st.none() | special,
        container=st.sampled_from(["npz", "pkl", "pkl-tracks"]))
 def test_any_estimator_file_loads_or_gives_an_input_error_naming_the_file(tmp_path_factory, fields, poison, container):
-    from trainer.motion_input import InputError, load_input
+    from trainer.refine.motion_input import InputError, load_input
 
     if poison is not None:
         first = next(iter(fields))
@@ -141,7 +141,7 @@ def test_any_estimator_file_loads_or_gives_an_input_error_naming_the_file(tmp_pa
 @SETTINGS
 @given(blob=st.binary(max_size=300), suffix=st.sampled_from([".npz", ".pkl", ".h5", ".bvh", ".npy"]))
 def test_arbitrary_bytes_under_any_suffix_give_an_input_error(tmp_path_factory, blob, suffix):
-    from trainer.motion_input import InputError, load_input
+    from trainer.refine.motion_input import InputError, load_input
 
     path = tmp_path_factory.mktemp("blob") / f"clip{suffix}"
     path.write_bytes(blob)

@@ -6,7 +6,7 @@ import sys
 import pytest
 
 from datagen.farm.job import JobError, JobSpec, job_for_preset, job_toml, load_job, parse_job
-from datagen.render_preset import PRESETS
+from datagen.scene.render_preset import PRESETS
 
 
 @pytest.mark.parametrize("preset", list(PRESETS))

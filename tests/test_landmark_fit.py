@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from datagen.camera import PinholeCamera, project_points
+from datagen.scene.camera import PinholeCamera, project_points
 from datagen.estimate.blazepose import LANDMARK_INDEX, LANDMARK_NAMES, landmarks_from_pose
 from datagen.estimate.ground_frame import (
     ground_from_world,

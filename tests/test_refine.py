@@ -21,9 +21,9 @@ from trainer.checkpoint import save_checkpoint
 from trainer.cli import main as trainer_main
 from trainer.config import PRESETS
 from trainer.model import RefinerNetwork
-from trainer.motion_input import InputError, load_input
-from trainer.refine import CheckpointError, Refiner
-from trainer.smpl_layout import smpl24_to_smpl
+from trainer.refine.motion_input import InputError, load_input
+from trainer.refine.refiner import CheckpointError, Refiner
+from trainer.refine.smpl_layout import smpl24_to_smpl
 
 
 def save_network(run, network, config, fps=30.0, skeleton="smpl24"):
@@ -89,7 +89,7 @@ def test_identity_checkpoint_leaves_input_unchanged_in_every_format(identity_run
     # usd: compliant, 24 joints, one time sample per frame, joints where FK puts them.
     from pxr import Usd, UsdSkel
 
-    from trainer.usd_skel import validation_errors
+    from trainer.refine.usd_skel import validation_errors
 
     assert validation_errors(tmp_path / "out.usda") == []
     stage = Usd.Stage.Open(str(tmp_path / "out.usda"))
@@ -115,7 +115,7 @@ def test_blender_reads_the_refined_bvh_where_the_refiner_put_it(identity_run, pa
     out = tmp_path / "refined.bvh"
     assert trainer_main(["refine", str(identity_run), str(pairs_shard), "--out", str(out)]) == 0
     seen_path = tmp_path / "blender.json"
-    result = subprocess.run([sys.executable, "-m", "datagen.blender.bvh_import", str(out), "--frames", "0", "35", "69",
+    result = subprocess.run([sys.executable, "-m", "datagen.render.bvh_import", str(out), "--frames", "0", "35", "69",
                              "--out", str(seen_path)], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-2000:]
     seen = json.loads(seen_path.read_text())
@@ -259,7 +259,7 @@ def test_camera_and_world_frame_estimator_layouts(known_motion, tmp_path):
 def test_the_readme_refine_commands_with_every_input_flag(identity_run, known_motion, tmp_path, capsys):
     """Each estimator file through `trainer refine` with the flags the README shows; the identity
     checkpoint must hand back the motion the file holds."""
-    from trainer.usd_skel import validation_errors
+    from trainer.refine.usd_skel import validation_errors
 
     q, root = known_motion
     poses, trans = smpl24_to_smpl(q, root, "z")
@@ -354,8 +354,8 @@ def test_several_clips_go_to_a_folder_or_one_shard(identity_run, tmp_path, capsy
 
 
 def test_a_causal_run_streams_from_the_cli_and_is_scored_as_it_streams(tmp_path, pairs_shard):
-    from trainer.evaluate import evaluate_run
-    from trainer.train import fit
+    from trainer.evaluate.evaluation import evaluate_run
+    from trainer.train.fit import fit
 
     shards = tmp_path / "shards"
     with ShardWriter(shards / "s.h5", fps=30.0) as writer:

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from datagen.body import build_body_mesh, sample_appearance, sample_body_shape, skin_vertices
+from datagen.scene.body import build_body_mesh, sample_appearance, sample_body_shape, skin_vertices
 
 
 def run(*argv, timeout=600):
@@ -17,7 +17,7 @@ def run(*argv, timeout=600):
 
 
 def test_blender_deforms_the_mesh_exactly_like_numpy_skinning(tmp_path):
-    run("-m", "datagen.blender.skinning_check", "4", str(tmp_path / "skin.npz"), "--frames", "3")
+    run("-m", "datagen.render.skinning_check", "4", str(tmp_path / "skin.npz"), "--frames", "3")
     blender = np.load(tmp_path / "skin.npz")
     shape = sample_body_shape(4)
     mesh = build_body_mesh(shape, sample_appearance(4, shape))

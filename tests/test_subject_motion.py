@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from datagen.farm.subject_motion import lock_weights, motion_on_subject
+from datagen.motion.subject_motion import lock_weights, motion_on_subject
 from datagen.kinematics import forward_kinematics
 from datagen.metrics import foot_skating
 from datagen.motion.bvh import read_bvh

@@ -16,10 +16,10 @@ import torch
 from datagen.shards.example import example_clip
 from datagen.shards.writer import ShardWriter
 from trainer.config import PRESETS, ConfigError, load_config
-from trainer.dataset import WindowDataset, load_shards
-from trainer.losses import refiner_loss
+from trainer.train.dataset import WindowDataset, load_shards
+from trainer.train.losses import refiner_loss
 from trainer.model import RefinerNetwork
-from trainer.split import SplitError, split_clips
+from trainer.train.split import SplitError, split_clips
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +56,7 @@ def test_the_untrained_model_is_the_identity_and_max_steps_0_writes_it(shard_dir
 
 
 def test_training_overfits_a_few_windows(shard_dir, tmp_path):
-    from trainer.train import fit
+    from trainer.train.fit import fit
 
     config = tiny(learning_rate=3e-3, warmup_steps=10, log_every=1, val_every=10_000, batch_size=4)
     config = replace(config, data=replace(config.data, mirror_probability=0.0, stride=32, split=(1.0, 0.0, 0.0)))
@@ -142,7 +142,7 @@ def test_fk_loss_gradients_are_finite(shard_dir):
 
 
 def test_a_resumed_run_matches_an_uninterrupted_one(shard_dir, tmp_path):
-    from trainer.train import fit
+    from trainer.train.fit import fit
 
     config = tiny(checkpoint_every=6, log_every=1, val_every=6, warmup_steps=4)
     fit([shard_dir], tmp_path / "straight", config, max_steps=12)
@@ -189,7 +189,7 @@ def test_config_errors_name_the_field(tmp_path):
 
 
 def test_fine_tuning_from_a_checkpoint_with_new_loss_weights(shard_dir, tmp_path):
-    from trainer.train import fit
+    from trainer.train.fit import fit
 
     from trainer.cli import main as trainer_main
 
@@ -241,7 +241,7 @@ def test_a_causal_model_does_not_see_later_frames():
 
 
 def test_the_output_low_pass_is_the_gaussian_baseline_and_trains_through(tmp_path):
-    from trainer.filters import gaussian
+    from trainer.evaluate.filters import gaussian
 
     config = replace(PRESETS["tiny"].model, output_sigma=3.0)
     model = RefinerNetwork(config)

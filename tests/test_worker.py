@@ -7,12 +7,12 @@ import sys
 import numpy as np
 import pytest
 
-from datagen.blender.worker import RECORD_PREFIX
+from datagen.render.worker import RECORD_PREFIX
 from datagen.farm.job import job_for_preset, job_toml, load_job
 
 
 def run_worker(job_file, *extra):
-    result = subprocess.run([sys.executable, "-m", "datagen.blender.worker", str(job_file), *extra],
+    result = subprocess.run([sys.executable, "-m", "datagen.render.worker", str(job_file), *extra],
                             capture_output=True, text=True, timeout=600)
     records = [json.loads(line[len(RECORD_PREFIX):]) for line in result.stdout.splitlines() if line.startswith(RECORD_PREFIX)]
     return result, records
@@ -26,7 +26,7 @@ def rendered(tmp_path_factory):
     text = text.replace('hdri_bank = "hdri_bank"', f'hdri_bank = "{root / "bank"}"')
     job_file = root / "job.toml"
     job_file.write_text(text)
-    from datagen.hdri import build_bank
+    from datagen.scene.hdri import build_bank
 
     build_bank(root / "bank", count=4, width=128)
     result, records = run_worker(job_file)
@@ -129,7 +129,7 @@ def test_the_worker_renders_only_the_tasks_it_is_given(rendered, tmp_path):
 
 def test_depth_and_normal_passes_agree_with_the_camera(rendered):
     """Floor pixels: depth is where the pixel's ray meets z = 0 (along the view axis) and the normal is +Z."""
-    from datagen.rendered_task import load_rendered_task, read_pass
+    from datagen.render.rendered_task import load_rendered_task, read_pass
 
     job_file, job, records = rendered
     task = load_rendered_task(job_file.parent / "renders" / job.name / records[0]["task_id"])
@@ -170,8 +170,8 @@ def test_depth_and_normal_passes_agree_with_the_camera(rendered):
 def test_each_clip_has_a_contact_sheet_with_its_skeleton_drawn(rendered):
     import OpenImageIO as oiio
 
-    from datagen.rendered_task import load_rendered_task
-    from datagen.task_contact_sheet import BONE, LABEL_HEIGHT, MIN_CELL_HEIGHT, PAD, sheet_frames
+    from datagen.render.rendered_task import load_rendered_task
+    from datagen.render.task_contact_sheet import BONE, LABEL_HEIGHT, MIN_CELL_HEIGHT, PAD, sheet_frames
 
     job_file, job, records = rendered
     task = load_rendered_task(job_file.parent / "renders" / job.name / records[0]["task_id"])

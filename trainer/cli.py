@@ -18,11 +18,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    from trainer import ablate_cli, eval_cli, fit_cli, refine_cli
+    # each stage's parsers live in its own cli module (imported here: they load torch lazily)
+    from trainer.evaluate import cli as evaluate_cli
+    from trainer.refine import cli as refine_cli
+    from trainer.train import cli as train_cli
 
-    fit_cli.add_parser(sub)
-    eval_cli.add_parser(sub)
-    ablate_cli.add_parser(sub)
+    train_cli.add_parser(sub)
+    evaluate_cli.add_parser(sub)
+    evaluate_cli.add_ablate_parser(sub)
     refine_cli.add_parser(sub)
     return parser
 

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Callable
 
 from datagen.atomic_file import write_text_atomic
-from datagen.rendered_task import DONE_NAME, TASK_FORMAT, load_rendered_task
+from datagen.render.rendered_task import DONE_NAME, TASK_FORMAT, load_rendered_task
 
 MANIFEST_NAME = "manifest.json"
 MANIFEST_FORMAT = "mocap-refinery/shard-manifest"

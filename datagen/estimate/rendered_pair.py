@@ -16,7 +16,7 @@ from datagen.estimate.ground_frame import ground_from_camera, ground_from_world,
 from datagen.estimate.landmark_fit import FittedPose, fit_landmarks
 from datagen.estimate.landmark_track import LandmarkTrack, fill_missing
 from datagen.estimate.mediapipe_pose import PoseEstimator
-from datagen.rendered_task import RenderedTask
+from datagen.render.rendered_task import RenderedTask
 from datagen.rotations import matrix_to_quat_wxyz, quat_wxyz_multiply
 from datagen.shards.schema import Camera, Clip, Motion
 from datagen.skeleton import canonical_rest_offsets

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from datagen.render_preset import PRESETS
+from datagen.scene.render_preset import PRESETS
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -121,7 +121,7 @@ def run_run(args: argparse.Namespace) -> int:
 
     from datagen.farm.job import JobError
     from datagen.farm.sources import job_hdri_bank
-    from datagen.json_stdout import stdout_reserved_for_json
+    from datagen.farm.json_stdout import stdout_reserved_for_json
 
     job, tasks = _job_and_tasks(args.job)
     e = job.executor

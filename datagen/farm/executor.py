@@ -1,6 +1,6 @@
 """What every executor shares: the scheduling loop over a pool of render workers.
 
-A pool (local processes or Ray actors) runs ``datagen.blender.worker.TaskRunner`` in each
+A pool (local processes or Ray actors) runs ``datagen.render.worker.TaskRunner`` in each
 of its slots. The loop hands each ready slot one task at a time (so fast workers take
 more), kills a slot whose task runs past ``[executor] task_timeout_s`` and starts a fresh
 worker there, retries a failed task up to ``[executor] attempts`` tries in all, and
@@ -20,7 +20,7 @@ from typing import Callable, Protocol
 from datagen.atomic_file import write_text_atomic
 from datagen.farm.job import JobSpec
 from datagen.farm.tasks import RenderTask
-from datagen.rendered_task import DONE_NAME
+from datagen.render.rendered_task import DONE_NAME
 
 # A worker loads Blender and the job before its first task; that does not count
 # against the per-task timeout, but a worker that never gets ready is given up on.

@@ -13,7 +13,7 @@ import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
-from datagen.render_preset import ENGINES, PRESETS
+from datagen.scene.render_preset import ENGINES, PRESETS
 
 RENDER_PASSES = ("combined", "depth", "normal", "vector", "object_index")
 EXECUTORS = ("local", "ray")

@@ -1,6 +1,6 @@
 """The local executor: persistent render workers on this machine.
 
-Each slot is a ``python -m datagen.blender.worker JOB.toml --serve`` process fed task
+Each slot is a ``python -m datagen.render.worker JOB.toml --serve`` process fed task
 indices on stdin; everything it prints besides its task records (Blender's own log,
 tracebacks, a crash) goes to ``<output_root>/<job>/logs/worker-<slot>-<n>.log``, one file
 per process started.
@@ -19,7 +19,7 @@ from datagen.farm.executor import RunReport, job_folder, run_tasks
 from datagen.farm.job import JobSpec
 from datagen.farm.tasks import RenderTask
 
-RECORD_PREFIX = "@task "  # datagen.blender.worker's task lines (it cannot be imported here: bpy)
+RECORD_PREFIX = "@task "  # datagen.render.worker's task lines (it cannot be imported here: bpy)
 
 
 class LocalWorkerPool:
@@ -38,7 +38,7 @@ class LocalWorkerPool:
         gen = self.generation[slot] = self.generation.get(slot, 0) + 1
         log_path = self.log_paths[slot] = self.logs / f"worker-{slot}-{gen}.log"
         log = open(log_path, "w")
-        proc = subprocess.Popen([sys.executable, "-m", "datagen.blender.worker", str(self.job_file), "--serve"],
+        proc = subprocess.Popen([sys.executable, "-m", "datagen.render.worker", str(self.job_file), "--serve"],
                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, text=True, bufsize=1)
         self.procs[slot] = proc
         threading.Thread(target=self._read, args=(slot, gen, proc, log), daemon=True).start()

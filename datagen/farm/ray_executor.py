@@ -1,6 +1,6 @@
 """The Ray executor: the same scheduling loop, with Ray actors as the worker slots.
 
-Each actor holds one ``datagen.blender.worker.TaskRunner`` (Blender inside the actor's
+Each actor holds one ``datagen.render.worker.TaskRunner`` (Blender inside the actor's
 process) and renders one task per call. The job is shipped with absolute paths, and its
 output root must be a folder every node sees at that path (a shared file system);
 every node needs this package installed (``make setup``). An actor asks Ray for
@@ -21,7 +21,7 @@ class RenderActor:
     """Ray actor body: a loaded job, rendering the task indices it is given."""
 
     def __init__(self, job: JobSpec):
-        from datagen.blender.worker import TaskRunner
+        from datagen.render.worker import TaskRunner
 
         self.runner = TaskRunner(job)
 

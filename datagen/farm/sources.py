@@ -43,8 +43,8 @@ class JobMotion:
 
 def job_hdri_bank(job: JobSpec) -> list:
     """The job's HDRI bank entries, building the procedural bank first when the folder has none."""
-    from datagen.hdri import build_bank
-    from datagen.hdri.bank import load_bank
+    from datagen.scene.hdri import build_bank
+    from datagen.scene.hdri.bank import load_bank
 
     bank = load_bank(job.lighting.hdri_bank) if Path(job.lighting.hdri_bank).is_dir() else []
     if not bank:

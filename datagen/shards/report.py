@@ -32,7 +32,7 @@ def clip_metrics(clip, fps: float) -> dict:
 
 def pairs_report(paths: list) -> dict:
     """{"estimators": {name: {"categories": {category: metrics + clips + frames}, "all": ...}}, "comparison"}."""
-    from datagen.estimate.noise_model import error_statistics
+    from datagen.simulate.noise_model import error_statistics
     from datagen.shards.reader import ShardReader
 
     rows: dict[str, list[tuple[str, int, dict]]] = defaultdict(list)

@@ -1,0 +1,36 @@
+"""An eval report's headline: raw against refined on the few metrics that matter, with the best
+baseline on each (what ``trainer headline`` prints)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+HEADLINE_METRICS = (("mpjpe_mm", "MPJPE", "mm"), ("acceleration_error_mm", "acceleration error", "mm/frame^2"),
+                    ("foot_skating_mm_per_frame", "foot skating", "mm/frame"))
+
+
+def headline(result: dict) -> dict:
+    """Raw, refined, their ratio and the best baseline, for each headline metric over all clips."""
+    table = {m: result["metrics"][m]["all"] for m in result["methods"]}
+    baselines = [m for m in table if m not in ("raw", "refiner")]
+    rows = {}
+    for key, _, _ in HEADLINE_METRICS:
+        best = min(baselines, key=lambda m: table[m][key]) if baselines else None
+        rows[key] = {"raw": table["raw"][key], "refiner": table["refiner"][key],
+                     "ratio": table["refiner"][key] / max(table["raw"][key], 1e-12),
+                     "best_baseline": best, "best_baseline_value": table[best][key] if best else None}
+    first = next(iter(table.values()))
+    return {"split": result["split"], "clips": first["clips"], "frames": first["frames"], "step": result["step"],
+            "metrics": rows}
+
+
+def read_headline(report_dir: Path) -> dict:
+    """The headline of ``report_dir/metrics.json``; a clear error when it is missing or not an eval's."""
+    path = report_dir / "metrics.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no metrics.json (run `trainer eval RUN --out {report_dir}` first)")
+    try:
+        return headline(json.loads(path.read_text()))
+    except (json.JSONDecodeError, KeyError, TypeError, StopIteration) as exc:
+        raise ValueError(f"{path}: not a `trainer eval` metrics.json ({exc!r})") from None

@@ -1,0 +1,193 @@
+"""The refiner as a product: load a checkpoint, refine any clip, or stream frame by frame.
+
+>>> refiner = Refiner.load("runs/small")             # a run folder or a checkpoint file
+>>> rotations, root = refiner.refine(q, root, fps=25)  # (T, 24, 4) quat_wxyz, (T, 3) m, Z up
+
+Whole clips are cut into windows of the model's training length, overlapping by
+``overlap`` of a window; each window is turned and shifted into its own canonical frame
+(as in training), refined, moved back, and cross-faded with its neighbours (Hann
+weights), so the output sits where the input was and seams do not jump. Input at
+another frame rate is resampled to the training rate and the output back to the
+input's frames. A ``causal`` model streams: :meth:`Refiner.stream` refines each new
+frame from a bounded history of past frames only, at a fixed cost per frame.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from datagen.motion.resample import interpolate_motion
+from datagen.rotations import quat_wxyz_to_matrix, quat_wxyz_to_rot6d, rot6d_to_quat_wxyz
+from datagen.skeleton import NUM_JOINTS, PARENTS, SKELETON_NAME
+from trainer.train.dataset import canonical_shift, canonical_turn, turned_stream
+from trainer.refine.motion_input import check_motion
+
+DEFAULT_OVERLAP = 0.5
+
+
+def window_starts(T: int, window: int, overlap: float = DEFAULT_OVERLAP) -> list[int]:
+    """First frames of the windows covering T frames, ``overlap`` (0 <= overlap < 1) of a window shared."""
+    if T <= window:
+        return [0]
+    stride = max(1, int(round(window * (1.0 - overlap))))
+    starts = list(range(0, T - window + 1, stride))
+    if starts[-1] != T - window:
+        starts.append(T - window)
+    return starts
+
+
+def _canonical_window(rot6d, root_rot, root, confidence, s, w, first_q):
+    """One window turned and shifted by its noisy first frame -> (inputs, turn, shift)."""
+    turn = canonical_turn(first_q)
+    r6, turned_root = turned_stream(rot6d[s:s + w], root_rot[s:s + w], root[s:s + w], turn)
+    shift = canonical_shift(turned_root)
+    return (r6, turned_root - shift, confidence[s:s + w]), turn, shift
+
+
+def _back_to_world(r6: np.ndarray, root: np.ndarray, turn: np.ndarray, shift: np.ndarray):
+    """Undo a window's turn on the root joint's rotation (both 6D columns) and on the translation."""
+    back = turn.T
+    r6 = r6.astype(np.float64)
+    r6[:, 0, :3], r6[:, 0, 3:] = r6[:, 0, :3] @ back.T, r6[:, 0, 3:] @ back.T
+    return r6, (root + shift) @ back.T
+
+
+@torch.no_grad()
+def refine_windows(model, noisy_q: np.ndarray, noisy_root: np.ndarray, confidence: np.ndarray, window: int,
+                   overlap: float = DEFAULT_OVERLAP, batch_size: int = 16) -> tuple[np.ndarray, np.ndarray]:
+    """noisy (T, J, 4) quat_wxyz, (T, 3), confidence (T, J) -> refined (T, J, 6) 6D and (T, 3), input frame."""
+    if not 0 <= overlap < 1:
+        raise ValueError(f"overlap {overlap}: allowed 0 (no overlap) up to below 1")
+    model.eval()
+    T = len(noisy_q)
+    w = min(window, T)
+    rot6d = quat_wxyz_to_rot6d(noisy_q).astype(np.float32)
+    root_rot = quat_wxyz_to_matrix(noisy_q[:, 0])
+    device = next(model.parameters()).device
+    starts = window_starts(T, w, overlap)
+    out_rot, out_root, weight = np.zeros((T, noisy_q.shape[1], 6)), np.zeros((T, 3)), np.zeros(T)
+    taper = np.hanning(w + 2)[1:-1] if len(starts) > 1 else np.ones(w)
+    for k in range(0, len(starts), batch_size):
+        chunk = starts[k:k + batch_size]
+        windows = [_canonical_window(rot6d, root_rot, noisy_root, confidence, s, w, noisy_q[s, 0]) for s in chunk]
+        tensor = lambda i: torch.as_tensor(np.stack([x[0][i] for x in windows]), dtype=torch.float32, device=device)  # noqa: E731
+        pred_rot, pred_root = model(tensor(0), tensor(2), tensor(1))
+        pred_rot, pred_root = pred_rot.float().cpu().numpy(), pred_root.float().cpu().numpy()
+        for s, (_, turn, shift), r6, rt in zip(chunk, windows, pred_rot, pred_root):
+            r6, rt = _back_to_world(r6, rt, turn, shift)
+            out_rot[s:s + w] += taper[:, None, None] * r6
+            out_root[s:s + w] += taper[:, None] * rt
+            weight[s:s + w] += taper
+    weight = np.maximum(weight, 1e-9)
+    return out_rot / weight[:, None, None], out_root / weight[:, None]
+
+
+class CheckpointError(ValueError):
+    """A checkpoint this code cannot use; the message names the file and why."""
+
+
+class Refiner:
+    """A trained refiner ready for use (see the module docstring)."""
+
+    def __init__(self, network, window: int, fps: float, causal: bool, path: str = "<memory>"):
+        self.network, self.window, self.fps, self.causal, self.path = network.eval(), window, fps, causal, path
+
+    @classmethod
+    def load(cls, checkpoint: str | Path, device: str = "cpu") -> "Refiner":
+        """A run folder (its latest checkpoint) or a checkpoint file; refuses other schemas and skeletons."""
+        from trainer.checkpoint import load_checkpoint
+        from trainer.config import ConfigError, TrainConfig
+        from trainer.model import RefinerNetwork
+
+        state = load_checkpoint(checkpoint)
+        path = state["path"]
+        skeleton = state["skeleton"] if isinstance(state["skeleton"], dict) else {"name": state["skeleton"]}
+        if skeleton.get("name") != SKELETON_NAME or tuple(skeleton.get("parents", PARENTS)) != PARENTS:
+            raise CheckpointError(f"{path}: trained on skeleton {skeleton.get('name')!r} with {len(skeleton.get('parents', []))} "
+                                  f"joints; this code refines {SKELETON_NAME} ({NUM_JOINTS} joints)")
+        try:
+            config = TrainConfig.from_dict(state["config"], path)
+        except ConfigError as exc:
+            raise CheckpointError(f"{path}: its config does not match this code: {exc}") from None
+        network = RefinerNetwork(config.model, num_joints=NUM_JOINTS)
+        try:
+            network.load_state_dict(state["model"])
+        except RuntimeError as exc:
+            raise CheckpointError(f"{path}: its weights do not fit this code's model: {str(exc).splitlines()[0]}") from None
+        return cls(network.to(device), config.data.window, float(state.get("fps", 30.0)), config.model.causal, path)
+
+    def refine(self, rotations_quat_wxyz: np.ndarray, root_translation: np.ndarray, fps: float | None = None,
+               confidence: np.ndarray | None = None, overlap: float = DEFAULT_OVERLAP, causal: bool = False
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """(T, J, 4) local quat_wxyz and (T, 3) pelvis, metres, Z up -> refined, same shapes and frames.
+
+        ``causal`` pushes the clip through :meth:`stream` frame by frame (what an online user gets)."""
+        q = np.asarray(rotations_quat_wxyz, dtype=np.float64)
+        root = np.asarray(root_translation, dtype=np.float64)
+        fps = self.fps if fps is None else float(fps)
+        check_motion("input", q, root, confidence, fps)
+        T = len(q)
+        conf = np.ones((T, NUM_JOINTS)) if confidence is None else np.asarray(confidence, dtype=np.float64)
+        resample = abs(fps - self.fps) > 1e-6 * self.fps and T > 1
+        if resample:  # to the training rate, covering the whole clip (the last step is shorter, to end on frame T-1)
+            inner = np.minimum(np.arange(int(np.ceil((T - 1) * self.fps / fps - 1e-6)) + 1) * (fps / self.fps), T - 1)
+            q, root = interpolate_motion(q, root, inner)
+            conf = conf[np.minimum(np.round(inner).astype(int), T - 1)]
+        if causal:
+            out_q, out_root = self.stream().run(q, root, conf)
+        else:
+            r6, out_root = refine_windows(self.network, q, root, conf.astype(np.float32), self.window, overlap)
+            out_q = rot6d_to_quat_wxyz(r6)
+        if resample:  # back onto the input's own frames
+            out_q, out_root = interpolate_motion(out_q, out_root, np.interp(np.arange(T), inner, np.arange(len(inner))))
+        return out_q, out_root
+
+    def stream(self, history: int | None = None) -> "CausalStream":
+        """Frame-by-frame refinement; the checkpoint must come from a ``causal`` run."""
+        if not self.causal:
+            raise CheckpointError(f"{self.path}: not a causal model (train with [model] causal = true to stream)")
+        return CausalStream(self, history or self.window)
+
+
+class CausalStream:
+    """Refines frame t from frames t-history+1..t only: one forward pass of at most ``history`` frames per frame.
+
+    Frames must arrive at the refiner's training rate.
+    """
+
+    def __init__(self, refiner: Refiner, history: int):
+        if not 1 <= history <= refiner.network.config.max_frames:
+            raise ValueError(f"history {history}: allowed 1 to {refiner.network.config.max_frames}")
+        self.refiner, self.history = refiner, history
+        self.frames: deque = deque(maxlen=history)
+
+    @torch.no_grad()
+    def push(self, rotation_quat_wxyz: np.ndarray, root_translation: np.ndarray, confidence: np.ndarray | None = None
+             ) -> tuple[np.ndarray, np.ndarray]:
+        """One new frame (J, 4), (3,), (J,) -> its refined (J, 4) quat_wxyz and (3,) translation."""
+        q = np.asarray(rotation_quat_wxyz, dtype=np.float64)
+        root = np.asarray(root_translation, dtype=np.float64)
+        conf = np.ones(NUM_JOINTS) if confidence is None else np.asarray(confidence, dtype=np.float64)
+        check_motion(f"frame {len(self.frames)}", q[None], root[None], conf[None])
+        self.frames.append((q, root, conf))
+        qs = np.stack([f[0] for f in self.frames])
+        roots = np.stack([f[1] for f in self.frames])
+        confs = np.stack([f[2] for f in self.frames]).astype(np.float32)
+        inputs, turn, shift = _canonical_window(quat_wxyz_to_rot6d(qs).astype(np.float32), quat_wxyz_to_matrix(qs[:, 0]),
+                                                roots, confs, 0, len(qs), qs[0, 0])
+        as_tensor = lambda x: torch.as_tensor(x[None], dtype=torch.float32)  # noqa: E731
+        pred_rot, pred_root = self.refiner.network(as_tensor(inputs[0]), as_tensor(inputs[2]), as_tensor(inputs[1]))
+        r6, rt = _back_to_world(pred_rot[0, -1:].numpy(), pred_root[0, -1:].numpy(), turn, shift)
+        return rot6d_to_quat_wxyz(r6)[0], rt[0]
+
+    def run(self, rotations_quat_wxyz: np.ndarray, root_translation: np.ndarray, confidence: np.ndarray | None = None
+            ) -> tuple[np.ndarray, np.ndarray]:
+        """A whole clip pushed frame by frame: (T, J, 4), (T, 3) -> refined, same shapes."""
+        outs = [self.push(q, r, None if confidence is None else confidence[t])
+                for t, (q, r) in enumerate(zip(rotations_quat_wxyz, root_translation))]
+        return np.stack([o[0] for o in outs]), np.stack([o[1] for o in outs])
+
