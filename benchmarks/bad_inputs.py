@@ -28,9 +28,9 @@ import re
 import sys
 import tempfile
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -79,8 +79,9 @@ def make_bvh(folder: Path) -> Path:
 def make_amass_npz(folder: Path) -> Path:
     rng = np.random.default_rng(0)
     path = folder / "estimate.npz"
-    np.savez(path, poses=rng.normal(0, 0.2, (24, 72)), trans=rng.normal(0, 0.1, (24, 3)) + [0, 0, 0.9],
-             mocap_framerate=30.0)
+    np.savez(
+        path, poses=rng.normal(0, 0.2, (24, 72)), trans=rng.normal(0, 0.1, (24, 3)) + [0, 0, 0.9], mocap_framerate=30.0
+    )
     return path
 
 
@@ -90,8 +91,15 @@ def make_hmr2_pkl(folder: Path) -> Path:
     rng = np.random.default_rng(1)
     mats = Rotation.from_rotvec(rng.normal(0, 0.2, (24 * 24, 3))).as_matrix().reshape(24, 24, 3, 3)
     path = folder / "estimate.pkl"
-    path.write_bytes(pickle.dumps({"global_orient": mats[:, :1], "body_pose": mats[:, 1:],
-                                   "pred_cam_t": rng.normal(0, 0.1, (24, 3)) + [0, 0, 5]}))
+    path.write_bytes(
+        pickle.dumps(
+            {
+                "global_orient": mats[:, :1],
+                "body_pose": mats[:, 1:],
+                "pred_cam_t": rng.normal(0, 0.1, (24, 3)) + [0, 0, 5],
+            }
+        )
+    )
     return path
 
 
@@ -122,9 +130,18 @@ def make_checkpoint(folder: Path) -> Path:
     torch.manual_seed(0)
     config = PRESETS["tiny"]
     network = RefinerNetwork(config.model)
-    return save_checkpoint(folder / "run", 0, {
-        "model": network.state_dict(), "config": config.to_dict(), "step": 0, "fps": 30.0,
-        "split": {"train": [], "val": [], "test": []}, "skeleton": {"name": "smpl24", "parents": list(PARENTS)}})
+    return save_checkpoint(
+        folder / "run",
+        0,
+        {
+            "model": network.state_dict(),
+            "config": config.to_dict(),
+            "step": 0,
+            "fps": 30.0,
+            "split": {"train": [], "val": [], "test": []},
+            "skeleton": {"name": "smpl24", "parents": list(PARENTS)},
+        },
+    )
 
 
 def make_noise_model(folder: Path) -> Path:
@@ -200,8 +217,17 @@ def read_shard(path: Path):
     from datagen.shards.reader import read_shard as read
 
     header, clips = read(path)
-    return {c.clip_id: (c.clean.rotations_quat_wxyz, c.clean.root_translation, c.noisy.rotations_quat_wxyz,
-                        c.noisy.root_translation, c.noisy_confidence, c.rest_offsets) for c in clips}
+    return {
+        c.clip_id: (
+            c.clean.rotations_quat_wxyz,
+            c.clean.root_translation,
+            c.noisy.rotations_quat_wxyz,
+            c.noisy.root_translation,
+            c.noisy_confidence,
+            c.rest_offsets,
+        )
+        for c in clips
+    }
 
 
 def same_shard(a: dict, b: dict) -> bool:
@@ -260,10 +286,10 @@ def read_hdri_file(path: Path):
 
 def entry_points() -> list[EntryPoint]:
     from datagen.farm.job import JobError
-    from datagen.scene.hdri.image_files import HdriReadError
     from datagen.motion.bvh import BvhError
     from datagen.motion.library import LibraryError
     from datagen.motion.retarget import RetargetError
+    from datagen.scene.hdri.image_files import HdriReadError
     from datagen.shards.schema import ShardError
     from trainer.config import ConfigError
     from trainer.refine.motion_input import InputError
@@ -271,27 +297,67 @@ def entry_points() -> list[EntryPoint]:
 
     return [
         EntryPoint("job file", "datagen render check|run JOB.toml", make_job, read_job, (JobError,), text=True),
-        EntryPoint("BVH import", "datagen motions import FILE.bvh", make_bvh, read_bvh_import,
-                   (BvhError, RetargetError), text=True),
-        EntryPoint("motion library index", "datagen render run (library = LIB)", make_library_index,
-                   read_library_index, (LibraryError,), text=True),
-        EntryPoint("motion library clip", "datagen render run (library = LIB)", make_library_clip,
-                   read_library_clip, (LibraryError,)),
+        EntryPoint(
+            "BVH import",
+            "datagen motions import FILE.bvh",
+            make_bvh,
+            read_bvh_import,
+            (BvhError, RetargetError),
+            text=True,
+        ),
+        EntryPoint(
+            "motion library index",
+            "datagen render run (library = LIB)",
+            make_library_index,
+            read_library_index,
+            (LibraryError,),
+            text=True,
+        ),
+        EntryPoint(
+            "motion library clip",
+            "datagen render run (library = LIB)",
+            make_library_clip,
+            read_library_clip,
+            (LibraryError,),
+        ),
         EntryPoint("HDRI map", "datagen render run (hdri_bank = BANK)", make_hdri, read_hdri_file, (HdriReadError,)),
         EntryPoint("rendered EXR frame", "datagen estimate", make_exr_frame, read_exr_frame, (OSError,)),
-        EntryPoint("noise model", "datagen simulate --noise FILE.json", make_noise_model, read_noise_model,
-                   (ValueError,), text=True),
-        EntryPoint("shard", "trainer fit --shards / trainer eval / datagen shards check", make_shard, read_shard,
-                   (ShardError,), same=same_shard),
-        EntryPoint("trainer config", "trainer fit --config FILE.toml", make_config, read_config, (ConfigError,),
-                   text=True),
-        EntryPoint("checkpoint", "trainer refine|eval CHECKPOINT", make_checkpoint, read_checkpoint,
-                   (CheckpointError, ValueError, OSError), same=same_weights),
-        EntryPoint("estimator npz (AMASS)", "trainer refine FILE.npz", make_amass_npz, read_refine_input, (InputError,)),
-        EntryPoint("estimator pkl (4D-Humans)", "trainer refine FILE.pkl", make_hmr2_pkl, read_refine_input,
-                   (InputError,)),
-        EntryPoint("estimator BVH", "trainer refine FILE.bvh", make_bvh, read_refine_input, (InputError, BvhError),
-                   text=True),
+        EntryPoint(
+            "noise model",
+            "datagen simulate --noise FILE.json",
+            make_noise_model,
+            read_noise_model,
+            (ValueError,),
+            text=True,
+        ),
+        EntryPoint(
+            "shard",
+            "trainer fit --shards / trainer eval / datagen shards check",
+            make_shard,
+            read_shard,
+            (ShardError,),
+            same=same_shard,
+        ),
+        EntryPoint(
+            "trainer config", "trainer fit --config FILE.toml", make_config, read_config, (ConfigError,), text=True
+        ),
+        EntryPoint(
+            "checkpoint",
+            "trainer refine|eval CHECKPOINT",
+            make_checkpoint,
+            read_checkpoint,
+            (CheckpointError, ValueError, OSError),
+            same=same_weights,
+        ),
+        EntryPoint(
+            "estimator npz (AMASS)", "trainer refine FILE.npz", make_amass_npz, read_refine_input, (InputError,)
+        ),
+        EntryPoint(
+            "estimator pkl (4D-Humans)", "trainer refine FILE.pkl", make_hmr2_pkl, read_refine_input, (InputError,)
+        ),
+        EntryPoint(
+            "estimator BVH", "trainer refine FILE.bvh", make_bvh, read_refine_input, (InputError, BvhError), text=True
+        ),
     ]
 
 
@@ -327,7 +393,7 @@ def damage(data: bytes, rng: np.random.Generator, text: bool) -> tuple[str, byte
         return "truncate at 0", b""
     m = numbers[int(rng.integers(len(numbers)))]
     value = TEXT_NUMBER_REPLACEMENTS[int(rng.integers(len(TEXT_NUMBER_REPLACEMENTS)))]
-    return f"number at {m.start()} -> {value!r}", (text_data[:m.start()] + value + text_data[m.end():]).encode()
+    return f"number at {m.start()} -> {value!r}", (text_data[: m.start()] + value + text_data[m.end() :]).encode()
 
 
 def survey(entry: EntryPoint, count: int, seed: int, work: Path) -> dict:
@@ -384,15 +450,24 @@ def main(argv=None) -> int:
             results[entry.name] = survey(entry, args.count, args.seed, Path(work))
             if not args.json:
                 r = results[entry.name]
-                print(f"{entry.name:28s} tried {r['tried']:4d}  clear {r['clear']:4d}  loaded {r['loaded']:4d}  "
-                      f"garbage {r['garbage']:3d}  unclear {r['unclear']:3d}", flush=True)
+                print(
+                    f"{entry.name:28s} tried {r['tried']:4d}  clear {r['clear']:4d}  loaded {r['loaded']:4d}  "
+                    f"garbage {r['garbage']:3d}  unclear {r['unclear']:3d}",
+                    flush=True,
+                )
     total = {k: sum(r[k] for r in results.values()) for k in ("tried", "clear", "loaded", "garbage", "unclear")}
     if args.json:
-        print(json.dumps({"count_per_entry_point": args.count, "seed": args.seed, "entry_points": results,
-                          "total": total}, indent=2))
+        print(
+            json.dumps(
+                {"count_per_entry_point": args.count, "seed": args.seed, "entry_points": results, "total": total},
+                indent=2,
+            )
+        )
     else:
-        print(f"{'all':28s} tried {total['tried']:4d}  clear {total['clear']:4d}  loaded {total['loaded']:4d}  "
-              f"garbage {total['garbage']:3d}  unclear {total['unclear']:3d}")
+        print(
+            f"{'all':28s} tried {total['tried']:4d}  clear {total['clear']:4d}  loaded {total['loaded']:4d}  "
+            f"garbage {total['garbage']:3d}  unclear {total['unclear']:3d}"
+        )
         for name, r in results.items():
             for kind, lines in r["examples"].items():
                 for line in lines:

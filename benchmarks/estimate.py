@@ -24,8 +24,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def datagen(*args, cwd: Path) -> dict:
-    result = subprocess.run([sys.executable, "-m", "datagen", *map(str, args), "--json"], capture_output=True,
-                            text=True, cwd=cwd)
+    result = subprocess.run(
+        [sys.executable, "-m", "datagen", *map(str, args), "--json"], capture_output=True, text=True, cwd=cwd
+    )
     if result.returncode != 0:
         raise RuntimeError(f"datagen {' '.join(map(str, args))} failed:\n{result.stderr[-3000:]}")
     return json.loads(result.stdout)
@@ -43,9 +44,14 @@ def main() -> int:
     work = args.work.resolve()
     work.mkdir(parents=True, exist_ok=True)
     text = job_toml(job_for_preset("tiny", str(work / "renders")))
-    for old, new in (('name = "tiny-job"', 'name = "estimate-bench"'), ("resolution = [128, 128]", "resolution = [256, 256]"),
-                     ("clip_frames = 4", f"clip_frames = {args.frames}"), ("\nclips = 2\n", f"\nclips = {args.clips}\n"),
-                     ("\ncount = 2\n", "\ncount = 8\n"), ('hdri_bank = "hdri_bank"', f'hdri_bank = "{work / "hdri_bank"}"')):
+    for old, new in (
+        ('name = "tiny-job"', 'name = "estimate-bench"'),
+        ("resolution = [128, 128]", "resolution = [256, 256]"),
+        ("clip_frames = 4", f"clip_frames = {args.frames}"),
+        ("\nclips = 2\n", f"\nclips = {args.clips}\n"),
+        ("\ncount = 2\n", "\ncount = 8\n"),
+        ('hdri_bank = "hdri_bank"', f'hdri_bank = "{work / "hdri_bank"}"'),
+    ):
         text = text.replace(old, new, 1)
     job = work / "job.toml"
     if not job.is_file() or job.read_text() != text:
@@ -58,28 +64,54 @@ def main() -> int:
     real = datagen("shards", "report", work / "shards", cwd=work)
     calibration = datagen("calibrate", work / "shards", "--out", work / "noise.json", cwd=work)
     shutil.rmtree(work / "sim", ignore_errors=True)
-    datagen("simulate", "procedural", "--noise", work / "noise.json", "--out", work / "sim", "--clips", 8 * args.clips,
-            "--frames", args.frames, "--seed", 1, cwd=work)
+    datagen(
+        "simulate",
+        "procedural",
+        "--noise",
+        work / "noise.json",
+        "--out",
+        work / "sim",
+        "--clips",
+        8 * args.clips,
+        "--frames",
+        args.frames,
+        "--seed",
+        1,
+        cwd=work,
+    )
     both = datagen("shards", "report", work / "shards", work / "sim", cwd=work)
-    out = {"benchmark": "estimate", "render": {**render, "wall_s": round(render_s, 1)},
-           "estimator_frames_per_s": estimate["estimator_frames_per_s"], "fit_frames_per_s": estimate["fit_frames_per_s"],
-           "frames": estimate["frames"], "detected_frames": estimate["detected_frames"],
-           "raw_estimator": real["estimators"], "calibration": calibration,
-           "simulated": {k: v for k, v in both["estimators"].items() if k.startswith("simulated:")},
-           "comparison": both.get("comparison", {}), "work": str(work)}
+    out = {
+        "benchmark": "estimate",
+        "render": {**render, "wall_s": round(render_s, 1)},
+        "estimator_frames_per_s": estimate["estimator_frames_per_s"],
+        "fit_frames_per_s": estimate["fit_frames_per_s"],
+        "frames": estimate["frames"],
+        "detected_frames": estimate["detected_frames"],
+        "raw_estimator": real["estimators"],
+        "calibration": calibration,
+        "simulated": {k: v for k, v in both["estimators"].items() if k.startswith("simulated:")},
+        "comparison": both.get("comparison", {}),
+        "work": str(work),
+    }
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
-    print(f"MediaPipe {out['estimator_frames_per_s']:.1f} frames/s, fit {out['fit_frames_per_s']:.0f} frames/s; "
-          f"{out['detected_frames']}/{out['frames']} frames detected")
+    print(
+        f"MediaPipe {out['estimator_frames_per_s']:.1f} frames/s, fit {out['fit_frames_per_s']:.0f} frames/s; "
+        f"{out['detected_frames']}/{out['frames']} frames detected"
+    )
     for name, est in {**real["estimators"], **out["simulated"]}.items():
         print(name)
         for category, row in [*est["categories"].items(), ("all", est["all"])]:
-            print(f"  {category:<11} {row['clips']:>4} clips  MPJPE {row['mpjpe_mm']:6.1f}  PA {row['pa_mpjpe_mm']:6.1f}  "
-                  f"accel {row['acceleration_error_mm']:6.1f}  skating {row['foot_skating_mm_per_frame']:6.1f}")
+            print(
+                f"  {category:<11} {row['clips']:>4} clips  MPJPE {row['mpjpe_mm']:6.1f}  PA {row['pa_mpjpe_mm']:6.1f}  "
+                f"accel {row['acceleration_error_mm']:6.1f}  skating {row['foot_skating_mm_per_frame']:6.1f}"
+            )
     for name, cmp in out["comparison"].items():
-        print(f"{name}: per-joint error mean ratio worst {cmp['worst_mean_ratio']:.2f}, spread ratio worst "
-              f"{cmp['worst_spread_ratio']:.2f}, autocorrelation lags 1-5 within {cmp['worst_autocorrelation_difference']:.2f}")
+        print(
+            f"{name}: per-joint error mean ratio worst {cmp['worst_mean_ratio']:.2f}, spread ratio worst "
+            f"{cmp['worst_spread_ratio']:.2f}, autocorrelation lags 1-5 within {cmp['worst_autocorrelation_difference']:.2f}"
+        )
     return 0
 
 

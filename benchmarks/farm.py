@@ -47,13 +47,22 @@ def run_job(work: Path, name: str, preset: str, bank: Path, clips: int, frames: 
         raise RuntimeError(f"{name}: tasks failed: {report.failed}")
     timings = [json.loads((job_folder(job) / t.task_id / "task.json").read_text())["timings"] for t in tasks]
     render_s = sum(t["render_s"] for t in timings)
-    return {"preset": preset, "tasks": len(tasks), "frames_per_task": frames, "resolution": list(job.render.resolution),
-            "samples": job.render.samples, "wall_s": round(wall, 2), "render_s": round(render_s, 2),
-            "overhead_ratio": round(wall / render_s, 3), "render_frames_per_s": round(len(tasks) * frames / render_s, 3),
-            "end_to_end_frames_per_s": round(len(tasks) * frames / wall, 3),
-            "per_task_s": {k: round(sum(t[k] for t in timings) / len(timings), 3)
-                           for k in ("plan_s", "scene_s", "render_s", "total_s")},
-            "rss_mb": [r.get("rss_mb") for r in report.records]}
+    return {
+        "preset": preset,
+        "tasks": len(tasks),
+        "frames_per_task": frames,
+        "resolution": list(job.render.resolution),
+        "samples": job.render.samples,
+        "wall_s": round(wall, 2),
+        "render_s": round(render_s, 2),
+        "overhead_ratio": round(wall / render_s, 3),
+        "render_frames_per_s": round(len(tasks) * frames / render_s, 3),
+        "end_to_end_frames_per_s": round(len(tasks) * frames / wall, 3),
+        "per_task_s": {
+            k: round(sum(t[k] for t in timings) / len(timings), 3) for k in ("plan_s", "scene_s", "render_s", "total_s")
+        },
+        "rss_mb": [r.get("rss_mb") for r in report.records],
+    }
 
 
 def main() -> int:
@@ -71,29 +80,42 @@ def main() -> int:
 
     memory = run_job(work, "memory", "tiny", bank, args.memory_tasks, 2, resolution=[64, 64], samples=1)
     rss = memory["rss_mb"]
-    out["worker_memory"] = {"tasks": len(rss), "rss_mb_after_1": rss[0], "rss_mb_after_2": rss[1],
-                            "rss_mb_after_last": rss[-1], "growth_mb_per_task_after_2": round((rss[-1] - rss[1]) / max(len(rss) - 2, 1), 2),
-                            "rss_mb": rss}
+    out["worker_memory"] = {
+        "tasks": len(rss),
+        "rss_mb_after_1": rss[0],
+        "rss_mb_after_2": rss[1],
+        "rss_mb_after_last": rss[-1],
+        "growth_mb_per_task_after_2": round((rss[-1] - rss[1]) / max(len(rss) - 2, 1), 2),
+        "rss_mb": rss,
+    }
     out["overhead"] = {
         "tiny_short": run_job(work, "overhead-tiny", "tiny", bank, 3, 8),
         "demo": run_job(work, "overhead-demo", "demo", bank, 2, 48),
     }
     if not args.skip_presets:
-        out["presets"] = {p: run_job(work, f"preset-{p}", p, bank, 1, n)
-                          for p, n in (("tiny", 8), ("demo", 4), ("production", 2), ("preview", 4))}
+        out["presets"] = {
+            p: run_job(work, f"preset-{p}", p, bank, 1, n)
+            for p, n in (("tiny", 8), ("demo", 4), ("production", 2), ("preview", 4))
+        }
     out["work_dir"] = str(work)
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
     m = out["worker_memory"]
-    print(f"worker memory: {m['rss_mb_after_1']:.0f} MiB after 1 task, {m['rss_mb_after_2']:.0f} after 2, "
-          f"{m['rss_mb_after_last']:.0f} after {m['tasks']} ({m['growth_mb_per_task_after_2']:+.2f} MiB/task)")
+    print(
+        f"worker memory: {m['rss_mb_after_1']:.0f} MiB after 1 task, {m['rss_mb_after_2']:.0f} after 2, "
+        f"{m['rss_mb_after_last']:.0f} after {m['tasks']} ({m['growth_mb_per_task_after_2']:+.2f} MiB/task)"
+    )
     for name, r in out["overhead"].items():
-        print(f"overhead {name}: {r['tasks']} tasks x {r['frames_per_task']} frames, wall {r['wall_s']:.1f} s vs "
-              f"pure render {r['render_s']:.1f} s = {r['overhead_ratio']:.3f}x")
+        print(
+            f"overhead {name}: {r['tasks']} tasks x {r['frames_per_task']} frames, wall {r['wall_s']:.1f} s vs "
+            f"pure render {r['render_s']:.1f} s = {r['overhead_ratio']:.3f}x"
+        )
     for name, r in out.get("presets", {}).items():
-        print(f"preset {name:<10} {r['resolution'][0]}x{r['resolution'][1]} {r['samples']:>3} spp: "
-              f"{r['render_frames_per_s']:.3f} frames/s rendering, {r['end_to_end_frames_per_s']:.3f} end to end")
+        print(
+            f"preset {name:<10} {r['resolution'][0]}x{r['resolution'][1]} {r['samples']:>3} spp: "
+            f"{r['render_frames_per_s']:.3f} frames/s rendering, {r['end_to_end_frames_per_s']:.3f} end to end"
+        )
     return 0
 
 

@@ -68,35 +68,67 @@ def main() -> int:
         g = handle["clips"][c.clip_id]
         w = slice(s, s + args.window)
         read = lambda name: g[name][w].astype(np.float64)  # noqa: E731
-        clip = ClipArrays(c.clip_id, c.subject_id, c.performer_id, c.category, read("noisy/rotations_quat_wxyz"),
-                          read("noisy/root_translation"), g["noisy/confidence"][w], read("clean/rotations_quat_wxyz"),
-                          read("clean/root_translation"), c.rest_offsets, c.canonical_offsets)
-        one = WindowDataset(LoadedShards([clip], data.fps, data.skeleton, data.parents, data.mirror_indices), [c.clip_id],
-                            args.window, args.window, mirror_probability=0.5)
+        clip = ClipArrays(
+            c.clip_id,
+            c.subject_id,
+            c.performer_id,
+            c.category,
+            read("noisy/rotations_quat_wxyz"),
+            read("noisy/root_translation"),
+            g["noisy/confidence"][w],
+            read("clean/rotations_quat_wxyz"),
+            read("clean/root_translation"),
+            c.rest_offsets,
+            c.canonical_offsets,
+        )
+        one = WindowDataset(
+            LoadedShards([clip], data.fps, data.skeleton, data.parents, data.mirror_indices),
+            [c.clip_id],
+            args.window,
+            args.window,
+            mirror_probability=0.5,
+        )
         return one[0]
 
     # Ceiling: pre-made arrays, sliced.
-    made = [(quat_wxyz_to_rot6d(c.noisy_q).astype(np.float32), c.noisy_root.astype(np.float32), c.confidence,
-             quat_wxyz_to_rot6d(c.clean_q).astype(np.float32), c.clean_root.astype(np.float32)) for c in memory.clips]
+    made = [
+        (
+            quat_wxyz_to_rot6d(c.noisy_q).astype(np.float32),
+            c.noisy_root.astype(np.float32),
+            c.confidence,
+            quat_wxyz_to_rot6d(c.clean_q).astype(np.float32),
+            c.clean_root.astype(np.float32),
+        )
+        for c in memory.clips
+    ]
 
     def ceiling(i: int):
         k, s = memory.index[i]
-        return [torch.from_numpy(np.ascontiguousarray(a[s:s + args.window])) for a in made[k]]
+        return [torch.from_numpy(np.ascontiguousarray(a[s : s + args.window])) for a in made[k]]
 
-    out = {"benchmark": "loader", "clips": args.clips, "frames_per_clip": args.frames, "window": args.window,
-           "windows": len(memory), "load_into_memory_s": round(load_s, 3),
-           "in_memory_windows_per_s": rate(memory.__getitem__, n), "lazy_h5py_windows_per_s": rate(lazy, n),
-           "numpy_ceiling_windows_per_s": rate(ceiling, n)}
+    out = {
+        "benchmark": "loader",
+        "clips": args.clips,
+        "frames_per_clip": args.frames,
+        "window": args.window,
+        "windows": len(memory),
+        "load_into_memory_s": round(load_s, 3),
+        "in_memory_windows_per_s": rate(memory.__getitem__, n),
+        "lazy_h5py_windows_per_s": rate(lazy, n),
+        "numpy_ceiling_windows_per_s": rate(ceiling, n),
+    }
     handle.close()
     out["in_memory_vs_ceiling"] = out["in_memory_windows_per_s"] / out["numpy_ceiling_windows_per_s"]
     out["lazy_vs_in_memory"] = out["lazy_h5py_windows_per_s"] / out["in_memory_windows_per_s"]
     if args.json:
         print(json.dumps(out, indent=2))
     else:
-        print(f"{out['windows']} windows of {args.window} frames from {args.clips} clips (loaded in {load_s:.2f} s): "
-              f"in memory {out['in_memory_windows_per_s']:.0f}/s, lazy h5py {out['lazy_h5py_windows_per_s']:.0f}/s "
-              f"({out['lazy_vs_in_memory']:.2f}x), numpy ceiling {out['numpy_ceiling_windows_per_s']:.0f}/s "
-              f"(in memory is {out['in_memory_vs_ceiling']:.2f}x of it)")
+        print(
+            f"{out['windows']} windows of {args.window} frames from {args.clips} clips (loaded in {load_s:.2f} s): "
+            f"in memory {out['in_memory_windows_per_s']:.0f}/s, lazy h5py {out['lazy_h5py_windows_per_s']:.0f}/s "
+            f"({out['lazy_vs_in_memory']:.2f}x), numpy ceiling {out['numpy_ceiling_windows_per_s']:.0f}/s "
+            f"(in memory is {out['in_memory_vs_ceiling']:.2f}x of it)"
+        )
     return 0
 
 

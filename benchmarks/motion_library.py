@@ -81,13 +81,19 @@ def generated_figures(count: int, seed: int) -> dict:
         for k in QUALITY_KEYS:
             quality[k][clip.category].append(q[k])
     frames = sum(c.num_frames for c in clips)
-    return {"clips": len(clips), "frames": frames, "generate_frames_per_s": frames / seconds,
-            "quality_by_category": {k: summarize(v) for k, v in quality.items()}}
+    return {
+        "clips": len(clips),
+        "frames": frames,
+        "generate_frames_per_s": frames / seconds,
+        "quality_by_category": {k: summarize(v) for k, v in quality.items()},
+    }
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--cmu", type=Path, default=DEFAULT_CMU, help="CMU folder with index.tsv (default ../shared/motions/cmu)")
+    parser.add_argument(
+        "--cmu", type=Path, default=DEFAULT_CMU, help="CMU folder with index.tsv (default ../shared/motions/cmu)"
+    )
     parser.add_argument("--generated", type=int, default=40, help="procedural clips to generate (default 40)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", action="store_true")
@@ -103,11 +109,20 @@ def main(argv=None) -> int:
         return 0
     cmu = out["cmu"]
     if "clips" in cmu:
-        print(f"CMU import: {cmu['clips']} clips, {cmu['source_frames']} source frames -> {cmu['output_frames']} at 30 fps")
-        print(f"  {cmu['import_source_frames_per_s']:.0f} source frames/s ({cmu['import_output_frames_per_s']:.0f} output frames/s); "
-              "stage cost vs parsing: " + ", ".join(f"{k[:-2]} {v:.2f}x" for k, v in cmu["stage_cost_vs_parse"].items()))
-        print("  bone-direction error (deg) by category: " + ", ".join(
-            f"{c} mean {v['mean']:.2f} max {v['max']:.2f}" for c, v in cmu["bone_direction_error_deg_by_category"].items()))
+        print(
+            f"CMU import: {cmu['clips']} clips, {cmu['source_frames']} source frames -> {cmu['output_frames']} at 30 fps"
+        )
+        print(
+            f"  {cmu['import_source_frames_per_s']:.0f} source frames/s ({cmu['import_output_frames_per_s']:.0f} output frames/s); "
+            "stage cost vs parsing: " + ", ".join(f"{k[:-2]} {v:.2f}x" for k, v in cmu["stage_cost_vs_parse"].items())
+        )
+        print(
+            "  bone-direction error (deg) by category: "
+            + ", ".join(
+                f"{c} mean {v['mean']:.2f} max {v['max']:.2f}"
+                for c, v in cmu["bone_direction_error_deg_by_category"].items()
+            )
+        )
     gen = out["generated"]
     print(f"generated: {gen['clips']} clips, {gen['frames']} frames, {gen['generate_frames_per_s']:.0f} frames/s")
     print(f"{'clean-motion quality':<34}{'category':<12}{'CMU mean':>10}{'CMU max':>10}{'gen mean':>10}{'gen max':>10}")
@@ -116,8 +131,10 @@ def main(argv=None) -> int:
         for c in cats:
             a = cmu.get("quality_by_category", {}).get(key, {}).get(c, {})
             b = gen["quality_by_category"][key].get(c, {})
-            print(f"{key:<34}{c:<12}{a.get('mean', float('nan')):>10.3f}{a.get('max', float('nan')):>10.3f}"
-                  f"{b.get('mean', float('nan')):>10.3f}{b.get('max', float('nan')):>10.3f}")
+            print(
+                f"{key:<34}{c:<12}{a.get('mean', float('nan')):>10.3f}{a.get('max', float('nan')):>10.3f}"
+                f"{b.get('mean', float('nan')):>10.3f}{b.get('max', float('nan')):>10.3f}"
+            )
     return 0
 
 

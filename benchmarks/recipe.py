@@ -25,8 +25,11 @@ ROOT = Path(__file__).resolve().parent.parent
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--json", action="store_true")
-    parser.add_argument("--shards", nargs="+", default=[str(ROOT / "build/bench-estimate/shards"),
-                                                        str(ROOT / "build/bench-estimate/sim")])
+    parser.add_argument(
+        "--shards",
+        nargs="+",
+        default=[str(ROOT / "build/bench-estimate/shards"), str(ROOT / "build/bench-estimate/sim")],
+    )
     parser.add_argument("--preset", default="tiny")
     parser.add_argument("--steps", type=int, default=300)
     parser.add_argument("--lrs", type=float, nargs="+", default=[1e-4, 3e-4, 1e-3, 3e-3])
@@ -45,25 +48,46 @@ def main() -> int:
         summary = fit(args.shards, work / f"{kind}-{value:g}", config, max_steps=args.steps)
         rows = [json.loads(x) for x in (work / f"{kind}-{value:g}" / "metrics.jsonl").read_text().splitlines()]
         val = [r for r in rows if r.get("split") == "val"][-1]
-        results.append({"setting": kind, "value": value, **{k: val[k] for k in val if k not in ("split", "step")},
-                        "samples_per_s": summary["samples_per_s"]})
+        results.append(
+            {
+                "setting": kind,
+                "value": value,
+                **{k: val[k] for k in val if k not in ("split", "step")},
+                "samples_per_s": summary["samples_per_s"],
+            }
+        )
     best_lr = min((r for r in results if r["setting"] == "lr"), key=lambda r: r["mpjpe_mm"])["value"]
     for weight in args.acceleration_weights:
-        config = replace(base, optim=replace(base.optim, learning_rate=best_lr),
-                         loss=replace(base.loss, acceleration=weight))
+        config = replace(
+            base, optim=replace(base.optim, learning_rate=best_lr), loss=replace(base.loss, acceleration=weight)
+        )
         fit(args.shards, work / f"acc-{weight:g}", config, max_steps=args.steps)
         rows = [json.loads(x) for x in (work / f"acc-{weight:g}" / "metrics.jsonl").read_text().splitlines()]
         val = [r for r in rows if r.get("split") == "val"][-1]
-        results.append({"setting": "acceleration_weight", "value": weight, "learning_rate": best_lr,
-                        **{k: val[k] for k in val if k not in ("split", "step")}})
-    out = {"benchmark": "recipe", "preset": args.preset, "steps": args.steps, "shards": args.shards,
-           "best_learning_rate": best_lr, "runs": results}
+        results.append(
+            {
+                "setting": "acceleration_weight",
+                "value": weight,
+                "learning_rate": best_lr,
+                **{k: val[k] for k in val if k not in ("split", "step")},
+            }
+        )
+    out = {
+        "benchmark": "recipe",
+        "preset": args.preset,
+        "steps": args.steps,
+        "shards": args.shards,
+        "best_learning_rate": best_lr,
+        "runs": results,
+    }
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
     for r in results:
-        print(f"{r['setting']:<20} {r['value']:<8g} val MPJPE {r['mpjpe_mm']:6.1f} mm (raw {r['raw_mpjpe_mm']:6.1f}); "
-              f"acceleration term {r['acceleration']:.5f}, position {r['position']:.4f}")
+        print(
+            f"{r['setting']:<20} {r['value']:<8g} val MPJPE {r['mpjpe_mm']:6.1f} mm (raw {r['raw_mpjpe_mm']:6.1f}); "
+            f"acceleration term {r['acceleration']:.5f}, position {r['position']:.4f}"
+        )
     print(f"best learning rate for {args.preset} after {args.steps} steps: {best_lr:g}")
     return 0
 

@@ -43,20 +43,28 @@ def main() -> int:
     frames = int(args.seconds * REAL_TIME_FPS)
     clip = example_clip(0, num_frames=frames, seed=1)
     q, root = clip.noisy.rotations_quat_wxyz.astype(np.float64), clip.noisy.root_translation.astype(np.float64)
-    out = {"benchmark": "refine", "device": torch.cuda.get_device_name() if device == "cuda" else "cpu",
-           "threads": torch.get_num_threads(), "clip_frames": frames, "real_time_fps": REAL_TIME_FPS, "presets": {}}
+    out = {
+        "benchmark": "refine",
+        "device": torch.cuda.get_device_name() if device == "cuda" else "cpu",
+        "threads": torch.get_num_threads(),
+        "clip_frames": frames,
+        "real_time_fps": REAL_TIME_FPS,
+        "presets": {},
+    }
     for name in args.presets:
         config = PRESETS[name]
         window = config.data.window
         refiner = Refiner(RefinerNetwork(config.model).to(device), window, REAL_TIME_FPS, causal=False)
-        refiner.refine(q[:window * 2], root[:window * 2])  # warm-up
+        refiner.refine(q[: window * 2], root[: window * 2])  # warm-up
         row = {"window": window}
         for label, overlap in (("overlap_0.5", 0.5), ("overlap_0", 0.0)):
             start = time.perf_counter()
             refiner.refine(q, root, overlap=overlap)
             seconds = time.perf_counter() - start
             row[label] = {"frames_per_s": frames / seconds, "x_real_time": frames / seconds / REAL_TIME_FPS}
-        causal = Refiner(RefinerNetwork(replace(config.model, causal=True)).to(device), window, REAL_TIME_FPS, causal=True)
+        causal = Refiner(
+            RefinerNetwork(replace(config.model, causal=True)).to(device), window, REAL_TIME_FPS, causal=True
+        )
         row["causal"] = {}
         for history in sorted({window, min(window, SHORT_HISTORY)}, reverse=True):
             stream = causal.stream(history)
@@ -69,14 +77,21 @@ def main() -> int:
             row["causal"][f"history_{history}"] = {
                 "latency_ms_median": 1e3 * float(np.median(latencies)),
                 "latency_ms_p95": 1e3 * float(np.percentile(latencies, 95)),
-                "x_real_time": 1.0 / float(np.median(latencies)) / REAL_TIME_FPS}
+                "x_real_time": 1.0 / float(np.median(latencies)) / REAL_TIME_FPS,
+            }
         out["presets"][name] = row
         if not args.json:
-            causal_text = ", ".join(f"{k.split('_')[1]} frames of history {v['latency_ms_median']:.1f} ms/frame median "
-                                    f"({v['latency_ms_p95']:.1f} p95)" for k, v in row["causal"].items())
-            print(f"{name}: window {window}; overlap 0.5 {row['overlap_0.5']['frames_per_s']:.0f} frames/s "
-                  f"({row['overlap_0.5']['x_real_time']:.1f}x real time), overlap 0 {row['overlap_0']['frames_per_s']:.0f} "
-                  f"({row['overlap_0']['x_real_time']:.1f}x); causal: {causal_text}", file=sys.stderr)
+            causal_text = ", ".join(
+                f"{k.split('_')[1]} frames of history {v['latency_ms_median']:.1f} ms/frame median "
+                f"({v['latency_ms_p95']:.1f} p95)"
+                for k, v in row["causal"].items()
+            )
+            print(
+                f"{name}: window {window}; overlap 0.5 {row['overlap_0.5']['frames_per_s']:.0f} frames/s "
+                f"({row['overlap_0.5']['x_real_time']:.1f}x real time), overlap 0 {row['overlap_0']['frames_per_s']:.0f} "
+                f"({row['overlap_0']['x_real_time']:.1f}x); causal: {causal_text}",
+                file=sys.stderr,
+            )
     if args.json:
         print(json.dumps(out, indent=2))
     return 0

@@ -33,8 +33,11 @@ def detect(png: Path, pose, landmark) -> dict:
     result = pose.process(image)
     if result.pose_landmarks is None:
         return {"person": False, "all_visible": False}
-    vis = {f"{s}_{p}": result.pose_landmarks.landmark[landmark[f"{s}_{p}"]].visibility
-           for s in ("LEFT", "RIGHT") for p in PARTS}
+    vis = {
+        f"{s}_{p}": result.pose_landmarks.landmark[landmark[f"{s}_{p}"]].visibility
+        for s in ("LEFT", "RIGHT")
+        for p in PARTS
+    }
     return {"person": True, "all_visible": all(v > 0.5 for v in vis.values()), "min_visibility": min(vis.values())}
 
 
@@ -74,9 +77,14 @@ def main(argv=None) -> int:
     presets = {}
     for name, preset in PRESETS.items():
         runs = [render_preview(1, bank[1], work / f"{name}-{k}.png", preset, seed=k) for k in range(2)]
-        presets[name] = {"engine": preset.engine, "resolution": list(preset.resolution), "samples": preset.samples,
-                         "denoise": preset.denoise, "render_s": statistics.median(r.render_s for r in runs),
-                         "scene_build_s": statistics.median(r.build_s for r in runs)}
+        presets[name] = {
+            "engine": preset.engine,
+            "resolution": list(preset.resolution),
+            "samples": preset.samples,
+            "denoise": preset.denoise,
+            "render_s": statistics.median(r.render_s for r in runs),
+            "scene_build_s": statistics.median(r.build_s for r in runs),
+        }
     for p in presets.values():
         p["render_vs_tiny"] = p["render_s"] / presets["tiny"]["render_s"]
 
@@ -88,10 +96,24 @@ def main(argv=None) -> int:
             subject = int(rng.integers(0, 10_000))
             entry = bank[int(rng.integers(len(bank)))]
             png = work / f"detect-{i:02d}.png"
-            r = render_preview(subject, entry, png, PRESETS["demo"], seed=int(rng.integers(1 << 30)),
-                               kind=str(rng.choice(["walk", "jog", "idle_gesture", "sidestep"])))
-            renders.append({"subject": subject, "hdri": entry.id, "kind": entry.kind, "render_s": r.render_s,
-                            "build_s": r.build_s, **detect(png, pose, landmark)})
+            r = render_preview(
+                subject,
+                entry,
+                png,
+                PRESETS["demo"],
+                seed=int(rng.integers(1 << 30)),
+                kind=str(rng.choice(["walk", "jog", "idle_gesture", "sidestep"])),
+            )
+            renders.append(
+                {
+                    "subject": subject,
+                    "hdri": entry.id,
+                    "kind": entry.kind,
+                    "render_s": r.render_s,
+                    "build_s": r.build_s,
+                    **detect(png, pose, landmark),
+                }
+            )
             pngs.append(png)
     contact_sheet(pngs, args.sheet)
     out = {
@@ -111,11 +133,15 @@ def main(argv=None) -> int:
         return 0
     print(f"scene build (numpy body + Blender scene), median: {out['scene_build_s']:.2f} s")
     for name, p in presets.items():
-        print(f"{name:<11} {p['engine']:<14} {p['resolution'][0]}x{p['resolution'][1]} {p['samples']:>3} spp"
-              f"{' +denoise' if p['denoise'] else '':<9} {p['render_s']:6.2f} s/frame ({p['render_vs_tiny']:.1f}x tiny)")
+        print(
+            f"{name:<11} {p['engine']:<14} {p['resolution'][0]}x{p['resolution'][1]} {p['samples']:>3} spp"
+            f"{' +denoise' if p['denoise'] else '':<9} {p['render_s']:6.2f} s/frame ({p['render_vs_tiny']:.1f}x tiny)"
+        )
     d = out["detection"]
-    print(f"MediaPipe over {d['renders']} random renders: person found {100 * d['person_rate']:.0f}%, "
-          f"shoulders+hips+knees+ankles visible {100 * d['all_visible_rate']:.0f}%; contact sheet {args.sheet}")
+    print(
+        f"MediaPipe over {d['renders']} random renders: person found {100 * d['person_rate']:.0f}%, "
+        f"shoulders+hips+knees+ankles visible {100 * d['all_visible_rate']:.0f}%; contact sheet {args.sheet}"
+    )
     return 0
 
 

@@ -15,7 +15,7 @@ import platform
 import subprocess
 import sys
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
 
@@ -70,9 +70,16 @@ def last_json_object(stdout: str) -> dict | None:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", default=str(HERE / "results.json"), help="results file (default benchmarks/results.json)")
-    parser.add_argument("--only", nargs="*", default=None, metavar="NAME",
-                        help="run only these scripts (stem names); the file keeps the other scripts' entries")
+    parser.add_argument(
+        "--out", default=str(HERE / "results.json"), help="results file (default benchmarks/results.json)"
+    )
+    parser.add_argument(
+        "--only",
+        nargs="*",
+        default=None,
+        metavar="NAME",
+        help="run only these scripts (stem names); the file keeps the other scripts' entries",
+    )
     args = parser.parse_args(argv)
 
     scripts = sorted(p for p in HERE.glob("*.py") if p.name != Path(__file__).name and not p.name.startswith("_"))
@@ -86,8 +93,7 @@ def main(argv=None) -> int:
         results = json.loads(Path(args.out).read_text()).get("results", {})
 
     def write() -> None:  # after every script: a failure or a kill later keeps what finished
-        out = {"generated": datetime.now(timezone.utc).isoformat(timespec="seconds"), "machine": machine(),
-               "results": results}
+        out = {"generated": datetime.now(UTC).isoformat(timespec="seconds"), "machine": machine(), "results": results}
         tmp = Path(args.out).with_suffix(".json.tmp")
         tmp.write_text(json.dumps(out, indent=2) + "\n")
         tmp.replace(args.out)
@@ -98,21 +104,33 @@ def main(argv=None) -> int:
         start = time.perf_counter()
         proc = subprocess.run(command, capture_output=True, text=True, cwd=HERE.parent)
         seconds = time.perf_counter() - start
-        measured = datetime.now(timezone.utc).isoformat(timespec="seconds")
+        measured = datetime.now(UTC).isoformat(timespec="seconds")
         if proc.returncode != 0:
             print(proc.stderr, file=sys.stderr)
             failed.append(script.stem)
-            results[script.stem] = {"command": " ".join(command[1:]), "error": proc.stderr[-2000:], "seconds": seconds,
-                                    "measured": measured}
+            results[script.stem] = {
+                "command": " ".join(command[1:]),
+                "error": proc.stderr[-2000:],
+                "seconds": seconds,
+                "measured": measured,
+            }
             continue
         figures = last_json_object(proc.stdout)
         if figures is None:
             failed.append(script.stem)
-            results[script.stem] = {"command": " ".join(command[1:]), "seconds": round(seconds, 1), "measured": measured,
-                                    "error": "no JSON object in its output: " + proc.stdout[-500:]}
+            results[script.stem] = {
+                "command": " ".join(command[1:]),
+                "seconds": round(seconds, 1),
+                "measured": measured,
+                "error": "no JSON object in its output: " + proc.stdout[-500:],
+            }
         else:
-            results[script.stem] = {"command": " ".join(command[1:]), "seconds": round(seconds, 1), "measured": measured,
-                                    "figures": figures}
+            results[script.stem] = {
+                "command": " ".join(command[1:]),
+                "seconds": round(seconds, 1),
+                "measured": measured,
+                "figures": figures,
+            }
         write()
     write()
     print(f"wrote {args.out} ({len(scripts) - len(failed)} of {len(scripts)} benchmarks run ok)")

@@ -94,12 +94,16 @@ def main(argv=None) -> int:
         print(json.dumps({"benchmark": "shard_io", **out}, indent=2))
         return 0
     print(f"shard I/O: {out['clips']} clips x {args.frames} frames = {out['frames']} frames, median of {args.repeats}")
-    print(f"{'compression':<12}{'write fr/s':>12}{'read fr/s':>12}{'raw read fr/s':>15}{'bytes/frame':>13}"
-          f"{'size vs none':>14}{'write vs none':>15}{'read vs none':>14}")
+    print(
+        f"{'compression':<12}{'write fr/s':>12}{'read fr/s':>12}{'raw read fr/s':>15}{'bytes/frame':>13}"
+        f"{'size vs none':>14}{'write vs none':>15}{'read vs none':>14}"
+    )
     for name, r in out["by_compression"].items():
-        print(f"{name:<12}{r['write_frames_per_s']:>12.0f}{r['read_frames_per_s']:>12.0f}{r['raw_read_frames_per_s']:>15.0f}"
-              f"{r['bytes_per_frame']:>13.0f}{r['size_vs_none']:>14.2f}{r['write_speed_vs_none']:>15.2f}"
-              f"{r['read_speed_vs_none']:>14.2f}")
+        print(
+            f"{name:<12}{r['write_frames_per_s']:>12.0f}{r['read_frames_per_s']:>12.0f}{r['raw_read_frames_per_s']:>15.0f}"
+            f"{r['bytes_per_frame']:>13.0f}{r['size_vs_none']:>14.2f}{r['write_speed_vs_none']:>15.2f}"
+            f"{r['read_speed_vs_none']:>14.2f}"
+        )
     return 0
 
 

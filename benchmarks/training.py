@@ -31,9 +31,9 @@ def main() -> int:
     from datagen.shards.example import example_clip
     from datagen.shards.writer import ShardWriter
     from trainer.config import PRESETS
+    from trainer.model import RefinerNetwork, parameter_count
     from trainer.train.dataset import WindowDataset, load_shards
     from trainer.train.losses import refiner_loss
-    from trainer.model import RefinerNetwork, parameter_count
 
     path = Path(tempfile.mkdtemp(prefix="train-bench-")) / "shard.h5"
     with ShardWriter(path, fps=30.0) as writer:
@@ -42,10 +42,17 @@ def main() -> int:
     data = load_shards([path])
     cuda = torch.cuda.is_available()
     device = torch.device("cuda" if cuda else "cpu")
-    shapes = {"tiny": [(8, 16), (32, 96)], "small": [(32, 96)] if cuda else [(4, 96)],
-              "scaled": [(32, 96)] if cuda else [(4, 96)]}
-    out = {"benchmark": "training", "device": torch.cuda.get_device_name() if cuda else "cpu",
-           "threads": torch.get_num_threads(), "presets": {}}
+    shapes = {
+        "tiny": [(8, 16), (32, 96)],
+        "small": [(32, 96)] if cuda else [(4, 96)],
+        "scaled": [(32, 96)] if cuda else [(4, 96)],
+    }
+    out = {
+        "benchmark": "training",
+        "device": torch.cuda.get_device_name() if cuda else "cpu",
+        "threads": torch.get_num_threads(),
+        "presets": {},
+    }
     for name in args.presets:
         config = PRESETS[name]
         model = RefinerNetwork(config.model).to(device)
@@ -53,8 +60,9 @@ def main() -> int:
         rows = []
         for batch_size, window in shapes[name]:
             dataset = WindowDataset(data, [c.clip_id for c in data.clips], window, window // 2, mirror_probability=0.5)
-            batch = {k: torch.stack([dataset[i % len(dataset)][k] for i in range(batch_size)]).to(device)
-                     for k in dataset[0]}
+            batch = {
+                k: torch.stack([dataset[i % len(dataset)][k] for i in range(batch_size)]).to(device) for k in dataset[0]
+            }
             autocast = torch.autocast("cuda", dtype=torch.bfloat16) if cuda else torch.autocast("cpu", enabled=False)
 
             def step():
@@ -73,17 +81,25 @@ def main() -> int:
             for _ in range(args.steps):
                 step()
             seconds = (time.perf_counter() - start) / args.steps
-            rows.append({"batch": batch_size, "window": window, "step_s": round(seconds, 3),
-                         "samples_per_s": round(batch_size / seconds, 2),
-                         "frames_per_s": round(batch_size * window / seconds, 1)})
+            rows.append(
+                {
+                    "batch": batch_size,
+                    "window": window,
+                    "step_s": round(seconds, 3),
+                    "samples_per_s": round(batch_size / seconds, 2),
+                    "frames_per_s": round(batch_size * window / seconds, 1),
+                }
+            )
         out["presets"][name] = {"parameters": parameter_count(model), "steps": rows}
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
     for name, p in out["presets"].items():
         for r in p["steps"]:
-            print(f"{name:<7} {p['parameters']:>10,} params  batch {r['batch']:>2} x {r['window']} frames: "
-                  f"{r['step_s']:.2f} s/step, {r['samples_per_s']:.1f} samples/s ({out['device']}, {out['threads']} threads)")
+            print(
+                f"{name:<7} {p['parameters']:>10,} params  batch {r['batch']:>2} x {r['window']} frames: "
+                f"{r['step_s']:.2f} s/step, {r['samples_per_s']:.1f} samples/s ({out['device']}, {out['threads']} threads)"
+            )
     return 0
 
 

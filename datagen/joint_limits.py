@@ -133,7 +133,7 @@ def _make(
 
 def _mirror(limit: JointLimit) -> JointLimit:
     """The right-side limit from the left one (reflection x -> -x, quat (w,x,y,z) -> (w,x,-y,-z))."""
-    right = "right_" + limit.joint[len("left_"):]
+    right = "right_" + limit.joint[len("left_") :]
     axis = np.asarray(limit.twist_axis) * [-1.0, 1.0, 1.0]
     u, v = _swing_axes(axis, limit.swing_axis_hints)
 
@@ -283,9 +283,7 @@ def swing_twist_degrees_to_quat_wxyz(swing_twist_degrees: np.ndarray) -> np.ndar
     """
     angles = np.asarray(swing_twist_degrees, dtype=np.float64)
     if angles.ndim < 2 or angles.shape[-2:] != (NUM_JOINTS, 3):
-        raise ValueError(
-            f"swing_twist_degrees must be (..., T, {NUM_JOINTS}, 3), got shape {angles.shape}"
-        )
+        raise ValueError(f"swing_twist_degrees must be (..., T, {NUM_JOINTS}, 3), got shape {angles.shape}")
     swing_vector = np.einsum("...ji,jik->...jk", angles[..., :2], _SWING_AXES)  # (..., J, 3) degrees
     swing = axis_angle_to_quat_wxyz(np.radians(swing_vector))
     q = quat_wxyz_multiply(swing, _twist_quat_wxyz(angles[..., 2]))

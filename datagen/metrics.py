@@ -74,9 +74,7 @@ def _reduce(per_frame_values: np.ndarray, per_frame: bool) -> float | np.ndarray
 # Position errors
 
 
-def mpjpe(
-    pred: np.ndarray, target: np.ndarray, root_index: int = 0, *, per_frame: bool = False
-) -> float | np.ndarray:
+def mpjpe(pred: np.ndarray, target: np.ndarray, root_index: int = 0, *, per_frame: bool = False) -> float | np.ndarray:
     """Root-aligned mean per-joint position error, mm.
 
     Each frame's ``root_index`` joint is subtracted from every joint of that frame, in

@@ -31,7 +31,7 @@ def _to_scipy(quat_wxyz: np.ndarray) -> tuple[Rotation, tuple[int, ...]]:
 
 
 def _check_last(x: np.ndarray, shape: tuple[int, ...], what: str) -> None:
-    if x.shape[x.ndim - len(shape):] != shape:
+    if x.shape[x.ndim - len(shape) :] != shape:
         raise ValueError(f"expected {what} with trailing shape {shape}, got shape {x.shape}")
 
 

@@ -103,8 +103,10 @@ def leg_length(offsets: np.ndarray) -> float:
     thresholds scale with it, and it is what a subject's root translation is scaled by.
     """
     offsets = np.asarray(offsets)
-    sides = [np.linalg.norm(offsets[JOINT_INDEX[f"{s}_knee"]]) + np.linalg.norm(offsets[JOINT_INDEX[f"{s}_ankle"]])
-             for s in ("left", "right")]
+    sides = [
+        np.linalg.norm(offsets[JOINT_INDEX[f"{s}_knee"]]) + np.linalg.norm(offsets[JOINT_INDEX[f"{s}_ankle"]])
+        for s in ("left", "right")
+    ]
     return float(np.mean(sides))
 
 

@@ -19,7 +19,9 @@ MIXAMO_NAMES = {
     "left_shoulder": "mixamorig:LeftArm", "left_elbow": "mixamorig:LeftForeArm",
     "left_wrist": "mixamorig:LeftHand", "left_hand": "mixamorig:LeftHandMiddle1",
 }  # fmt: skip
-MIXAMO_NAMES.update({"right_" + k[5:]: v.replace("Left", "Right") for k, v in list(MIXAMO_NAMES.items()) if k.startswith("left_")})
+MIXAMO_NAMES.update(
+    {"right_" + k[5:]: v.replace("Left", "Right") for k, v in list(MIXAMO_NAMES.items()) if k.startswith("left_")}
+)
 DAZ_NAMES = {
     "pelvis": "hip", "spine1": "abdomen", "spine2": "abdomen2", "spine3": "chest", "neck": "neck",
     "head": "head", "left_hip": "lThigh", "left_knee": "lShin", "left_ankle": "lFoot", "left_foot": "lToe",
@@ -35,8 +37,9 @@ def walk_clip(num_frames: int = 60, fps: float = 30.0, seed: int = 3):
     return motion.rotations_quat_wxyz, motion.root_translation, canonical_rest_offsets()
 
 
-def bvh_text_for_skeleton(rotations, root, offsets, fps, names: dict[str, str], keep: tuple[str, ...] | None = None,
-                          unit_scale: float = 1.0) -> tuple[str, np.ndarray]:
+def bvh_text_for_skeleton(
+    rotations, root, offsets, fps, names: dict[str, str], keep: tuple[str, ...] | None = None, unit_scale: float = 1.0
+) -> tuple[str, np.ndarray]:
     """Write a smpl24 clip as BVH with renamed joints, optionally keeping only ``keep``.
 
     A removed joint's children hang from its nearest kept ancestor. Removed joints are
@@ -67,6 +70,13 @@ def bvh_text_for_skeleton(rotations, root, offsets, fps, names: dict[str, str], 
     new_offsets = np.array([rest[j] - (rest[kept[p]] if p >= 0 else rest[j]) for j, p in zip(kept, new_parents)])
     new_offsets = unit_scale * new_offsets @ to_file.T
     end_sites = {k: np.array([0.0, 0.05 * unit_scale, 0.0]) for k in range(len(kept)) if k not in new_parents}
-    text = format_bvh(tuple(names.get(JOINT_NAMES[j], JOINT_NAMES[j]) for j in kept), new_parents, new_offsets,
-                      end_sites, local, unit_scale * root @ to_file.T, 1.0 / fps)
+    text = format_bvh(
+        tuple(names.get(JOINT_NAMES[j], JOINT_NAMES[j]) for j in kept),
+        new_parents,
+        new_offsets,
+        end_sites,
+        local,
+        unit_scale * root @ to_file.T,
+        1.0 / fps,
+    )
     return text, rotations

@@ -3,15 +3,21 @@
 from __future__ import annotations
 
 import numpy as np
-
 from conftest import random_quat_wxyz
+
 from datagen.shards import Camera, Clip, Motion
 from datagen.skeleton import canonical_rest_offsets
 
 
-def full_clip(rng: np.random.Generator, clip_id: str = "clip-0000", num_frames: int = 40,
-              category: str = "locomotion", subject: str = "body:0001", with_optional: bool = True,
-              stream: bool = False) -> Clip:
+def full_clip(
+    rng: np.random.Generator,
+    clip_id: str = "clip-0000",
+    num_frames: int = 40,
+    category: str = "locomotion",
+    subject: str = "body:0001",
+    with_optional: bool = True,
+    stream: bool = False,
+) -> Clip:
     f32 = np.float32
     T = num_frames
     K = np.array([[500.0, 0, 128], [0, 500.0, 128], [0, 0, 1]])

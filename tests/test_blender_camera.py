@@ -6,20 +6,31 @@ import sys
 
 import numpy as np
 
-from datagen.scene.camera import CameraRanges, PinholeCamera, project_points, sample_camera
 from datagen.kinematics import forward_kinematics
+from datagen.scene.camera import CameraRanges, PinholeCamera, project_points, sample_camera
 from datagen.shards.example import example_motion
 from datagen.skeleton import canonical_rest_offsets
 
 
 def blender_pixels(tmp_path, camera: PinholeCamera, points: np.ndarray) -> np.ndarray:
-    request = {"camera": {"intrinsics": camera.intrinsics.tolist(), "world_to_camera": camera.world_to_camera.tolist(),
-                          "image_width": camera.image_width, "image_height": camera.image_height,
-                          "focal_length_mm": camera.focal_length_mm, "sensor_width_mm": camera.sensor_width_mm},
-               "points": points.tolist()}
+    request = {
+        "camera": {
+            "intrinsics": camera.intrinsics.tolist(),
+            "world_to_camera": camera.world_to_camera.tolist(),
+            "image_width": camera.image_width,
+            "image_height": camera.image_height,
+            "focal_length_mm": camera.focal_length_mm,
+            "sensor_width_mm": camera.sensor_width_mm,
+        },
+        "points": points.tolist(),
+    }
     (tmp_path / "in.json").write_text(json.dumps(request))
-    result = subprocess.run([sys.executable, "-m", "datagen.render.blender_camera", str(tmp_path / "in.json"),
-                             str(tmp_path / "out.json")], capture_output=True, text=True, timeout=300)
+    result = subprocess.run(
+        [sys.executable, "-m", "datagen.render.blender_camera", str(tmp_path / "in.json"), str(tmp_path / "out.json")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     return np.asarray(json.loads((tmp_path / "out.json").read_text())["pixels"])
 

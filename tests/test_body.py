@@ -8,6 +8,9 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from datagen.kinematics import forward_kinematics
+from datagen.kinematics import rest_positions as chain_rest_positions
+from datagen.rotations import axis_angle_to_quat_wxyz
 from datagen.scene.body import (
     REGION_NAMES,
     Appearance,
@@ -33,9 +36,6 @@ from datagen.scene.body.topology import (
     signed_volume,
     winding_numbers,
 )
-from datagen.kinematics import forward_kinematics
-from datagen.kinematics import rest_positions as chain_rest_positions
-from datagen.rotations import axis_angle_to_quat_wxyz
 from datagen.skeleton import JOINT_INDEX, JOINT_NAMES, MIRROR_INDICES, canonical_rest_offsets, leg_length
 
 MIRROR_X = np.array([-1.0, 1.0, 1.0])
@@ -214,8 +214,15 @@ def test_every_joint_is_inside_the_mesh(mesh):
     assert np.all(mesh.signed_distance(mesh.joint_positions) < 0)
 
 
-@pytest.mark.parametrize("joint,child", [("left_elbow", "left_wrist"), ("left_wrist", "left_hand"),
-                                         ("left_knee", "left_ankle"), ("left_shoulder", "left_elbow")])
+@pytest.mark.parametrize(
+    "joint,child",
+    [
+        ("left_elbow", "left_wrist"),
+        ("left_wrist", "left_hand"),
+        ("left_knee", "left_ankle"),
+        ("left_shoulder", "left_elbow"),
+    ],
+)
 def test_limb_joints_sit_near_the_centre_of_their_cross_section(mesh, joint, child):
     j, c = mesh.joint_positions[JOINT_INDEX[joint]], mesh.joint_positions[JOINT_INDEX[child]]
     axis = (c - j) / np.linalg.norm(c - j)
@@ -287,8 +294,11 @@ def test_bending_the_left_elbow_moves_the_left_forearm_only(canonical_mesh):
     assert distal.sum() > 50
     np.testing.assert_allclose(posed[distal], (m.vertices[distal] - elbow) @ rot.T + pos, atol=1e-9)
     # The right side, the legs and the head do not move at all.
-    still = (m.vertices[:, 0] < 0.0) | (m.vertices[:, 2] < m.joint_positions[JOINT_INDEX["left_hip"], 2]) | (
-        m.vertices[:, 2] > m.joint_positions[JOINT_INDEX["neck"], 2])
+    still = (
+        (m.vertices[:, 0] < 0.0)
+        | (m.vertices[:, 2] < m.joint_positions[JOINT_INDEX["left_hip"], 2])
+        | (m.vertices[:, 2] > m.joint_positions[JOINT_INDEX["neck"], 2])
+    )
     assert np.abs(posed[still] - m.vertices[still]).max() < 1e-12
     # The upper arm near the shoulder does not move either.
     shoulder_x = m.joint_positions[JOINT_INDEX["left_shoulder"], 0]
@@ -386,8 +396,9 @@ def test_default_voxel_size_tracks_body_size():
 def test_preview_png_shows_the_body(tmp_path, canonical_mesh):
     import matplotlib.image
 
-    path = save_body_preview(canonical_mesh, Appearance.default(), tmp_path / "body.png", views=("front", "left"),
-                             height_px=200)
+    path = save_body_preview(
+        canonical_mesh, Appearance.default(), tmp_path / "body.png", views=("front", "left"), height_px=200
+    )
     image = matplotlib.image.imread(path)
     assert image.shape[0] == 200 and image.shape[1] > 200
     body = np.any(np.abs(image[..., :3] - np.array([0.82, 0.84, 0.86])) > 0.05, axis=-1)

@@ -6,14 +6,14 @@ import sys
 
 import numpy as np
 import pytest
-
 from bvh_factory import DAZ_NAMES, MIXAMO_NAMES, bvh_text_for_skeleton, walk_clip
+
 from datagen.kinematics import forward_kinematics
 from datagen.motion.bvh import BvhError, parse_bvh, read_bvh
-from datagen.motion.bvh_export import smpl24_bvh_text, write_smpl24_bvh
+from datagen.motion.bvh_export import write_smpl24_bvh
 from datagen.motion.bvh_mapping import SCHEMES, detect_mapping, load_mapping_file
 from datagen.motion.resample import resample_motion
-from datagen.motion.retarget import RetargetError, Y_UP_TO_Z_UP, retarget_bvh
+from datagen.motion.retarget import Y_UP_TO_Z_UP, RetargetError, retarget_bvh
 from datagen.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS
 
 TINY = """HIERARCHY
@@ -60,14 +60,22 @@ def test_parse_hierarchy_channels_and_euler_order():
 
 MALFORMED = {
     "truncated": (TINY.rsplit("\n", 2)[0] + "\n", "tiny.bvh:19: truncated: 1 frames of the 2 declared"),
-    "wrong_channel_count": (TINY.replace("1 90 0 90 0 0 0 0 0", "1 90 0 90 0 0 0 0"), "tiny.bvh:20: 8 values, expected 9"),
+    "wrong_channel_count": (
+        TINY.replace("1 90 0 90 0 0 0 0 0", "1 90 0 90 0 0 0 0"),
+        "tiny.bvh:20: 8 values, expected 9",
+    ),
     "nan": (TINY.replace("1 90 0 90", "1 nan 0 90"), "tiny.bvh:20: value nan in channel 2 is not finite"),
     "no_frames": (TINY.replace("Frames: 2", "Frames: 0"), "the file has no frames"),
     "no_motion": (TINY.split("MOTION")[0], "no MOTION section"),
     "not_bvh": ("clip,frame\n1,2\nMOTION\n", "tiny.bvh:1: not a BVH file: expected 'HIERARCHY'"),
-    "unknown_channel": (TINY.replace("Zrotation Xrotation Yrotation\n  JOINT", "Zrotation Xrotation Wrotation\n  JOINT"),
-                        "tiny.bvh:5: joint 'Hips': unknown channel 'Wrotation'"),
-    "bad_offset": (TINY.replace("OFFSET 0 10 0", "OFFSET 0 ten 0"), "tiny.bvh:8: expected a number for Chest OFFSET, found 'ten'"),
+    "unknown_channel": (
+        TINY.replace("Zrotation Xrotation Yrotation\n  JOINT", "Zrotation Xrotation Wrotation\n  JOINT"),
+        "tiny.bvh:5: joint 'Hips': unknown channel 'Wrotation'",
+    ),
+    "bad_offset": (
+        TINY.replace("OFFSET 0 10 0", "OFFSET 0 ten 0"),
+        "tiny.bvh:8: expected a number for Chest OFFSET, found 'ten'",
+    ),
     "cut_in_hierarchy": (TINY[:140] + "\nMOTION\nFrames: 1\nFrame Time: 0.1\n0\n", "file ends where"),
 }
 
@@ -109,8 +117,12 @@ def test_other_naming_schemes_are_detected_and_land_on_the_same_joints(names, sc
 
 def test_missing_spine_toes_and_collars_fall_back_and_keep_mapped_bones():
     rotations, root, offsets = walk_clip(40)
-    reduced = tuple(n for n in JOINT_NAMES if n not in ("spine2", "spine3", "left_foot", "right_foot",
-                                                         "left_collar", "right_collar", "left_hand", "right_hand"))
+    reduced = tuple(
+        n
+        for n in JOINT_NAMES
+        if n
+        not in ("spine2", "spine3", "left_foot", "right_foot", "left_collar", "right_collar", "left_hand", "right_hand")
+    )
     text, written = bvh_text_for_skeleton(rotations, root, offsets, 30.0, {}, keep=reduced)
     bvh = parse_bvh(text, "reduced.bvh")
     result = retarget_bvh(bvh, SCHEMES["smpl24"], target_fps=30.0, ground=False)
@@ -140,15 +152,31 @@ def test_user_mapping_file(tmp_path):
     text, written = bvh_text_for_skeleton(rotations, root, offsets, 30.0, names)
     (tmp_path / "rig.toml").write_text(
         'name = "studio-rig"\nscale = 1.0\nup = "y"\nreference = "rest"\n[joints]\n'
-        + "".join(f'{n} = "J_{n.upper()}"\n' for n in JOINT_NAMES))
+        + "".join(f'{n} = "J_{n.upper()}"\n' for n in JOINT_NAMES)
+    )
     mapping = load_mapping_file(tmp_path / "rig.toml")
     result = retarget_bvh(parse_bvh(text, "rig.bvh"), mapping, target_fps=30.0, ground=False)
     assert np.abs(fk_positions(result) - forward_kinematics(written, offsets, root).positions).max() < 1e-4
     # The same through the CLI: `datagen motions import rig.bvh --out LIB --mapping rig.toml`.
     (tmp_path / "rig.bvh").write_text(text)
-    imported = subprocess.run([sys.executable, "-m", "datagen", "motions", "import", str(tmp_path / "rig.bvh"), "--out",
-                               str(tmp_path / "lib"), "--mapping", str(tmp_path / "rig.toml"), "--json"],
-                              capture_output=True, text=True, timeout=300)
+    imported = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "datagen",
+            "motions",
+            "import",
+            str(tmp_path / "rig.bvh"),
+            "--out",
+            str(tmp_path / "lib"),
+            "--mapping",
+            str(tmp_path / "rig.toml"),
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert imported.returncode == 0, imported.stderr[-2000:]
     assert json.loads(imported.stdout)["imported"] == 1
     (tmp_path / "bad.toml").write_text('[joints]\nleft_elbo = "X"\n')
@@ -174,8 +202,12 @@ def test_blender_reads_an_exported_clip_where_we_put_it(tmp_path):
     rotations, root, offsets = walk_clip(30)
     path = write_smpl24_bvh(tmp_path / "walk.bvh", rotations, root, offsets, 30.0)
     out = tmp_path / "blender.json"
-    result = subprocess.run([sys.executable, "-m", "datagen.render.bvh_import", str(path), "--frames", "0", "15", "29",
-                             "--out", str(out)], capture_output=True, text=True, timeout=300)
+    result = subprocess.run(
+        [sys.executable, "-m", "datagen.render.bvh_import", str(path), "--frames", "0", "15", "29", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     seen = json.loads(out.read_text())
     assert sorted(seen["joint_names"]) == sorted(JOINT_NAMES)
@@ -187,6 +219,7 @@ def test_blender_reads_an_exported_clip_where_we_put_it(tmp_path):
 
 # ---------------------------------------------------------------------------------------
 # The real CMU clips (from ../shared; skipped without it).
+
 
 def test_every_cmu_clip_retargets_with_bone_directions_within_3_degrees(shared_dir):
     import csv

@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from datagen.kinematics import forward_kinematics
 from datagen.scene.camera import (
     CameraRanges,
     PinholeCamera,
@@ -15,7 +16,6 @@ from datagen.scene.camera import (
     to_shard_camera,
     world_to_camera_points,
 )
-from datagen.kinematics import forward_kinematics
 from datagen.shards.example import example_motion
 from datagen.skeleton import JOINT_INDEX, canonical_rest_offsets
 

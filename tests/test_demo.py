@@ -17,8 +17,12 @@ CI_SIZE = ["DEMO_CLIPS=2", "DEMO_FRAMES=32", "DEMO_HELDOUT_CLIPS=1", "DEMO_SIM=1
 
 
 def make_demo(venv: Path, demo: Path) -> subprocess.CompletedProcess:
-    return subprocess.run(["make", "-C", str(REPO), "demo", f"VENV={venv}", f"DEMO_DIR={demo}", *CI_SIZE],
-                          capture_output=True, text=True, timeout=1200)
+    return subprocess.run(
+        ["make", "-C", str(REPO), "demo", f"VENV={venv}", f"DEMO_DIR={demo}", *CI_SIZE],
+        capture_output=True,
+        text=True,
+        timeout=1200,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -40,9 +44,9 @@ def test_the_demo_ends_with_the_headline_and_where_things_are(demo):
 
 
 def test_each_stage_wrote_output_that_validates(demo):
-    from datagen.simulate.noise_model import NoiseModel
     from datagen.motion.bvh import read_bvh
     from datagen.shards.reader import read_shard
+    from datagen.simulate.noise_model import NoiseModel
     from trainer.checkpoint import load_checkpoint
     from trainer.refine.usd_skel import validation_errors
 
@@ -53,13 +57,20 @@ def test_each_stage_wrote_output_that_validates(demo):
     assert read_bvh(next((out / "exports").glob("*.bvh"))).num_frames > 0
     assert (out / "preview.png").stat().st_size > 1000
     for job, tasks in (("job.toml", 2), ("heldout.toml", 1)):
-        status = json.loads(subprocess.run([python, "-m", "datagen", "render", "status", str(out / job), "--json"],
-                                           capture_output=True, text=True, check=True).stdout)
+        status = json.loads(
+            subprocess.run(
+                [python, "-m", "datagen", "render", "status", str(out / job), "--json"],
+                capture_output=True,
+                text=True,
+                check=True,
+            ).stdout
+        )
         assert status["done"] == tasks and status["failed"] == 0, status
     for shards, clips in (("shards", 2), ("sim", 16), ("heldout-shards", 1)):
         files = sorted((out / shards).glob("*.h5"))
-        check = subprocess.run([python, "-m", "datagen", "shards", "check", *map(str, files)], capture_output=True,
-                               text=True)
+        check = subprocess.run(
+            [python, "-m", "datagen", "shards", "check", *map(str, files)], capture_output=True, text=True
+        )
         assert check.returncode == 0, check.stdout + check.stderr
         assert sum(len(read_shard(f)[1]) for f in files) == clips, shards
     assert NoiseModel.load(out / "noise.json").fps == 30.0
@@ -84,7 +95,9 @@ def test_a_second_demo_run_keeps_finished_work(demo):
     report_time = (out / "report" / "metrics.json").stat().st_mtime
     again = make_demo(venv, out)
     assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
-    assert re.search(r"0 rendered, 2 already done", again.stdout) and re.search(r"0 rendered, 1 already done", again.stdout)
+    assert re.search(r"0 rendered, 2 already done", again.stdout) and re.search(
+        r"0 rendered, 1 already done", again.stdout
+    )
     assert re.search(r"0 clips estimated.*2 already in", again.stdout)
     assert "16 simulated clips in" in again.stdout and "0 shards written, 1 kept" in again.stdout
     assert "is newer than" in again.stdout and "kept" in again.stdout
@@ -95,23 +108,53 @@ def test_a_second_demo_run_keeps_finished_work(demo):
 
 def test_make_all_runs_the_stages_in_order_with_the_variables(tmp_path):
     venv = Path(sys.prefix)
-    plan = subprocess.run(["make", "-n", "-C", str(REPO), "all", f"VENV={venv}", f"WORK={tmp_path}", "SIM_CLIPS=5",
-                           "PRESET=small", "STEPS=7"], capture_output=True, text=True, timeout=60)
+    plan = subprocess.run(
+        [
+            "make",
+            "-n",
+            "-C",
+            str(REPO),
+            "all",
+            f"VENV={venv}",
+            f"WORK={tmp_path}",
+            "SIM_CLIPS=5",
+            "PRESET=small",
+            "STEPS=7",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert plan.returncode == 0, plan.stderr
-    order = re.findall(r"render init|render run|datagen estimate|datagen calibrate|datagen simulate|trainer fit|"
-                       r"trainer eval", plan.stdout)
-    assert list(dict.fromkeys(order)) == ["render init", "render run", "datagen estimate", "datagen calibrate",
-                                          "datagen simulate", "trainer fit", "trainer eval"]
+    order = re.findall(
+        r"render init|render run|datagen estimate|datagen calibrate|datagen simulate|trainer fit|"
+        r"trainer eval",
+        plan.stdout,
+    )
+    assert list(dict.fromkeys(order)) == [
+        "render init",
+        "render run",
+        "datagen estimate",
+        "datagen calibrate",
+        "datagen simulate",
+        "trainer fit",
+        "trainer eval",
+    ]
     assert f"--shards {tmp_path}/shards {tmp_path}/sim --out {tmp_path}/run" in plan.stdout
     assert "--preset small" in plan.stdout and "--max-steps 7" in plan.stdout
-    no_sim = subprocess.run(["make", "-n", "-C", str(REPO), "simulate", f"VENV={venv}", f"WORK={tmp_path}"],
-                            capture_output=True, text=True, timeout=60)
+    no_sim = subprocess.run(
+        ["make", "-n", "-C", str(REPO), "simulate", f"VENV={venv}", f"WORK={tmp_path}"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert "SIM_CLIPS=0: no simulated pairs" in no_sim.stdout and "datagen calibrate" not in no_sim.stdout
 
 
 def dry_run(*args) -> str:
-    plan = subprocess.run(["make", "-n", "-C", str(REPO), f"VENV={Path(sys.prefix)}", *args], capture_output=True,
-                          text=True, timeout=60)
+    plan = subprocess.run(
+        ["make", "-n", "-C", str(REPO), f"VENV={Path(sys.prefix)}", *args], capture_output=True, text=True, timeout=60
+    )
     assert plan.returncode == 0, plan.stderr
     return plan.stdout
 
@@ -120,28 +163,51 @@ def test_the_readme_make_lines(tmp_path):
     """`make help`, `make demo LIB=...`, `make datagen RUN_ARGS=...`, `make bench` and `make setup` as the README
     shows them (dry runs: their stages are run for real by the demo, the benchmark and CI)."""
     helped = subprocess.run(["make", "-s", "-C", str(REPO), "help"], capture_output=True, text=True, timeout=60).stdout
-    for target in ("setup", "test", "demo", "assets", "refine", "datagen", "estimate", "calibrate", "simulate", "train",
-                   "eval", "all", "bench", "clean"):
+    for target in (
+        "setup",
+        "test",
+        "demo",
+        "assets",
+        "refine",
+        "datagen",
+        "estimate",
+        "calibrate",
+        "simulate",
+        "train",
+        "eval",
+        "all",
+        "bench",
+        "clean",
+    ):
         assert re.search(rf"^  make {target} ", helped, re.M), target
     assert "DEMO_STEPS=" in helped and "SIM_CLIPS=" in helped
     with_lib = dry_run("demo", "LIB=/lib/cmu", f"DEMO_DIR={tmp_path}")
     assert f"motions import /lib/cmu --out {tmp_path}/library" in with_lib and "motions generate" not in with_lib
     assert "render run build/work/job.toml --executor ray --address auto" in dry_run(
-        "datagen", "RUN_ARGS=--executor ray --address auto")
+        "datagen", "RUN_ARGS=--executor ray --address auto"
+    )
     assert "benchmarks/run_all.py --out benchmarks/results.json" in dry_run("bench")
     setup = dry_run("setup", f"VENV={tmp_path / 'venv'}")
     torch_at, package_at = setup.index("torch==2.13.0"), setup.index("-e '.[all]'")
     assert torch_at < package_at and setup.count("-c constraints.txt") == 2
 
 
-@pytest.mark.parametrize("script,args,keys", [
-    ("shard_io.py", ["--clips", "2", "--frames", "30", "--repeats", "1"], {"frames", "clips"}),
-    ("refine.py", ["--presets", "tiny", "--seconds", "2", "--stream-frames", "4"], set()),
-    ("loader.py", ["--clips", "2", "--frames", "120", "--window", "32"], set()),
-])
+@pytest.mark.parametrize(
+    "script,args,keys",
+    [
+        ("shard_io.py", ["--clips", "2", "--frames", "30", "--repeats", "1"], {"frames", "clips"}),
+        ("refine.py", ["--presets", "tiny", "--seconds", "2", "--stream-frames", "4"], set()),
+        ("loader.py", ["--clips", "2", "--frames", "120", "--window", "32"], set()),
+    ],
+)
 def test_the_cheap_benchmarks_run_and_print_json(script, args, keys):
-    result = subprocess.run([sys.executable, str(REPO / "benchmarks" / script), *args, "--json"], capture_output=True,
-                            text=True, timeout=300, cwd=REPO)
+    result = subprocess.run(
+        [sys.executable, str(REPO / "benchmarks" / script), *args, "--json"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=REPO,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     figures = json.loads(result.stdout)
     assert isinstance(figures, dict) and figures and keys <= set(figures)

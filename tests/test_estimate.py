@@ -24,18 +24,28 @@ def rendered(tmp_path_factory):
     root = tmp_path_factory.mktemp("estimate")
     build_bank(root / "bank", count=4, width=128)
     text = job_toml(job_for_preset("tiny", str(root / "out")))
-    text = text.replace("resolution = [128, 128]", "resolution = [256, 256]").replace("clip_frames = 4", "clip_frames = 24")
+    text = text.replace("resolution = [128, 128]", "resolution = [256, 256]").replace(
+        "clip_frames = 4", "clip_frames = 24"
+    )
     text = text.replace('hdri_bank = "hdri_bank"', f'hdri_bank = "{root / "bank"}"')
     (root / "job.toml").write_text(text)
-    result = subprocess.run([sys.executable, "-m", "datagen", "render", "run", str(root / "job.toml")],
-                            capture_output=True, text=True, timeout=600)
+    result = subprocess.run(
+        [sys.executable, "-m", "datagen", "render", "run", str(root / "job.toml")],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     return root
 
 
 def estimate(*args):
-    return subprocess.run([sys.executable, "-m", "datagen", "estimate", *map(str, args), "--json"],
-                          capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "datagen", "estimate", *map(str, args), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -58,8 +68,9 @@ def test_mediapipe_finds_the_rendered_body_where_the_ground_truth_puts_it(shards
             seen = clip.ground_truth_2d_visibility[:, JOINT_INDEX[name]] > 0
             if seen.sum() < 3:
                 continue
-            error = np.linalg.norm(clip.landmarks[seen, LANDMARK_INDEX[name], :2]
-                                   - clip.ground_truth_2d[seen, JOINT_INDEX[name]], axis=-1)
+            error = np.linalg.norm(
+                clip.landmarks[seen, LANDMARK_INDEX[name], :2] - clip.ground_truth_2d[seen, JOINT_INDEX[name]], axis=-1
+            )
             assert np.median(error) < 8.0, (clip.clip_id, name, np.median(error))  # pixels, of 256
 
 
@@ -88,8 +99,12 @@ def test_the_fitted_pose_is_near_the_ground_truth(shards):
 
 def test_estimated_shards_pass_the_checker_and_the_manifest_lists_every_task(shards):
     folder, _ = shards
-    check = subprocess.run([sys.executable, "-m", "datagen", "shards", "check", str(folder / "shard-000000.h5")],
-                           capture_output=True, text=True, timeout=120)
+    check = subprocess.run(
+        [sys.executable, "-m", "datagen", "shards", "check", str(folder / "shard-000000.h5")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert check.returncode == 0, check.stdout + check.stderr
     manifest = json.loads((folder / "manifest.json").read_text())
     assert manifest["shards"] == {"shard-000000.h5": ["tiny-job-000000", "tiny-job-000001"]}
@@ -137,7 +152,9 @@ def test_a_corrupt_or_missing_frame_fails_its_task_alone(rendered, tmp_path):
     assert "frame_0005.exr" in summary["failed"]["tiny-job-000000"]
     assert "frame_0003.exr" in summary["failed"]["tiny-job-000001"]
     manifest = json.loads((tmp_path / "shards" / "manifest.json").read_text())
-    assert manifest["shards"] == {"shard-000000.h5": ["tiny-job-000002"]} and set(manifest["failed"]) == set(summary["failed"])
+    assert manifest["shards"] == {"shard-000000.h5": ["tiny-job-000002"]} and set(manifest["failed"]) == set(
+        summary["failed"]
+    )
     again = json.loads(estimate(tmp_path / "out", "--out", tmp_path / "shards").stdout)
     assert again["already_estimated"] == 1 and set(again["failed"]) == set(summary["failed"])  # retried, still broken
 
@@ -156,7 +173,8 @@ def test_a_killed_run_resumes_from_its_pending_clips_and_unrecorded_shards(shard
     summary = json.loads(estimate(empty_root, "--out", shards_dir).stdout)
     assert summary["estimated"] == 0
     assert json.loads((shards_dir / "manifest.json").read_text())["shards"] == {
-        "shard-000000.h5": ["tiny-job-000000", "tiny-job-000001"]}
+        "shard-000000.h5": ["tiny-job-000000", "tiny-job-000001"]
+    }
     # A clip estimated into .pending/ by a killed run is gathered, not estimated again.
     from datagen.shards.reader import read_shard
     from datagen.shards.writer import ShardWriter
@@ -239,16 +257,23 @@ def test_video_footage_gives_the_stream_the_render_path_gives(rendered, shards, 
     png = streams["png"]
     np.testing.assert_allclose(png.landmarks, reference.landmarks, atol=1e-4)
     np.testing.assert_allclose(png.noisy.root_translation, reference.noisy.root_translation, atol=1e-4)
-    np.testing.assert_allclose(np.abs(np.sum(png.noisy.rotations_quat_wxyz * reference.noisy.rotations_quat_wxyz, -1)),
-                               1.0, atol=1e-5)
+    np.testing.assert_allclose(
+        np.abs(np.sum(png.noisy.rotations_quat_wxyz * reference.noisy.rotations_quat_wxyz, -1)), 1.0, atol=1e-5
+    )
     # mp4 (lossy): the 2D landmarks within a couple of pixels and the pose within a few centimetres.
     mp4 = streams["mp4"]
     pixel_error = np.linalg.norm(mp4.landmarks[..., :2] - reference.landmarks[..., :2], axis=-1)
     assert np.median(pixel_error) < 2.5
-    fk = lambda c: forward_kinematics(c.noisy.rotations_quat_wxyz, c.canonical_offsets, c.noisy.root_translation).positions
+    fk = lambda c: (
+        forward_kinematics(c.noisy.rotations_quat_wxyz, c.canonical_offsets, c.noisy.root_translation).positions
+    )
     assert mpjpe(fk(mp4), fk(reference)) < 40.0
-    check = subprocess.run([sys.executable, "-m", "datagen", "shards", "check", str(tmp_path / "mp4.h5")],
-                           capture_output=True, text=True, timeout=120)
+    check = subprocess.run(
+        [sys.executable, "-m", "datagen", "shards", "check", str(tmp_path / "mp4.h5")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert check.returncode == 0, check.stdout + check.stderr
     # A frames folder with the lens as a field of view and its own frame rate.
     result = estimate("--video", tmp_path / "png", "--fov", "65", "--fps", "25", "--out", tmp_path / "fov.h5")
@@ -280,19 +305,43 @@ def test_video_arguments_are_checked(tmp_path):
 
 
 def test_calibrate_then_simulate_reproduces_the_real_error_statistics(shards, tmp_path):
-    from datagen.simulate.noise_model import error_statistics
     from datagen.shards.reader import read_shard
+    from datagen.simulate.noise_model import error_statistics
 
     folder, _ = shards
     noise = tmp_path / "noise.json"
-    result = subprocess.run([sys.executable, "-m", "datagen", "calibrate", str(folder), "--out", str(noise), "--json"],
-                            capture_output=True, text=True, timeout=300)
+    result = subprocess.run(
+        [sys.executable, "-m", "datagen", "calibrate", str(folder), "--out", str(noise), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     assert json.loads(result.stdout)["clips"] == 2
     _, real = read_shard(folder / "shard-000000.h5")
-    result = subprocess.run([sys.executable, "-m", "datagen", "simulate", "procedural", "--noise", str(noise),
-                             "--out", str(tmp_path / "sim"), "--clips", "60", "--frames", str(real[0].num_frames),
-                             "--seed", "3", "--json"], capture_output=True, text=True, timeout=600)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "datagen",
+            "simulate",
+            "procedural",
+            "--noise",
+            str(noise),
+            "--out",
+            str(tmp_path / "sim"),
+            "--clips",
+            "60",
+            "--frames",
+            str(real[0].num_frames),
+            "--seed",
+            "3",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     _, simulated = read_shard(next((tmp_path / "sim").glob("*.h5")))
     assert len(simulated) == 60 and all(c.estimator_name == "simulated:mediapipe-blazepose-full" for c in simulated)
@@ -304,27 +353,66 @@ def test_calibrate_then_simulate_reproduces_the_real_error_statistics(shards, tm
     assert np.all(np.abs(mean_ratio - 1) <= 0.2), mean_ratio
     assert np.all(np.abs(spread_ratio - 1) <= 0.2), spread_ratio
     assert np.all(np.abs(np.array(got["autocorrelation"]) - want["autocorrelation"]) <= 0.1)
-    report = subprocess.run([sys.executable, "-m", "datagen", "shards", "report", str(folder), str(tmp_path / "sim"),
-                             "--json"], capture_output=True, text=True, timeout=300)
+    report = subprocess.run(
+        [sys.executable, "-m", "datagen", "shards", "report", str(folder), str(tmp_path / "sim"), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert report.returncode == 0, report.stderr[-2000:]
     comparison = json.loads(report.stdout)["comparison"]["simulated:mediapipe-blazepose-full"]
     assert comparison["reference"] == "mediapipe-blazepose-full" and comparison["joints_compared"] >= 15
 
 
 def test_simulate_without_a_noise_file_uses_the_default_model(tmp_path):
-    from datagen.simulate.pairs import DEFAULT_NOISE_MODEL
     from datagen.shards.reader import read_shard
+    from datagen.simulate.pairs import DEFAULT_NOISE_MODEL
 
-    result = subprocess.run([sys.executable, "-m", "datagen", "simulate", "procedural", "--out", str(tmp_path),
-                             "--clips", "3", "--frames", "40", "--json"], capture_output=True, text=True, timeout=300)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "datagen",
+            "simulate",
+            "procedural",
+            "--out",
+            str(tmp_path),
+            "--clips",
+            "3",
+            "--frames",
+            "40",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     header, clips = read_shard(next(tmp_path.glob("*.h5")))
     assert len(clips) == 3 and all(c.num_frames == 40 and c.gravity_mode == "none" for c in clips)
     assert header.job["simulate"]["noise"] == str(DEFAULT_NOISE_MODEL)
     assert len({c.subject_id for c in clips}) == 3  # each clip on its own body
-    again = json.loads(subprocess.run([sys.executable, "-m", "datagen", "simulate", "procedural", "--out", str(tmp_path),
-                                       "--clips", "3", "--frames", "40", "--json"], capture_output=True, text=True,
-                                      timeout=300).stdout)
+    again = json.loads(
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "datagen",
+                "simulate",
+                "procedural",
+                "--out",
+                str(tmp_path),
+                "--clips",
+                "3",
+                "--frames",
+                "40",
+                "--json",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        ).stdout
+    )
     assert again["new_shards"] == [] and len(again["kept_shards"]) == 1
 
 
@@ -341,13 +429,34 @@ def test_make_refine_takes_footage_to_bvh_and_usd(rendered, tmp_path):
         pytest.skip(f"make refine runs in a venv made by `make setup`; {venv} is not one")
     task = load_rendered_task(rendered / "out" / "tiny-job" / "tiny-job-000000")
     video = _video_of_task(task, tmp_path / "footage", mp4=True)
-    save_checkpoint(tmp_path / "run", 0, {"model": RefinerNetwork(PRESETS["tiny"].model).state_dict(),
-                                          "config": PRESETS["tiny"].to_dict(), "step": 0, "fps": 30.0,
-                                          "skeleton": {"name": "smpl24", "parents": list(PARENTS)}})
+    save_checkpoint(
+        tmp_path / "run",
+        0,
+        {
+            "model": RefinerNetwork(PRESETS["tiny"].model).state_dict(),
+            "config": PRESETS["tiny"].to_dict(),
+            "step": 0,
+            "fps": 30.0,
+            "skeleton": {"name": "smpl24", "parents": list(PARENTS)},
+        },
+    )
     root = Path(__file__).resolve().parents[1]
-    result = subprocess.run(["make", "-s", "-C", str(root), "refine", f"VENV={venv}", f"VIDEO={video}",
-                             f"CKPT={tmp_path / 'run'}", f"REFINE_DIR={tmp_path / 'out'}"],
-                            capture_output=True, text=True, timeout=600)
+    result = subprocess.run(
+        [
+            "make",
+            "-s",
+            "-C",
+            str(root),
+            "refine",
+            f"VENV={venv}",
+            f"VIDEO={video}",
+            f"CKPT={tmp_path / 'run'}",
+            f"REFINE_DIR={tmp_path / 'out'}",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     for name in ("clip.h5", "clip.bvh", "clip.usda"):
         assert (tmp_path / "out" / name).stat().st_size > 1000, name

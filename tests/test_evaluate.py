@@ -27,8 +27,10 @@ def test_every_filter_reduces_acceleration_error_on_a_noisy_known_trajectory(rng
     clean, noisy = noisy_trajectory(rng)
     raw_accel, raw_error = accel(noisy, clean), np.abs(noisy - clean).mean()
     for spec in FILTERS:
-        results = [(accel(x, clean), np.abs(x - clean).mean()) for x in
-                   (spec.apply(noisy, 30.0, **params) for params in spec.grid)]
+        results = [
+            (accel(x, clean), np.abs(x - clean).mean())
+            for x in (spec.apply(noisy, 30.0, **params) for params in spec.grid)
+        ]
         # Some setting of each halves the acceleration error while staying near the truth: the
         # two-sided filters closer than the raw stream, One-Euro (causal: it pays in lag) within 2x.
         bound = 1.0 if spec.name != "one_euro" else 2.0
@@ -76,8 +78,8 @@ def test_the_over_smoothing_check_flags_damped_motion_only():
 def test_the_smoothnet_baseline_starts_as_the_identity_and_learns(tmp_path):
     from datagen.shards.example import example_clip
     from datagen.shards.writer import ShardWriter
-    from trainer.train.dataset import WindowDataset, load_shards
     from trainer.evaluate.smoothnet import WINDOW, SmoothNetBaseline, train_smoothnet
+    from trainer.train.dataset import WindowDataset, load_shards
 
     model = SmoothNetBaseline()
     x, conf, root = torch.randn(2, WINDOW, 24, 6), torch.rand(2, WINDOW, 24), torch.randn(2, WINDOW, 3)
@@ -118,15 +120,40 @@ def tiny_run(tmp_path_factory):
 
 def test_eval_writes_complete_metrics_and_a_report(tiny_run, capsys):
     out = tiny_run / "report"
-    result = subprocess.run([sys.executable, "-m", "trainer", "eval", str(tiny_run / "run"), "--shards",
-                             str(tiny_run / "shards"), "--out", str(out), "--smoothnet-steps", "10", "--json"],
-                            capture_output=True, text=True, timeout=600)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "trainer",
+            "eval",
+            str(tiny_run / "run"),
+            "--shards",
+            str(tiny_run / "shards"),
+            "--out",
+            str(out),
+            "--smoothnet-steps",
+            "10",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["methods"] == list(METHODS) and metrics["split"] == "test"
-    expected = {"mpjpe_mm", "pa_mpjpe_mm", "global_mpjpe_mm", "acceleration_error_mm", "jitter",
-                "foot_skating_mm_per_frame", "floor_penetration_mm", "joint_limit_violation_fraction",
-                "rotation_error_deg", "root_error_mm"}
+    expected = {
+        "mpjpe_mm",
+        "pa_mpjpe_mm",
+        "global_mpjpe_mm",
+        "acceleration_error_mm",
+        "jitter",
+        "foot_skating_mm_per_frame",
+        "floor_penetration_mm",
+        "joint_limit_violation_fraction",
+        "rotation_error_deg",
+        "root_error_mm",
+    }
     for method in METHODS:
         assert set(metrics["metrics"][method]) >= {"all", "locomotion"}
         for row in metrics["metrics"][method].values():
@@ -148,9 +175,13 @@ def test_eval_writes_complete_metrics_and_a_report(tiny_run, capsys):
     assert trainer_main(["headline", str(out), "--json"]) == 0
     head = json.loads(capsys.readouterr().out)
     raw, refined = metrics["metrics"]["raw"]["all"], metrics["metrics"]["refiner"]["all"]
-    assert head["metrics"]["mpjpe_mm"]["raw"] == raw["mpjpe_mm"] and head["metrics"]["mpjpe_mm"]["refiner"] == refined["mpjpe_mm"]
+    assert (
+        head["metrics"]["mpjpe_mm"]["raw"] == raw["mpjpe_mm"]
+        and head["metrics"]["mpjpe_mm"]["refiner"] == refined["mpjpe_mm"]
+    )
     assert head["metrics"]["acceleration_error_mm"]["ratio"] == pytest.approx(
-        refined["acceleration_error_mm"] / raw["acceleration_error_mm"])
+        refined["acceleration_error_mm"] / raw["acceleration_error_mm"]
+    )
     by_method = summary["over_smoothing"]["speed_ratio_by_method"]
     assert set(by_method) == set(METHODS) and by_method["refiner"] == summary["over_smoothing"]["speed_ratio"]
     assert by_method["gaussian"] < by_method["raw"]  # the wide filter damps limb speed; the noisy stream does not
@@ -165,26 +196,74 @@ def test_eval_on_held_out_subjects_and_performers(tiny_run):
     held = tiny_run / "held"
     with ShardWriter(held / "h.h5", fps=30.0) as writer:
         for i in range(2):  # new bodies and performers, plus one clip of a training subject (excluded)
-            writer.add_clip(replace(example_clip(40 + i, num_frames=72, seed=6), clip_id=f"held-{i}",
-                                    subject_id=f"body:90{i}", performer_id=f"new:{i}"))
+            writer.add_clip(
+                replace(
+                    example_clip(40 + i, num_frames=72, seed=6),
+                    clip_id=f"held-{i}",
+                    subject_id=f"body:90{i}",
+                    performer_id=f"new:{i}",
+                )
+            )
         writer.add_clip(replace(example_clip(50, num_frames=72, seed=6), clip_id="held-seen"))
     out = tiny_run / "held-report"
-    result = subprocess.run([sys.executable, "-m", "trainer", "eval", str(tiny_run / "run"), "--shards",
-                             str(tiny_run / "shards"), str(held), "--out", str(out), "--split", "heldout",
-                             "--smoothnet-steps", "5", "--json"], capture_output=True, text=True, timeout=600)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "trainer",
+            "eval",
+            str(tiny_run / "run"),
+            "--shards",
+            str(tiny_run / "shards"),
+            str(held),
+            "--out",
+            str(out),
+            "--split",
+            "heldout",
+            "--smoothnet-steps",
+            "5",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["split"] == "heldout" and sorted(metrics["clips"]) == ["held-0", "held-1"]
 
 
 def test_ablate_retrains_without_each_loss_term(tiny_run, tmp_path):
-    result = subprocess.run([sys.executable, "-m", "trainer", "ablate", "--shards", str(tiny_run / "shards"), "--out",
-                             str(tmp_path / "ablate"), "--preset", "tiny", "--max-steps", "4", "--json"], capture_output=True, text=True,
-                            timeout=600)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "trainer",
+            "ablate",
+            "--shards",
+            str(tiny_run / "shards"),
+            "--out",
+            str(tmp_path / "ablate"),
+            "--preset",
+            "tiny",
+            "--max-steps",
+            "4",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     table = json.loads((tmp_path / "ablate" / "ablation.json").read_text())
-    assert [r["run"] for r in table["runs"]] == ["full", "no_rotation", "no_root", "no_position", "no_velocity",
-                                                 "no_acceleration"]
+    assert [r["run"] for r in table["runs"]] == [
+        "full",
+        "no_rotation",
+        "no_root",
+        "no_position",
+        "no_velocity",
+        "no_acceleration",
+    ]
     configs = [json.loads((tmp_path / "ablate" / r["run"] / "config.json").read_text())["loss"] for r in table["runs"]]
     assert configs[0]["acceleration"] == 1.0 and configs[5]["acceleration"] == 0.0 and configs[1]["rotation"] == 0.0
     assert table["runs"][0]["mpjpe_change_mm"] == 0.0 and all(np.isfinite(r["mpjpe_mm"]) for r in table["runs"])

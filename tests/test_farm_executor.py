@@ -31,8 +31,13 @@ def write_job(folder: Path, bank: Path, **executor) -> Path:
 
 
 def render(*args, timeout=600, **kw):
-    return subprocess.run([sys.executable, "-m", "datagen", "render", *map(str, args)], capture_output=True,
-                          text=True, timeout=timeout, **kw)
+    return subprocess.run(
+        [sys.executable, "-m", "datagen", "render", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        **kw,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -52,8 +57,12 @@ def task_folders(job_file: Path) -> list[Path]:
 def test_a_run_killed_mid_task_resumes_without_redoing_finished_work(bank, tmp_path):
     job_file = write_job(tmp_path, bank)
     out = tmp_path / "out" / "tiny-job"
-    proc = subprocess.Popen([sys.executable, "-m", "datagen", "render", "run", str(job_file)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "datagen", "render", "run", str(job_file)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     partial_frames = out / ".tiny-job-000001.partial" / "frames"
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and not list(partial_frames.glob("*.exr")):
@@ -81,8 +90,12 @@ def test_a_worker_killed_mid_frame_is_replaced_and_its_task_retried(bank, tmp_pa
     job_file = write_job(tmp_path, bank)
     job_file.write_text(job_file.read_text().replace("\nclip_frames = 4\n", "\nclip_frames = 8\n"))
     out = tmp_path / "out" / "tiny-job"
-    proc = subprocess.Popen([sys.executable, "-m", "datagen", "render", "run", "--json", str(job_file)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "datagen", "render", "run", "--json", str(job_file)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and not list(out.glob(".tiny-job-*.partial/frames/*.exr")):
         assert proc.poll() is None, "the run ended before its worker could be killed"
@@ -203,8 +216,9 @@ set -e
 "{python}" -m datagen render run --executor ray --address 127.0.0.1:6399 --json {job_file} > {tmp_path / "run2.json"}
 """
     try:
-        result = subprocess.run(["unshare", "-n", "bash", "-c", script], capture_output=True, text=True, timeout=600,
-                                cwd=tmp_path)
+        result = subprocess.run(
+            ["unshare", "-n", "bash", "-c", script], capture_output=True, text=True, timeout=600, cwd=tmp_path
+        )
     finally:
         shutil.rmtree(ray_temp, ignore_errors=True)
     assert result.returncode == 0, result.stderr[-3000:] + (tmp_path / "ray_start.log").read_text()[-2000:]
@@ -236,12 +250,17 @@ def test_a_changed_job_does_not_reuse_tasks_rendered_from_the_old_one(bank, tmp_
     assert result.returncode == 2
     assert "rendered from a different job ([render] samples differs: 1 then, 2 now)" in result.stderr
     # The executor settings are not part of what was rendered, and a job may grow: both are fine.
-    job_file.write_text(job_file.read_text().replace("samples = 2", "samples = 1").replace("attempts = 2", "attempts = 3"))
+    job_file.write_text(
+        job_file.read_text().replace("samples = 2", "samples = 1").replace("attempts = 2", "attempts = 3")
+    )
     result = render("run", "--json", job_file)
     assert result.returncode == 0 and json.loads(result.stdout)["skipped"] == 2
     job_file.write_text(job_file.read_text().replace("\nclips = 2\n", "\nclips = 3\n"))
     result = render("run", "--json", job_file)
-    assert result.returncode == 0 and (json.loads(result.stdout)["skipped"], json.loads(result.stdout)["done"]) == (2, 1)
+    assert result.returncode == 0 and (json.loads(result.stdout)["skipped"], json.loads(result.stdout)["done"]) == (
+        2,
+        1,
+    )
 
 
 def test_a_missing_hdri_bank_is_built_on_first_use(tmp_path):
@@ -272,8 +291,11 @@ def test_an_unreadable_or_nan_clip_in_the_library_fails_its_own_task_alone(bank,
     for clip in clips:
         library.add(clip, fingerprint=f"test:{clip.clip_id}", quality={})
     job_file = write_job(tmp_path, bank, attempts=1)
-    job_file.write_text(job_file.read_text().replace('library = "procedural"', f'library = "{tmp_path / "lib"}"')
-                        .replace("\nclips = 2\n", "\nclips = 4\n"))
+    job_file.write_text(
+        job_file.read_text()
+        .replace('library = "procedural"', f'library = "{tmp_path / "lib"}"')
+        .replace("\nclips = 2\n", "\nclips = 4\n")
+    )
     job = load_job(job_file)
     tasks, _ = expand_tasks(job, JobMotion(job).entries())
     cut, nan = tasks[0], tasks[2]
@@ -292,7 +314,9 @@ def test_an_unreadable_or_nan_clip_in_the_library_fails_its_own_task_alone(bank,
     assert str(cut_file) in summary["failed"][cut.task_id] and "unreadable clip" in summary["failed"][cut.task_id]
     assert f"{nan.clip_id}: root_translation has NaN" in summary["failed"][nan.task_id]
     out = tmp_path / "out" / "tiny-job"
-    assert sorted(p.parent.name for p in out.glob("*/done.json")) == sorted({t.task_id for t in tasks} - {cut.task_id, nan.task_id})
+    assert sorted(p.parent.name for p in out.glob("*/done.json")) == sorted(
+        {t.task_id for t in tasks} - {cut.task_id, nan.task_id}
+    )
     assert not (out / cut.task_id).exists() and not (out / nan.task_id).exists()
     status = json.loads(render("status", "--json", job_file).stdout)
     assert (status["done"], status["failed"], status["pending"]) == (2, 2, 0)

@@ -29,8 +29,12 @@ def write(path: Path, clips: int, first: int = 0) -> Path:
 
 
 def check(*paths: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "datagen", "shards", "check", *map(str, paths)], capture_output=True,
-                          text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "datagen", "shards", "check", *map(str, paths)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 @pytest.fixture()
@@ -77,9 +81,26 @@ def test_skip_leaves_the_bad_shards_out_whole_with_a_warning(damaged):
     assert set(data.bad_shards) == {str(p) for p in bad.values()} and len(warnings) == 3
     assert all(w.startswith("skipping ") for w in warnings)
     fit = lambda run, *extra: subprocess.run(  # noqa: E731
-        [sys.executable, "-m", "trainer", "fit", "--shards", str(good), *map(str, bad.values()), "--out",
-         str(damaged[0] / run), "--preset", "tiny", "--max-steps", "1", *extra], capture_output=True, text=True,
-        timeout=300)
+        [
+            sys.executable,
+            "-m",
+            "trainer",
+            "fit",
+            "--shards",
+            str(good),
+            *map(str, bad.values()),
+            "--out",
+            str(damaged[0] / run),
+            "--preset",
+            "tiny",
+            "--max-steps",
+            "1",
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     refused = fit("refused")
     assert refused.returncode == 2 and "refusing to train on it" in refused.stderr and "Traceback" not in refused.stderr
     assert not (damaged[0] / "refused" / "checkpoints").exists()
@@ -93,8 +114,11 @@ def test_skip_leaves_the_bad_shards_out_whole_with_a_warning(damaged):
 
 def test_a_shard_killed_mid_write_leaves_no_file_that_looks_finished(tmp_path):
     out = tmp_path / "big.h5"
-    proc = subprocess.Popen([sys.executable, "-m", "datagen", "shards", "example", str(out), "--clips", "400",
-                             "--frames", "600"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "datagen", "shards", "example", str(out), "--clips", "400", "--frames", "600"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.time() + 120
     while time.time() < deadline and not list(tmp_path.glob(".big.h5.*.tmp")):
         time.sleep(0.02)

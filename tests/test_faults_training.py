@@ -21,8 +21,10 @@ from datagen.shards.writer import ShardWriter
 
 pytestmark = pytest.mark.reliability
 CONFIG = "[optim]\ncheckpoint_every = 5\nlog_every = 1\nval_every = 1000\nwarmup_steps = 2\n"
-can_mount = pytest.mark.skipif(os.geteuid() != 0 or not shutil.which("unshare"),
-                               reason="a full disk is a small tmpfs mounted in a private namespace (needs root, unshare)")
+can_mount = pytest.mark.skipif(
+    os.geteuid() != 0 or not shutil.which("unshare"),
+    reason="a full disk is a small tmpfs mounted in a private namespace (needs root, unshare)",
+)
 
 
 @pytest.fixture(scope="module")
@@ -35,8 +37,21 @@ def shard_dir(tmp_path_factory):
 
 
 def fit_command(shard_dir: Path, run: Path, config: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "trainer", "fit", "--shards", str(shard_dir), "--out", str(run), "--preset", "tiny",
-            "--config", str(config), *extra]
+    return [
+        sys.executable,
+        "-m",
+        "trainer",
+        "fit",
+        "--shards",
+        str(shard_dir),
+        "--out",
+        str(run),
+        "--preset",
+        "tiny",
+        "--config",
+        str(config),
+        *extra,
+    ]
 
 
 def weights(path: Path) -> dict:
@@ -47,12 +62,21 @@ def test_a_sigkilled_run_resumes_to_the_uninterrupted_result(shard_dir, tmp_path
     config = tmp_path / "c.toml"
     config.write_text(CONFIG)
     env = dict(os.environ, OMP_NUM_THREADS="1")
-    straight = subprocess.run(fit_command(shard_dir, tmp_path / "straight", config, "--max-steps", "120"), env=env,
-                              capture_output=True, text=True, timeout=600)
+    straight = subprocess.run(
+        fit_command(shard_dir, tmp_path / "straight", config, "--max-steps", "120"),
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert straight.returncode == 0, straight.stderr[-2000:]
     run = tmp_path / "killed"
-    proc = subprocess.Popen(fit_command(shard_dir, run, config, "--max-steps", "120"), env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        fit_command(shard_dir, run, config, "--max-steps", "120"),
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     latest = run / "checkpoints" / "latest"
     deadline = time.time() + 300
     while time.time() < deadline and not (latest.is_file() and latest.read_text().strip() >= "step-00000010.pt"):
@@ -63,8 +87,13 @@ def test_a_sigkilled_run_resumes_to_the_uninterrupted_result(shard_dir, tmp_path
     assert kept and "step-00000120.pt" not in kept, kept  # killed well before the end
     for name in kept:  # whatever is there under a finished name loads
         assert weights(run / "checkpoints" / name)
-    resumed = subprocess.run([sys.executable, "-m", "trainer", "fit", "--shards", str(shard_dir), "--out", str(run),
-                              "--resume"], env=env, capture_output=True, text=True, timeout=600)
+    resumed = subprocess.run(
+        [sys.executable, "-m", "trainer", "fit", "--shards", str(shard_dir), "--out", str(run), "--resume"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     a = weights(tmp_path / "straight" / "checkpoints" / "step-00000120.pt")
     b = weights(run / "checkpoints" / "step-00000120.pt")
@@ -79,16 +108,21 @@ def test_a_corrupted_latest_checkpoint_falls_back_to_the_previous_one(shard_dir,
     config = tmp_path / "c.toml"
     config.write_text(CONFIG)
     run = tmp_path / "run"
-    first = subprocess.run(fit_command(shard_dir, run, config, "--max-steps", "10"), capture_output=True, text=True,
-                           timeout=600)
+    first = subprocess.run(
+        fit_command(shard_dir, run, config, "--max-steps", "10"), capture_output=True, text=True, timeout=600
+    )
     assert first.returncode == 0, first.stderr[-2000:]
     before = weights(run / "checkpoints" / "step-00000005.pt")
     latest = run / "checkpoints" / "step-00000010.pt"
     data = bytearray(latest.read_bytes())
-    data[len(data) // 3: len(data) // 3 + 64] = b"\xff" * 64  # a disk fault inside the finished file
+    data[len(data) // 3 : len(data) // 3 + 64] = b"\xff" * 64  # a disk fault inside the finished file
     latest.write_bytes(bytes(data[: len(data) // 2]))
-    resumed = subprocess.run([sys.executable, "-m", "trainer", "fit", "--shards", str(shard_dir), "--out", str(run),
-                              "--resume", "--json"], capture_output=True, text=True, timeout=600)
+    resumed = subprocess.run(
+        [sys.executable, "-m", "trainer", "fit", "--shards", str(shard_dir), "--out", str(run), "--resume", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     assert "step-00000010.pt: not a readable checkpoint" in resumed.stderr
     assert "resuming from step-00000005.pt instead" in resumed.stderr
@@ -97,26 +131,36 @@ def test_a_corrupted_latest_checkpoint_falls_back_to_the_previous_one(shard_dir,
     # With no readable checkpoint at all the run is refused, naming the problem.
     for path in (run / "checkpoints").glob("step-*.pt"):
         path.write_bytes(b"\x00" * 100)
-    none_left = subprocess.run([sys.executable, "-m", "trainer", "fit", "--shards", str(shard_dir), "--out", str(run),
-                                "--resume"], capture_output=True, text=True, timeout=600)
+    none_left = subprocess.run(
+        [sys.executable, "-m", "trainer", "fit", "--shards", str(shard_dir), "--out", str(run), "--resume"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert none_left.returncode == 2 and "no readable checkpoint to resume from" in none_left.stderr
 
 
 def in_small_disk(size: str, script: str, mount: Path) -> subprocess.CompletedProcess:
     mount.mkdir(parents=True, exist_ok=True)
-    return subprocess.run(["unshare", "-m", "bash", "-c", f"mount -t tmpfs -o size={size} tmpfs {mount} && {script}"],
-                          capture_output=True, text=True, timeout=600)
+    return subprocess.run(
+        ["unshare", "-m", "bash", "-c", f"mount -t tmpfs -o size={size} tmpfs {mount} && {script}"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
 
 
 @can_mount
 def test_a_full_disk_under_shard_writing_keeps_the_previous_shard(tmp_path):
     disk = tmp_path / "disk"
     py = sys.executable
-    script = (f"{py} -m datagen shards example {disk}/a.h5 --clips 2 --frames 30 && "
-              f"cp {disk}/a.h5 {disk}/a.copy && "
-              f"{py} -m datagen shards example {disk}/a.h5 --clips 200 --frames 600 --compression none; "
-              f"echo rc=$?; {py} -m datagen shards check {disk}/a.h5 && cmp {disk}/a.h5 {disk}/a.copy && "
-              f"echo SAME; ls -a {disk}")
+    script = (
+        f"{py} -m datagen shards example {disk}/a.h5 --clips 2 --frames 30 && "
+        f"cp {disk}/a.h5 {disk}/a.copy && "
+        f"{py} -m datagen shards example {disk}/a.h5 --clips 200 --frames 600 --compression none; "
+        f"echo rc=$?; {py} -m datagen shards check {disk}/a.h5 && cmp {disk}/a.h5 {disk}/a.copy && "
+        f"echo SAME; ls -a {disk}"
+    )
     result = in_small_disk("2m", script, disk)
     out = result.stdout + result.stderr
     assert "rc=1" in out or "rc=2" in out, out[-2000:]
@@ -133,9 +177,12 @@ def test_a_full_disk_under_checkpoint_writing_keeps_the_previous_checkpoint(shar
     config.write_text(CONFIG)
     run = disk / "run"
     # The first checkpoint (~0.5 MB with the optimiser state) fits; writing the second one fills the disk.
-    script = " ".join(fit_command(shard_dir, run, config, "--max-steps", "20")) + f"; echo rc=$?; cat {run}/checkpoints/latest; " \
-             f"{sys.executable} -c \"import torch; s = torch.load('{run}/checkpoints/step-00000005.pt', " \
-             f"weights_only=False); print('LOADED', s['step'])\"; ls -a {run}/checkpoints"
+    script = (
+        " ".join(fit_command(shard_dir, run, config, "--max-steps", "20"))
+        + f"; echo rc=$?; cat {run}/checkpoints/latest; "
+        f"{sys.executable} -c \"import torch; s = torch.load('{run}/checkpoints/step-00000005.pt', "
+        f"weights_only=False); print('LOADED', s['step'])\"; ls -a {run}/checkpoints"
+    )
     result = in_small_disk("800k", script, disk)
     out = result.stdout + result.stderr
     assert "rc=2" in result.stdout, out[-3000:]
@@ -152,9 +199,16 @@ def test_a_checkpoint_whose_weights_changed_after_writing_is_refused(tmp_path):
     from trainer.model import RefinerNetwork
 
     network = RefinerNetwork(PRESETS["tiny"].model)
-    path = save_checkpoint(tmp_path / "run", 0, {
-        "model": network.state_dict(), "config": PRESETS["tiny"].to_dict(), "step": 0,
-        "skeleton": {"name": "smpl24", "parents": list(PARENTS)}})
+    path = save_checkpoint(
+        tmp_path / "run",
+        0,
+        {
+            "model": network.state_dict(),
+            "config": PRESETS["tiny"].to_dict(),
+            "step": 0,
+            "skeleton": {"name": "smpl24", "parents": list(PARENTS)},
+        },
+    )
     assert load_checkpoint(path)["step"] == 0
     state = torch.load(path, weights_only=False)
     name = next(iter(state["model"]))

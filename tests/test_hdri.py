@@ -56,6 +56,7 @@ def write_hdr(path: Path, image: np.ndarray) -> None:
 
 # --- the map layout ---------------------------------------------------------------
 
+
 def test_equirect_layout_matches_blender():
     h, w = 64, 128
     d = pixel_directions(h, w)
@@ -87,6 +88,7 @@ def test_rotation_about_z_moves_a_feature_counter_clockwise():
 
 
 # --- generated maps -----------------------------------------------------------------
+
 
 def test_generation_is_deterministic_and_plausible():
     a = generate_environment(seed=3, index=0, width=SMALL)
@@ -227,8 +229,9 @@ def test_sample_lighting_is_deterministic_and_in_range(small_bank):
     bank = load_bank(small_bank)
     a = [sample_lighting(np.random.default_rng([5, i]), bank) for i in range(200)]
     b = [sample_lighting(np.random.default_rng([5, i]), bank) for i in range(200)]
-    assert [(s.entry.id, s.rotation_z_radians, s.intensity_multiplier) for s in a] == \
-        [(s.entry.id, s.rotation_z_radians, s.intensity_multiplier) for s in b]
+    assert [(s.entry.id, s.rotation_z_radians, s.intensity_multiplier) for s in a] == [
+        (s.entry.id, s.rotation_z_radians, s.intensity_multiplier) for s in b
+    ]
     entry, rotation, intensity = a[0]  # a plain tuple too
     assert entry in bank
     assert all(0 <= s.rotation_z_radians < 2 * np.pi for s in a)

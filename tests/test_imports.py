@@ -45,14 +45,14 @@ sys.meta_path.insert(0, Absent())
 import trainer, trainer.cli
 from datagen.shards import read_shard, write_shard
 from datagen.shards.example import example_clip
-path = write_shard({str(tmp_path / 'x.h5')!r}, [example_clip(0, 30)], fps=30.0)
+path = write_shard({str(tmp_path / "x.h5")!r}, [example_clip(0, 30)], fps=30.0)
 header, clips = read_shard(path)
 assert len(clips) == 1 and header.skeleton == 'smpl24'
 # And it trains: a few steps of the tiny refiner.
 from trainer.config import PRESETS
 from trainer.train.fit import fit
-many = write_shard({str(tmp_path / 'many.h5')!r}, [example_clip(i, 40) for i in range(4)], fps=30.0)
-assert fit([many], {str(tmp_path / 'run')!r}, PRESETS['tiny'], max_steps=2)['steps'] == 2
+many = write_shard({str(tmp_path / "many.h5")!r}, [example_clip(i, 40) for i in range(4)], fps=30.0)
+assert fit([many], {str(tmp_path / "run")!r}, PRESETS['tiny'], max_steps=2)['steps'] == 2
 print(sorted(m for m in BLOCKED if m in sys.modules))
 """
     result = run_python(code)
@@ -62,8 +62,12 @@ print(sorted(m for m in BLOCKED if m in sys.modules))
 
 def test_console_scripts_and_module_entry_points_run():
     bindir = __import__("pathlib").Path(sys.executable).parent
-    for argv in ([str(bindir / "datagen"), "--version"], [str(bindir / "trainer"), "--version"],
-                 [sys.executable, "-m", "datagen", "--help"], [sys.executable, "-m", "trainer", "--help"]):
+    for argv in (
+        [str(bindir / "datagen"), "--version"],
+        [str(bindir / "trainer"), "--version"],
+        [sys.executable, "-m", "datagen", "--help"],
+        [sys.executable, "-m", "trainer", "--help"],
+    ):
         result = subprocess.run(argv, capture_output=True, text=True, timeout=60)
         assert result.returncode == 0, (argv, result.stderr)
         assert "datagen" in result.stdout or "trainer" in result.stdout

@@ -8,10 +8,10 @@ import pickle
 
 import numpy as np
 import pytest
+from bvh_factory import bvh_text_for_skeleton, walk_clip
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from bvh_factory import bvh_text_for_skeleton, walk_clip
 from datagen.farm.job import JobError, job_for_preset, job_toml, parse_job
 from datagen.motion.bvh import BvhError, parse_bvh
 from datagen.skeleton import JOINT_NAMES
@@ -21,9 +21,14 @@ VALID_JOB = job_toml(job_for_preset("tiny", "build/renders"))
 _rotations, _root, _offsets = walk_clip(6)
 VALID_BVH = bvh_text_for_skeleton(_rotations, _root, _offsets, 30.0, {n: n for n in JOINT_NAMES})[0]
 
-toml_scalars = st.one_of(st.integers(-10**12, 10**12), st.floats(allow_nan=True), st.booleans(),
-                         st.text(max_size=12), st.lists(st.integers(-5, 5000), max_size=4),
-                         st.lists(st.floats(-1e6, 1e6), max_size=3))
+toml_scalars = st.one_of(
+    st.integers(-(10**12), 10**12),
+    st.floats(allow_nan=True),
+    st.booleans(),
+    st.text(max_size=12),
+    st.lists(st.integers(-5, 5000), max_size=4),
+    st.lists(st.floats(-1e6, 1e6), max_size=3),
+)
 
 
 def _toml_value(v) -> str:
@@ -77,8 +82,11 @@ def _mutate(text: str, data) -> str:
         return text[:a] + text[b:]
     if kind == "duplicate":
         return text[:b] + text[a:b] + text[b:]
-    return text[:a] + data.draw(st.text(alphabet="0123456789.-+eE naNifINF{}\n\tROOTJOINTEndSiteOFFSETCHANNELS",
-                                        max_size=40)) + text[b:]
+    return (
+        text[:a]
+        + data.draw(st.text(alphabet="0123456789.-+eE naNifINF{}\n\tROOTJOINTEndSiteOFFSETCHANNELS", max_size=40))
+        + text[b:]
+    )
 
 
 @SETTINGS
@@ -103,17 +111,36 @@ def test_arbitrary_text_as_bvh_gives_a_bvh_error(text):
 
 
 # Field names every estimator layout reads, so arbitrary arrays reach the layout code paths.
-FIELDS = ("poses", "trans", "mocap_framerate", "global_orient", "body_pose", "transl", "pred_cam_t", "pred_cam",
-          "pose", "pred_rotmat", "pred_trans", "pose_world", "trans_world", "rotations", "root")
+FIELDS = (
+    "poses",
+    "trans",
+    "mocap_framerate",
+    "global_orient",
+    "body_pose",
+    "transl",
+    "pred_cam_t",
+    "pred_cam",
+    "pose",
+    "pred_rotmat",
+    "pred_trans",
+    "pose_world",
+    "trans_world",
+    "rotations",
+    "root",
+)
 shapes = st.lists(st.integers(0, 80), min_size=0, max_size=4).map(tuple)
 arrays = st.tuples(shapes, st.sampled_from(["float64", "float32", "int64", "bool"]), st.integers(0, 2**31)).map(
-    lambda t: (np.random.default_rng(t[2]).normal(size=t[0]) * 2).astype(t[1]))
+    lambda t: (np.random.default_rng(t[2]).normal(size=t[0]) * 2).astype(t[1])
+)
 special = st.sampled_from([np.nan, np.inf, 0.0, 1e30])
 
 
 @SETTINGS
-@given(fields=st.dictionaries(st.sampled_from(FIELDS), arrays, min_size=1, max_size=4), poison=st.none() | special,
-       container=st.sampled_from(["npz", "pkl", "pkl-tracks"]))
+@given(
+    fields=st.dictionaries(st.sampled_from(FIELDS), arrays, min_size=1, max_size=4),
+    poison=st.none() | special,
+    container=st.sampled_from(["npz", "pkl", "pkl-tracks"]),
+)
 def test_any_estimator_file_loads_or_gives_an_input_error_naming_the_file(tmp_path_factory, fields, poison, container):
     from trainer.refine.motion_input import InputError, load_input
 
@@ -160,8 +187,12 @@ def test_the_bad_input_survey_finds_no_unclear_error_and_no_silent_garbage():
     from pathlib import Path
 
     script = Path(__file__).resolve().parent.parent / "benchmarks" / "bad_inputs.py"
-    result = subprocess.run([sys.executable, str(script), "--count", "30", "--seed", "7", "--json"],
-                            capture_output=True, text=True, timeout=600)
+    result = subprocess.run(
+        [sys.executable, str(script), "--count", "30", "--seed", "7", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     figures = json.loads(result.stdout)
     problems = {name: r["examples"] for name, r in figures["entry_points"].items() if r["unclear"] or r["garbage"]}
     assert result.returncode == 0 and not problems, problems

@@ -33,10 +33,19 @@ BAD = {
     "type": ('seed = "x"\n', "job.toml: seed = 'x': allowed a whole number"),
     "executor": ('[executor]\nkind = "slurm"\n', "[executor] kind = 'slurm': allowed local, ray"),
     "engine": ('[render]\nengine = "OCTANE"\n', "[render] engine = 'OCTANE': allowed CYCLES, BLENDER_EEVEE"),
-    "pass": ('[render]\npasses = ["combined", "albedo"]\n', "[render] passes = ['combined', 'albedo']: allowed a list from"),
+    "pass": (
+        '[render]\npasses = ["combined", "albedo"]\n',
+        "[render] passes = ['combined', 'albedo']: allowed a list from",
+    ),
     "object_index": ('[render]\nengine = "BLENDER_EEVEE"\n', "object_index only with engine CYCLES"),
-    "resolution": ("[render]\nresolution = [8, 128]\n", "[render] resolution = [8, 128]: allowed [width, height], 16 to 8192"),
-    "library": ('[motion]\nlibrary = "/nonexistent/lib"\n', "[motion] library = '/nonexistent/lib': allowed \"procedural\" or a motion library"),
+    "resolution": (
+        "[render]\nresolution = [8, 128]\n",
+        "[render] resolution = [8, 128]: allowed [width, height], 16 to 8192",
+    ),
+    "library": (
+        '[motion]\nlibrary = "/nonexistent/lib"\n',
+        "[motion] library = '/nonexistent/lib': allowed \"procedural\" or a motion library",
+    ),
     "not_toml": ("[render\n", "job.toml: not valid TOML"),
     "timeout": ("[executor]\ntask_timeout_s = 0\n", "[executor] task_timeout_s = 0.0: allowed 1 to 604800 seconds"),
 }
@@ -52,7 +61,9 @@ def test_invalid_fields_fail_with_name_value_and_allowed_values(case):
 
 def test_render_init_and_check_commands(tmp_path):
     job_file = tmp_path / "jobs" / "tiny.toml"
-    run = lambda *a: subprocess.run([sys.executable, "-m", "datagen", "render", *a], capture_output=True, text=True, timeout=120)
+    run = lambda *a: subprocess.run(
+        [sys.executable, "-m", "datagen", "render", *a], capture_output=True, text=True, timeout=120
+    )
     result = run("init", "--preset", "demo", "--out", str(tmp_path / "renders"), str(job_file))
     assert result.returncode == 0, result.stderr
     job = load_job(job_file)
@@ -67,9 +78,15 @@ def test_render_init_and_check_commands(tmp_path):
         load_job(tmp_path / "missing.toml")
     # A held-out job: its own name (clip ids), bodies and procedural performers.
     heldout = tmp_path / "heldout.toml"
-    assert run("init", "--name", "heldout", "--first-subject", "900", "--motion-seed", "9", str(heldout)).returncode == 0
+    assert (
+        run("init", "--name", "heldout", "--first-subject", "900", "--motion-seed", "9", str(heldout)).returncode == 0
+    )
     job = load_job(heldout)
-    assert (job.name, job.subjects.first_id, job.motion.procedural_seed, job.motion.library) == ("heldout", 900, 9,
-                                                                                                "procedural")
+    assert (job.name, job.subjects.first_id, job.motion.procedural_seed, job.motion.library) == (
+        "heldout",
+        900,
+        9,
+        "procedural",
+    )
     missing = run("init", "--library", str(tmp_path / "nolib"), str(tmp_path / "lib.toml"))
     assert missing.returncode == 2 and "nolib" in missing.stderr and not (tmp_path / "lib.toml").exists()

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-
 from conftest import random_quat_wxyz
+
 from datagen.joint_limits import (
     JOINT_LIMITS,
     LIMITED_JOINTS,

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from datagen.scene.camera import PinholeCamera, project_points
 from datagen.estimate.blazepose import LANDMARK_INDEX, LANDMARK_NAMES, landmarks_from_pose
 from datagen.estimate.ground_frame import (
     ground_from_world,
@@ -16,6 +15,7 @@ from datagen.estimate.landmark_track import LandmarkTrack, fill_missing
 from datagen.estimate.rendered_pair import clean_in_ground_frame
 from datagen.kinematics import forward_kinematics
 from datagen.motion.procedural import generate_library
+from datagen.scene.camera import PinholeCamera, project_points
 from datagen.skeleton import JOINT_INDEX, canonical_rest_offsets
 
 UNDETERMINED = ("left_collar", "right_collar", "left_foot", "right_foot", "left_hand", "right_hand")
@@ -46,7 +46,9 @@ def poses():
 
 def global_angle_error_deg(a, b):
     rel = np.swapaxes(a, -1, -2) @ b
-    return np.degrees(np.linalg.norm(Rotation.from_matrix(rel.reshape(-1, 3, 3)).as_rotvec(), axis=-1)).reshape(a.shape[:-2])
+    return np.degrees(np.linalg.norm(Rotation.from_matrix(rel.reshape(-1, 3, 3)).as_rotvec(), axis=-1)).reshape(
+        a.shape[:-2]
+    )
 
 
 def test_the_landmark_model_names_all_33_points_and_mirrors():
@@ -62,9 +64,16 @@ def test_the_landmark_model_names_all_33_points_and_mirrors():
 
 def test_fit_recovers_the_pose_from_exact_landmarks(poses):
     offsets = canonical_rest_offsets()
-    limb_bones = [("left_hip", "left_knee"), ("left_knee", "left_ankle"), ("right_hip", "right_knee"),
-                  ("right_knee", "right_ankle"), ("left_shoulder", "left_elbow"), ("left_elbow", "left_wrist"),
-                  ("right_shoulder", "right_elbow"), ("right_elbow", "right_wrist")]
+    limb_bones = [
+        ("left_hip", "left_knee"),
+        ("left_knee", "left_ankle"),
+        ("right_hip", "right_knee"),
+        ("right_knee", "right_ankle"),
+        ("left_shoulder", "left_elbow"),
+        ("left_elbow", "left_wrist"),
+        ("right_shoulder", "right_elbow"),
+        ("right_elbow", "right_wrist"),
+    ]
     for category, q, root in poses:
         points = landmarks_from_pose(q, offsets, root)
         fit = fit_landmarks(points, np.ones(points.shape[:2]), offsets)
@@ -112,8 +121,9 @@ def test_root_solve_places_hip_centred_landmarks_where_the_camera_sees_them(pose
     solved = root_in_camera(hip_centred, pixels, np.ones(points.shape[:2]), camera.intrinsics)
     np.testing.assert_allclose(solved, hips, atol=1e-6)
     # Pixel noise of 1 px moves the hip centre by a small fraction of its depth (3.4 to 12.7 m here).
-    noisy = root_in_camera(hip_centred, pixels + rng.normal(0, 1.0, pixels.shape), np.ones(points.shape[:2]),
-                           camera.intrinsics)
+    noisy = root_in_camera(
+        hip_centred, pixels + rng.normal(0, 1.0, pixels.shape), np.ones(points.shape[:2]), camera.intrinsics
+    )
     assert np.all(np.linalg.norm(noisy - hips, axis=-1) < 0.03 * hips[:, 2])
 
 
@@ -122,8 +132,9 @@ def test_ground_frames_agree_for_a_level_camera_and_differ_by_the_pitch_otherwis
     offsets = canonical_rest_offsets()
     points = landmarks_from_pose(q, offsets, root)
     for height, pitch_target_z in ((1.0, 1.0), (2.0, 0.5)):
-        camera = PinholeCamera.look_at(np.array([1.0, -4.0, height]), np.array([0.0, 0.0, pitch_target_z]),
-                                       50.0, 320, 240)
+        camera = PinholeCamera.look_at(
+            np.array([1.0, -4.0, height]), np.array([0.0, 0.0, pitch_target_z]), 50.0, 320, 240
+        )
         wc = camera.world_to_camera
         camera_points = points @ wc[:3, :3].T + wc[:3, 3]
         hips = (camera_points[:, LANDMARK_INDEX["left_hip"]] + camera_points[:, LANDMARK_INDEX["right_hip"]]) / 2
@@ -147,8 +158,9 @@ def test_ground_frames_agree_for_a_level_camera_and_differ_by_the_pitch_otherwis
 def test_missing_detections_keep_every_frame_and_get_no_confidence():
     T = 6
     pixels = np.arange(T, dtype=float)[:, None, None] * np.ones((T, 33, 2))
-    track = LandmarkTrack(pixels, np.zeros((T, 33, 3)), np.full((T, 33), 0.9),
-                          np.array([False, True, False, False, True, False]))
+    track = LandmarkTrack(
+        pixels, np.zeros((T, 33, 3)), np.full((T, 33), 0.9), np.array([False, True, False, False, True, False])
+    )
     filled = fill_missing(track)
     assert filled.num_frames == T
     np.testing.assert_allclose(filled.pixels[:, 0, 0], [1, 1, 2, 3, 4, 4])  # interpolated, held at the ends

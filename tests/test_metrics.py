@@ -2,9 +2,9 @@ import time
 
 import numpy as np
 import pytest
+from conftest import random_quat_wxyz
 from scipy.spatial.transform import Rotation
 
-from conftest import random_quat_wxyz
 from datagen.kinematics import rest_positions
 from datagen.metrics import (
     JointLimitViolations,

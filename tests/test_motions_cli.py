@@ -6,8 +6,8 @@ import sys
 
 import numpy as np
 import pytest
-
 from bvh_factory import walk_clip
+
 from datagen.kinematics import forward_kinematics
 from datagen.motion.bvh_export import write_smpl24_bvh
 from datagen.motion.library import LibraryError, MotionLibrary
@@ -39,7 +39,11 @@ def test_import_list_export_and_resume(bvh_folder, tmp_path):
     summary = json.loads(result.stdout)
     assert summary["imported"] == 2 and summary["clips_in_library"] == 2
     skipped, nan = sorted(summary["skipped"], key=lambda s: s["path"])
-    assert skipped["path"].endswith("broken.bvh") and "truncated" in skipped["reason"] and "broken.bvh:" in skipped["reason"]
+    assert (
+        skipped["path"].endswith("broken.bvh")
+        and "truncated" in skipped["reason"]
+        and "broken.bvh:" in skipped["reason"]
+    )
     assert nan["path"].endswith("nan.bvh") and "nan.bvh:" in nan["reason"] and "not finite" in nan["reason"]
 
     entries = {e["clip_id"]: e for e in json.loads(datagen("motions", "list", str(lib), "--json").stdout)}
@@ -49,7 +53,11 @@ def test_import_list_export_and_resume(bvh_folder, tmp_path):
     other = entries["bvh-11_02"]
     assert other["category"] == "locomotion"  # no index row: inferred from the motion
     assert other["quality"]["floor_penetration_mm"] < 1.0
-    assert set(walk["quality"]) >= {"foot_skating_mm_per_frame", "joint_limit_violation_fraction", "bone_direction_error_deg"}
+    assert set(walk["quality"]) >= {
+        "foot_skating_mm_per_frame",
+        "joint_limit_violation_fraction",
+        "bone_direction_error_deg",
+    }
     table = datagen("motions", "list", str(lib)).stdout
     assert "bvh-10_01" in table and "2 clips: locomotion 2" in table
 
@@ -127,6 +135,9 @@ def test_generate_fills_every_category_reproducibly(tmp_path):
     # Generating the same clips again adds nothing; another category adds only that one.
     again = json.loads(datagen("motions", "generate", "--out", str(a), "--count", "4", "--seed", "11", "--json").stdout)
     assert again["generated"] == 0 and again["clips_in_library"] == 4
-    more = json.loads(datagen("motions", "generate", "--out", str(a), "--count", "2", "--seed", "12",
-                              "--category", "dynamic", "--json").stdout)
+    more = json.loads(
+        datagen(
+            "motions", "generate", "--out", str(a), "--count", "2", "--seed", "12", "--category", "dynamic", "--json"
+        ).stdout
+    )
     assert more["generated"] == 2 and more["clips_in_library"] == 6

@@ -86,7 +86,10 @@ def category_batches() -> dict[str, list[MotionClip]]:
 
 @pytest.fixture(scope="module")
 def one_clip_per_kind() -> dict[str, MotionClip]:
-    return {k: generate_clip(None, seed=77, index=i, kind=k) for i, k in enumerate(k for ks in MOTION_KINDS.values() for k in ks)}
+    return {
+        k: generate_clip(None, seed=77, index=i, kind=k)
+        for i, k in enumerate(k for ks in MOTION_KINDS.values() for k in ks)
+    }
 
 
 # ---------------------------------------------------------------------------------------
@@ -105,7 +108,10 @@ def test_same_seed_and_index_give_a_bit_identical_clip(category):
 
 def test_different_seed_or_index_gives_a_different_clip():
     base = generate_clip("locomotion", seed=5, index=3, kind="walk")
-    for other in (generate_clip("locomotion", seed=6, index=3, kind="walk"), generate_clip("locomotion", seed=5, index=4, kind="walk")):
+    for other in (
+        generate_clip("locomotion", seed=6, index=3, kind="walk"),
+        generate_clip("locomotion", seed=5, index=4, kind="walk"),
+    ):
         same_shape = other.rotations_quat_wxyz.shape == base.rotations_quat_wxyz.shape
         assert not (same_shape and np.array_equal(other.rotations_quat_wxyz, base.rotations_quat_wxyz))
         assert not np.allclose(other.root_translation[0], base.root_translation[0])
@@ -259,7 +265,9 @@ def test_two_bone_ik_puts_the_ankle_on_reachable_targets_for_any_proportions():
         direction /= np.linalg.norm(direction, axis=-1, keepdims=True)
         target = hip + direction * rng.uniform(0.3, 0.97, (n, 1)) * leg.reach
         parent = np.tile(np.eye(3), (n, 1, 1))
-        sol = solve_two_bone(hip, parent, leg.thigh, leg.shin, [1.0, 0.0, 0.0], target, np.tile([1.0, 0.0, 0.0], (n, 1)))
+        sol = solve_two_bone(
+            hip, parent, leg.thigh, leg.shin, [1.0, 0.0, 0.0], target, np.tile([1.0, 0.0, 0.0], (n, 1))
+        )
         local = np.tile(np.eye(3), (n, NUM_JOINTS, 1, 1))
         local[:, JOINT_INDEX["left_hip"]] = sol.upper_local
         local[:, JOINT_INDEX["left_knee"]] = sol.middle_local

@@ -29,9 +29,18 @@ from trainer.refine.smpl_layout import smpl24_to_smpl
 def save_network(run, network, config, fps=30.0, skeleton="smpl24"):
     from datagen.skeleton import PARENTS
 
-    save_checkpoint(run, 0, {"model": network.state_dict(), "config": config.to_dict(), "step": 0, "fps": fps,
-                             "split": {"train": [], "val": [], "test": []},
-                             "skeleton": {"name": skeleton, "parents": list(PARENTS)}})
+    save_checkpoint(
+        run,
+        0,
+        {
+            "model": network.state_dict(),
+            "config": config.to_dict(),
+            "step": 0,
+            "fps": fps,
+            "split": {"train": [], "val": [], "test": []},
+            "skeleton": {"name": skeleton, "parents": list(PARENTS)},
+        },
+    )
     return run
 
 
@@ -68,7 +77,7 @@ def test_identity_checkpoint_leaves_input_unchanged_in_every_format(identity_run
     clip = read_shard(pairs_shard)[1][0]
     q, root = clip.noisy.rotations_quat_wxyz.astype(np.float64), clip.noisy.root_translation.astype(np.float64)
     want = positions(q, root)
-    for fmt, name in (("h5", "out.h5"), ("npz", "out.npz"), ("bvh", "out.bvh"), ("usd", "out.usda")):
+    for _fmt, name in (("h5", "out.h5"), ("npz", "out.npz"), ("bvh", "out.bvh"), ("usd", "out.usda")):
         assert trainer_main(["refine", str(identity_run), str(pairs_shard), "--out", str(tmp_path / name)]) == 0
     # h5: the refined stream is the input, the clean motion kept, the estimator marked.
     header, (out,) = read_shard(tmp_path / "out.h5")
@@ -115,8 +124,23 @@ def test_blender_reads_the_refined_bvh_where_the_refiner_put_it(identity_run, pa
     out = tmp_path / "refined.bvh"
     assert trainer_main(["refine", str(identity_run), str(pairs_shard), "--out", str(out)]) == 0
     seen_path = tmp_path / "blender.json"
-    result = subprocess.run([sys.executable, "-m", "datagen.render.bvh_import", str(out), "--frames", "0", "35", "69",
-                             "--out", str(seen_path)], capture_output=True, text=True, timeout=300)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "datagen.render.bvh_import",
+            str(out),
+            "--frames",
+            "0",
+            "35",
+            "69",
+            "--out",
+            str(seen_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     seen = json.loads(seen_path.read_text())
     clip = read_shard(pairs_shard)[1][0]
@@ -128,7 +152,7 @@ def test_blender_reads_the_refined_bvh_where_the_refiner_put_it(identity_run, pa
 def seam_jump(root: np.ndarray, seams: list[int]) -> float:
     """The largest second difference of the root translation at the given frames."""
     acc = np.abs(root[2:] - 2 * root[1:-1] + root[:-2]).max(axis=-1)
-    return float(max(acc[s - 2:s + 1].max() for s in seams))
+    return float(max(acc[s - 2 : s + 1].max() for s in seams))
 
 
 def test_long_clips_are_refined_without_seams():
@@ -164,11 +188,11 @@ def test_causal_stream_never_reads_future_frames():
     base_q, base_root = refiner.stream().run(q, root)
     t = 25
     q2, root2 = q.copy(), root.copy()
-    q2[t + 1:, 4] = [0.0, 1.0, 0.0, 0.0]  # a knee turned half round from frame t+1 on
-    root2[t + 1:] += [0.3, -0.2, 0.1]
+    q2[t + 1 :, 4] = [0.0, 1.0, 0.0, 0.0]  # a knee turned half round from frame t+1 on
+    root2[t + 1 :] += [0.3, -0.2, 0.1]
     new_q, new_root = refiner.stream().run(q2, root2)
-    np.testing.assert_array_equal(new_q[:t + 1], base_q[:t + 1])
-    np.testing.assert_array_equal(new_root[:t + 1], base_root[:t + 1])
+    np.testing.assert_array_equal(new_q[: t + 1], base_q[: t + 1])
+    np.testing.assert_array_equal(new_root[: t + 1], base_root[: t + 1])
     assert np.abs(new_root[t + 1] - base_root[t + 1]).max() > 0.05  # frame t+1 itself does change
     # A window of history past the stream's bound is forgotten: the output is fixed-cost.
     stream = refiner.stream(history=8)
@@ -180,7 +204,9 @@ def test_causal_stream_never_reads_future_frames():
 def test_non_causal_checkpoints_refuse_to_stream(identity_run, pairs_shard, tmp_path, capsys):
     with pytest.raises(CheckpointError, match="not a causal model"):
         Refiner.load(identity_run).stream()
-    assert trainer_main(["refine", str(identity_run), str(pairs_shard), "--out", str(tmp_path / "x.bvh"), "--causal"]) == 2
+    assert (
+        trainer_main(["refine", str(identity_run), str(pairs_shard), "--out", str(tmp_path / "x.bvh"), "--causal"]) == 2
+    )
     assert "not a causal model" in capsys.readouterr().err
 
 
@@ -239,8 +265,18 @@ def test_camera_and_world_frame_estimator_layouts(known_motion, tmp_path):
     assert_same_motion(load_input(tmp_path / "tram.npz")[0], q, root, grounded=True)
     # WHAM: per-track dicts with camera and world outputs.
     with open(tmp_path / "wham.pkl", "wb") as f:
-        pickle.dump({0: {"pose": cam_poses, "trans": cam_trans, "pose_world": world_poses, "trans_world": world_trans,
-                         "betas": np.zeros((30, 10))}}, f)
+        pickle.dump(
+            {
+                0: {
+                    "pose": cam_poses,
+                    "trans": cam_trans,
+                    "pose_world": world_poses,
+                    "trans_world": world_trans,
+                    "betas": np.zeros((30, 10)),
+                }
+            },
+            f,
+        )
     (world,) = load_input(tmp_path / "wham.pkl")
     assert world.layout == "wham"
     assert_same_motion(world, q, root)
@@ -264,42 +300,108 @@ def test_the_readme_refine_commands_with_every_input_flag(identity_run, known_mo
     q, root = known_motion
     poses, trans = smpl24_to_smpl(q, root, "z")
     np.savez(tmp_path / "clip.npz", poses=poses, trans=trans)  # no frame rate in the file: --fps gives it
-    assert trainer_main(["refine", str(identity_run), str(tmp_path / "clip.npz"), "--out", str(tmp_path / "clip.bvh"),
-                         "--fps", "30", "--overlap", "0", "--json"]) == 0
+    assert (
+        trainer_main(
+            [
+                "refine",
+                str(identity_run),
+                str(tmp_path / "clip.npz"),
+                "--out",
+                str(tmp_path / "clip.bvh"),
+                "--fps",
+                "30",
+                "--overlap",
+                "0",
+                "--json",
+            ]
+        )
+        == 0
+    )
     summary = json.loads(capsys.readouterr().out)
     assert summary["clips"][0]["frames"] == 30 and summary["clips"][0]["fps"] == 30.0
     assert read_bvh(tmp_path / "clip.bvh").num_frames == 30
     world_poses, world_trans = smpl24_to_smpl(q, root, "y")
     wmats = to_matrices(world_poses)
     np.savez(tmp_path / "world.npz", global_orient=wmats[:, 0], body_pose=wmats[:, 1:], transl=world_trans)
-    assert trainer_main(["refine", str(identity_run), str(tmp_path / "world.npz"), "--layout", "hmr2", "--up", "y",
-                         "--out", str(tmp_path / "world.npz.out.npz")]) == 0
+    assert (
+        trainer_main(
+            [
+                "refine",
+                str(identity_run),
+                str(tmp_path / "world.npz"),
+                "--layout",
+                "hmr2",
+                "--up",
+                "y",
+                "--out",
+                str(tmp_path / "world.npz.out.npz"),
+            ]
+        )
+        == 0
+    )
     assert_same_motion(load_input(tmp_path / "world.npz.out.npz")[0], q, root)
     cam_poses, cam_trans = smpl24_to_smpl(q, root + [0.0, 5.0, 0.0], "-y")
     with open(tmp_path / "wham.pkl", "wb") as f:
-        pickle.dump({0: {"pose": cam_poses, "trans": cam_trans, "pose_world": world_poses, "trans_world": world_trans},
-                     1: {"pose": cam_poses, "trans": cam_trans, "pose_world": world_poses, "trans_world": world_trans}}, f)
-    assert trainer_main(["refine", str(identity_run), str(tmp_path / "wham.pkl"), "--frame", "camera",
-                         "--out", str(tmp_path / "tracks"), "--format", "usd"]) == 0
+        pickle.dump(
+            {
+                0: {"pose": cam_poses, "trans": cam_trans, "pose_world": world_poses, "trans_world": world_trans},
+                1: {"pose": cam_poses, "trans": cam_trans, "pose_world": world_poses, "trans_world": world_trans},
+            },
+            f,
+        )
+    assert (
+        trainer_main(
+            [
+                "refine",
+                str(identity_run),
+                str(tmp_path / "wham.pkl"),
+                "--frame",
+                "camera",
+                "--out",
+                str(tmp_path / "tracks"),
+                "--format",
+                "usd",
+            ]
+        )
+        == 0
+    )
     usds = sorted((tmp_path / "tracks").glob("*.usda"))
     assert len(usds) == 2 and all(validation_errors(u) == [] for u in usds)
-    assert trainer_main(["refine", str(identity_run), str(tmp_path / "clip.bvh"), "--out", str(tmp_path / "take.npz")]) == 0
+    assert (
+        trainer_main(["refine", str(identity_run), str(tmp_path / "clip.bvh"), "--out", str(tmp_path / "take.npz")])
+        == 0
+    )
     (take,) = load_input(tmp_path / "take.npz")
     assert take.num_frames == 30
 
 
-@pytest.mark.parametrize("fields, match", [
-    ({"poses": np.zeros((10, 72)), "trans": np.zeros((10, 2)), "mocap_framerate": 30.0}, "'trans' shape"),
-    ({"poses": np.zeros((10, 30)), "trans": np.zeros((10, 3)), "mocap_framerate": 30.0}, "'poses' shape"),
-    ({"poses": np.zeros((0, 72)), "trans": np.zeros((0, 3)), "mocap_framerate": 30.0}, "zero frames"),
-    ({"poses": np.full((10, 72), np.nan), "trans": np.zeros((10, 3)), "mocap_framerate": 30.0}, "'poses' has NaN"),
-    ({"poses": np.zeros((10, 72)), "trans": np.full((10, 3), np.inf), "mocap_framerate": 30.0}, "'trans' has NaN or inf"),
-    ({"poses": np.zeros((10, 72)), "trans": np.zeros((12, 3)), "mocap_framerate": 30.0}, "disagree on the frame count"),
-    ({"poses": np.zeros((10, 72)), "trans": np.zeros((10, 3))}, "mocap_framerate"),
-    ({"joints": np.zeros((10, 24, 3))}, "cannot tell the layout"),
-    ({"global_orient": np.tile(np.eye(3), (10, 1, 1)), "body_pose": np.tile(np.eye(3), (10, 10, 1, 1)),
-      "transl": np.zeros((10, 3))}, "'body_pose' has 10 joints, expected 21 or 23"),
-])
+@pytest.mark.parametrize(
+    "fields, match",
+    [
+        ({"poses": np.zeros((10, 72)), "trans": np.zeros((10, 2)), "mocap_framerate": 30.0}, "'trans' shape"),
+        ({"poses": np.zeros((10, 30)), "trans": np.zeros((10, 3)), "mocap_framerate": 30.0}, "'poses' shape"),
+        ({"poses": np.zeros((0, 72)), "trans": np.zeros((0, 3)), "mocap_framerate": 30.0}, "zero frames"),
+        ({"poses": np.full((10, 72), np.nan), "trans": np.zeros((10, 3)), "mocap_framerate": 30.0}, "'poses' has NaN"),
+        (
+            {"poses": np.zeros((10, 72)), "trans": np.full((10, 3), np.inf), "mocap_framerate": 30.0},
+            "'trans' has NaN or inf",
+        ),
+        (
+            {"poses": np.zeros((10, 72)), "trans": np.zeros((12, 3)), "mocap_framerate": 30.0},
+            "disagree on the frame count",
+        ),
+        ({"poses": np.zeros((10, 72)), "trans": np.zeros((10, 3))}, "mocap_framerate"),
+        ({"joints": np.zeros((10, 24, 3))}, "cannot tell the layout"),
+        (
+            {
+                "global_orient": np.tile(np.eye(3), (10, 1, 1)),
+                "body_pose": np.tile(np.eye(3), (10, 10, 1, 1)),
+                "transl": np.zeros((10, 3)),
+            },
+            "'body_pose' has 10 joints, expected 21 or 23",
+        ),
+    ],
+)
 def test_bad_input_names_the_field(tmp_path, fields, match, identity_run, capsys):
     path = tmp_path / "bad.npz"
     np.savez(path, **fields)
@@ -320,12 +422,14 @@ def test_unknown_inputs_and_outputs_are_refused(identity_run, pairs_shard, tmp_p
 
 
 def test_incompatible_checkpoints_are_refused(tmp_path, pairs_shard):
-    other = save_network(tmp_path / "other", RefinerNetwork(PRESETS["tiny"].model, num_joints=24), PRESETS["tiny"],
-                         skeleton="h36m17")
+    other = save_network(
+        tmp_path / "other", RefinerNetwork(PRESETS["tiny"].model, num_joints=24), PRESETS["tiny"], skeleton="h36m17"
+    )
     with pytest.raises(CheckpointError, match="skeleton 'h36m17'"):
         Refiner.load(other)
-    wrong = save_network(tmp_path / "wrong", RefinerNetwork(replace(PRESETS["tiny"].model, d_model=64, feedforward=64)),
-                         PRESETS["tiny"])
+    wrong = save_network(
+        tmp_path / "wrong", RefinerNetwork(replace(PRESETS["tiny"].model, d_model=64, feedforward=64)), PRESETS["tiny"]
+    )
     with pytest.raises(CheckpointError, match="weights do not fit"):
         Refiner.load(wrong)
     (tmp_path / "junk.pt").write_bytes(b"\x00" * 64)
@@ -339,17 +443,25 @@ def test_several_clips_go_to_a_folder_or_one_shard(identity_run, tmp_path, capsy
         for i in range(2):
             c = example_clip(i, num_frames=20, seed=7)
             writer.add_clip(replace(c, clean=None))
-    assert trainer_main(["refine", str(identity_run), str(path), "--out", str(tmp_path / "bvhs"), "--format", "bvh"]) == 0
+    assert (
+        trainer_main(["refine", str(identity_run), str(path), "--out", str(tmp_path / "bvhs"), "--format", "bvh"]) == 0
+    )
     assert sorted(p.name for p in (tmp_path / "bvhs").iterdir()) == ["example-0000.bvh", "example-0001.bvh"]
     assert trainer_main(["refine", str(identity_run), str(path), "--out", str(tmp_path / "both.h5")]) == 0
     header, clips = read_shard(tmp_path / "both.h5")
     assert header.kind == "stream" and [c.clip_id for c in clips] == ["example-0000", "example-0001"]
     assert trainer_main(["refine", str(identity_run), str(path), "--out", str(tmp_path / "one.bvh")]) == 2
     # --clip picks one clip of the shard; an id the shard lacks is named with the ones it has.
-    assert trainer_main(["refine", str(identity_run), str(path), "--clip", "example-0001",
-                         "--out", str(tmp_path / "one.bvh")]) == 0
+    assert (
+        trainer_main(
+            ["refine", str(identity_run), str(path), "--clip", "example-0001", "--out", str(tmp_path / "one.bvh")]
+        )
+        == 0
+    )
     assert read_bvh(tmp_path / "one.bvh").num_frames == 20
-    assert trainer_main(["refine", str(identity_run), str(path), "--clip", "nope", "--out", str(tmp_path / "x.bvh")]) == 2
+    assert (
+        trainer_main(["refine", str(identity_run), str(path), "--clip", "nope", "--out", str(tmp_path / "x.bvh")]) == 2
+    )
     assert "--clip nope: not in" in capsys.readouterr().err
 
 
@@ -369,8 +481,11 @@ def test_a_causal_run_streams_from_the_cli_and_is_scored_as_it_streams(tmp_path,
     (source,) = load_input(pairs_shard)
     assert clip.num_frames == source.num_frames
     # The file holds exactly what the stream gives frame by frame.
-    q, root = Refiner.load(tmp_path / "run").stream().run(source.rotations_quat_wxyz, source.root_translation,
-                                                           source.confidence)
+    q, root = (
+        Refiner.load(tmp_path / "run")
+        .stream()
+        .run(source.rotations_quat_wxyz, source.root_translation, source.confidence)
+    )
     assert np.abs(clip.root_translation - root).max() < 1e-5
     result = evaluate_run(tmp_path / "run", [shards], tmp_path / "report", "test", smoothnet_steps=2)
     assert result["refiner_mode"] == "causal stream"

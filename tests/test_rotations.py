@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
+from conftest import random_quat_wxyz
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from conftest import random_quat_wxyz
 from datagen.rotations import (
     axis_angle_to_matrix,
     axis_angle_to_quat_wxyz,

@@ -8,6 +8,7 @@ import sys
 import h5py
 import numpy as np
 import pytest
+from shard_factory import full_clip
 
 from datagen.shards import (
     SCHEMA_VERSION,
@@ -21,7 +22,6 @@ from datagen.shards import (
 )
 from datagen.shards.attributes import read_attrs
 from datagen.shards.writer import temporary_path
-from shard_factory import full_clip
 
 JOB = {"seed": 7, "clips": 2, "render": {"engine": "CYCLES", "resolution": 256}}
 
@@ -73,7 +73,12 @@ def test_every_dataset_is_chunked_with_fletcher32_and_root_attrs_are_self_descri
         assert rot.chunks[0] == 256 and rot.shape == (600, 24, 4)  # chunked along time
         a = read_attrs(f)
         assert (a["schema"], a["skeleton"], a["up_axis"], a["units"], a["rotation"]) == (
-            "mocap-refinery/pairs", "smpl24", "Z", "m", "quat_wxyz")
+            "mocap-refinery/pairs",
+            "smpl24",
+            "Z",
+            "m",
+            "quat_wxyz",
+        )
         assert json.loads(a["job"]) == JOB
 
 
@@ -97,7 +102,9 @@ def test_writer_rejects_bad_clips_before_writing_naming_every_problem(tmp_path, 
     good = full_clip(rng)
     nan_root = good.clean.root_translation.copy()
     nan_root[3, 1] = np.nan
-    bad = dataclasses.replace(good, category="sprinting", clean=dataclasses.replace(good.clean, root_translation=nan_root))
+    bad = dataclasses.replace(
+        good, category="sprinting", clean=dataclasses.replace(good.clean, root_translation=nan_root)
+    )
     with ShardWriter(tmp_path / "s.h5", fps=30.0) as writer:
         with pytest.raises(ShardError) as err:
             writer.add_clip(bad)
@@ -110,15 +117,18 @@ def test_writer_rejects_bad_clips_before_writing_naming_every_problem(tmp_path, 
             writer.add_clip(good)
     with ShardReader(tmp_path / "s.h5") as shard:
         assert len(shard) == 1
-    for kwargs, match in [({"kind": "video"}, "kind 'video', allowed: pairs, stream"),
-                          ({"compression": "zstd"}, "compression 'zstd', allowed: lzf, gzip, none"),
-                          ({"fps": 0}, "fps 0, expected a positive number")]:
+    for kwargs, match in [
+        ({"kind": "video"}, "kind 'video', allowed: pairs, stream"),
+        ({"compression": "zstd"}, "compression 'zstd', allowed: lzf, gzip, none"),
+        ({"fps": 0}, "fps 0, expected a positive number"),
+    ]:
         with pytest.raises(ShardError, match=match):
             ShardWriter(tmp_path / "x.h5", **{"fps": 30.0, **kwargs})
 
 
 # ---------------------------------------------------------------------------------------
 # The validator: each fault made by hand in a real file, then named with its clip.
+
 
 def good_shard(tmp_path, rng, name="s.h5"):
     clips = [full_clip(rng, "clip-0000"), full_clip(rng, "clip-0001", 50), full_clip(rng, "clip-0002")]
@@ -201,9 +211,21 @@ def fault_clip_count(f):
     return None, "root attribute 'num_clips' is 4 but the file holds 3 clips"
 
 
-FAULTS = [fault_missing_attribute, fault_wrong_shape, fault_nan, fault_inf, fault_non_unit_quaternion,
-          fault_length_mismatch, fault_bad_category, fault_missing_dataset, fault_confidence_out_of_range,
-          fault_future_schema, fault_not_our_schema, fault_skeleton_mismatch, fault_clip_count]
+FAULTS = [
+    fault_missing_attribute,
+    fault_wrong_shape,
+    fault_nan,
+    fault_inf,
+    fault_non_unit_quaternion,
+    fault_length_mismatch,
+    fault_bad_category,
+    fault_missing_dataset,
+    fault_confidence_out_of_range,
+    fault_future_schema,
+    fault_not_our_schema,
+    fault_skeleton_mismatch,
+    fault_clip_count,
+]
 
 
 def test_a_good_shard_validates(tmp_path, rng):
@@ -243,7 +265,8 @@ def test_validator_catches_a_flipped_byte_through_the_checksum(tmp_path, rng, co
     path.write_bytes(bytes(data))
     report = validate_shard(path)
     assert [(p.clip_id, p.message) for p in report.problems] == [
-        ("clip-0001", "clean/rotations_quat_wxyz: corrupted data: the checksum or decompression check failed")]
+        ("clip-0001", "clean/rotations_quat_wxyz: corrupted data: the checksum or decompression check failed")
+    ]
 
 
 def test_validator_reports_a_file_cut_off_half_way(tmp_path, rng):
@@ -286,10 +309,12 @@ def test_a_flip_in_any_dataset_is_caught_and_no_flip_crashes_the_validator(tmp_p
     original = path.read_bytes()
     chunks = []
     with h5py.File(path) as f:
+
         def collect(name, node):
             if isinstance(node, h5py.Dataset):
                 info = node.id.get_chunk_info(0)
                 chunks.append((name, info.byte_offset + info.size // 2))
+
         f.visititems(collect)
     for name, offset in chunks:
         data = bytearray(original)

@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from datagen.motion.subject_motion import lock_weights, motion_on_subject
 from datagen.kinematics import forward_kinematics
 from datagen.metrics import foot_skating
 from datagen.motion.bvh import read_bvh
 from datagen.motion.bvh_mapping import detect_mapping
 from datagen.motion.procedural import generate_clip
 from datagen.motion.retarget import retarget_bvh
+from datagen.motion.subject_motion import lock_weights, motion_on_subject
 from datagen.skeleton import leg_length
 
 

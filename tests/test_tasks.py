@@ -13,8 +13,12 @@ def clips():
 
 
 def job(clips=5, frames=24, subjects=3, seed=9):
-    return JobSpec(name="t", seed=seed, motion=MotionSettings(clips=clips, clip_frames=frames),
-                   subjects=SubjectSettings(count=subjects, first_id=100))
+    return JobSpec(
+        name="t",
+        seed=seed,
+        motion=MotionSettings(clips=clips, clip_frames=frames),
+        subjects=SubjectSettings(count=subjects, first_id=100),
+    )
 
 
 def test_tasks_are_deterministic_with_stable_ids_and_seeds(clips):

@@ -16,9 +16,9 @@ import torch
 from datagen.shards.example import example_clip
 from datagen.shards.writer import ShardWriter
 from trainer.config import PRESETS, ConfigError, load_config
+from trainer.model import RefinerNetwork
 from trainer.train.dataset import WindowDataset, load_shards
 from trainer.train.losses import refiner_loss
-from trainer.model import RefinerNetwork
 from trainer.train.split import SplitError, split_clips
 
 
@@ -41,9 +41,26 @@ def test_the_untrained_model_is_the_identity_and_max_steps_0_writes_it(shard_dir
     x, conf, root = torch.randn(2, 16, 24, 6), torch.rand(2, 16, 24), torch.randn(2, 16, 3)
     rot, out_root = model(x, conf, root)
     assert torch.equal(rot, x) and torch.equal(out_root, root)
-    result = subprocess.run([sys.executable, "-m", "trainer", "fit", "--shards", str(shard_dir), "--out",
-                             str(tmp_path / "run"), "--preset", "tiny", "--max-steps", "0", "--json"],
-                            capture_output=True, text=True, timeout=300)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "trainer",
+            "fit",
+            "--shards",
+            str(shard_dir),
+            "--out",
+            str(tmp_path / "run"),
+            "--preset",
+            "tiny",
+            "--max-steps",
+            "0",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     from trainer.checkpoint import load_checkpoint
 
@@ -64,8 +81,11 @@ def test_training_overfits_a_few_windows(shard_dir, tmp_path):
     rows = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
     losses = [r["loss"] for r in rows if "split" not in r]
     assert np.mean(losses[-10:]) < 0.5 * np.mean(losses[:5]), (losses[:5], losses[-10:])
-    assert all(set(r) >= {"step", "loss", "rotation", "root", "position", "velocity", "acceleration", "lr"}
-               for r in rows if "split" not in r)
+    assert all(
+        set(r) >= {"step", "loss", "rotation", "root", "position", "velocity", "acceleration", "lr"}
+        for r in rows
+        if "split" not in r
+    )
     # What `tensorboard --logdir RUN/tensorboard` shows: every logged step of the loss and its terms.
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
@@ -84,10 +104,21 @@ def _rotated_shard(folder: Path, angle: float) -> Path:
             clip = example_clip(i, num_frames=48, seed=1)
             nq, nr = rotate_about_z(clip.noisy.rotations_quat_wxyz, clip.noisy.root_translation, angle)
             cq, cr = rotate_about_z(clip.clean.rotations_quat_wxyz, clip.clean.root_translation, angle)
-            writer.add_clip(replace(clip, noisy=replace(clip.noisy, rotations_quat_wxyz=nq.astype(np.float32),
-                                                        root_translation=(nr + [3.0, -2.0, 0]).astype(np.float32)),
-                                    clean=replace(clip.clean, rotations_quat_wxyz=cq.astype(np.float32),
-                                                  root_translation=(cr + [3.0, -2.0, 0]).astype(np.float32))))
+            writer.add_clip(
+                replace(
+                    clip,
+                    noisy=replace(
+                        clip.noisy,
+                        rotations_quat_wxyz=nq.astype(np.float32),
+                        root_translation=(nr + [3.0, -2.0, 0]).astype(np.float32),
+                    ),
+                    clean=replace(
+                        clip.clean,
+                        rotations_quat_wxyz=cq.astype(np.float32),
+                        root_translation=(cr + [3.0, -2.0, 0]).astype(np.float32),
+                    ),
+                )
+            )
     return folder / "turned.h5"
 
 
@@ -121,8 +152,13 @@ def test_mirrored_windows_are_valid_motion(shard_dir):
     for i in range(len(plain)):
         a, b = plain[i], mirrored[i]
         for stream, offsets in (("clean", "rest_offsets"), ("noisy", "canonical_offsets")):
-            fk = lambda item: forward_kinematics(rot6d_to_quat_wxyz(item[f"{stream}_rot6d"].double().numpy()),  # noqa: E731
-                                                 item[offsets].double().numpy(), item[f"{stream}_root"].double().numpy()).positions
+            fk = lambda item: (
+                forward_kinematics(
+                    rot6d_to_quat_wxyz(item[f"{stream}_rot6d"].double().numpy()),  # noqa: E731
+                    item[offsets].double().numpy(),
+                    item[f"{stream}_root"].double().numpy(),
+                ).positions
+            )
             expected = mirror_vectors(fk(a))[:, list(MIRROR_INDICES)]
             np.testing.assert_allclose(fk(b), expected, atol=1e-4)
         np.testing.assert_array_equal(b["confidence"].numpy(), a["confidence"].numpy()[:, list(MIRROR_INDICES)])
@@ -189,16 +225,33 @@ def test_config_errors_name_the_field(tmp_path):
 
 
 def test_fine_tuning_from_a_checkpoint_with_new_loss_weights(shard_dir, tmp_path):
-    from trainer.train.fit import fit
-
     from trainer.cli import main as trainer_main
+    from trainer.train.fit import fit
 
     fit([shard_dir], tmp_path / "base", tiny(), max_steps=4)
     low_accel = tmp_path / "low_accel.toml"
     low_accel.write_text("[loss]\nacceleration = 0.1\n")
     # The README's fine-tuning command: `trainer fit ... --init RUN --config low_accel.toml --max-steps N`.
-    assert trainer_main(["fit", "--shards", str(shard_dir), "--out", str(tmp_path / "tuned"), "--preset", "tiny",
-                         "--init", str(tmp_path / "base"), "--config", str(low_accel), "--max-steps", "3"]) == 0
+    assert (
+        trainer_main(
+            [
+                "fit",
+                "--shards",
+                str(shard_dir),
+                "--out",
+                str(tmp_path / "tuned"),
+                "--preset",
+                "tiny",
+                "--init",
+                str(tmp_path / "base"),
+                "--config",
+                str(low_accel),
+                "--max-steps",
+                "3",
+            ]
+        )
+        == 0
+    )
     state = torch.load(tmp_path / "tuned" / "checkpoints" / "step-00000003.pt", weights_only=False)
     assert state["config"]["loss"]["acceleration"] == 0.1
     base = torch.load(tmp_path / "base" / "checkpoints" / "step-00000004.pt", weights_only=False)
@@ -208,13 +261,17 @@ def test_fine_tuning_from_a_checkpoint_with_new_loss_weights(shard_dir, tmp_path
     assert near(state["model"], base["model"]) < near(state["model"], fresh)
 
 
-@pytest.mark.skipif(os.geteuid() != 0 or not shutil.which("unshare"),
-                    reason="the DDP test runs gloo in a loopback-only network namespace (needs root and unshare)")
+@pytest.mark.skipif(
+    os.geteuid() != 0 or not shutil.which("unshare"),
+    reason="the DDP test runs gloo in a loopback-only network namespace (needs root and unshare)",
+)
 def test_a_two_process_gloo_ddp_run_trains(shard_dir, tmp_path):
     torchrun = Path(sys.executable).parent / "torchrun"
-    script = (f"ip link set lo up && GLOO_SOCKET_IFNAME=lo OMP_NUM_THREADS=1 {torchrun} --nnodes 1 --nproc_per_node 2 "
-              f"--master_addr 127.0.0.1 --master_port 29533 -m trainer fit --shards {shard_dir} "
-              f"--out {tmp_path / 'ddp'} --preset tiny --max-steps 6 --json")
+    script = (
+        f"ip link set lo up && GLOO_SOCKET_IFNAME=lo OMP_NUM_THREADS=1 {torchrun} --nnodes 1 --nproc_per_node 2 "
+        f"--master_addr 127.0.0.1 --master_port 29533 -m trainer fit --shards {shard_dir} "
+        f"--out {tmp_path / 'ddp'} --preset tiny --max-steps 6 --json"
+    )
     result = subprocess.run(["unshare", "-n", "bash", "-c", script], capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr[-3000:]
     state = torch.load(tmp_path / "ddp" / "checkpoints" / "step-00000006.pt", weights_only=False)
@@ -247,8 +304,9 @@ def test_the_output_low_pass_is_the_gaussian_baseline_and_trains_through(tmp_pat
     model = RefinerNetwork(config)
     x, conf, root = torch.randn(2, 20, 24, 6), torch.rand(2, 20, 24), torch.randn(2, 20, 3)
     rot, out_root = model(x, conf, root)  # untrained: the heads add nothing, so this is the low-pass alone
-    np.testing.assert_allclose(rot[1].detach().numpy(), gaussian(x[1].reshape(20, -1).numpy(), 3.0).reshape(20, 24, 6),
-                               atol=1e-5)
+    np.testing.assert_allclose(
+        rot[1].detach().numpy(), gaussian(x[1].reshape(20, -1).numpy(), 3.0).reshape(20, 24, 6), atol=1e-5
+    )
     np.testing.assert_allclose(out_root[0].detach().numpy(), gaussian(root[0].numpy(), 3.0), atol=1e-5)
     # The heads are trained through the low-pass, and checkpoints keep the unsmoothed model's keys.
     (rot.square().sum() + out_root.square().sum()).backward()

@@ -7,14 +7,20 @@ import sys
 import numpy as np
 import pytest
 
-from datagen.render.worker import RECORD_PREFIX
 from datagen.farm.job import job_for_preset, job_toml, load_job
+from datagen.render.worker import RECORD_PREFIX
 
 
 def run_worker(job_file, *extra):
-    result = subprocess.run([sys.executable, "-m", "datagen.render.worker", str(job_file), *extra],
-                            capture_output=True, text=True, timeout=600)
-    records = [json.loads(line[len(RECORD_PREFIX):]) for line in result.stdout.splitlines() if line.startswith(RECORD_PREFIX)]
+    result = subprocess.run(
+        [sys.executable, "-m", "datagen.render.worker", str(job_file), *extra],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    records = [
+        json.loads(line[len(RECORD_PREFIX) :]) for line in result.stdout.splitlines() if line.startswith(RECORD_PREFIX)
+    ]
     return result, records
 
 
@@ -75,7 +81,7 @@ def test_visible_ground_truth_joints_land_on_the_rendered_body(rendered):
             for (u, v), seen in zip(gt["joints_2d"][t], gt["visibility"][t]):
                 if seen:
                     r, c = int(v), int(u)
-                    on_body.append(mask[max(r - 1, 0):r + 2, max(c - 1, 0):c + 2].any())
+                    on_body.append(mask[max(r - 1, 0) : r + 2, max(c - 1, 0) : c + 2].any())
         assert len(on_body) > 40 and np.mean(on_body) > 0.9
 
 
@@ -98,8 +104,9 @@ def test_render_run_and_status_commands(rendered, tmp_path):
     text = job_file.read_text().replace(f'output_root = "{job.output_root}"', f'output_root = "{tmp_path / "out"}"')
     other = tmp_path / "job.toml"
     other.write_text(text)
-    datagen = lambda *a: subprocess.run([sys.executable, "-m", "datagen", "render", *a], capture_output=True,
-                                        text=True, timeout=600)
+    datagen = lambda *a: subprocess.run(
+        [sys.executable, "-m", "datagen", "render", *a], capture_output=True, text=True, timeout=600
+    )
     status = json.loads(datagen("status", "--json", str(other)).stdout)
     assert (status["done"], status["pending"], status["failed"]) == (0, 2, 0)
     result = datagen("run", "--json", str(other))
@@ -124,7 +131,8 @@ def test_the_worker_renders_only_the_tasks_it_is_given(rendered, tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
     assert [r["status"] for r in records] == ["done"] and records[0]["task_id"].endswith("000001")
     assert sorted(p.name for p in (tmp_path / "out" / job.name).iterdir() if not p.name.startswith(".")) == [
-        records[0]["task_id"]]
+        records[0]["task_id"]
+    ]
 
 
 def test_depth_and_normal_passes_agree_with_the_camera(rendered):
@@ -149,10 +157,15 @@ def test_depth_and_normal_passes_agree_with_the_camera(rendered):
     from scipy.ndimage import binary_dilation, binary_erosion
 
     # Passes are pixel-filtered: pixels at the body's outline mix floor and body.
-    floor = ~binary_dilation(subject, iterations=2) & (floor_depth > 0) & (floor_depth < 10) & (depth < 1e3)  # the floor is 40 m across
+    floor = (
+        ~binary_dilation(subject, iterations=2) & (floor_depth > 0) & (floor_depth < 10) & (depth < 1e3)
+    )  # the floor is 40 m across
     assert floor.sum() > 0.1 * h * w
     error = np.abs(depth[floor] - floor_depth[floor])
-    assert np.median(error) < 0.01 * np.median(floor_depth[floor]) and np.percentile(error, 95) < 0.05 * floor_depth[floor].max()
+    assert (
+        np.median(error) < 0.01 * np.median(floor_depth[floor])
+        and np.percentile(error, 95) < 0.05 * floor_depth[floor].max()
+    )
     np.testing.assert_allclose(normal[floor][:, 2], 1.0, atol=0.02)
     # The subject: unit normals, depth within the joints' depth range (plus the body's thickness).
     joint_depth = (task.ground_truth["joints_3d"][0] @ R.T + t)[:, 2]
@@ -189,6 +202,6 @@ def test_each_clip_has_a_contact_sheet_with_its_skeleton_drawn(rendered):
         j2d = task.ground_truth["joints_2d"][t] * zoom + (PAD + k * (w * zoom + PAD), LABEL_HEIGHT)
         for knee, ankle in ((4, 7), (5, 8)):
             u, v = ((j2d[knee] + j2d[ankle]) / 2).astype(int)
-            hits.append(bone[v - 1:v + 2, u - 1:u + 2].any())
+            hits.append(bone[v - 1 : v + 2, u - 1 : u + 2].any())
     assert np.mean(hits) >= 0.75, hits
     assert 0.001 < bone.mean() < 0.2

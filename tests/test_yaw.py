@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-
 from conftest import random_quat_wxyz
+
 from datagen.kinematics import forward_kinematics
 from datagen.rotations import (
     axis_angle_to_quat_wxyz,
@@ -28,8 +28,10 @@ def test_yaw_ignores_pitch_and_roll(rng):
     psi = rng.uniform(-np.pi, np.pi, 200)
     pitch = rng.uniform(-1.5, 1.5, 200)  # about X, the left-right axis: bending forward or back
     roll = rng.uniform(-1.2, 1.2, 200)  # about Y, the front-back axis: leaning sideways
-    tilt = quat_wxyz_multiply(axis_angle_to_quat_wxyz(np.stack([0 * roll, roll, 0 * roll], -1)),
-                              axis_angle_to_quat_wxyz(np.stack([pitch, 0 * pitch, 0 * pitch], -1)))
+    tilt = quat_wxyz_multiply(
+        axis_angle_to_quat_wxyz(np.stack([0 * roll, roll, 0 * roll], -1)),
+        axis_angle_to_quat_wxyz(np.stack([pitch, 0 * pitch, 0 * pitch], -1)),
+    )
     q = quat_wxyz_multiply(quat_wxyz_about_z(psi), tilt)
     np.testing.assert_allclose(wrap(yaw_from_root_quat_wxyz(q) - psi), 0, atol=1e-9)
 

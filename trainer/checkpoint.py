@@ -68,9 +68,10 @@ def save_checkpoint(run: Path, step: int, state: dict) -> Path:
     except (OSError, RuntimeError) as exc:  # torch reports a full disk as RuntimeError from its zip writer
         latest = folder / "latest"
         kept = latest.read_text().strip() if latest.is_file() else None
-        raise OSError(f"{path}: could not write the step-{step} checkpoint ({exc}); "
-                      + (f"{kept} is intact and `latest` still names it" if kept else "no earlier checkpoint")
-                      ) from None
+        raise OSError(
+            f"{path}: could not write the step-{step} checkpoint ({exc}); "
+            + (f"{kept} is intact and `latest` still names it" if kept else "no earlier checkpoint")
+        ) from None
     finally:
         tmp.unlink(missing_ok=True)
     write_text_atomic(folder / "latest", path.name + "\n")
@@ -87,8 +88,10 @@ def resolve_checkpoint(path: str | Path) -> Path:
     if path.is_dir():
         latest = checkpoint_dir(path) / "latest"
         if not latest.is_file():
-            raise FileNotFoundError(f"{path}: a folder without checkpoints/latest (not a training run, or one that "
-                                    f"never saved a checkpoint)")
+            raise FileNotFoundError(
+                f"{path}: a folder without checkpoints/latest (not a training run, or one that "
+                f"never saved a checkpoint)"
+            )
         target = checkpoint_dir(path) / latest.read_text().strip()
         if not target.is_file():
             raise FileNotFoundError(f"{latest}: names {target.name}, which is missing")

@@ -30,7 +30,9 @@ class ModelConfig:
     dropout: float = 0.1
     max_frames: int = 512  # the longest window the time embedding covers
     causal: bool = False  # no token sees later frames (online refinement)
-    output_sigma: float = 0.0  # frames; > 0 low-passes the refined stream inside the network (Gaussian), trained through
+    output_sigma: float = (
+        0.0  # frames; > 0 low-passes the refined stream inside the network (Gaussian), trained through
+    )
 
 
 @dataclass(frozen=True)
@@ -80,15 +82,19 @@ class TrainConfig:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, data: dict, where: str = "<config>") -> "TrainConfig":
+    def from_dict(cls, data: dict, where: str = "<config>") -> TrainConfig:
         return _build(data, where)
 
 
 PRESETS: dict[str, TrainConfig] = {
-    "tiny": TrainConfig(preset="tiny", model=ModelConfig(d_model=32, layers=2, heads=4, feedforward=64, dropout=0.0),
-                        data=DataConfig(window=16, stride=8),
-                        optim=OptimConfig(batch_size=8, epochs=2, learning_rate=3e-3, warmup_steps=20, log_every=5,
-                                          val_every=50, checkpoint_every=100)),
+    "tiny": TrainConfig(
+        preset="tiny",
+        model=ModelConfig(d_model=32, layers=2, heads=4, feedforward=64, dropout=0.0),
+        data=DataConfig(window=16, stride=8),
+        optim=OptimConfig(
+            batch_size=8, epochs=2, learning_rate=3e-3, warmup_steps=20, log_every=5, val_every=50, checkpoint_every=100
+        ),
+    ),
     "small": TrainConfig(preset="small"),
     "scaled": TrainConfig(preset="scaled", model=ModelConfig(d_model=512, layers=7, heads=8, feedforward=2048)),
 }
@@ -120,7 +126,9 @@ def _build(data: dict, where: str, base: TrainConfig | None = None) -> TrainConf
     config = base if base is not None and "preset" not in data else PRESETS[preset]
     unknown = sorted(set(data) - set(TABLES) - {"preset"})
     if unknown:
-        raise ConfigError(f"{where}: unknown field {unknown[0]}; allowed: preset, {', '.join(f'[{t}]' for t in TABLES)}")
+        raise ConfigError(
+            f"{where}: unknown field {unknown[0]}; allowed: preset, {', '.join(f'[{t}]' for t in TABLES)}"
+        )
     values = {}
     for name, cls in TABLES.items():
         table = data.get(name, {})
@@ -131,8 +139,9 @@ def _build(data: dict, where: str, base: TrainConfig | None = None) -> TrainConf
         if bad:
             raise ConfigError(f"{where}: unknown field [{name}] {bad[0]}; allowed: {', '.join(sorted(known))}")
         current = getattr(config, name)
-        values[name] = replace(current, **{k: _coerce(f"{where}: [{name}] {k}", v, getattr(current, k))
-                                           for k, v in table.items()})
+        values[name] = replace(
+            current, **{k: _coerce(f"{where}: [{name}] {k}", v, getattr(current, k)) for k, v in table.items()}
+        )
     out = replace(config, preset=preset, **values)
     validate(out, where)
     return out
@@ -144,24 +153,38 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
         (m.d_model % m.heads == 0, "[model] d_model", m.d_model, f"a multiple of [model] heads ({m.heads})"),
         (m.layers >= 1, "[model] layers", m.layers, "1 or more"),
         (0 <= m.dropout < 1, "[model] dropout", m.dropout, "0 to below 1"),
-        (0 <= m.output_sigma <= m.max_frames, "[model] output_sigma", m.output_sigma,
-         f"0 (off) up to [model] max_frames ({m.max_frames}) frames"),
-        (not (m.causal and m.output_sigma > 0), "[model] output_sigma", m.output_sigma,
-         "0 with [model] causal = true (a centred Gaussian needs later frames)"),
+        (
+            0 <= m.output_sigma <= m.max_frames,
+            "[model] output_sigma",
+            m.output_sigma,
+            f"0 (off) up to [model] max_frames ({m.max_frames}) frames",
+        ),
+        (
+            not (m.causal and m.output_sigma > 0),
+            "[model] output_sigma",
+            m.output_sigma,
+            "0 with [model] causal = true (a centred Gaussian needs later frames)",
+        ),
         (d.window >= 3, "[data] window", d.window, "3 frames or more (acceleration needs 3)"),
         (d.window <= m.max_frames, "[data] window", d.window, f"at most [model] max_frames ({m.max_frames})"),
         (d.stride >= 1, "[data] stride", d.stride, "1 or more"),
         (d.bad_shards in BAD_SHARDS, "[data] bad_shards", d.bad_shards, " or ".join(f'"{b}"' for b in BAD_SHARDS)),
         (0 <= d.mirror_probability <= 1, "[data] mirror_probability", d.mirror_probability, "0 to 1"),
-        (abs(sum(d.split) - 1) < 1e-6 and min(d.split) >= 0, "[data] split", list(d.split),
-         "three shares (train, val, test) summing to 1"),
+        (
+            abs(sum(d.split) - 1) < 1e-6 and min(d.split) >= 0,
+            "[data] split",
+            list(d.split),
+            "three shares (train, val, test) summing to 1",
+        ),
         (o.batch_size >= 1, "[optim] batch_size", o.batch_size, "1 or more"),
         (o.learning_rate > 0, "[optim] learning_rate", o.learning_rate, "above 0"),
         (o.max_steps >= 0, "[optim] max_steps", o.max_steps, "0 (epochs decide) or more"),
         (o.grad_clip > 0, "[optim] grad_clip", o.grad_clip, "above 0"),
     ]
-    checks += [(getattr(config.loss, f.name) >= 0, f"[loss] {f.name}", getattr(config.loss, f.name), "0 or more")
-               for f in fields(LossConfig)]
+    checks += [
+        (getattr(config.loss, f.name) >= 0, f"[loss] {f.name}", getattr(config.loss, f.name), "0 or more")
+        for f in fields(LossConfig)
+    ]
     for ok, name, value, allowed in checks:
         if not ok:
             raise ConfigError(f"{where}: {name} = {value!r}: allowed {allowed}")

@@ -51,8 +51,9 @@ class RefinerNetwork(nn.Module):
         self.joint_embedding = nn.Parameter(torch.randn(num_joints, d) * 0.02)
         self.root_query = nn.Parameter(torch.randn(d) * 0.02)
         self.time_embedding = nn.Parameter(torch.randn(config.max_frames, d) * 0.02)
-        self.layers = nn.ModuleList(EncoderLayer(d, config.heads, config.feedforward, config.dropout)
-                                    for _ in range(config.layers))
+        self.layers = nn.ModuleList(
+            EncoderLayer(d, config.heads, config.feedforward, config.dropout) for _ in range(config.layers)
+        )
         self.norm = nn.LayerNorm(d)
         self.rotation_head, self.root_head = nn.Linear(d, 6), nn.Linear(d, 3)
         for head in (self.rotation_head, self.root_head):  # the untrained model is the identity
@@ -69,14 +70,17 @@ class RefinerNetwork(nn.Module):
         frame = torch.arange(T, device=device).repeat_interleave(self.num_joints + 1)
         return frame[None, :] <= frame[:, None]
 
-    def forward(self, noisy_rot6d: torch.Tensor, confidence: torch.Tensor, noisy_root: torch.Tensor
-                ) -> tuple[torch.Tensor, torch.Tensor]:
+    def forward(
+        self, noisy_rot6d: torch.Tensor, confidence: torch.Tensor, noisy_root: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """(B, T, J, 6), (B, T, J), (B, T, 3) -> refined (B, T, J, 6) and (B, T, 3)."""
         B, T, J, _ = noisy_rot6d.shape
         if T > self.config.max_frames:
             raise ValueError(f"window of {T} frames: this model's time embedding covers {self.config.max_frames}")
         time = self.time_embedding[:T]
-        joints = self.joint_input(torch.cat([noisy_rot6d, confidence[..., None]], -1)) + self.joint_embedding + time[:, None]
+        joints = (
+            self.joint_input(torch.cat([noisy_rot6d, confidence[..., None]], -1)) + self.joint_embedding + time[:, None]
+        )
         root = self.root_input(noisy_root) + self.root_query + time
         x = torch.cat([joints, root[:, :, None]], dim=2).reshape(B, T * (J + 1), -1)  # frame-major tokens
         mask = self.frame_mask(T, x.device)
@@ -87,7 +91,7 @@ class RefinerNetwork(nn.Module):
         if self.config.output_sigma <= 0:
             return rot6d, root
         smoothed = low_pass_over_time(torch.cat([rot6d.reshape(B, T, J * 6), root], -1), self.low_pass_taps)
-        return smoothed[..., :J * 6].reshape(B, T, J, 6), smoothed[..., J * 6:]
+        return smoothed[..., : J * 6].reshape(B, T, J, 6), smoothed[..., J * 6 :]
 
 
 def gaussian_taps(sigma: float) -> torch.Tensor:

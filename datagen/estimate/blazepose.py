@@ -66,8 +66,9 @@ def _attachments() -> tuple[tuple[str, tuple[float, float, float]], ...]:
 LANDMARK_ATTACHMENTS: tuple[tuple[str, tuple[float, float, float]], ...] = _attachments()
 
 
-def landmarks_from_pose(rotations_quat_wxyz: np.ndarray, offsets: np.ndarray,
-                        root_translation: np.ndarray) -> np.ndarray:
+def landmarks_from_pose(
+    rotations_quat_wxyz: np.ndarray, offsets: np.ndarray, root_translation: np.ndarray
+) -> np.ndarray:
     """(T, 33, 3) landmark positions of a posed smpl24 body (rigidly attached, no noise).
 
     rotations_quat_wxyz (T, 24, 4) local, offsets (24, 3), root_translation (T, 3).

@@ -12,25 +12,43 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "estimate",
         help="run the pose estimator on rendered tasks and write paired shards",
         description="For every finished render task under OUTPUT_ROOT not yet estimated: run MediaPipe BlazePose "
-                    "(tracking mode) on its frames, fit the landmarks to smpl24 rotations on the canonical body, "
-                    "and pair them with the clean ground truth in schema v1 shards in SHARDS_DIR. A rerun adds new "
-                    "shards for new tasks only; a killed run resumes.",
+        "(tracking mode) on its frames, fit the landmarks to smpl24 rotations on the canonical body, "
+        "and pair them with the clean ground truth in schema v1 shards in SHARDS_DIR. A rerun adds new "
+        "shards for new tasks only; a killed run resumes.",
     )
-    p.add_argument("output_root", type=Path, metavar="OUTPUT_ROOT", nargs="?",
-                   help="a render job's output root (or one job's folder, or one task's folder)")
-    p.add_argument("--out", type=Path, required=True, metavar="SHARDS_DIR|FILE.h5",
-                   help="folder of shards and manifest.json; with --video, the stream file to write")
+    p.add_argument(
+        "output_root",
+        type=Path,
+        metavar="OUTPUT_ROOT",
+        nargs="?",
+        help="a render job's output root (or one job's folder, or one task's folder)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        metavar="SHARDS_DIR|FILE.h5",
+        help="folder of shards and manifest.json; with --video, the stream file to write",
+    )
     video = p.add_argument_group("footage (instead of OUTPUT_ROOT)")
-    video.add_argument("--video", type=Path, metavar="FILE.mp4|FRAMES_DIR",
-                       help="estimate a video file or a folder of frames into a noisy-only stream file")
+    video.add_argument(
+        "--video",
+        type=Path,
+        metavar="FILE.mp4|FRAMES_DIR",
+        help="estimate a video file or a folder of frames into a noisy-only stream file",
+    )
     video.add_argument("--fov", type=float, metavar="DEG", help="horizontal field of view (default 65)")
     video.add_argument("--focal-mm", type=float, metavar="F", help="lens focal length, mm (with --sensor-mm)")
     video.add_argument("--sensor-mm", type=float, metavar="S", help="sensor width, mm (with --focal-mm)")
     video.add_argument("--fps", type=float, help="frame rate (default: the video's; 30 for a frames folder)")
     p.add_argument("--estimator", default="mediapipe", help="pose estimator (default mediapipe)")
-    p.add_argument("--gravity", choices=("level", "known"), default="level",
-                   help="level: assume a level camera of unknown height, as on real footage (default); "
-                        "known: use the calibrated camera rotation and height")
+    p.add_argument(
+        "--gravity",
+        choices=("level", "known"),
+        default="level",
+        help="level: assume a level camera of unknown height, as on real footage (default); "
+        "known: use the calibrated camera rotation and height",
+    )
     p.add_argument("--clips-per-shard", type=int, default=64, metavar="N", help="clips per shard (default 64)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
@@ -58,26 +76,38 @@ def run(args: argparse.Namespace) -> int:
         if "frames" in timing:
             bar.set_postfix_str(f"{task_id}: {timing['detected']}/{timing['frames']} frames detected")
 
-    report = run_estimate(args.output_root, args.out, args.estimator, args.gravity, args.clips_per_shard,
-                          on_task=step, on_start=start)
+    report = run_estimate(
+        args.output_root, args.out, args.estimator, args.gravity, args.clips_per_shard, on_task=step, on_start=start
+    )
     if bar is not None:
         bar.close()
     frames = sum(t["frames"] for t in report.timings)
     detected = sum(t["detected"] for t in report.timings)
     estimate_s = sum(t["estimate_s"] for t in report.timings)
     fit_s = sum(t["fit_s"] for t in report.timings)
-    summary = {"estimated": len(report.estimated), "already_estimated": report.already, "failed": report.failed,
-               "new_shards": report.new_shards, "frames": frames, "detected_frames": detected,
-               "estimator_frames_per_s": frames / estimate_s if estimate_s else None,
-               "fit_frames_per_s": frames / fit_s if fit_s else None, "shards_dir": str(args.out)}
+    summary = {
+        "estimated": len(report.estimated),
+        "already_estimated": report.already,
+        "failed": report.failed,
+        "new_shards": report.new_shards,
+        "frames": frames,
+        "detected_frames": detected,
+        "estimator_frames_per_s": frames / estimate_s if estimate_s else None,
+        "fit_frames_per_s": frames / fit_s if fit_s else None,
+        "shards_dir": str(args.out),
+    }
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
-        print(f"{len(report.estimated)} clips estimated ({detected}/{frames} frames detected), "
-              f"{report.already} already in {args.out}, {len(report.failed)} failed; "
-              f"new shards: {', '.join(report.new_shards) or 'none'}")
+        print(
+            f"{len(report.estimated)} clips estimated ({detected}/{frames} frames detected), "
+            f"{report.already} already in {args.out}, {len(report.failed)} failed; "
+            f"new shards: {', '.join(report.new_shards) or 'none'}"
+        )
         if estimate_s:
-            print(f"estimator {summary['estimator_frames_per_s']:.1f} frames/s, fit {summary['fit_frames_per_s']:.0f} frames/s")
+            print(
+                f"estimator {summary['estimator_frames_per_s']:.1f} frames/s, fit {summary['fit_frames_per_s']:.0f} frames/s"
+            )
         for task_id, why in report.failed.items():
             print(f"  failed {task_id}: {why}")
     return 1 if report.failed else 0
@@ -89,12 +119,15 @@ def run_video(args: argparse.Namespace) -> int:
 
     if args.out.suffix != ".h5":
         raise ValueError(f"--out {args.out}: with --video, the stream file to write (ending in .h5)")
-    summary = estimate_video(args.video, args.out, make_estimator(args.estimator), args.fov, args.focal_mm,
-                             args.sensor_mm, args.fps)
+    summary = estimate_video(
+        args.video, args.out, make_estimator(args.estimator), args.fov, args.focal_mm, args.sensor_mm, args.fps
+    )
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
-        print(f"{args.video}: {summary['frames']} frames at {summary['fps']:g} fps, {summary['detected_frames']} "
-              f"with a detection; focal {summary['focal_px']:.0f} px, camera {summary['camera_height_m']:.2f} m "
-              f"above the floor; wrote {args.out}")
+        print(
+            f"{args.video}: {summary['frames']} frames at {summary['fps']:g} fps, {summary['detected_frames']} "
+            f"with a detection; focal {summary['focal_px']:.0f} px, camera {summary['camera_height_m']:.2f} m "
+            f"above the floor; wrote {args.out}"
+        )
     return 0 if summary["detected_frames"] else 1

@@ -17,9 +17,9 @@ adopted on the next run, never rewritten.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 from datagen.atomic_file import write_text_atomic
 from datagen.render.rendered_task import DONE_NAME, TASK_FORMAT, load_rendered_task
@@ -56,7 +56,7 @@ class Manifest:
         return {t for ids in self.shards.values() for t in ids}
 
     @classmethod
-    def load(cls, folder: Path) -> "Manifest":
+    def load(cls, folder: Path) -> Manifest:
         path = folder / MANIFEST_NAME
         if not path.is_file():
             return cls()
@@ -107,8 +107,10 @@ def _gather(folder: Path, manifest: Manifest, pending: list[Path], settings: dic
         header, (clip,) = read_shard(path)
         fps = header.fps if fps is None else fps
         if header.fps != fps:
-            raise ValueError(f"{path}: {header.fps} fps, the other clips of {name} have {fps}; "
-                             f"estimate jobs of different frame rates into different folders")
+            raise ValueError(
+                f"{path}: {header.fps} fps, the other clips of {name} have {fps}; "
+                f"estimate jobs of different frame rates into different folders"
+            )
         jobs.update(header.job.get("render_jobs", {}))
         clips.append(clip)
     with ShardWriter(folder / name, fps=fps, job={"estimate": settings, "render_jobs": jobs}) as writer:
@@ -121,10 +123,15 @@ def _gather(folder: Path, manifest: Manifest, pending: list[Path], settings: dic
     return name
 
 
-def run_estimate(output_root: str | Path, shards_dir: str | Path, estimator_name: str = "mediapipe",
-                 gravity: str = "level", clips_per_shard: int = 64,
-                 on_task: Callable[[str, dict], None] | None = None, on_start: Callable[[int], None] | None = None
-                 ) -> EstimateReport:
+def run_estimate(
+    output_root: str | Path,
+    shards_dir: str | Path,
+    estimator_name: str = "mediapipe",
+    gravity: str = "level",
+    clips_per_shard: int = 64,
+    on_task: Callable[[str, dict], None] | None = None,
+    on_start: Callable[[int], None] | None = None,
+) -> EstimateReport:
     """Estimate every finished task under ``output_root`` not yet in ``shards_dir``'s manifest."""
     from datagen.estimate.ground_frame import GRAVITY_CHOICES
     from datagen.estimate.mediapipe_pose import ESTIMATORS, make_estimator
@@ -175,8 +182,11 @@ def run_estimate(output_root: str | Path, shards_dir: str | Path, estimator_name
             if on_task:
                 on_task(task_id, {"failed": str(exc)})
             continue
-        with ShardWriter(pending_dir / f"{task.task_id}.h5", fps=float(task.info["fps"]),
-                         job={"render_jobs": {task.info["job"]["name"]: task.info["job"]}}) as writer:
+        with ShardWriter(
+            pending_dir / f"{task.task_id}.h5",
+            fps=float(task.info["fps"]),
+            job={"render_jobs": {task.info["job"]["name"]: task.info["job"]}},
+        ) as writer:
             writer.add_clip(clip)
         manifest.failed.pop(task.task_id, None)
         report.estimated.append(task.task_id)

@@ -41,8 +41,9 @@ def ground_from_world(world_to_camera: np.ndarray) -> np.ndarray:
     return out
 
 
-def root_in_camera(world: np.ndarray, pixels: np.ndarray, visibility: np.ndarray, intrinsics: np.ndarray,
-                   iterations: int = 4) -> np.ndarray:
+def root_in_camera(
+    world: np.ndarray, pixels: np.ndarray, visibility: np.ndarray, intrinsics: np.ndarray, iterations: int = 4
+) -> np.ndarray:
     """(T, 3) camera-frame position of the landmarks' origin (the hip centre).
 
     world (T, L, 3) hip-centred landmarks in camera axes, pixels (T, L, 2), visibility (T, L)
@@ -77,8 +78,13 @@ def foot_landmark_floor_height() -> float:
     return float(rest[list(FOOT_LANDMARKS), 2].min() + canonical_pelvis_height())
 
 
-def ground_from_camera(world: np.ndarray, root_camera: np.ndarray, visibility: np.ndarray, gravity: str,
-                       world_to_camera: np.ndarray | None = None) -> np.ndarray:
+def ground_from_camera(
+    world: np.ndarray,
+    root_camera: np.ndarray,
+    visibility: np.ndarray,
+    gravity: str,
+    world_to_camera: np.ndarray | None = None,
+) -> np.ndarray:
     """(4, 4) rigid transform from the camera frame to the ground frame, as ``gravity`` allows.
 
     world (T, L, 3) hip-centred camera-axes landmarks and root_camera (T, 3) from
@@ -103,8 +109,13 @@ def ground_from_camera(world: np.ndarray, root_camera: np.ndarray, visibility: n
     raise ValueError(f"gravity {gravity!r}: allowed {', '.join(GRAVITY_CHOICES)}")
 
 
-def landmarks_in_ground_frame(world: np.ndarray, root_camera: np.ndarray, visibility: np.ndarray, gravity: str,
-                              world_to_camera: np.ndarray | None = None) -> np.ndarray:
+def landmarks_in_ground_frame(
+    world: np.ndarray,
+    root_camera: np.ndarray,
+    visibility: np.ndarray,
+    gravity: str,
+    world_to_camera: np.ndarray | None = None,
+) -> np.ndarray:
     """(T, L, 3) landmark positions in the ground frame (see ``ground_from_camera``)."""
     transform = ground_from_camera(world, root_camera, visibility, gravity, world_to_camera)
     return (world + root_camera[:, None, :]) @ transform[:3, :3].T + transform[:3, 3]

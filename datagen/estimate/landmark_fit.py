@@ -26,10 +26,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from datagen.estimate.blazepose import LANDMARK_INDEX as L, landmark_rest_positions
+from datagen.estimate.blazepose import LANDMARK_INDEX as L
+from datagen.estimate.blazepose import landmark_rest_positions
 from datagen.kinematics import rest_positions
 from datagen.rotations import matrix_to_quat_wxyz
-from datagen.skeleton import JOINT_INDEX as J, NUM_JOINTS, PARENTS
+from datagen.skeleton import JOINT_INDEX as J
+from datagen.skeleton import NUM_JOINTS, PARENTS
 
 # Below this bend (between the two bones of a limb) the bend plane is blended into the
 # fallback direction, which is fully used for a straight limb.
@@ -61,8 +63,14 @@ def _two_vector_rotation(obs_primary, obs_secondary, rest_primary, rest_secondar
     return _basis(obs_primary, obs_secondary) @ np.swapaxes(_basis(rest_primary, rest_secondary), -1, -2)
 
 
-def _hinge(upper: np.ndarray, lower: np.ndarray, fallback: np.ndarray, rest_upper: np.ndarray,
-           rest_lower: np.ndarray, rest_hinge: np.ndarray) -> np.ndarray:
+def _hinge(
+    upper: np.ndarray,
+    lower: np.ndarray,
+    fallback: np.ndarray,
+    rest_upper: np.ndarray,
+    rest_lower: np.ndarray,
+    rest_hinge: np.ndarray,
+) -> np.ndarray:
     """(..., 3) unit hinge axis of a two-bone limb (upper, lower: (..., 3) bone vectors).
 
     A hinge rotation keeps each bone's component along its axis, so the axis ``h`` has
@@ -102,10 +110,12 @@ def fit_landmarks(points: np.ndarray, visibility: np.ndarray, offsets: np.ndarra
 
     hips_up = mid("left_shoulder", "right_shoulder", p) - mid("left_hip", "right_hip", p)
     rest_up = mid("left_shoulder", "right_shoulder", r) - mid("left_hip", "right_hip", r)
-    g[:, J["pelvis"]] = _two_vector_rotation(p("left_hip") - p("right_hip"), hips_up,
-                                             r("left_hip") - r("right_hip"), rest_up)
-    chest = _two_vector_rotation(p("left_shoulder") - p("right_shoulder"), hips_up,
-                                 r("left_shoulder") - r("right_shoulder"), rest_up)
+    g[:, J["pelvis"]] = _two_vector_rotation(
+        p("left_hip") - p("right_hip"), hips_up, r("left_hip") - r("right_hip"), rest_up
+    )
+    chest = _two_vector_rotation(
+        p("left_shoulder") - p("right_shoulder"), hips_up, r("left_shoulder") - r("right_shoulder"), rest_up
+    )
     pelvis_r, chest_r = Rotation.from_matrix(g[:, J["pelvis"]]), Rotation.from_matrix(chest)
     twist = (pelvis_r.inv() * chest_r).as_rotvec()
     for name, share in (("spine1", 1 / 3), ("spine2", 2 / 3), ("spine3", 1.0)):
@@ -138,25 +148,32 @@ def fit_landmarks(points: np.ndarray, visibility: np.ndarray, offsets: np.ndarra
         elbow, wrist = p(f"{side}_elbow"), p(f"{side}_wrist")
         rest_upper, rest_fore = offsets[J[f"{side}_elbow"]], r(f"{side}_wrist") - r(f"{side}_elbow")
         rest_hinge = np.array([0.0, 0.0, -1.0 if side == "left" else 1.0])  # bends the forearm forward
-        hinge = _hinge(elbow - shoulder, wrist - elbow, np.cross(elbow - shoulder, forward), rest_upper, rest_fore,
-                       rest_hinge)
+        hinge = _hinge(
+            elbow - shoulder, wrist - elbow, np.cross(elbow - shoulder, forward), rest_upper, rest_fore, rest_hinge
+        )
         g[:, J[f"{side}_shoulder"]] = _two_vector_rotation(elbow - shoulder, hinge, rest_upper, rest_hinge)
         g[:, J[f"{side}_elbow"]] = _two_vector_rotation(wrist - elbow, hinge, rest_fore, rest_hinge)
         hand = mid(f"{side}_index", f"{side}_pinky", p) - wrist
         rest_hand = mid(f"{side}_index", f"{side}_pinky", r) - r(f"{side}_wrist")
-        g[:, J[f"{side}_wrist"]] = _two_vector_rotation(hand, p(f"{side}_index") - p(f"{side}_pinky"), rest_hand,
-                                                        r(f"{side}_index") - r(f"{side}_pinky"))
+        g[:, J[f"{side}_wrist"]] = _two_vector_rotation(
+            hand, p(f"{side}_index") - p(f"{side}_pinky"), rest_hand, r(f"{side}_index") - r(f"{side}_pinky")
+        )
         g[:, J[f"{side}_hand"]] = g[:, J[f"{side}_wrist"]]
 
     # Head from ears and nose; the neck from where that puts the head joint.
     ears, rest_ears = mid("left_ear", "right_ear", p), mid("left_ear", "right_ear", r)
-    g[:, J["head"]] = _two_vector_rotation(p("left_ear") - p("right_ear"), p("nose") - ears,
-                                           r("left_ear") - r("right_ear"), r("nose") - rest_ears)
+    g[:, J["head"]] = _two_vector_rotation(
+        p("left_ear") - p("right_ear"), p("nose") - ears, r("left_ear") - r("right_ear"), r("nose") - rest_ears
+    )
     shoulders, rest_shoulders = mid("left_shoulder", "right_shoulder", p), mid("left_shoulder", "right_shoulder", r)
     head_joint = ears + np.einsum("tij,j->ti", g[:, J["head"]], joints_rest[J["head"]] - rest_ears)
     neck_joint = shoulders + np.einsum("tij,j->ti", g[:, J["spine3"]], joints_rest[J["neck"]] - rest_shoulders)
-    g[:, J["neck"]] = _two_vector_rotation(head_joint - neck_joint, p("left_shoulder") - p("right_shoulder"),
-                                           offsets[J["head"]], r("left_shoulder") - r("right_shoulder"))
+    g[:, J["neck"]] = _two_vector_rotation(
+        head_joint - neck_joint,
+        p("left_shoulder") - p("right_shoulder"),
+        offsets[J["head"]],
+        r("left_shoulder") - r("right_shoulder"),
+    )
     for side in ("left", "right"):
         g[:, J[f"{side}_foot"]] = g[:, J[f"{side}_ankle"]]
 
@@ -176,12 +193,21 @@ _JOINT_LANDMARKS: dict[str, tuple[str, ...]] = {
     "spine3": ("left_shoulder", "right_shoulder", "left_hip", "right_hip"),
     "neck": ("left_ear", "right_ear", "nose", "left_shoulder", "right_shoulder"),
     "head": ("left_ear", "right_ear", "nose"),
-    **{f"{s}_{j}": lm for s in ("left", "right") for j, lm in {
-        "collar": (f"{s}_shoulder",), "hip": (f"{s}_hip", f"{s}_knee", f"{s}_ankle"),
-        "knee": (f"{s}_knee", f"{s}_ankle"), "ankle": (f"{s}_ankle", f"{s}_heel", f"{s}_foot_index"),
-        "foot": (f"{s}_heel", f"{s}_foot_index"), "shoulder": (f"{s}_shoulder", f"{s}_elbow", f"{s}_wrist"),
-        "elbow": (f"{s}_elbow", f"{s}_wrist"), "wrist": (f"{s}_wrist", f"{s}_index", f"{s}_pinky"),
-        "hand": (f"{s}_index", f"{s}_pinky")}.items()},
+    **{
+        f"{s}_{j}": lm
+        for s in ("left", "right")
+        for j, lm in {
+            "collar": (f"{s}_shoulder",),
+            "hip": (f"{s}_hip", f"{s}_knee", f"{s}_ankle"),
+            "knee": (f"{s}_knee", f"{s}_ankle"),
+            "ankle": (f"{s}_ankle", f"{s}_heel", f"{s}_foot_index"),
+            "foot": (f"{s}_heel", f"{s}_foot_index"),
+            "shoulder": (f"{s}_shoulder", f"{s}_elbow", f"{s}_wrist"),
+            "elbow": (f"{s}_elbow", f"{s}_wrist"),
+            "wrist": (f"{s}_wrist", f"{s}_index", f"{s}_pinky"),
+            "hand": (f"{s}_index", f"{s}_pinky"),
+        }.items()
+    },
 }
 
 

@@ -29,8 +29,11 @@ class LandmarkTrack:
 
     def __post_init__(self) -> None:
         T = len(self.detected)
-        for name, shape in (("pixels", (T, NUM_LANDMARKS, 2)), ("world", (T, NUM_LANDMARKS, 3)),
-                            ("visibility", (T, NUM_LANDMARKS))):
+        for name, shape in (
+            ("pixels", (T, NUM_LANDMARKS, 2)),
+            ("world", (T, NUM_LANDMARKS, 3)),
+            ("visibility", (T, NUM_LANDMARKS)),
+        ):
             if getattr(self, name).shape != shape:
                 raise ValueError(f"LandmarkTrack.{name}: shape {getattr(self, name).shape}, expected {shape}")
 

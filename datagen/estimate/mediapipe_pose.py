@@ -10,7 +10,8 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
-from typing import Iterable, Protocol
+from collections.abc import Iterable
+from typing import Protocol
 
 import numpy as np
 
@@ -60,14 +61,20 @@ class MediaPipePose:
 
         pixels, world, visibility, detected = [], [], [], []
         with native_stderr_silenced():  # TFLite and absl print a dozen start-up lines on fd 2
-            pose = mp.solutions.pose.Pose(static_image_mode=False, model_complexity=1, smooth_landmarks=True,
-                                          enable_segmentation=False,
-                                          min_detection_confidence=self.min_detection_confidence,
-                                          min_tracking_confidence=self.min_tracking_confidence)
+            pose = mp.solutions.pose.Pose(
+                static_image_mode=False,
+                model_complexity=1,
+                smooth_landmarks=True,
+                enable_segmentation=False,
+                min_detection_confidence=self.min_detection_confidence,
+                min_tracking_confidence=self.min_tracking_confidence,
+            )
         with pose:
             for k, frame in enumerate(frames):
                 if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
-                    raise ValueError(f"MediaPipePose.track: frames must be (H, W, 3) uint8, got {frame.shape} {frame.dtype}")
+                    raise ValueError(
+                        f"MediaPipePose.track: frames must be (H, W, 3) uint8, got {frame.shape} {frame.dtype}"
+                    )
                 h, w = frame.shape[:2]
                 if k == 0:
                     with native_stderr_silenced():
@@ -86,10 +93,12 @@ class MediaPipePose:
                 world.append([[p.x, p.y, p.z] for p in world_lm])
                 visibility.append([p.visibility for p in image_lm])
                 detected.append(True)
-        return LandmarkTrack(np.asarray(pixels, np.float64).reshape(-1, NUM_LANDMARKS, 2),
-                             np.asarray(world, np.float64).reshape(-1, NUM_LANDMARKS, 3),
-                             np.clip(np.asarray(visibility, np.float64).reshape(-1, NUM_LANDMARKS), 0, 1),
-                             np.asarray(detected, bool))
+        return LandmarkTrack(
+            np.asarray(pixels, np.float64).reshape(-1, NUM_LANDMARKS, 2),
+            np.asarray(world, np.float64).reshape(-1, NUM_LANDMARKS, 3),
+            np.clip(np.asarray(visibility, np.float64).reshape(-1, NUM_LANDMARKS), 0, 1),
+            np.asarray(detected, bool),
+        )
 
 
 ESTIMATORS = {"mediapipe": MediaPipePose}

@@ -27,8 +27,9 @@ def to_uint8(srgb: np.ndarray) -> np.ndarray:
     return np.clip(np.round(srgb * 255.0), 0, 255).astype(np.uint8)
 
 
-def clean_in_ground_frame(rotations_quat_wxyz: np.ndarray, root_translation: np.ndarray,
-                          ground_from_world_matrix: np.ndarray) -> Motion:
+def clean_in_ground_frame(
+    rotations_quat_wxyz: np.ndarray, root_translation: np.ndarray, ground_from_world_matrix: np.ndarray
+) -> Motion:
     """The ground-truth motion (world frame) moved rigidly into the ground frame."""
     R, t = ground_from_world_matrix[:3, :3], ground_from_world_matrix[:3, 3]
     q = rotations_quat_wxyz.astype(np.float64).copy()
@@ -36,8 +37,9 @@ def clean_in_ground_frame(rotations_quat_wxyz: np.ndarray, root_translation: np.
     return Motion(q.astype(np.float32), (root_translation @ R.T + t).astype(np.float32))
 
 
-def fit_track(track: LandmarkTrack, intrinsics: np.ndarray, gravity: str,
-              world_to_camera: np.ndarray | None = None) -> tuple[FittedPose, LandmarkTrack, np.ndarray]:
+def fit_track(
+    track: LandmarkTrack, intrinsics: np.ndarray, gravity: str, world_to_camera: np.ndarray | None = None
+) -> tuple[FittedPose, LandmarkTrack, np.ndarray]:
     """The estimator's track fitted on the canonical body in the ground frame.
 
     Returns the fit, the track with undetected frames filled in, and the (4, 4)
@@ -51,13 +53,15 @@ def fit_track(track: LandmarkTrack, intrinsics: np.ndarray, gravity: str,
     return replace(fit, confidence=fit.confidence * track.detected[:, None]), filled, transform
 
 
-def pair_from_track(task: RenderedTask, track: LandmarkTrack, estimator_name: str, estimator_version: str,
-                    gravity: str) -> Clip:
+def pair_from_track(
+    task: RenderedTask, track: LandmarkTrack, estimator_name: str, estimator_version: str, gravity: str
+) -> Clip:
     """The paired clip of ``task`` from the estimator's ``track`` over its frames."""
     gt = task.ground_truth
     if track.num_frames != len(gt["rotations_quat_wxyz"]):
-        raise ValueError(f"{task.folder}: the estimator returned {track.num_frames} frames for "
-                         f"{len(gt['rotations_quat_wxyz'])}")
+        raise ValueError(
+            f"{task.folder}: the estimator returned {track.num_frames} frames for {len(gt['rotations_quat_wxyz'])}"
+        )
     world_to_camera = gt["extrinsics_world_to_camera"][0].astype(np.float64)
     fit, filled, _ = fit_track(track, gt["intrinsics"], gravity, world_to_camera)
     canonical = canonical_rest_offsets()
@@ -67,15 +71,24 @@ def pair_from_track(task: RenderedTask, track: LandmarkTrack, estimator_name: st
     info, t = task.info, task.info["task"]
     confidence = fit.confidence
     return Clip(
-        clip_id=t["task_id"], subject_id=info["subject_id"], performer_id=t["performer_id"],
-        category=t["category"], motion_source=t["motion_source"], seed=int(t["seed"]) & ((1 << 63) - 1),
-        estimator_name=estimator_name, estimator_version=estimator_version, gravity_mode=gravity,
-        hdri_id=info["hdri_id"], rest_offsets=gt["rest_offsets"].astype(np.float32),
+        clip_id=t["task_id"],
+        subject_id=info["subject_id"],
+        performer_id=t["performer_id"],
+        category=t["category"],
+        motion_source=t["motion_source"],
+        seed=int(t["seed"]) & ((1 << 63) - 1),
+        estimator_name=estimator_name,
+        estimator_version=estimator_version,
+        gravity_mode=gravity,
+        hdri_id=info["hdri_id"],
+        rest_offsets=gt["rest_offsets"].astype(np.float32),
         canonical_offsets=canonical.astype(np.float32),
         noisy=Motion(fit.rotations_quat_wxyz.astype(np.float32), fit.root_translation.astype(np.float32)),
-        noisy_confidence=confidence.astype(np.float32), clean=clean,
+        noisy_confidence=confidence.astype(np.float32),
+        clean=clean,
         camera=Camera(gt["intrinsics"].astype(np.float64), camera_from_ground, *info["image_size"]),
-        landmarks=filled.as_array(), ground_truth_2d=gt["joints_2d"].astype(np.float32),
+        landmarks=filled.as_array(),
+        ground_truth_2d=gt["joints_2d"].astype(np.float32),
         ground_truth_2d_visibility=gt["visibility"].astype(np.float32),
     )
 
@@ -94,5 +107,10 @@ def estimate_rendered_task(task: RenderedTask, estimator: PoseEstimator, gravity
     start = time.perf_counter()
     clip = pair_from_track(task, track, estimator.name, estimator.version, gravity)
     fit_s = time.perf_counter() - start
-    return clip, {"read_s": read_s, "estimate_s": estimate_s, "fit_s": fit_s, "frames": len(frames),
-                  "detected": int(track.detected.sum())}
+    return clip, {
+        "read_s": read_s,
+        "estimate_s": estimate_s,
+        "fit_s": fit_s,
+        "frames": len(frames),
+        "detected": int(track.detected.sum()),
+    }

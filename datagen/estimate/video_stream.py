@@ -37,8 +37,10 @@ def read_video_frames(source: str | Path, fps: float | None = None) -> tuple[lis
             if image is None:
                 raise ValueError(f"{path}: OpenCV cannot read this image")
             if frames and image.shape != frames[0].shape:
-                raise ValueError(f"{path}: {image.shape[1]}x{image.shape[0]}, the first frame is "
-                                 f"{frames[0].shape[1]}x{frames[0].shape[0]}")
+                raise ValueError(
+                    f"{path}: {image.shape[1]}x{image.shape[0]}, the first frame is "
+                    f"{frames[0].shape[1]}x{frames[0].shape[0]}"
+                )
             frames.append(cv2.cvtColor(image, cv2.COLOR_BGR2RGB))
         return frames, float(fps or 30.0)
     if not source.is_file():
@@ -59,8 +61,9 @@ def read_video_frames(source: str | Path, fps: float | None = None) -> tuple[lis
     return frames, float(rate)
 
 
-def video_intrinsics(width: int, height: int, fov_deg: float | None = None, focal_mm: float | None = None,
-                     sensor_mm: float | None = None) -> np.ndarray:
+def video_intrinsics(
+    width: int, height: int, fov_deg: float | None = None, focal_mm: float | None = None, sensor_mm: float | None = None
+) -> np.ndarray:
     """(3, 3) K: from the horizontal field of view, or focal length and sensor width (both mm)."""
     if (focal_mm is None) != (sensor_mm is None):
         raise ValueError("--focal-mm and --sensor-mm go together (the sensor's width, mm)")
@@ -84,8 +87,15 @@ def stream_clip_id(source: Path) -> str:
     return ("video_" + name if not re.match(r"[A-Za-z0-9_]", name) else name)[:128]
 
 
-def estimate_video(source: str | Path, out: str | Path, estimator, fov_deg=None, focal_mm=None, sensor_mm=None,
-                   fps: float | None = None) -> dict:
+def estimate_video(
+    source: str | Path,
+    out: str | Path,
+    estimator,
+    fov_deg=None,
+    focal_mm=None,
+    sensor_mm=None,
+    fps: float | None = None,
+) -> dict:
     """Write the stream shard of ``source`` to ``out``; returns a summary."""
     import time
 
@@ -110,21 +120,47 @@ def estimate_video(source: str | Path, out: str | Path, estimator, fov_deg=None,
     canonical = canonical_rest_offsets().astype(np.float32)
     camera_from_ground = np.tile(np.linalg.inv(ground_from_camera), (len(frames), 1, 1))
     clip = Clip(
-        clip_id=stream_clip_id(source), subject_id=f"video:{stream_clip_id(source)}", performer_id="unknown:video",
-        category="unknown", motion_source="video", seed=0, estimator_name=estimator.name,
-        estimator_version=estimator.version, gravity_mode="level", hdri_id="none", rest_offsets=canonical,
+        clip_id=stream_clip_id(source),
+        subject_id=f"video:{stream_clip_id(source)}",
+        performer_id="unknown:video",
+        category="unknown",
+        motion_source="video",
+        seed=0,
+        estimator_name=estimator.name,
+        estimator_version=estimator.version,
+        gravity_mode="level",
+        hdri_id="none",
+        rest_offsets=canonical,
         canonical_offsets=canonical,
         noisy=Motion(fit.rotations_quat_wxyz.astype(np.float32), fit.root_translation.astype(np.float32)),
-        noisy_confidence=fit.confidence.astype(np.float32), camera=Camera(K, camera_from_ground, w, h),
+        noisy_confidence=fit.confidence.astype(np.float32),
+        camera=Camera(K, camera_from_ground, w, h),
         landmarks=filled.as_array(),
     )
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    with ShardWriter(out, fps=rate, kind="stream",
-                     job={"estimate": {"video": str(source.resolve()), "estimator": estimator.name,
-                                       "intrinsics": K.tolist(), "gravity": "level"}}) as writer:
+    with ShardWriter(
+        out,
+        fps=rate,
+        kind="stream",
+        job={
+            "estimate": {
+                "video": str(source.resolve()),
+                "estimator": estimator.name,
+                "intrinsics": K.tolist(),
+                "gravity": "level",
+            }
+        },
+    ) as writer:
         writer.add_clip(clip)
-    return {"video": str(source), "out": str(out), "frames": len(frames), "fps": rate,
-            "detected_frames": int(track.detected.sum()), "focal_px": float(K[0, 0]),
-            "camera_height_m": float(ground_from_camera[2, 3]),
-            "estimator_frames_per_s": len(frames) / estimate_s, "fit_frames_per_s": len(frames) / max(fit_s, 1e-9)}
+    return {
+        "video": str(source),
+        "out": str(out),
+        "frames": len(frames),
+        "fps": rate,
+        "detected_frames": int(track.detected.sum()),
+        "focal_px": float(K[0, 0]),
+        "camera_height_m": float(ground_from_camera[2, 3]),
+        "estimator_frames_per_s": len(frames) / estimate_s,
+        "fit_frames_per_s": len(frames) / max(fit_s, 1e-9),
+    }

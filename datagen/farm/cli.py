@@ -21,46 +21,73 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description="Write a job file with every field, its default for the preset and a comment saying what it does.",
     )
     init.add_argument("job", type=Path, metavar="JOB.toml")
-    init.add_argument("--preset", choices=tuple(PRESETS), default="tiny",
-                      help="render preset and job size: tiny renders in well under a minute (default tiny)")
+    init.add_argument(
+        "--preset",
+        choices=tuple(PRESETS),
+        default="tiny",
+        help="render preset and job size: tiny renders in well under a minute (default tiny)",
+    )
     init.add_argument("--out", default="build/renders", metavar="OUTPUT_ROOT", help="output root written into the job")
     init.add_argument("--force", action="store_true", help="overwrite an existing job file")
     init.add_argument("--clips", type=int, metavar="N", help="rendered clips (overrides the preset's)")
     init.add_argument("--frames", type=int, metavar="N", help="frames per clip (overrides the preset's)")
     init.add_argument("--resolution", type=int, nargs=2, metavar=("W", "H"), help="image size (overrides the preset's)")
     init.add_argument("--samples", type=int, metavar="N", help="samples per pixel (overrides the preset's)")
-    init.add_argument("--name", help="job name, which prefixes its clip ids (default: the preset's): jobs whose "
-                                     "shards are used together need different names")
+    init.add_argument(
+        "--name",
+        help="job name, which prefixes its clip ids (default: the preset's): jobs whose "
+        "shards are used together need different names",
+    )
     init.add_argument("--library", metavar="LIB", help='motion library folder, or "procedural" (the default)')
-    init.add_argument("--motion-seed", type=int, metavar="S",
-                      help="seed of the procedural library: another seed gives other performers (a held-out set)")
-    init.add_argument("--first-subject", type=int, metavar="ID",
-                      help="first subject id: a range no other job used gives held-out bodies")
+    init.add_argument(
+        "--motion-seed",
+        type=int,
+        metavar="S",
+        help="seed of the procedural library: another seed gives other performers (a held-out set)",
+    )
+    init.add_argument(
+        "--first-subject",
+        type=int,
+        metavar="ID",
+        help="first subject id: a range no other job used gives held-out bodies",
+    )
     init.set_defaults(func=run_init)
 
-    run = sub.add_parser("run", help="render a job's pending tasks (local workers or a Ray cluster)",
-                         description="Render every task not yet done: finished tasks are skipped, unfinished ones "
-                                     "redone from scratch, failures retried then recorded in failures.json, a task "
-                                     "running past [executor] task_timeout_s killed and retried. The local executor "
-                                     "runs persistent worker processes on this machine; the Ray executor runs worker "
-                                     "actors on a cluster whose nodes all see the output root.")
+    run = sub.add_parser(
+        "run",
+        help="render a job's pending tasks (local workers or a Ray cluster)",
+        description="Render every task not yet done: finished tasks are skipped, unfinished ones "
+        "redone from scratch, failures retried then recorded in failures.json, a task "
+        "running past [executor] task_timeout_s killed and retried. The local executor "
+        "runs persistent worker processes on this machine; the Ray executor runs worker "
+        "actors on a cluster whose nodes all see the output root.",
+    )
     run.add_argument("job", type=Path, metavar="JOB.toml")
     run.add_argument("--executor", choices=("local", "ray"), help="override [executor] kind")
-    run.add_argument("--address", metavar="ADDRESS",
-                     help="Ray cluster address, e.g. 10.0.0.5:6379 (overrides [executor] address; "
-                          "empty starts a local Ray instance)")
+    run.add_argument(
+        "--address",
+        metavar="ADDRESS",
+        help="Ray cluster address, e.g. 10.0.0.5:6379 (overrides [executor] address; "
+        "empty starts a local Ray instance)",
+    )
     run.add_argument("--workers", type=int, metavar="N", help="override [executor] workers")
     run.add_argument("--json", action="store_true", help="print the summary as JSON")
     run.set_defaults(func=run_run)
 
-    status = sub.add_parser("status", help="done, failed and pending tasks of a job",
-                            description="Report a job's tasks: done, failed (with reasons), pending, frames per second.")
+    status = sub.add_parser(
+        "status",
+        help="done, failed and pending tasks of a job",
+        description="Report a job's tasks: done, failed (with reasons), pending, frames per second.",
+    )
     status.add_argument("job", type=Path, metavar="JOB.toml")
     status.add_argument("--json", action="store_true", help="print JSON")
     status.set_defaults(func=run_status)
 
-    check = sub.add_parser("check", help="validate a job file without running it",
-                           description="Load and validate a job file; exit 0 when valid, 2 with the first bad field.")
+    check = sub.add_parser(
+        "check",
+        help="validate a job file without running it",
+        description="Load and validate a job file; exit 0 when valid, 2 with the first bad field.",
+    )
     check.add_argument("job", type=Path, metavar="JOB.toml")
     check.set_defaults(func=run_check)
 
@@ -74,15 +101,25 @@ def run_init(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     job = job_for_preset(args.preset, args.out)
-    job = replace(job, name=args.name or job.name, motion=replace(job.motion, clips=args.clips or job.motion.clips,
-                                      clip_frames=args.frames or job.motion.clip_frames,
-                                      library=args.library or job.motion.library,
-                                      procedural_seed=job.motion.procedural_seed if args.motion_seed is None
-                                      else args.motion_seed),
-                  subjects=replace(job.subjects, first_id=job.subjects.first_id if args.first_subject is None
-                                   else args.first_subject),
-                  render=replace(job.render, resolution=tuple(args.resolution or job.render.resolution),
-                                 samples=args.samples or job.render.samples))
+    job = replace(
+        job,
+        name=args.name or job.name,
+        motion=replace(
+            job.motion,
+            clips=args.clips or job.motion.clips,
+            clip_frames=args.frames or job.motion.clip_frames,
+            library=args.library or job.motion.library,
+            procedural_seed=job.motion.procedural_seed if args.motion_seed is None else args.motion_seed,
+        ),
+        subjects=replace(
+            job.subjects, first_id=job.subjects.first_id if args.first_subject is None else args.first_subject
+        ),
+        render=replace(
+            job.render,
+            resolution=tuple(args.resolution or job.render.resolution),
+            samples=args.samples or job.render.samples,
+        ),
+    )
     text = job_toml(job)
     parse_job(text, str(args.job))  # what we write must load
     args.job.parent.mkdir(parents=True, exist_ok=True)
@@ -96,8 +133,10 @@ def run_check(args: argparse.Namespace) -> int:
 
     job = load_job(args.job)
     r = job.render
-    print(f"{args.job}: valid: {job.motion.clips} clips x {job.motion.clip_frames} frames, {job.subjects.count} subjects, "
-          f"{r.engine} {r.resolution[0]}x{r.resolution[1]} {r.samples} spp, executor {job.executor.kind}")
+    print(
+        f"{args.job}: valid: {job.motion.clips} clips x {job.motion.clip_frames} frames, {job.subjects.count} subjects, "
+        f"{r.engine} {r.resolution[0]}x{r.resolution[1]} {r.samples} spp, executor {job.executor.kind}"
+    )
     return 0
 
 
@@ -120,13 +159,17 @@ def run_run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from datagen.farm.job import JobError
-    from datagen.farm.sources import job_hdri_bank
     from datagen.farm.json_stdout import stdout_reserved_for_json
+    from datagen.farm.sources import job_hdri_bank
 
     job, tasks = _job_and_tasks(args.job)
     e = job.executor
-    executor = replace(e, kind=args.executor or e.kind, workers=e.workers if args.workers is None else args.workers,
-                       address=e.address if args.address is None else args.address)
+    executor = replace(
+        e,
+        kind=args.executor or e.kind,
+        workers=e.workers if args.workers is None else args.workers,
+        address=e.address if args.address is None else args.address,
+    )
     if executor.workers < 1:
         raise JobError(f"--workers {executor.workers}: allowed 1 to 4096")
     job = replace(job, executor=executor)
@@ -143,14 +186,22 @@ def run_run(args: argparse.Namespace) -> int:
 
             report = run_local(args.job, job, tasks, on_record=lambda r: bar.update(1))
         bar.close()
-        summary = {"job": job.name, "executor": executor.kind, "done": len(report.done),
-                   "skipped": len(report.skipped), "failed": report.failed, "retried": report.retried,
-                   "seconds": round(report.seconds, 1)}
+        summary = {
+            "job": job.name,
+            "executor": executor.kind,
+            "done": len(report.done),
+            "skipped": len(report.skipped),
+            "failed": report.failed,
+            "retried": report.retried,
+            "seconds": round(report.seconds, 1),
+        }
         if args.json:
             print(json.dumps(summary, indent=2), file=json_out)
     if not args.json:
-        print(f"{job.name}: {len(report.done)} rendered, {len(report.skipped)} already done, "
-              f"{len(report.failed)} failed in {report.seconds:.0f} s ({executor.kind} executor)")
+        print(
+            f"{job.name}: {len(report.done)} rendered, {len(report.skipped)} already done, "
+            f"{len(report.failed)} failed in {report.seconds:.0f} s ({executor.kind} executor)"
+        )
         for task_id, errors in report.retried.items():
             print(f"  retried {task_id} ({len(errors)}x) after: {errors[-1]}")
         for task_id, error in report.failed.items():
@@ -170,8 +221,10 @@ def run_status(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(status, indent=2))
     else:
-        print(f"{job.name}: {status['done']} done, {status['failed']} failed, {status['pending']} pending of "
-              f"{status['tasks']} tasks; {status['frames_per_second']:.2f} frames/s")
+        print(
+            f"{job.name}: {status['done']} done, {status['failed']} failed, {status['pending']} pending of "
+            f"{status['tasks']} tasks; {status['frames_per_second']:.2f} frames/s"
+        )
         for task_id, error in status["failures"].items():
             print(f"  failed {task_id}: {error}")
     return 0

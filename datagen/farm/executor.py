@@ -13,9 +13,10 @@ from __future__ import annotations
 import json
 import time
 from collections import Counter, deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Protocol
+from typing import Protocol
 
 from datagen.atomic_file import write_text_atomic
 from datagen.farm.job import JobSpec
@@ -88,9 +89,11 @@ def check_done_tasks_match(job: JobSpec, tasks: list[RenderTask]) -> None:
             continue
         have = _comparable(json.loads(info.read_text())["job"])
         for where, then, now in _differences(have, want):
-            raise ValueError(f"{info}: this task was rendered from a different job ({where} differs: {then!r} then, "
-                             f"{now!r} now); give the changed job a new name or output_root, or delete "
-                             f"{job_folder(job)} to render it again")
+            raise ValueError(
+                f"{info}: this task was rendered from a different job ({where} differs: {then!r} then, "
+                f"{now!r} now); give the changed job a new name or output_root, or delete "
+                f"{job_folder(job)} to render it again"
+            )
 
 
 def _differences(have: dict, want: dict):
@@ -103,8 +106,9 @@ def _differences(have: dict, want: dict):
             yield key, have.get(key), value
 
 
-def run_tasks(job: JobSpec, tasks: list[RenderTask], pool: WorkerPool,
-              on_record: Callable[[dict], None] | None = None) -> RunReport:
+def run_tasks(
+    job: JobSpec, tasks: list[RenderTask], pool: WorkerPool, on_record: Callable[[dict], None] | None = None
+) -> RunReport:
     """Render every task of ``tasks`` not yet done on ``pool``; ``on_record`` sees each finished task."""
     check_done_tasks_match(job, tasks)
     report = RunReport()
@@ -138,8 +142,9 @@ def run_tasks(job: JobSpec, tasks: list[RenderTask], pool: WorkerPool,
         if task is None:
             start_failures[slot] += 1
             if start_failures[slot] >= job.executor.attempts:
-                raise WorkerStartError(f"worker {slot} {why} before taking a task, {start_failures[slot]} times; "
-                                       f"{pool.describe(slot)}")
+                raise WorkerStartError(
+                    f"worker {slot} {why} before taking a task, {start_failures[slot]} times; {pool.describe(slot)}"
+                )
         else:
             fail(task, f"{why} while rendering it; {pool.describe(slot)}")
         running[slot] = None
@@ -172,8 +177,12 @@ def run_tasks(job: JobSpec, tasks: list[RenderTask], pool: WorkerPool,
                 now = time.monotonic()
                 for slot in [s for s, d in deadline.items() if d <= now]:
                     pool.kill(slot)
-                    lost(slot, f"timed out after {timeout:g} s" if running[slot] else
-                         f"did not start within {STARTUP_TIMEOUT_S:g} s")
+                    lost(
+                        slot,
+                        f"timed out after {timeout:g} s"
+                        if running[slot]
+                        else f"did not start within {STARTUP_TIMEOUT_S:g} s",
+                    )
                 continue
             slot, record = event
             if slot not in running:
@@ -220,6 +229,13 @@ def job_status(job: JobSpec, tasks: list[RenderTask]) -> dict:
             render_s += json.loads(info.read_text())["timings"]["total_s"]
             frames += t.num_frames
     failed = {k: v for k, v in failures.items() if k not in done}
-    return {"job": job.name, "tasks": len(tasks), "done": len(done), "failed": len(failed), "failures": failed,
-            "pending": len(tasks) - len(done) - len(failed), "frames_done": frames,
-            "frames_per_second": frames / render_s if render_s else 0.0}
+    return {
+        "job": job.name,
+        "tasks": len(tasks),
+        "done": len(done),
+        "failed": len(failed),
+        "failures": failed,
+        "pending": len(tasks) - len(done) - len(failed),
+        "frames_done": frames,
+        "frames_per_second": frames / render_s if render_s else 0.0,
+    }

@@ -88,18 +88,27 @@ class JobSpec:
         """Every field, JSON-ready: written into each task's output."""
         return asdict(self)
 
-    def with_absolute_paths(self, base: str | os.PathLike) -> "JobSpec":
+    def with_absolute_paths(self, base: str | os.PathLike) -> JobSpec:
         """This job with its relative paths (output root, library, HDRI bank) made absolute
         against ``base``: what a job shipped to workers with another working folder needs."""
         absolute = lambda p: str((Path(base) / p).resolve())
         library = self.motion.library if self.motion.library == "procedural" else absolute(self.motion.library)
-        return replace(self, output_root=absolute(self.output_root),
-                       motion=replace(self.motion, library=library),
-                       lighting=replace(self.lighting, hdri_bank=absolute(self.lighting.hdri_bank)))
+        return replace(
+            self,
+            output_root=absolute(self.output_root),
+            motion=replace(self.motion, library=library),
+            lighting=replace(self.lighting, hdri_bank=absolute(self.lighting.hdri_bank)),
+        )
 
 
-TABLES = {"motion": MotionSettings, "subjects": SubjectSettings, "camera": CameraSettings,
-          "lighting": LightingSettings, "render": RenderSettings, "executor": ExecutorSettings}
+TABLES = {
+    "motion": MotionSettings,
+    "subjects": SubjectSettings,
+    "camera": CameraSettings,
+    "lighting": LightingSettings,
+    "render": RenderSettings,
+    "executor": ExecutorSettings,
+}
 
 
 def _check(path: str, where: str, ok: bool, value, allowed: str) -> None:
@@ -122,9 +131,13 @@ def _coerce(path: str, where: str, value, default):
         _check(path, where, isinstance(value, str), value, "a string")
         return value
     if isinstance(default, tuple):
-        _check(path, where, isinstance(value, list) and (len(value) == len(default) or not default or
-                                                          isinstance(default[0], str)), value,
-               f"a list like {list(default)}")
+        _check(
+            path,
+            where,
+            isinstance(value, list) and (len(value) == len(default) or not default or isinstance(default[0], str)),
+            value,
+            f"a list like {list(default)}",
+        )
         return tuple(_coerce(path, where, v, default[0]) for v in value)
     raise TypeError(where)
 
@@ -140,38 +153,68 @@ def _table(path: str, name: str, cls, data: dict):
 
 
 def _validate(path: str, job: JobSpec) -> None:
-    m, s, c, l, r, e = job.motion, job.subjects, job.camera, job.lighting, job.render, job.executor
+    m, s, c, light, r, e = job.motion, job.subjects, job.camera, job.lighting, job.render, job.executor
     _check(path, "[motion] clips", 1 <= m.clips <= 1_000_000, m.clips, "1 to 1000000")
     _check(path, "[motion] clip_frames", 1 <= m.clip_frames <= 100_000, m.clip_frames, "1 to 100000")
     _check(path, "[motion] fps", 1.0 <= m.fps <= 240.0, m.fps, "1 to 240")
     if m.library != "procedural":
         lib = Path(m.library)
-        _check(path, "[motion] library", (lib / "library.json").is_file(), m.library,
-               '"procedural" or a motion library folder (one with library.json)')
+        _check(
+            path,
+            "[motion] library",
+            (lib / "library.json").is_file(),
+            m.library,
+            '"procedural" or a motion library folder (one with library.json)',
+        )
     _check(path, "[subjects] count", 1 <= s.count <= 1_000_000, s.count, "1 to 1000000")
     _check(path, "[subjects] first_id", s.first_id >= 0, s.first_id, "0 or more")
     for name, lo_min, hi_max in (("distance_m", 0.5, 100.0), ("height_m", 0.0, 20.0), ("focal_length_mm", 5.0, 600.0)):
         lo, hi = getattr(c, name)
-        _check(path, f"[camera] {name}", lo_min <= lo <= hi <= hi_max, [lo, hi], f"[low, high] with {lo_min} <= low <= high <= {hi_max}")
+        _check(
+            path,
+            f"[camera] {name}",
+            lo_min <= lo <= hi <= hi_max,
+            [lo, hi],
+            f"[low, high] with {lo_min} <= low <= high <= {hi_max}",
+        )
     _check(path, "[camera] sensor_width_mm", 1.0 <= c.sensor_width_mm <= 100.0, c.sensor_width_mm, "1 to 100")
-    lo, hi = l.intensity
-    _check(path, "[lighting] intensity", 0.01 <= lo <= hi <= 100.0, [lo, hi], "[low, high] with 0.01 <= low <= high <= 100")
+    lo, hi = light.intensity
+    _check(
+        path, "[lighting] intensity", 0.01 <= lo <= hi <= 100.0, [lo, hi], "[low, high] with 0.01 <= low <= high <= 100"
+    )
     _check(path, "[render] preset", r.preset in PRESETS, r.preset, ", ".join(PRESETS))
     _check(path, "[render] engine", r.engine in ENGINES, r.engine, ", ".join(ENGINES))
     w, h = r.resolution
     _check(path, "[render] resolution", 16 <= w <= 8192 and 16 <= h <= 8192, [w, h], "[width, height], 16 to 8192 each")
     _check(path, "[render] samples", 1 <= r.samples <= 4096, r.samples, "1 to 4096")
     bad = [p for p in r.passes if p not in RENDER_PASSES]
-    _check(path, "[render] passes", not bad and "combined" in r.passes, list(r.passes),
-           f"a list from {', '.join(RENDER_PASSES)}, including combined")
-    _check(path, "[render] passes", not ("object_index" in r.passes and r.engine != "CYCLES"), list(r.passes),
-           "object_index only with engine CYCLES (it is a Cycles pass)")
+    _check(
+        path,
+        "[render] passes",
+        not bad and "combined" in r.passes,
+        list(r.passes),
+        f"a list from {', '.join(RENDER_PASSES)}, including combined",
+    )
+    _check(
+        path,
+        "[render] passes",
+        not ("object_index" in r.passes and r.engine != "CYCLES"),
+        list(r.passes),
+        "object_index only with engine CYCLES (it is a Cycles pass)",
+    )
     _check(path, "[executor] kind", e.kind in EXECUTORS, e.kind, ", ".join(EXECUTORS))
     _check(path, "[executor] workers", 1 <= e.workers <= 4096, e.workers, "1 to 4096")
-    _check(path, "[executor] threads_per_worker", 0 <= e.threads_per_worker <= 1024, e.threads_per_worker,
-           "0 (all cores) to 1024")
+    _check(
+        path,
+        "[executor] threads_per_worker",
+        0 <= e.threads_per_worker <= 1024,
+        e.threads_per_worker,
+        "0 (all cores) to 1024",
+    )
     _check(path, "[executor] attempts", 1 <= e.attempts <= 100, e.attempts, "1 to 100")
-    _check(path, "[executor] task_timeout_s", 1.0 <= e.task_timeout_s <= 7 * 86400, e.task_timeout_s, "1 to 604800 seconds")
+    _check(
+        path, "[executor] task_timeout_s", 1.0 <= e.task_timeout_s <= 7 * 86400, e.task_timeout_s, "1 to 604800 seconds"
+    )
 
 
 def parse_job(text: str, path: str = "<job>") -> JobSpec:
@@ -220,8 +263,14 @@ def job_for_preset(preset: str, output_root: str = "build/renders") -> JobSpec:
         output_root=output_root,
         motion=MotionSettings(clips=clips, clip_frames=frames),
         subjects=SubjectSettings(count=subjects),
-        render=RenderSettings(preset=preset, engine=p.engine, resolution=p.resolution, samples=p.samples,
-                              denoise=p.denoise, passes=engine_passes),
+        render=RenderSettings(
+            preset=preset,
+            engine=p.engine,
+            resolution=p.resolution,
+            samples=p.samples,
+            denoise=p.denoise,
+            passes=engine_passes,
+        ),
     )
 
 
@@ -243,7 +292,7 @@ _COMMENTS = {
     "motion.clips": "rendered clips in the job",
     "motion.clip_frames": "frames per rendered clip",
     "motion.fps": "frame rate of the rendered clips",
-    "motion.procedural_seed": "seed of the generated library (library = \"procedural\")",
+    "motion.procedural_seed": 'seed of the generated library (library = "procedural")',
     "subjects.count": "distinct bodies (shape and clothes from the subject id)",
     "subjects.first_id": "subject ids used: first_id .. first_id + count - 1",
     "camera.distance_m": "horizontal distance to the subject, metres [low, high]",
@@ -261,7 +310,7 @@ _COMMENTS = {
     "executor.kind": "local (worker processes on this machine) | ray",
     "executor.workers": "worker processes (local) or actors (ray)",
     "executor.threads_per_worker": "render threads per worker; 0 = all cores",
-    "executor.address": "Ray cluster address for kind = \"ray\"; empty starts a local one",
+    "executor.address": 'Ray cluster address for kind = "ray"; empty starts a local one',
     "executor.attempts": "tries per task before it is recorded as failed",
     "executor.task_timeout_s": "a task running longer is killed and retried",
 }
@@ -269,7 +318,11 @@ _COMMENTS = {
 
 def job_toml(job: JobSpec) -> str:
     """A commented TOML file that ``parse_job`` reads back to ``job``."""
-    lines = ["# mocap-refinery render job. `datagen render run THIS.toml` runs it;", "# every field is optional (defaults shown).", ""]
+    lines = [
+        "# mocap-refinery render job. `datagen render run THIS.toml` runs it;",
+        "# every field is optional (defaults shown).",
+        "",
+    ]
     for f in fields(JobSpec):
         if f.name not in TABLES:
             lines += [f"# {_COMMENTS[f.name]}", f"{f.name} = {_toml_value(getattr(job, f.name))}"]

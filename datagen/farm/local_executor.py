@@ -37,9 +37,15 @@ class LocalWorkerPool:
         self.started += 1
         gen = self.generation[slot] = self.generation.get(slot, 0) + 1
         log_path = self.log_paths[slot] = self.logs / f"worker-{slot}-{gen}.log"
-        log = open(log_path, "w")
-        proc = subprocess.Popen([sys.executable, "-m", "datagen.render.worker", str(self.job_file), "--serve"],
-                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, text=True, bufsize=1)
+        log = open(log_path, "w")  # noqa: SIM115 - the worker writes to it until it is replaced or closed
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "datagen.render.worker", str(self.job_file), "--serve"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=log,
+            text=True,
+            bufsize=1,
+        )
         self.procs[slot] = proc
         threading.Thread(target=self._read, args=(slot, gen, proc, log), daemon=True).start()
 
@@ -47,7 +53,7 @@ class LocalWorkerPool:
         with log:
             for line in proc.stdout:
                 if line.startswith(RECORD_PREFIX):
-                    record = json.loads(line[len(RECORD_PREFIX):])
+                    record = json.loads(line[len(RECORD_PREFIX) :])
                     if record.get("traceback"):  # kept with the rest of the worker's log
                         log.write(f"task {record.get('task_id')} failed:\n{record['traceback']}")
                         log.flush()

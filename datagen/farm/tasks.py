@@ -51,16 +51,27 @@ def expand_tasks(job: JobSpec, clips: Sequence[MotionClip | LibraryEntry]) -> tu
     usable = sorted((c for c in clips if c.num_frames >= frames), key=lambda c: c.clip_id)
     skipped = sorted(c.clip_id for c in clips if c.num_frames < frames)
     if not usable:
-        raise ValueError(f"no library clip has the {frames} frames a task needs ([motion] clip_frames); "
-                         f"{len(clips)} clips, the longest has {max((c.num_frames for c in clips), default=0)}")
+        raise ValueError(
+            f"no library clip has the {frames} frames a task needs ([motion] clip_frames); "
+            f"{len(clips)} clips, the longest has {max((c.num_frames for c in clips), default=0)}"
+        )
     tasks = []
     for i in range(job.motion.clips):
         clip = usable[i % len(usable)]
         seed = task_seed(job.seed, i)
         start = int(np.random.default_rng(seed).integers(0, clip.num_frames - frames + 1))
-        tasks.append(RenderTask(
-            task_id=f"{job.name}-{i:06d}", index=i, seed=seed, clip_id=clip.clip_id, category=clip.category,
-            performer_id=clip.performer_id, motion_source=clip.source, start_frame=start, num_frames=frames,
-            subject_id=job.subjects.first_id + i % job.subjects.count,
-        ))
+        tasks.append(
+            RenderTask(
+                task_id=f"{job.name}-{i:06d}",
+                index=i,
+                seed=seed,
+                clip_id=clip.clip_id,
+                category=clip.category,
+                performer_id=clip.performer_id,
+                motion_source=clip.source,
+                start_frame=start,
+                num_frames=frames,
+                subject_id=job.subjects.first_id + i % job.subjects.count,
+            )
+        )
     return tasks, skipped

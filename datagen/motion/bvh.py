@@ -167,7 +167,9 @@ def _parse_hierarchy(tokens: _Tokens) -> list[BvhJoint]:
         for _ in range(int(count_tok)):
             ch, line = tokens.next("a channel name")
             if ch not in ALLOWED_CHANNELS:
-                raise tokens.error(f"joint {name!r}: unknown channel {ch!r}; allowed: {', '.join(ALLOWED_CHANNELS)}", line)
+                raise tokens.error(
+                    f"joint {name!r}: unknown channel {ch!r}; allowed: {', '.join(ALLOWED_CHANNELS)}", line
+                )
             channels.append(ch)
         index = len(joints)
         joints.append(BvhJoint(name, parent, offset, tuple(channels)))
@@ -217,7 +219,9 @@ def parse_bvh(text: str, path: str = "<string>") -> BvhMotion:
         declared = int(frames_text)
         frame_time = float(time_text)
     except ValueError:
-        raise BvhError(f"{path}:{motion_line + 2}: bad Frames/Frame Time values {frames_text!r}, {time_text!r}") from None
+        raise BvhError(
+            f"{path}:{motion_line + 2}: bad Frames/Frame Time values {frames_text!r}, {time_text!r}"
+        ) from None
     if declared < 1:
         raise BvhError(f"{path}:{motion_line + 2}: the file has no frames (Frames: {declared})")
     if not (math.isfinite(frame_time) and frame_time > 0):
@@ -303,7 +307,14 @@ def format_bvh(
             emit(c, depth + 1)
         if not children[j]:
             end = end_sites.get(j, np.zeros(3))
-            out.extend([f"{pad}\tEnd Site", f"{pad}\t{{", f"{pad}\t\tOFFSET {end[0]:.6f} {end[1]:.6f} {end[2]:.6f}", f"{pad}\t}}"])
+            out.extend(
+                [
+                    f"{pad}\tEnd Site",
+                    f"{pad}\t{{",
+                    f"{pad}\t\tOFFSET {end[0]:.6f} {end[1]:.6f} {end[2]:.6f}",
+                    f"{pad}\t}}",
+                ]
+            )
         out.append(f"{pad}}}")
 
     emit(0, 0)

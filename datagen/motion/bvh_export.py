@@ -22,8 +22,13 @@ from datagen.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS
 
 UNIT_SCALES = {"m": 1.0, "cm": 100.0}
 # End Sites give leaf bones a length, so tools draw them: head top, toe tips, finger tips.
-_END_SITES_Z_UP = {"head": (0.0, 0.0, 0.12), "left_foot": (0.0, -0.06, 0.0), "right_foot": (0.0, -0.06, 0.0),
-                   "left_hand": (0.08, 0.0, 0.0), "right_hand": (-0.08, 0.0, 0.0)}
+_END_SITES_Z_UP = {
+    "head": (0.0, 0.0, 0.12),
+    "left_foot": (0.0, -0.06, 0.0),
+    "right_foot": (0.0, -0.06, 0.0),
+    "left_hand": (0.08, 0.0, 0.0),
+    "right_hand": (-0.08, 0.0, 0.0),
+}
 
 
 def smpl24_bvh_text(
@@ -51,8 +56,9 @@ def smpl24_bvh_text(
     )
 
 
-def write_smpl24_bvh(path: str | os.PathLike, rotations_quat_wxyz, root_translation, offsets, fps: float,
-                     units: str = "m") -> Path:
+def write_smpl24_bvh(
+    path: str | os.PathLike, rotations_quat_wxyz, root_translation, offsets, fps: float, units: str = "m"
+) -> Path:
     """Write the clip to ``path`` atomically (temporary name, then rename)."""
     path = Path(path)
     text = smpl24_bvh_text(rotations_quat_wxyz, root_translation, offsets, fps, units)

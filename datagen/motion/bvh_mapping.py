@@ -56,8 +56,14 @@ class BvhMapping:
         index = {normalize_joint_name(n): i for i, n in enumerate(source_names)}
         out: dict[str, int | None] = {}
         for joint in JOINT_NAMES:
-            out[joint] = next((index[normalize_joint_name(c)] for c in self.joints.get(joint, ())
-                               if normalize_joint_name(c) in index), None)
+            out[joint] = next(
+                (
+                    index[normalize_joint_name(c)]
+                    for c in self.joints.get(joint, ())
+                    if normalize_joint_name(c) in index
+                ),
+                None,
+            )
         return out
 
 
@@ -74,23 +80,26 @@ def _sided(left: dict[str, tuple[str, ...]], swap: tuple[str, str]) -> dict[str,
     return out
 
 
-_HIPS_STYLE = _sided({
-    "pelvis": ("Hips",),
-    "spine1": ("Spine",),
-    "spine2": ("Spine1",),
-    "spine3": ("Spine2",),
-    "neck": ("Neck1", "Neck") ,
-    "head": ("Head",),
-    "left_hip": ("LeftUpLeg",),
-    "left_knee": ("LeftLeg",),
-    "left_ankle": ("LeftFoot",),
-    "left_foot": ("LeftToeBase", "LeftToe"),
-    "left_collar": ("LeftShoulder",),
-    "left_shoulder": ("LeftArm",),
-    "left_elbow": ("LeftForeArm",),
-    "left_wrist": ("LeftHand",),
-    "left_hand": ("LeftHandMiddle1", "LeftHandIndex1", "LeftFingerBase"),
-}, ("Left", "Right"))
+_HIPS_STYLE = _sided(
+    {
+        "pelvis": ("Hips",),
+        "spine1": ("Spine",),
+        "spine2": ("Spine1",),
+        "spine3": ("Spine2",),
+        "neck": ("Neck1", "Neck"),
+        "head": ("Head",),
+        "left_hip": ("LeftUpLeg",),
+        "left_knee": ("LeftLeg",),
+        "left_ankle": ("LeftFoot",),
+        "left_foot": ("LeftToeBase", "LeftToe"),
+        "left_collar": ("LeftShoulder",),
+        "left_shoulder": ("LeftArm",),
+        "left_elbow": ("LeftForeArm",),
+        "left_wrist": ("LeftHand",),
+        "left_hand": ("LeftHandMiddle1", "LeftHandIndex1", "LeftFingerBase"),
+    },
+    ("Left", "Right"),
+)
 
 CMU = BvhMapping(
     name="cmu",
@@ -102,28 +111,32 @@ CMU = BvhMapping(
     signature=("LHipJoint", "LowerBack", "Neck1"),
 )
 
-MIXAMO = BvhMapping(name="mixamo", joints=_HIPS_STYLE, up="y", reference="rest",
-                    signature=("Spine2", "LeftHandMiddle1"))
+MIXAMO = BvhMapping(
+    name="mixamo", joints=_HIPS_STYLE, up="y", reference="rest", signature=("Spine2", "LeftHandMiddle1")
+)
 
 DAZ = BvhMapping(
     name="daz",
-    joints=_sided({
-        "pelvis": ("hip",),
-        "spine1": ("abdomen", "abdomenLower"),
-        "spine2": ("abdomen2", "abdomenUpper"),
-        "spine3": ("chest", "chestLower"),
-        "neck": ("neck", "neckLower"),
-        "head": ("head",),
-        "left_hip": ("lThigh", "lThighBend"),
-        "left_knee": ("lShin",),
-        "left_ankle": ("lFoot",),
-        "left_foot": ("lToe", "lMetatarsals"),
-        "left_collar": ("lCollar",),
-        "left_shoulder": ("lShldr", "lShldrBend"),
-        "left_elbow": ("lForeArm", "lForearmBend"),
-        "left_wrist": ("lHand",),
-        "left_hand": ("lMid1", "lIndex1"),
-    }, ("l", "r")),
+    joints=_sided(
+        {
+            "pelvis": ("hip",),
+            "spine1": ("abdomen", "abdomenLower"),
+            "spine2": ("abdomen2", "abdomenUpper"),
+            "spine3": ("chest", "chestLower"),
+            "neck": ("neck", "neckLower"),
+            "head": ("head",),
+            "left_hip": ("lThigh", "lThighBend"),
+            "left_knee": ("lShin",),
+            "left_ankle": ("lFoot",),
+            "left_foot": ("lToe", "lMetatarsals"),
+            "left_collar": ("lCollar",),
+            "left_shoulder": ("lShldr", "lShldrBend"),
+            "left_elbow": ("lForeArm", "lForearmBend"),
+            "left_wrist": ("lHand",),
+            "left_hand": ("lMid1", "lIndex1"),
+        },
+        ("l", "r"),
+    ),
     up="y",
     reference="rest",
     signature=("hip", "abdomen", "chest", "lThigh", "lShin", "lShldr"),

@@ -22,8 +22,9 @@ from datagen.kinematics import forward_kinematics
 from datagen.skeleton import JOINT_INDEX, body_scale, canonical_pelvis_height
 
 
-def infer_category(rotations_quat_wxyz: np.ndarray, root_translation: np.ndarray, offsets: np.ndarray,
-                   fps: float) -> str:
+def infer_category(
+    rotations_quat_wxyz: np.ndarray, root_translation: np.ndarray, offsets: np.ndarray, fps: float
+) -> str:
     """Category of a clip: (T, J, 4) quat_wxyz, (T, 3) m, (J, 3) m, fps."""
     positions = forward_kinematics(rotations_quat_wxyz, offsets, root_translation).positions  # (T, J, 3)
     standing = canonical_pelvis_height() * body_scale(offsets)

@@ -37,8 +37,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     imp.add_argument("sources", nargs="+", metavar="SRC", help="BVH files or folders")
     imp.add_argument("--out", required=True, metavar="LIB", help="library folder (created if needed)")
     imp.add_argument("--fps", type=float, default=30.0, help="target frame rate (default 30)")
-    imp.add_argument("--mapping", metavar="SCHEME|FILE",
-                     help="joint mapping: cmu, mixamo, daz, smpl24 or a TOML/JSON mapping file (default: detect)")
+    imp.add_argument(
+        "--mapping",
+        metavar="SCHEME|FILE",
+        help="joint mapping: cmu, mixamo, daz, smpl24 or a TOML/JSON mapping file (default: detect)",
+    )
     imp.add_argument("--scale", type=float, help="metres per file unit (default: the mapping's, or inferred)")
     imp.add_argument("--up", choices=("y", "z"), help="the files' up axis (default: the mapping's, y for most)")
     imp.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -52,21 +55,27 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     gen.add_argument("--out", required=True, metavar="LIB", help="library folder (created if needed)")
     gen.add_argument("--count", type=int, required=True, help="number of clips")
     gen.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    gen.add_argument("--category", choices=LIBRARY_CATEGORIES,
-                     help="only this category (default: spread evenly over all four)")
+    gen.add_argument(
+        "--category", choices=LIBRARY_CATEGORIES, help="only this category (default: spread evenly over all four)"
+    )
     gen.add_argument("--fps", type=float, default=30.0, help="frame rate (default 30)")
     gen.add_argument("--json", action="store_true", help="print the summary as JSON")
     gen.set_defaults(func=run_generate)
 
-    lst = sub.add_parser("list", help="list a library's clips with their quality",
-                         description="Id, source, category, frames, fps, duration and clean-motion quality "
-                                     "(foot skating mm/frame, floor penetration mm, joint-limit violations).")
+    lst = sub.add_parser(
+        "list",
+        help="list a library's clips with their quality",
+        description="Id, source, category, frames, fps, duration and clean-motion quality "
+        "(foot skating mm/frame, floor penetration mm, joint-limit violations).",
+    )
     lst.add_argument("library", metavar="LIB")
     lst.add_argument("--category", choices=CATEGORIES, help="only this category")
     lst.add_argument("--json", action="store_true", help="print JSON")
     lst.set_defaults(func=run_list)
 
-    exp = sub.add_parser("export", help="write one clip as BVH", description="Write a library clip as a smpl24 BVH file.")
+    exp = sub.add_parser(
+        "export", help="write one clip as BVH", description="Write a library clip as a smpl24 BVH file."
+    )
     exp.add_argument("library", metavar="LIB")
     exp.add_argument("clip_id", metavar="ID")
     exp.add_argument("--out", required=True, metavar="FILE.bvh")
@@ -120,7 +129,9 @@ def run_import(args: argparse.Namespace) -> int:
             if fp in known:
                 report.already_present.append(str(path))
                 continue
-            clip, error_deg = import_bvh(path, indexes[path.parent].get(path.stem), mapping, args.fps, args.scale, args.up)
+            clip, error_deg = import_bvh(
+                path, indexes[path.parent].get(path.stem), mapping, args.fps, args.scale, args.up
+            )
             quality = _quality(clip)
             quality["bone_direction_error_deg"] = round(error_deg, 3)
             library.add(clip, fp, quality, save_index=False)
@@ -148,9 +159,11 @@ def run_import(args: argparse.Namespace) -> int:
         for message in errors:
             print(f"skipped: {message}", file=sys.stderr)
         rate = report.frames / report.seconds if report.seconds > 0 else 0.0
-        print(f"imported {len(report.imported)} clips ({report.frames} frames at {args.fps:g} fps, {rate:.0f} frames/s), "
-              f"{len(report.already_present)} already present, {len(report.skipped)} skipped; "
-              f"{len(library)} clips in {library.root}")
+        print(
+            f"imported {len(report.imported)} clips ({report.frames} frames at {args.fps:g} fps, {rate:.0f} frames/s), "
+            f"{len(report.already_present)} already present, {len(report.skipped)} skipped; "
+            f"{len(library)} clips in {library.root}"
+        )
     return 0 if not report.skipped else 1
 
 
@@ -175,8 +188,18 @@ def run_generate(args: argparse.Namespace) -> int:
     seconds = time.perf_counter() - start
     frames = sum(c.num_frames for c in clips)
     if args.json:
-        print(json.dumps({"library": str(library.root), "generated": added, "frames": frames,
-                          "seconds": round(seconds, 2), "clips_in_library": len(library)}, indent=2))
+        print(
+            json.dumps(
+                {
+                    "library": str(library.root),
+                    "generated": added,
+                    "frames": frames,
+                    "seconds": round(seconds, 2),
+                    "clips_in_library": len(library),
+                },
+                indent=2,
+            )
+        )
     else:
         print(f"generated {added} clips ({frames} frames) in {seconds:.1f} s; {len(library)} clips in {library.root}")
     return 0
@@ -194,12 +217,17 @@ def run_list(args: argparse.Namespace) -> int:
     print(f"{'id':<28}{'category':<12}{'frames':>7}{'fps':>5}{'sec':>7}{'skate':>8}{'pen mm':>8}{'limits':>8}  source")
     for e in entries:
         q = e.quality
-        print(f"{e.clip_id:<28}{e.category:<12}{e.frames:>7}{e.fps:>5.0f}{e.duration_s:>7.1f}"
-              f"{q.get('foot_skating_mm_per_frame', float('nan')):>8.2f}{q.get('floor_penetration_mm', float('nan')):>8.1f}"
-              f"{100 * q.get('joint_limit_violation_fraction', float('nan')):>7.1f}%  {e.source}")
+        print(
+            f"{e.clip_id:<28}{e.category:<12}{e.frames:>7}{e.fps:>5.0f}{e.duration_s:>7.1f}"
+            f"{q.get('foot_skating_mm_per_frame', float('nan')):>8.2f}{q.get('floor_penetration_mm', float('nan')):>8.1f}"
+            f"{100 * q.get('joint_limit_violation_fraction', float('nan')):>7.1f}%  {e.source}"
+        )
     by_cat = {c: sum(e.category == c for e in entries) for c in CATEGORIES}
-    print(f"{len(entries)} clips: " + ", ".join(f"{c} {n}" for c, n in by_cat.items() if n)
-          + "  (skate: mm/frame of planted-foot travel; limits: share of joint-frames outside human limits)")
+    print(
+        f"{len(entries)} clips: "
+        + ", ".join(f"{c} {n}" for c, n in by_cat.items() if n)
+        + "  (skate: mm/frame of planted-foot travel; limits: share of joint-frames outside human limits)"
+    )
     return 0
 
 
@@ -208,6 +236,8 @@ def run_export(args: argparse.Namespace) -> int:
     from datagen.motion.library import MotionLibrary
 
     clip = MotionLibrary(args.library).load(args.clip_id)
-    path = write_smpl24_bvh(args.out, clip.rotations_quat_wxyz, clip.root_translation, clip.offsets, clip.fps, args.units)
+    path = write_smpl24_bvh(
+        args.out, clip.rotations_quat_wxyz, clip.root_translation, clip.offsets, clip.fps, args.units
+    )
     print(f"wrote {path}: {clip.num_frames} frames at {clip.fps:g} fps, units {args.units}")
     return 0

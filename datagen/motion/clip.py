@@ -36,7 +36,9 @@ class MotionClip:
     def __post_init__(self):
         T = self.rotations_quat_wxyz.shape[0]
         if self.rotations_quat_wxyz.shape != (T, NUM_JOINTS, 4):
-            raise ValueError(f"{self.clip_id}: rotations_quat_wxyz shape {self.rotations_quat_wxyz.shape}, expected (T, {NUM_JOINTS}, 4)")
+            raise ValueError(
+                f"{self.clip_id}: rotations_quat_wxyz shape {self.rotations_quat_wxyz.shape}, expected (T, {NUM_JOINTS}, 4)"
+            )
         if self.root_translation.shape != (T, 3):
             raise ValueError(f"{self.clip_id}: root_translation shape {self.root_translation.shape}, expected ({T}, 3)")
         if self.offsets.shape != (NUM_JOINTS, 3):

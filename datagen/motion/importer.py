@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from datagen.motion.bvh import BvhError, read_bvh
+from datagen.motion.bvh import read_bvh
 from datagen.motion.bvh_mapping import BvhMapping, detect_mapping
 from datagen.motion.categorize import infer_category
 from datagen.motion.clip import MotionClip

@@ -64,8 +64,10 @@ class MotionLibrary:
         self.index_path = self.root / INDEX_NAME
         if not self.index_path.exists():
             if not create:
-                raise LibraryError(f"{self.root}: not a motion library (no {INDEX_NAME}); "
-                                   "make one with `datagen motions import` or `datagen motions generate`")
+                raise LibraryError(
+                    f"{self.root}: not a motion library (no {INDEX_NAME}); "
+                    "make one with `datagen motions import` or `datagen motions generate`"
+                )
             (self.root / "clips").mkdir(parents=True, exist_ok=True)
             self._entries: dict[str, LibraryEntry] = {}
             self._save_index()
@@ -73,13 +75,17 @@ class MotionLibrary:
         try:
             data = json.loads(self.index_path.read_text())
             if data.get("version") != LIBRARY_VERSION:
-                raise LibraryError(f"{self.index_path}: library version {data.get('version')!r}, "
-                                   f"this mocap-refinery reads {LIBRARY_VERSION}")
+                raise LibraryError(
+                    f"{self.index_path}: library version {data.get('version')!r}, "
+                    f"this mocap-refinery reads {LIBRARY_VERSION}"
+                )
             self._entries = {k: LibraryEntry(**v) for k, v in data["clips"].items()}
             for key, entry in self._entries.items():
                 if key != entry.clip_id or not isinstance(entry.frames, int) or entry.frames < 1:
-                    raise LibraryError(f"{self.index_path}: entry {key!r} is damaged (clip_id {entry.clip_id!r}, "
-                                       f"frames {entry.frames!r}); re-import the library")
+                    raise LibraryError(
+                        f"{self.index_path}: entry {key!r} is damaged (clip_id {entry.clip_id!r}, "
+                        f"frames {entry.frames!r}); re-import the library"
+                    )
         except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
             if isinstance(exc, LibraryError):
                 raise
@@ -124,16 +130,23 @@ class MotionLibrary:
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
             raise LibraryError(f"{path}: unreadable clip: {exc}") from None
         if clip.num_frames != self._entries[clip_id].frames:
-            raise LibraryError(f"{path}: {clip.num_frames} frames, the index ({self.index_path}) lists "
-                               f"{self._entries[clip_id].frames}; re-import the clip")
+            raise LibraryError(
+                f"{path}: {clip.num_frames} frames, the index ({self.index_path}) lists "
+                f"{self._entries[clip_id].frames}; re-import the clip"
+            )
         return clip
 
     # -- writing ----------------------------------------------------------------
 
     def add(self, clip: MotionClip, fingerprint: str, quality: dict, save_index: bool = True) -> LibraryEntry:
         """Store ``clip`` (replacing one with the same id) and list it in the index."""
-        meta = {"fps": clip.fps, "category": clip.category, "source": clip.source,
-                "performer_id": clip.performer_id, "description": clip.description}
+        meta = {
+            "fps": clip.fps,
+            "category": clip.category,
+            "source": clip.source,
+            "performer_id": clip.performer_id,
+            "description": clip.description,
+        }
         buffer = io.BytesIO()
         np.savez_compressed(
             buffer,
@@ -143,8 +156,17 @@ class MotionLibrary:
             meta=np.array(json.dumps(meta)),
         )
         write_bytes_atomic(self.clip_path(clip.clip_id), buffer.getvalue())
-        entry = LibraryEntry(clip.clip_id, clip.source, clip.category, clip.performer_id, clip.num_frames,
-                             float(clip.fps), clip.description, fingerprint, quality)
+        entry = LibraryEntry(
+            clip.clip_id,
+            clip.source,
+            clip.category,
+            clip.performer_id,
+            clip.num_frames,
+            float(clip.fps),
+            clip.description,
+            fingerprint,
+            quality,
+        )
         self._entries[clip.clip_id] = entry
         if save_index:
             self._save_index()
@@ -154,6 +176,5 @@ class MotionLibrary:
         self._save_index()
 
     def _save_index(self) -> None:
-        data = {"version": LIBRARY_VERSION,
-                "clips": {k: e.__dict__ for k, e in sorted(self._entries.items())}}
+        data = {"version": LIBRARY_VERSION, "clips": {k: e.__dict__ for k, e in sorted(self._entries.items())}}
         write_bytes_atomic(self.index_path, (json.dumps(data, indent=1) + "\n").encode())

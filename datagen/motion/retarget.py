@@ -249,8 +249,12 @@ LIMBS = {
 }
 LIMB_OF = {joint: limb for limb, joints in LIMBS.items() for joint in joints}
 # The direction a bent hinge moves its distal bone, at rest: forearms forward, shins back.
-HINGE_BEND = {"left_arm": (0.0, -1.0, 0.0), "right_arm": (0.0, -1.0, 0.0),
-              "left_leg": (0.0, 1.0, 0.0), "right_leg": (0.0, 1.0, 0.0)}
+HINGE_BEND = {
+    "left_arm": (0.0, -1.0, 0.0),
+    "right_arm": (0.0, -1.0, 0.0),
+    "left_leg": (0.0, 1.0, 0.0),
+    "right_leg": (0.0, 1.0, 0.0),
+}
 
 
 def _limb_roll(limb: str, delta, Y, positions, canonical) -> np.ndarray:

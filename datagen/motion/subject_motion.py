@@ -45,8 +45,13 @@ def lock_weights(contact: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int]]
     return weight, runs
 
 
-def motion_on_subject(rotations_quat_wxyz: np.ndarray, root_translation: np.ndarray, source_offsets: np.ndarray,
-                      subject_offsets: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
+def motion_on_subject(
+    rotations_quat_wxyz: np.ndarray,
+    root_translation: np.ndarray,
+    source_offsets: np.ndarray,
+    subject_offsets: np.ndarray,
+    fps: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """(T, J, 4), (T, 3) of a clip on ``source_offsets`` -> the same motion on ``subject_offsets``."""
     q = np.array(rotations_quat_wxyz, dtype=np.float64)
     ratio = leg_length(subject_offsets) / leg_length(source_offsets)
@@ -64,7 +69,7 @@ def motion_on_subject(rotations_quat_wxyz: np.ndarray, root_translation: np.ndar
         shift = np.zeros((len(q), 3))
         anchor_of = np.full(len(q), -1)
         for a, b in runs:
-            anchor_of[max(a - BLEND_FRAMES, 0):min(b + BLEND_FRAMES, len(q))] = a
+            anchor_of[max(a - BLEND_FRAMES, 0) : min(b + BLEND_FRAMES, len(q))] = a
         frames = np.flatnonzero(weight > 0)
         shift[frames, :2] = fk.positions[anchor_of[frames], toe, :2] - fk.positions[frames, toe, :2]
         target = fk.positions[:, ankle] + weight[:, None] * shift

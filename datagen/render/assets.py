@@ -42,11 +42,22 @@ def build_rig_assets(out_dir: str | os.PathLike) -> dict:
     os.replace(tmp_blend, blend)
     usd = out / USD_NAME
     tmp_usd = out / f".{USD_NAME}.{os.getpid()}.tmp.usdc"
-    bpy.ops.wm.usd_export(filepath=str(tmp_usd), selected_objects_only=False, export_animation=False,
-                          export_armatures=True, export_materials=True)
+    bpy.ops.wm.usd_export(
+        filepath=str(tmp_usd),
+        selected_objects_only=False,
+        export_animation=False,
+        export_armatures=True,
+        export_materials=True,
+    )
     os.replace(tmp_usd, usd)
-    info = {"blend": str(blend), "usd": str(usd), "subject": TEMPLATE_SUBJECT, "vertices": mesh.num_vertices,
-            "faces": int(len(mesh.faces)), "seconds": round(time.perf_counter() - start, 2)}
+    info = {
+        "blend": str(blend),
+        "usd": str(usd),
+        "subject": TEMPLATE_SUBJECT,
+        "vertices": mesh.num_vertices,
+        "faces": int(len(mesh.faces)),
+        "seconds": round(time.perf_counter() - start, 2),
+    }
     (out / "assets.json").write_text(json.dumps(info, indent=1) + "\n")
     return info
 

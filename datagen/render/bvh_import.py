@@ -19,8 +19,16 @@ def blender_joint_positions(path: str, frames: list[int]) -> dict:
     import bpy  # only here: this module runs in a Blender-enabled process
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    bpy.ops.import_anim.bvh(filepath=path, axis_forward="-Z", axis_up="Y", global_scale=1.0,
-                            frame_start=1, use_fps_scale=False, update_scene_fps=True, rotate_mode="NATIVE")
+    bpy.ops.import_anim.bvh(
+        filepath=path,
+        axis_forward="-Z",
+        axis_up="Y",
+        global_scale=1.0,
+        frame_start=1,
+        use_fps_scale=False,
+        update_scene_fps=True,
+        rotate_mode="NATIVE",
+    )
     armature = next(o for o in bpy.context.scene.objects if o.type == "ARMATURE")
     names = [b.name for b in armature.pose.bones]
     scene = bpy.context.scene
@@ -29,8 +37,13 @@ def blender_joint_positions(path: str, frames: list[int]) -> dict:
         scene.frame_set(f + 1)  # the importer starts the clip at frame 1
         positions.append([list(armature.matrix_world @ armature.pose.bones[n].head) for n in names])
     action = armature.animation_data.action
-    return {"joint_names": names, "frames": frames, "positions": positions,
-            "fps": scene.render.fps / scene.render.fps_base, "frame_range": list(action.frame_range)}
+    return {
+        "joint_names": names,
+        "frames": frames,
+        "positions": positions,
+        "fps": scene.render.fps / scene.render.fps_base,
+        "frame_range": list(action.frame_range),
+    }
 
 
 def main(argv=None) -> int:

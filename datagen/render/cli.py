@@ -34,7 +34,9 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
     preview.add_argument("--subject", type=int, required=True, metavar="ID", help="body subject id (an integer)")
     preview.add_argument("--hdri", required=True, metavar="ID", help="environment id, e.g. hdri:07 or 7")
     preview.add_argument("--out", type=Path, required=True, metavar="PNG")
-    preview.add_argument("--preset", default="demo", help="render preset: tiny, demo, production, preview (default demo)")
+    preview.add_argument(
+        "--preset", default="demo", help="render preset: tiny, demo, production, preview (default demo)"
+    )
     preview.add_argument("--kind", default="walk", help="procedural motion kind to take the pose from (default walk)")
     preview.add_argument("--seed", type=int, default=0, help="camera, floor and lighting seed (default 0)")
     preview.add_argument("--bank", type=Path, default=REPO_ROOT / "hdri_bank", metavar="DIR", help="HDRI bank folder")
@@ -51,13 +53,20 @@ def run_assets(args: argparse.Namespace) -> int:
     manifest = build_bank(bank_dir, count=args.hdri_count, seed=args.seed, width=args.hdri_width)
     sheet = write_contact_sheet(bank_dir, bank_dir / "contact_sheet.png")
     # Blender in its own process: a clean scene, and bpy never loaded into this one.
-    proc = subprocess.run([sys.executable, "-m", "datagen.render.assets", str(args.out / "blender_assets")],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "datagen.render.assets", str(args.out / "blender_assets")],
+        capture_output=True,
+        text=True,
+    )
     if proc.returncode != 0:
         raise RuntimeError(f"building the rig assets failed:\n{proc.stderr[-3000:]}")
     rig = json.loads(proc.stdout.strip().splitlines()[-1])
-    summary = {"hdri_bank": str(bank_dir), "environments": len(manifest["environments"]),
-               "contact_sheet": str(sheet.path), **{f"rig_{k}": v for k, v in rig.items()}}
+    summary = {
+        "hdri_bank": str(bank_dir),
+        "environments": len(manifest["environments"]),
+        "contact_sheet": str(sheet.path),
+        **{f"rig_{k}": v for k, v in rig.items()},
+    }
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -79,6 +88,8 @@ def run_preview(args: argparse.Namespace) -> int:
     if entry is None:
         raise ValueError(f"no environment {args.hdri!r} in {args.bank}; ids: {', '.join(e.id for e in bank)}")
     result = render_preview(args.subject, entry, args.out, get_preset(args.preset), seed=args.seed, kind=args.kind)
-    print(f"wrote {result.path}: subject {args.subject}, {entry.id} ({entry.kind}); "
-          f"scene {result.build_s:.1f} s, render {result.render_s:.1f} s")
+    print(
+        f"wrote {result.path}: subject {args.subject}, {entry.id} ({entry.kind}); "
+        f"scene {result.build_s:.1f} s, render {result.render_s:.1f} s"
+    )
     return 0

@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from datagen.scene.body import build_body_mesh, sample_appearance, sample_body_shape
-from datagen.scene.camera import CameraRanges, PinholeCamera, sample_camera
-from datagen.scene.hdri.bank import HdriEntry
 from datagen.kinematics import forward_kinematics
 from datagen.motion.clip import MotionClip
 from datagen.motion.procedural import generate_clip
+from datagen.scene.body import build_body_mesh, sample_appearance, sample_body_shape
+from datagen.scene.camera import CameraRanges, PinholeCamera, sample_camera
+from datagen.scene.hdri.bank import HdriEntry
 from datagen.scene.render_preset import RenderPreset
 
 
@@ -37,12 +37,20 @@ def preview_pose(offsets: np.ndarray, seed: int, kind: str = "walk") -> tuple[Mo
     return clip, clip.num_frames // 2
 
 
-def render_preview(subject_id: int, hdri: HdriEntry, out_png: str | Path, preset: RenderPreset, seed: int = 0,
-                   kind: str = "walk") -> PreviewResult:
+def render_preview(
+    subject_id: int, hdri: HdriEntry, out_png: str | Path, preset: RenderPreset, seed: int = 0, kind: str = "walk"
+) -> PreviewResult:
     """Render one still to ``out_png``; returns the camera and joints for checking."""
     from datagen.render.blender_camera import add_camera
     from datagen.render.rig import build_subject, keyframe_motion
-    from datagen.render.scene_builder import GroundLook, add_ground, apply_render_preset, render_still, reset_scene, set_world_hdri
+    from datagen.render.scene_builder import (
+        GroundLook,
+        add_ground,
+        apply_render_preset,
+        render_still,
+        reset_scene,
+        set_world_hdri,
+    )
 
     start = time.perf_counter()
     rng = np.random.default_rng([seed, subject_id])
@@ -50,7 +58,7 @@ def render_preview(subject_id: int, hdri: HdriEntry, out_png: str | Path, preset
     appearance = sample_appearance(subject_id, shape)
     mesh = build_body_mesh(shape, appearance)
     clip, frame = preview_pose(mesh.offsets, seed, kind)
-    q, root = clip.rotations_quat_wxyz[frame:frame + 1], clip.root_translation[frame:frame + 1]
+    q, root = clip.rotations_quat_wxyz[frame : frame + 1], clip.root_translation[frame : frame + 1]
     joints = forward_kinematics(q, mesh.offsets, root).positions  # (1, J, 3)
     w, h = preset.resolution
     camera = sample_camera(rng, CameraRanges(image_width=w, image_height=h), joints)
@@ -62,7 +70,7 @@ def render_preview(subject_id: int, hdri: HdriEntry, out_png: str | Path, preset
     scene.frame_set(1)
     add_ground(scene, GroundLook.sample(rng))
     rotation, intensity = rng.uniform(0, 2 * np.pi), float(np.exp(rng.uniform(np.log(0.6), np.log(1.6))))
-    set_world_hdri(scene, str(hdri.path), rotation, intensity * 2.0 ** hdri.suggested_exposure_ev)
+    set_world_hdri(scene, str(hdri.path), rotation, intensity * 2.0**hdri.suggested_exposure_ev)
     add_camera(scene, camera)
     built = time.perf_counter()
     Path(out_png).parent.mkdir(parents=True, exist_ok=True)

@@ -17,8 +17,16 @@ import numpy as np
 TASK_FORMAT = "mocap-refinery/rendered-task"
 TASK_FORMAT_VERSION = 1
 DONE_NAME = "done.json"
-GROUND_TRUTH_FIELDS = ("rotations_quat_wxyz", "root_translation", "rest_offsets", "joints_3d", "joints_2d",
-                       "visibility", "intrinsics", "extrinsics_world_to_camera")
+GROUND_TRUTH_FIELDS = (
+    "rotations_quat_wxyz",
+    "root_translation",
+    "rest_offsets",
+    "joints_3d",
+    "joints_2d",
+    "visibility",
+    "intrinsics",
+    "extrinsics_world_to_camera",
+)
 # View transforms the display conversion knows; "Standard" is the sRGB curve, no tone map.
 VIEW_TRANSFORMS = ("Standard",)
 
@@ -99,8 +107,10 @@ def load_rendered_task(folder: str | Path) -> RenderedTask:
         raise ValueError(f"{folder}: not a finished rendered task (no {DONE_NAME})")
     info = json.loads((folder / "task.json").read_text())
     if info.get("format") != TASK_FORMAT or info.get("format_version") != TASK_FORMAT_VERSION:
-        raise ValueError(f"{folder}/task.json: format {info.get('format')!r} version {info.get('format_version')!r}; "
-                         f"this version reads {TASK_FORMAT!r} version {TASK_FORMAT_VERSION}")
+        raise ValueError(
+            f"{folder}/task.json: format {info.get('format')!r} version {info.get('format_version')!r}; "
+            f"this version reads {TASK_FORMAT!r} version {TASK_FORMAT_VERSION}"
+        )
     with np.load(folder / "ground_truth.npz") as npz:
         missing = [k for k in GROUND_TRUTH_FIELDS if k not in npz.files]
         if missing:

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from datagen.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix
 from datagen.scene.body.appearance import Appearance
 from datagen.scene.body.mesh import BodyMesh
-from datagen.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix
 from datagen.skeleton import JOINT_NAMES, PARENTS
 
 # Where a bone's tail points: its main child, or (for leaves) along its parent's bone.
@@ -25,8 +25,13 @@ _TAIL_CHILD = {
     "right_collar": "right_shoulder", "right_shoulder": "right_elbow", "right_elbow": "right_wrist",
     "right_wrist": "right_hand",
 }  # fmt: skip
-_LEAF_TAIL = {"head": (0.0, 0.0, 0.15), "left_foot": (0.0, -0.06, 0.0), "right_foot": (0.0, -0.06, 0.0),
-              "left_hand": (0.08, 0.0, 0.0), "right_hand": (-0.08, 0.0, 0.0)}
+_LEAF_TAIL = {
+    "head": (0.0, 0.0, 0.15),
+    "left_foot": (0.0, -0.06, 0.0),
+    "right_foot": (0.0, -0.06, 0.0),
+    "left_hand": (0.08, 0.0, 0.0),
+    "right_hand": (-0.08, 0.0, 0.0),
+}
 
 
 def bone_tails(joint_positions: np.ndarray) -> np.ndarray:
@@ -175,8 +180,9 @@ def pose_quaternions(local_quat_wxyz: np.ndarray, bone_rest: np.ndarray) -> np.n
     return matrix_to_quat_wxyz(np.swapaxes(B, -1, -2) @ L @ B)
 
 
-def keyframe_motion(arm_obj, local_quat_wxyz: np.ndarray, root_translation: np.ndarray, rest_pelvis: np.ndarray,
-                    frame_start: int = 1) -> None:
+def keyframe_motion(
+    arm_obj, local_quat_wxyz: np.ndarray, root_translation: np.ndarray, rest_pelvis: np.ndarray, frame_start: int = 1
+) -> None:
     """Keyframe every frame of a clip: (T, J, 4) local quat_wxyz, (T, 3) pelvis positions."""
     bone_rest = bone_rest_rotations(arm_obj)
     quats = pose_quaternions(local_quat_wxyz, bone_rest)

@@ -14,8 +14,8 @@ import sys
 
 import numpy as np
 
-from datagen.scene.body import build_body_mesh, sample_appearance, sample_body_shape
 from datagen.motion.procedural import generate_clip
+from datagen.scene.body import build_body_mesh, sample_appearance, sample_body_shape
 
 
 def main(argv=None) -> int:

@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 
 from datagen.atomic_file import write_image_atomic
-
 from datagen.skeleton import PARENTS
 
 MIN_CELL_HEIGHT = 256
@@ -32,8 +31,14 @@ def sheet_frames(num_frames: int, count: int = 4) -> list[int]:
     return sorted({int(round(x)) for x in np.linspace(0, num_frames - 1, count)})
 
 
-def write_task_contact_sheet(frames_srgb: list[np.ndarray], frame_numbers: list[int], joints_2d: np.ndarray,
-                             visibility: np.ndarray, out_png: str | Path, title: str = "") -> Path:
+def write_task_contact_sheet(
+    frames_srgb: list[np.ndarray],
+    frame_numbers: list[int],
+    joints_2d: np.ndarray,
+    visibility: np.ndarray,
+    out_png: str | Path,
+    title: str = "",
+) -> Path:
     """Write the sheet to ``out_png`` atomically.
 
     frames_srgb: display images (H, W, 3) in [0, 1]; joints_2d (N, J, 2) pixels and
@@ -55,18 +60,24 @@ def write_task_contact_sheet(frames_srgb: list[np.ndarray], frame_numbers: list[
         pts = joints_2d[k] * zoom + (x0, y0)
         for j, p in enumerate(PARENTS):
             if p >= 0:
-                oiio.ImageBufAlgo.render_line(sheet, int(pts[p, 0]), int(pts[p, 1]), int(pts[j, 0]), int(pts[j, 1]),
-                                              BONE, skip_first_point=False)
+                oiio.ImageBufAlgo.render_line(
+                    sheet, int(pts[p, 0]), int(pts[p, 1]), int(pts[j, 0]), int(pts[j, 1]), BONE, skip_first_point=False
+                )
         for (u, v), seen in zip(pts, visibility[k]):
-            oiio.ImageBufAlgo.render_box(sheet, int(u) - 2, int(v) - 2, int(u) + 2, int(v) + 2,
-                                         VISIBLE if seen else HIDDEN, fill=True)
+            oiio.ImageBufAlgo.render_box(
+                sheet, int(u) - 2, int(v) - 2, int(u) + 2, int(v) + 2, VISIBLE if seen else HIDDEN, fill=True
+            )
         if labels:
             text = f"frame {number + 1}" + (f"  {title}" if k == 0 and title else "")
-            if not oiio.ImageBufAlgo.render_text(sheet, x0 + 2, LABEL_HEIGHT - 4, text, fontsize=12,
-                                                 textcolor=(0.95, 0.95, 0.95)):
+            if not oiio.ImageBufAlgo.render_text(
+                sheet, x0 + 2, LABEL_HEIGHT - 4, text, fontsize=12, textcolor=(0.95, 0.95, 0.95)
+            ):
                 labels = False
-                warnings.warn(f"contact sheet without labels: OpenImageIO text rendering failed "
-                              f"({sheet.geterror() or 'no font'})", stacklevel=2)
+                warnings.warn(
+                    f"contact sheet without labels: OpenImageIO text rendering failed "
+                    f"({sheet.geterror() or 'no font'})",
+                    stacklevel=2,
+                )
     out_png = Path(out_png)
     write_image_atomic(sheet, out_png, oiio.UINT8)
     return out_png

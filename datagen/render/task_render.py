@@ -32,18 +32,18 @@ from pathlib import Path
 import numpy as np
 
 from datagen.atomic_file import write_text_atomic
-from datagen.scene.body import build_body_mesh, sample_appearance, sample_body_shape
-from datagen.scene.camera import CameraRanges, point_depths, project_points, sample_camera
 from datagen.farm.job import JobSpec
-from datagen.motion.subject_motion import motion_on_subject
 from datagen.farm.tasks import RenderTask
-from datagen.scene.hdri.image_files import read_hdri
-from datagen.scene.hdri.lighting import sample_lighting
 from datagen.kinematics import forward_kinematics
 from datagen.motion.clip import MotionClip
-from datagen.scene.render_preset import RenderPreset
+from datagen.motion.subject_motion import motion_on_subject
 from datagen.render.rendered_task import DONE_NAME, TASK_FORMAT, TASK_FORMAT_VERSION, display_srgb, read_pass
 from datagen.render.task_contact_sheet import sheet_frames, write_task_contact_sheet
+from datagen.scene.body import build_body_mesh, sample_appearance, sample_body_shape
+from datagen.scene.camera import CameraRanges, point_depths, project_points, sample_camera
+from datagen.scene.hdri.image_files import read_hdri
+from datagen.scene.hdri.lighting import sample_lighting
+from datagen.scene.render_preset import RenderPreset
 from datagen.version import code_version
 
 # A joint counts as visible when it is in the frame and at most this far behind the
@@ -100,13 +100,20 @@ def render_task(task: RenderTask, job: JobSpec, clip: MotionClip, bank: list) ->
     rng = np.random.default_rng(task.seed)
     appearance, mesh = subject_body(task.subject_id)
     window = slice(task.start_frame, task.start_frame + task.num_frames)
-    q, root = motion_on_subject(clip.rotations_quat_wxyz[window], clip.root_translation[window], clip.offsets,
-                                mesh.offsets, clip.fps)
+    q, root = motion_on_subject(
+        clip.rotations_quat_wxyz[window], clip.root_translation[window], clip.offsets, mesh.offsets, clip.fps
+    )
     joints = forward_kinematics(q, mesh.offsets, root).positions  # (T, J, 3)
     r = job.render
     c = job.camera
-    ranges = CameraRanges(distance_m=c.distance_m, height_m=c.height_m, focal_length_mm=c.focal_length_mm,
-                          sensor_width_mm=c.sensor_width_mm, image_width=r.resolution[0], image_height=r.resolution[1])
+    ranges = CameraRanges(
+        distance_m=c.distance_m,
+        height_m=c.height_m,
+        focal_length_mm=c.focal_length_mm,
+        sensor_width_mm=c.sensor_width_mm,
+        image_width=r.resolution[0],
+        image_height=r.resolution[1],
+    )
     camera = sample_camera(rng, ranges, joints)
     lighting = sample_lighting(rng, bank, job.lighting.intensity)
     ground = GroundLook.sample(rng)
@@ -114,8 +121,9 @@ def render_task(task: RenderTask, job: JobSpec, clip: MotionClip, bank: list) ->
 
     # -- the scene ------------------------------------------------------------------
     t0 = time.perf_counter()
-    preset = RenderPreset(r.preset, r.engine, tuple(r.resolution), r.samples, r.denoise,
-                          threads=job.executor.threads_per_worker)
+    preset = RenderPreset(
+        r.preset, r.engine, tuple(r.resolution), r.samples, r.denoise, threads=job.executor.threads_per_worker
+    )
     scene = reset_scene()
     apply_render_preset(scene, preset)
     arm, _ = build_subject(scene, mesh, appearance)
@@ -123,8 +131,12 @@ def render_task(task: RenderTask, job: JobSpec, clip: MotionClip, bank: list) ->
     add_ground(scene, ground)
     entry = lighting.entry
     read_hdri(entry.path)  # read whole and checked finite first: Blender may take a damaged file without a word
-    set_world_hdri(scene, str(entry.path), lighting.rotation_z_radians,
-                   lighting.intensity_multiplier * 2.0 ** entry.suggested_exposure_ev)
+    set_world_hdri(
+        scene,
+        str(entry.path),
+        lighting.rotation_z_radians,
+        lighting.intensity_multiplier * 2.0**entry.suggested_exposure_ev,
+    )
     add_camera(scene, camera)
     layer = scene.view_layers[0]
     layer.use_pass_z = True  # always: depth decides the ground-truth visibility
@@ -153,26 +165,47 @@ def render_task(task: RenderTask, job: JobSpec, clip: MotionClip, bank: list) ->
         raise RuntimeError(f"{task.task_id}: rendered {len(frames)} frames of {task.num_frames}")
     pixels = project_points(camera, joints)  # (T, J, 2)
     depths = point_depths(camera, joints)  # (T, J)
-    visibility = np.stack([joint_visibility(pixels[t], depths[t], read_pass(f, "Depth")[..., 0]) for t, f in enumerate(frames)])
+    visibility = np.stack(
+        [joint_visibility(pixels[t], depths[t], read_pass(f, "Depth")[..., 0]) for t, f in enumerate(frames)]
+    )
     np.savez_compressed(
         partial / "ground_truth.npz",
-        rotations_quat_wxyz=q.astype(np.float32), root_translation=root.astype(np.float32),
-        rest_offsets=mesh.offsets.astype(np.float32), joints_3d=joints.astype(np.float32),
-        joints_2d=pixels.astype(np.float32), visibility=visibility,
-        intrinsics=camera.intrinsics, extrinsics_world_to_camera=np.tile(camera.world_to_camera, (task.num_frames, 1, 1)),
+        rotations_quat_wxyz=q.astype(np.float32),
+        root_translation=root.astype(np.float32),
+        rest_offsets=mesh.offsets.astype(np.float32),
+        joints_3d=joints.astype(np.float32),
+        joints_2d=pixels.astype(np.float32),
+        visibility=visibility,
+        intrinsics=camera.intrinsics,
+        extrinsics_world_to_camera=np.tile(camera.world_to_camera, (task.num_frames, 1, 1)),
     )
     timings["total_s"] = time.perf_counter() - start
     info = {
-        "format": TASK_FORMAT, "format_version": TASK_FORMAT_VERSION,
-        "generator_version": code_version(), "task": task.to_dict(), "job": job.resolved(),
-        "subject_id": f"body:{task.subject_id:04d}", "hdri_id": entry.id, "hdri_kind": entry.kind,
-        "hdri_rotation_z": lighting.rotation_z_radians, "hdri_intensity": lighting.intensity_multiplier,
-        "view_transform": preset.view_transform, "fps": clip.fps, "frames": [f.name for f in frames],
-        "image_size": list(r.resolution), "timings": timings,
+        "format": TASK_FORMAT,
+        "format_version": TASK_FORMAT_VERSION,
+        "generator_version": code_version(),
+        "task": task.to_dict(),
+        "job": job.resolved(),
+        "subject_id": f"body:{task.subject_id:04d}",
+        "hdri_id": entry.id,
+        "hdri_kind": entry.kind,
+        "hdri_rotation_z": lighting.rotation_z_radians,
+        "hdri_intensity": lighting.intensity_multiplier,
+        "view_transform": preset.view_transform,
+        "fps": clip.fps,
+        "frames": [f.name for f in frames],
+        "image_size": list(r.resolution),
+        "timings": timings,
     }
     shown = sheet_frames(task.num_frames)
-    write_task_contact_sheet([display_srgb(read_pass(frames[t], "Combined")[..., :3], preset.view_transform) for t in shown],
-                             shown, pixels[shown], visibility[shown], partial / "contact_sheet.png", title=task.task_id)
+    write_task_contact_sheet(
+        [display_srgb(read_pass(frames[t], "Combined")[..., :3], preset.view_transform) for t in shown],
+        shown,
+        pixels[shown],
+        visibility[shown],
+        partial / "contact_sheet.png",
+        title=task.task_id,
+    )
     write_text_atomic(partial / "task.json", json.dumps(info, indent=1) + "\n")
     os.replace(partial, final)
     write_text_atomic(final / DONE_NAME, json.dumps({"task_id": task.task_id, "frames": len(frames)}) + "\n")

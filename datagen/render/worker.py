@@ -52,8 +52,13 @@ class TaskRunner:
 
         start = time.perf_counter()
         if not 0 <= index < len(self.tasks):
-            return {"task_id": None, "index": index, "status": "failed", "seconds": 0.0,
-                    "error": f"task index {index}: the job has tasks 0 to {len(self.tasks) - 1}"}
+            return {
+                "task_id": None,
+                "index": index,
+                "status": "failed",
+                "seconds": 0.0,
+                "error": f"task index {index}: the job has tasks 0 to {len(self.tasks) - 1}",
+            }
         task = self.tasks[index]
         record = {"task_id": task.task_id, "index": index}
         if is_done(self.job, task):
@@ -63,8 +68,9 @@ class TaskRunner:
                 render_task(task, self.job, self.motion.load(task.clip_id), self.bank)
                 record["status"] = "done"
             except Exception as exc:
-                record.update(status="failed", error=f"{type(exc).__name__}: {exc}",
-                              traceback=traceback.format_exc(limit=5))
+                record.update(
+                    status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc(limit=5)
+                )
         record["seconds"] = round(time.perf_counter() - start, 3)
         record["rss_mb"] = round(resident_memory_mb(), 1)
         return record

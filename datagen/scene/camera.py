@@ -164,8 +164,9 @@ class PinholeCamera:
         k = np.array(self.intrinsics, dtype=np.float64)
         e = np.array(self.world_to_camera, dtype=np.float64)
         if k.shape != (3, 3) or e.shape != (4, 4):
-            raise ValueError(f"PinholeCamera: intrinsics must be (3, 3) and world_to_camera (4, 4), "
-                             f"got {k.shape} and {e.shape}")
+            raise ValueError(
+                f"PinholeCamera: intrinsics must be (3, 3) and world_to_camera (4, 4), got {k.shape} and {e.shape}"
+            )
         rot = e[:3, :3]
         if not np.allclose(rot @ rot.T, np.eye(3), atol=1e-6) or np.linalg.det(rot) < 0:
             raise ValueError("PinholeCamera: world_to_camera's rotation is not a proper rotation")
@@ -175,8 +176,15 @@ class PinholeCamera:
         object.__setattr__(self, "world_to_camera", e)
 
     @classmethod
-    def look_at(cls, position: np.ndarray, target: np.ndarray, focal_length_mm: float,
-                image_width: int, image_height: int, sensor_width_mm: float = 36.0) -> PinholeCamera:
+    def look_at(
+        cls,
+        position: np.ndarray,
+        target: np.ndarray,
+        focal_length_mm: float,
+        image_width: int,
+        image_height: int,
+        sensor_width_mm: float = 36.0,
+    ) -> PinholeCamera:
         """A camera at ``position`` (3,) metres aimed at ``target`` (3,), no roll."""
         position = np.asarray(position, float)
         rot = look_at_rotation(position, target)
@@ -237,8 +245,14 @@ class PinholeCamera:
         }
 
     @classmethod
-    def from_blender(cls, camera_to_world_blender: np.ndarray, lens_mm: float, sensor_width_mm: float,
-                     image_width: int, image_height: int) -> PinholeCamera:
+    def from_blender(
+        cls,
+        camera_to_world_blender: np.ndarray,
+        lens_mm: float,
+        sensor_width_mm: float,
+        image_width: int,
+        image_height: int,
+    ) -> PinholeCamera:
         """The inverse of ``camera_to_world_blender`` + ``blender_lens`` (horizontal fit, no shift)."""
         f_px = focal_mm_to_pixels(lens_mm, sensor_width_mm, image_width)
         return cls(
@@ -294,8 +308,13 @@ def in_view_mask(camera: PinholeCamera, points: np.ndarray, margin_px: float = 0
     uv = project_points(camera, points)
     depth = point_depths(camera, points)
     with np.errstate(invalid="ignore"):
-        return ((depth > 0) & (uv[..., 0] >= margin_px) & (uv[..., 0] <= camera.image_width - margin_px)
-                & (uv[..., 1] >= margin_px) & (uv[..., 1] <= camera.image_height - margin_px))
+        return (
+            (depth > 0)
+            & (uv[..., 0] >= margin_px)
+            & (uv[..., 0] <= camera.image_width - margin_px)
+            & (uv[..., 1] >= margin_px)
+            & (uv[..., 1] <= camera.image_height - margin_px)
+        )
 
 
 def extrinsics_per_frame(camera: PinholeCamera, num_frames: int) -> np.ndarray:
@@ -317,6 +336,7 @@ def to_shard_camera(camera: PinholeCamera, num_frames: int) -> ShardCamera:
 
 # --- sampling -----------------------------------------------------------------------
 
+
 def _framing_points(subject_positions: np.ndarray, head_top_m: float) -> np.ndarray:
     """(T, J, 3) joint positions -> (T, J', 3) the points the framing rule keeps in view.
 
@@ -330,8 +350,9 @@ def _framing_points(subject_positions: np.ndarray, head_top_m: float) -> np.ndar
     return np.concatenate([subject_positions, (head + head_top_m * up)[:, None]], axis=1)
 
 
-def focal_px_interval(rotation: np.ndarray, position: np.ndarray, points: np.ndarray,
-                      ranges: CameraRanges) -> tuple[float, float]:
+def focal_px_interval(
+    rotation: np.ndarray, position: np.ndarray, points: np.ndarray, ranges: CameraRanges
+) -> tuple[float, float]:
     """The focal lengths (pixels) that satisfy the framing rule for one camera pose.
 
     ``points`` (T, N, 3) world. Each point is padded by a camera-aligned cube of
@@ -415,8 +436,10 @@ def sample_camera(rng: np.random.Generator, ranges: CameraRanges, subject_positi
         return PinholeCamera(
             intrinsics=intrinsics_matrix(f_px, width, ranges.image_height),
             world_to_camera=rigid_matrix(rot, -rot @ position),
-            image_width=width, image_height=ranges.image_height,
-            focal_length_mm=f_px / width * ranges.sensor_width_mm, sensor_width_mm=ranges.sensor_width_mm,
+            image_width=width,
+            image_height=ranges.image_height,
+            focal_length_mm=f_px / width * ranges.sensor_width_mm,
+            sensor_width_mm=ranges.sensor_width_mm,
         )
 
     def attempt(distance: float, height: float, f_px: float) -> tuple[PinholeCamera | None, float]:

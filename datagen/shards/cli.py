@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 
 from tqdm import tqdm
 
@@ -46,8 +45,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "report",
         help="noisy-vs-clean error per estimator and category (the raw estimator's row)",
         description="MPJPE, PA-MPJPE, acceleration error and foot skating of the noisy stream against the clean "
-                    "motion, per estimator and category. Given real and simulated shards together, compares their "
-                    "error statistics (per-joint rotation error mean and spread, autocorrelation at lags 1-5).",
+        "motion, per estimator and category. Given real and simulated shards together, compares their "
+        "error statistics (per-joint rotation error mean and spread, autocorrelation at lags 1-5).",
     )
     report.add_argument("paths", nargs="+", metavar="PATH", help="shard files, or directories searched for *.h5")
     report.add_argument("--json", action="store_true", help="print JSON")
@@ -78,23 +77,34 @@ def run_check(args: argparse.Namespace) -> int:
     reports = [validate_shard(p) for p in tqdm(files, desc="checking shards", unit="shard", disable=None, leave=False)]
     bad = [r for r in reports if not r.ok]
     if args.json:
-        print(json.dumps({
-            "ok": not bad,
-            "shards": [
+        print(
+            json.dumps(
                 {
-                    "path": str(r.path), "ok": r.ok, "clips": r.num_clips, "frames": r.num_frames,
-                    "first_bad_clip": r.first_bad_clip,
-                    "problems": [{"clip": p.clip_id, "message": p.message} for p in r.problems],
-                }
-                for r in reports
-            ],
-        }, indent=2))
+                    "ok": not bad,
+                    "shards": [
+                        {
+                            "path": str(r.path),
+                            "ok": r.ok,
+                            "clips": r.num_clips,
+                            "frames": r.num_frames,
+                            "first_bad_clip": r.first_bad_clip,
+                            "problems": [{"clip": p.clip_id, "message": p.message} for p in r.problems],
+                        }
+                        for r in reports
+                    ],
+                },
+                indent=2,
+            )
+        )
     else:
         for r in reports:
             if r.ok:
                 print(f"ok   {r.path}: {r.num_clips} clips, {r.num_frames} frames")
             else:
-                print(f"BAD  {r.path}: {len(r.problems)} problems" + (f", first bad clip {r.first_bad_clip}" if r.first_bad_clip else ""))
+                print(
+                    f"BAD  {r.path}: {len(r.problems)} problems"
+                    + (f", first bad clip {r.first_bad_clip}" if r.first_bad_clip else "")
+                )
                 for p in r.problems:
                     print(f"     {p}")
         print(f"{len(reports) - len(bad)} of {len(reports)} shards valid")
@@ -130,8 +140,10 @@ def run_info(args: argparse.Namespace) -> int:
         print(f"  generator: {s['generator_version']}")
     if len(summaries) > 1:
         cats = ", ".join(f"{k} {v}" for k, v in total["categories"].items())
-        print(f"total: {total['shards']} shards, {total['clips']} clips, {total['frames']} frames, "
-              f"{total['subjects']} subjects, {total['performers']} performers; {cats}")
+        print(
+            f"total: {total['shards']} shards, {total['clips']} clips, {total['frames']} frames, "
+            f"{total['subjects']} subjects, {total['performers']} performers; {cats}"
+        )
     return 0
 
 
@@ -141,8 +153,13 @@ def run_example(args: argparse.Namespace) -> int:
 
     if args.clips < 1 or args.frames < 1:
         raise ShardError(f"--clips and --frames must be at least 1 (got {args.clips}, {args.frames})")
-    job = {"command": "datagen shards example", "clips": args.clips, "frames": args.frames,
-           "fps": args.fps, "seed": args.seed}
+    job = {
+        "command": "datagen shards example",
+        "clips": args.clips,
+        "frames": args.frames,
+        "fps": args.fps,
+        "seed": args.seed,
+    }
     with ShardWriter(args.out, fps=args.fps, job=job, compression=args.compression) as writer:
         for i in tqdm(range(args.clips), desc="writing example clips", unit="clip", disable=None, leave=False):
             writer.add_clip(example_clip(i, args.frames, args.fps, args.seed))

@@ -20,7 +20,11 @@ def _shape_problem(name: str, array, expected: tuple) -> str | None:
     ok = len(shape) == len(expected) and all(e is None or e == s for e, s in zip(expected, shape))
     if ok:
         return None
-    pretty = "(" + ", ".join("T" if e is None and i == 0 else ("*" if e is None else str(e)) for i, e in enumerate(expected)) + ")"
+    pretty = (
+        "("
+        + ", ".join("T" if e is None and i == 0 else ("*" if e is None else str(e)) for i, e in enumerate(expected))
+        + ")"
+    )
     return f"{name}: shape {tuple(shape)}, expected {pretty}"
 
 

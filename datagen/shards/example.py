@@ -54,8 +54,9 @@ def example_motion(num_frames: int, fps: float, rng: np.random.Generator, body_s
     return Motion(local, np.concatenate([xy, z[:, None]], axis=-1))
 
 
-def jitter_motion(clean: Motion, rng: np.random.Generator, rotation_sigma: float = 0.05,
-                  translation_sigma: float = 0.01) -> Motion:
+def jitter_motion(
+    clean: Motion, rng: np.random.Generator, rotation_sigma: float = 0.05, translation_sigma: float = 0.01
+) -> Motion:
     """The clean motion with per-frame Gaussian rotation (radians) and translation (metres) noise."""
     noise = axis_angle_to_quat_wxyz(rng.normal(0, rotation_sigma, clean.rotations_quat_wxyz.shape[:-1] + (3,)))
     rotations = quat_wxyz_multiply(clean.rotations_quat_wxyz, noise)

@@ -23,17 +23,21 @@ def clip_metrics(clip, fps: float) -> dict:
     from datagen.metrics import acceleration_error, foot_skating, mpjpe, pa_mpjpe
 
     clean = forward_kinematics(clip.clean.rotations_quat_wxyz, clip.rest_offsets, clip.clean.root_translation).positions
-    noisy = forward_kinematics(clip.noisy.rotations_quat_wxyz, clip.canonical_offsets,
-                               clip.noisy.root_translation).positions
-    return {"mpjpe_mm": float(mpjpe(noisy, clean)), "pa_mpjpe_mm": float(pa_mpjpe(noisy, clean)),
-            "acceleration_error_mm": float(acceleration_error(noisy, clean)) if clip.num_frames >= 3 else float("nan"),
-            "foot_skating_mm_per_frame": float(foot_skating(noisy, clean, fps=fps))}
+    noisy = forward_kinematics(
+        clip.noisy.rotations_quat_wxyz, clip.canonical_offsets, clip.noisy.root_translation
+    ).positions
+    return {
+        "mpjpe_mm": float(mpjpe(noisy, clean)),
+        "pa_mpjpe_mm": float(pa_mpjpe(noisy, clean)),
+        "acceleration_error_mm": float(acceleration_error(noisy, clean)) if clip.num_frames >= 3 else float("nan"),
+        "foot_skating_mm_per_frame": float(foot_skating(noisy, clean, fps=fps)),
+    }
 
 
 def pairs_report(paths: list) -> dict:
     """{"estimators": {name: {"categories": {category: metrics + clips + frames}, "all": ...}}, "comparison"}."""
-    from datagen.simulate.noise_model import error_statistics
     from datagen.shards.reader import ShardReader
+    from datagen.simulate.noise_model import error_statistics
 
     rows: dict[str, list[tuple[str, int, dict]]] = defaultdict(list)
     clips_by_estimator: dict[str, list] = defaultdict(list)
@@ -48,7 +52,9 @@ def pairs_report(paths: list) -> dict:
                 rows[clip.estimator_name].append((clip.category, clip.num_frames, clip_metrics(clip, fps)))
                 clips_by_estimator[clip.estimator_name].append(clip)
     if not rows:
-        raise ValueError(f"no paired clips in {len(paths)} shard(s)" + (f" ({streams} stream clips)" if streams else ""))
+        raise ValueError(
+            f"no paired clips in {len(paths)} shard(s)" + (f" ({streams} stream clips)" if streams else "")
+        )
 
     def summarise(entries):
         frames = np.array([n for _, n, _ in entries], float)
@@ -64,14 +70,21 @@ def pairs_report(paths: list) -> dict:
         by_category = defaultdict(list)
         for entry in entries:
             by_category[entry[0]].append(entry)
-        estimators[name] = {"categories": {c: summarise(e) for c, e in sorted(by_category.items())},
-                            "all": summarise(entries), "statistics": error_statistics(clips_by_estimator[name])}
+        estimators[name] = {
+            "categories": {c: summarise(e) for c, e in sorted(by_category.items())},
+            "all": summarise(entries),
+            "statistics": error_statistics(clips_by_estimator[name]),
+        }
     report = {"estimators": estimators, "stream_clips_skipped": streams}
     if len(estimators) > 1:
         names = list(estimators)
         real = next((n for n in names if not n.startswith("simulated:")), names[0])
-        report["comparison"] = {other: compare_statistics(estimators[real]["statistics"], estimators[other]["statistics"])
-                                | {"reference": real} for other in names if other != real}
+        report["comparison"] = {
+            other: compare_statistics(estimators[real]["statistics"], estimators[other]["statistics"])
+            | {"reference": real}
+            for other in names
+            if other != real
+        }
     return report
 
 
@@ -85,11 +98,15 @@ def compare_statistics(reference: dict, other: dict) -> dict:
     spread_ratio = np.where(measured, oth_spread / np.maximum(ref_spread, 1e-9), np.nan)
     worst = lambda r: float(r[np.nanargmax(np.abs(np.log(r)))]) if measured.any() else None  # noqa: E731
     acf_diff = np.array(other["autocorrelation"]) - np.array(reference["autocorrelation"])
-    return {"mean_ratio": [None if np.isnan(v) else float(v) for v in mean_ratio],
-            "spread_ratio": [None if np.isnan(v) else float(v) for v in spread_ratio],
-            "worst_mean_ratio": worst(mean_ratio), "worst_spread_ratio": worst(spread_ratio),
-            "joints_compared": int(measured.sum()),
-            "autocorrelation_difference": acf_diff.tolist(), "worst_autocorrelation_difference": float(np.abs(acf_diff).max())}
+    return {
+        "mean_ratio": [None if np.isnan(v) else float(v) for v in mean_ratio],
+        "spread_ratio": [None if np.isnan(v) else float(v) for v in spread_ratio],
+        "worst_mean_ratio": worst(mean_ratio),
+        "worst_spread_ratio": worst(spread_ratio),
+        "joints_compared": int(measured.sum()),
+        "autocorrelation_difference": acf_diff.tolist(),
+        "worst_autocorrelation_difference": float(np.abs(acf_diff).max()),
+    }
 
 
 def format_report(report: dict) -> str:
@@ -99,16 +116,22 @@ def format_report(report: dict) -> str:
         lines.append(f"  {'category':<12} {'clips':>5} {'MPJPE':>7} {'PA-MPJPE':>9} {'accel':>7} {'skating':>8}")
         for category, row in [*est["categories"].items(), ("all", est["all"])]:
             fmt = lambda v: "   n/a" if v is None else f"{v:7.1f}"  # noqa: E731
-            lines.append(f"  {category:<12} {row['clips']:>5} {fmt(row['mpjpe_mm'])} {fmt(row['pa_mpjpe_mm']):>9} "
-                         f"{fmt(row['acceleration_error_mm'])} {fmt(row['foot_skating_mm_per_frame']):>8}")
+            lines.append(
+                f"  {category:<12} {row['clips']:>5} {fmt(row['mpjpe_mm'])} {fmt(row['pa_mpjpe_mm']):>9} "
+                f"{fmt(row['acceleration_error_mm'])} {fmt(row['foot_skating_mm_per_frame']):>8}"
+            )
         stats = est["statistics"]
-        lines.append(f"  rotation error: mean {np.mean(stats['mean_deg']):.1f} deg over joints, spread "
-                     f"{np.mean(stats['spread_deg']):.1f} deg; autocorrelation lags 1-5 "
-                     + " ".join(f"{a:.2f}" for a in stats["autocorrelation"]))
+        lines.append(
+            f"  rotation error: mean {np.mean(stats['mean_deg']):.1f} deg over joints, spread "
+            f"{np.mean(stats['spread_deg']):.1f} deg; autocorrelation lags 1-5 "
+            + " ".join(f"{a:.2f}" for a in stats["autocorrelation"])
+        )
     for other, cmp in report.get("comparison", {}).items():
-        lines.append(f"{other} vs {cmp['reference']}: over {cmp['joints_compared']} joints, per-joint error mean ratio "
-                     f"worst {cmp['worst_mean_ratio']:.2f}, spread ratio worst {cmp['worst_spread_ratio']:.2f}, "
-                     f"autocorrelation (lags 1-5) differs by at "
-                     f"most {cmp['worst_autocorrelation_difference']:.2f}")
+        lines.append(
+            f"{other} vs {cmp['reference']}: over {cmp['joints_compared']} joints, per-joint error mean ratio "
+            f"worst {cmp['worst_mean_ratio']:.2f}, spread ratio worst {cmp['worst_spread_ratio']:.2f}, "
+            f"autocorrelation (lags 1-5) differs by at "
+            f"most {cmp['worst_autocorrelation_difference']:.2f}"
+        )
     lines.append("(mm; acceleration error mm/frame^2; foot skating mm/frame over the clean motion's contacts)")
     return "\n".join(lines)

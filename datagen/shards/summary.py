@@ -23,7 +23,7 @@ def summarize_shard(path: str | os.PathLike) -> dict:
         gravity: Counter[str] = Counter()
         subjects, performers = set(), set()
         frames = 0
-        for clip_id, group in f["clips"].items():
+        for _clip_id, group in f["clips"].items():
             a = read_attrs(group)
             frames += int(a.get("num_frames", 0))
             categories[str(a.get("category", "?"))] += 1

@@ -84,8 +84,11 @@ def find_shard_files(paths: list[str | os.PathLike]) -> list[Path]:
         p = Path(raw)
         if p.is_dir():
             # Hidden files and folders (``.pending/``, temporaries) are work in progress, not shards.
-            inside = sorted(q for q in p.rglob("*.h5")
-                            if q.is_file() and not any(part.startswith(".") for part in q.relative_to(p).parts))
+            inside = sorted(
+                q
+                for q in p.rglob("*.h5")
+                if q.is_file() and not any(part.startswith(".") for part in q.relative_to(p).parts)
+            )
             if not inside:
                 raise ShardError(f"{p}: directory holds no *.h5 shard files")
             found += inside

@@ -159,20 +159,30 @@ class ShardWriter:
         """Refuse a clip the disk cannot hold. HDF5 reports a full disk only from finalisers,
         where h5py swallows the error and the library's state is left broken, so it is caught
         before writing: the clip's uncompressed size plus a margin for metadata."""
-        arrays = [clip.rest_offsets, clip.canonical_offsets, clip.noisy_confidence, clip.noisy.rotations_quat_wxyz,
-                  clip.noisy.root_translation]
+        arrays = [
+            clip.rest_offsets,
+            clip.canonical_offsets,
+            clip.noisy_confidence,
+            clip.noisy.rotations_quat_wxyz,
+            clip.noisy.root_translation,
+        ]
         if clip.clean is not None:
             arrays += [clip.clean.rotations_quat_wxyz, clip.clean.root_translation]
         arrays += [a for a in (clip.landmarks, clip.ground_truth_2d, clip.ground_truth_2d_visibility) if a is not None]
         if clip.camera is not None:
-            arrays += [np.asarray(clip.camera.intrinsics, dtype=np.float64),
-                       np.asarray(clip.camera.extrinsics_world_to_camera, dtype=np.float64)]
+            arrays += [
+                np.asarray(clip.camera.intrinsics, dtype=np.float64),
+                np.asarray(clip.camera.extrinsics_world_to_camera, dtype=np.float64),
+            ]
         need = sum(max(np.asarray(a).size * 4, np.asarray(a).nbytes) for a in arrays) + FREE_SPACE_MARGIN
         disk = os.statvfs(self._tmp.parent)
         free = disk.f_bavail * disk.f_frsize
         if free < need:
-            raise OSError(errno.ENOSPC, f"{self.path}: no space left on the disk for clip {clip.clip_id!r} "
-                                        f"({free:,} bytes free, about {need:,} needed); nothing was written to {self.path}")
+            raise OSError(
+                errno.ENOSPC,
+                f"{self.path}: no space left on the disk for clip {clip.clip_id!r} "
+                f"({free:,} bytes free, about {need:,} needed); nothing was written to {self.path}",
+            )
 
     # -- finishing -----------------------------------------------------------------
 

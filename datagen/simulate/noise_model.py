@@ -79,7 +79,7 @@ class NoiseModel:
         write_text_atomic(Path(path), json.dumps(data) + "\n")
 
     @classmethod
-    def load(cls, path: str | Path) -> "NoiseModel":
+    def load(cls, path: str | Path) -> NoiseModel:
         path = Path(path)
         try:
             data = json.loads(path.read_text())
@@ -88,8 +88,10 @@ class NoiseModel:
         if not isinstance(data, dict):
             raise ValueError(f"{path}: holds a JSON {type(data).__name__}, expected the noise model's object")
         if data.get("format") != NOISE_MODEL_FORMAT or data.get("version") != NOISE_MODEL_VERSION:
-            raise ValueError(f"{path}: format {data.get('format')!r} version {data.get('version')!r}; "
-                             f"expected {NOISE_MODEL_FORMAT!r} version {NOISE_MODEL_VERSION}")
+            raise ValueError(
+                f"{path}: format {data.get('format')!r} version {data.get('version')!r}; "
+                f"expected {NOISE_MODEL_FORMAT!r} version {NOISE_MODEL_VERSION}"
+            )
         fields = {k: data[k] for k in cls.__dataclass_fields__ if k in data}
         missing = set(cls.__dataclass_fields__) - set(fields)
         if missing:
@@ -101,11 +103,20 @@ class NoiseModel:
 def _check_fields(path: Path, fields: dict) -> None:
     """Every field's shape and range, so a damaged file is refused here and not deep inside sampling."""
     n = len(fields["clip_frames"]) if isinstance(fields["clip_frames"], list) else -1
-    shapes = {"bias": (CHANNELS,), "clip_means": (n, CHANNELS), "clip_drifts": (n, CHANNELS),
-              "clip_scales": (n, CHANNELS), "clip_frames": (n,), "clip_low_confidence": (n, NUM_JOINTS),
-              "covariance": (CHANNELS, CHANNELS), "autocorrelation": (CHANNELS, MAX_LAG + 1),
-              "occluded_scale": (NUM_JOINTS,), "low_confidence_rate": (NUM_JOINTS,),
-              "low_confidence_burst": (NUM_JOINTS,), "confidence_mean": (NUM_JOINTS,)}
+    shapes = {
+        "bias": (CHANNELS,),
+        "clip_means": (n, CHANNELS),
+        "clip_drifts": (n, CHANNELS),
+        "clip_scales": (n, CHANNELS),
+        "clip_frames": (n,),
+        "clip_low_confidence": (n, NUM_JOINTS),
+        "covariance": (CHANNELS, CHANNELS),
+        "autocorrelation": (CHANNELS, MAX_LAG + 1),
+        "occluded_scale": (NUM_JOINTS,),
+        "low_confidence_rate": (NUM_JOINTS,),
+        "low_confidence_burst": (NUM_JOINTS,),
+        "confidence_mean": (NUM_JOINTS,),
+    }
     for name, shape in shapes.items():
         try:
             values = np.asarray(fields[name], dtype=np.float64)
@@ -113,9 +124,11 @@ def _check_fields(path: Path, fields: dict) -> None:
             raise ValueError(f"{path}: field {name!r} is not an array of numbers, expected shape {shape}") from None
         limit = 1e9 if name == "clip_frames" else 1e6  # errors in radians and metres, rates, scales
         if values.shape != shape or not (np.abs(values) < limit).all():
-            raise ValueError(f"{path}: field {name!r} has shape {values.shape}"
-                             + ("" if values.shape != shape else f" with NaN, inf or values past {limit:g}")
-                             + f", expected finite {shape}")
+            raise ValueError(
+                f"{path}: field {name!r} has shape {values.shape}"
+                + ("" if values.shape != shape else f" with NaN, inf or values past {limit:g}")
+                + f", expected finite {shape}"
+            )
         fields[name] = values.tolist()  # floats: an integer too big for float64 would otherwise stay a Python int
     for name in ("dropout_rate", "swap_rate"):
         if not (isinstance(fields[name], (int, float)) and 0 <= fields[name] <= 1):
@@ -123,7 +136,10 @@ def _check_fields(path: Path, fields: dict) -> None:
     for name, low in (("dropout_burst", 0.0), ("fps", 1e-9)):
         if not (isinstance(fields[name], (int, float)) and low <= fields[name] < 1e6):
             raise ValueError(f"{path}: field {name!r} is {fields[name]!r}, expected a number {low:g} to 1e6")
-    if not (np.all(np.asarray(fields["low_confidence_rate"]) >= 0) and np.all(np.asarray(fields["low_confidence_rate"]) <= 1)):
+    if not (
+        np.all(np.asarray(fields["low_confidence_rate"]) >= 0)
+        and np.all(np.asarray(fields["low_confidence_rate"]) <= 1)
+    ):
         raise ValueError(f"{path}: field 'low_confidence_rate' has values outside 0 to 1")
     categories = fields["clip_categories"]
     if n < 1 or not isinstance(categories, list) or len(categories) != n:
@@ -150,7 +166,7 @@ def _autocorrelation(x: np.ndarray, max_lag: int) -> tuple[np.ndarray, np.ndarra
     sums = np.zeros((max_lag + 1, x.shape[1]))
     counts = np.zeros(max_lag + 1)
     for lag in range(min(max_lag, T - 1) + 1):
-        sums[lag] = np.sum(x[lag:] * x[:T - lag], axis=0)
+        sums[lag] = np.sum(x[lag:] * x[: T - lag], axis=0)
         counts[lag] = T - lag
     return sums, counts
 
@@ -195,8 +211,12 @@ def fit_noise_model(clips: list, fps: float) -> NoiseModel:
     drop_runs, low_runs = [], [[] for _ in range(NUM_JOINTS)]
     low_frames, conf_sum, conf_count = np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS), np.zeros(NUM_JOINTS)
     for clip in pairs:
-        e = pair_errors(clip.clean.rotations_quat_wxyz, clip.clean.root_translation, clip.noisy.rotations_quat_wxyz,
-                        clip.noisy.root_translation)
+        e = pair_errors(
+            clip.clean.rotations_quat_wxyz,
+            clip.clean.root_translation,
+            clip.noisy.rotations_quat_wxyz,
+            clip.noisy.root_translation,
+        )
         conf = clip.noisy_confidence
         dropped = conf.max(axis=1) == 0
         frames += len(e)
@@ -226,16 +246,19 @@ def fit_noise_model(clips: list, fps: float) -> NoiseModel:
         span = np.clip(span, -limit, limit)
         spans.append(span)
         per_clip.append((e[kept] - mean - t[:, None] * (span / len(e)), low[kept]))
-        clean_p = forward_kinematics(clip.clean.rotations_quat_wxyz, clip.rest_offsets, clip.clean.root_translation).positions
-        noisy_p = forward_kinematics(clip.noisy.rotations_quat_wxyz, clip.canonical_offsets,
-                                     clip.noisy.root_translation).positions
+        clean_p = forward_kinematics(
+            clip.clean.rotations_quat_wxyz, clip.rest_offsets, clip.clean.root_translation
+        ).positions
+        noisy_p = forward_kinematics(
+            clip.noisy.rotations_quat_wxyz, clip.canonical_offsets, clip.noisy.root_translation
+        ).positions
         swaps += int(swapped_frames(clean_p[kept], noisy_p[kept]).sum())
     if not per_clip:
         raise ValueError("calibration needs clips with at least two detected frames")
     # How much larger an occluded joint's error is: RMS over low-confidence frames vs well-seen ones.
     occluded_sq, occluded_n, seen_sq, seen_n = (np.zeros(NUM_JOINTS) for _ in range(4))
     for centred, low in per_clip:
-        magnitude = np.sum(centred[:, :NUM_JOINTS * 3].reshape(len(centred), NUM_JOINTS, 3) ** 2, axis=-1)
+        magnitude = np.sum(centred[:, : NUM_JOINTS * 3].reshape(len(centred), NUM_JOINTS, 3) ** 2, axis=-1)
         occluded_sq += np.where(low, magnitude, 0).sum(0)
         occluded_n += low.sum(0)
         seen_sq += np.where(~low, magnitude, 0).sum(0)
@@ -243,7 +266,9 @@ def fit_noise_model(clips: list, fps: float) -> NoiseModel:
     ratio = np.sqrt((occluded_sq / np.maximum(occluded_n, 1)) / np.maximum(seen_sq / np.maximum(seen_n, 1), 1e-12))
     occluded_scale = np.clip(np.where((occluded_n > 0) & (seen_n > 0), ratio, 1.0), 1.0, 100.0)
     # The within-clip error with the occlusion factor taken out: its covariance and components.
-    normalised = [centred / _channel_scale(_occlusion_scale_per_frame(low, occluded_scale)) for centred, low in per_clip]
+    normalised = [
+        centred / _channel_scale(_occlusion_scale_per_frame(low, occluded_scale)) for centred, low in per_clip
+    ]
     frames_per_clip = np.array([len(x) for x in normalised], float)
     rms = np.stack([np.sqrt(np.mean(x**2, axis=0)) for x in normalised])  # (N, C)
     pooled = np.sqrt(np.sum(frames_per_clip[:, None] * rms**2, axis=0) / frames_per_clip.sum())
@@ -259,18 +284,27 @@ def fit_noise_model(clips: list, fps: float) -> NoiseModel:
     # The residual's own autocorrelation, as measured (mean and drift removed per clip): the
     # drift is simulated apart, so what is left to match is exactly this.
     autocovariance = sums / np.maximum(counts[:, None], 1)  # (MAX_LAG + 1, C)
-    acf = np.where(autocovariance[:1] > 1e-18, autocovariance / np.maximum(autocovariance[:1], 1e-18),
-                   np.eye(MAX_LAG + 1, 1))
+    acf = np.where(
+        autocovariance[:1] > 1e-18, autocovariance / np.maximum(autocovariance[:1], 1e-18), np.eye(MAX_LAG + 1, 1)
+    )
     means = np.stack(means)
     bias = np.average(means, axis=0, weights=frames_per_clip)
     return NoiseModel(
-        source=",".join(sorted({c.estimator_name for c in pairs})), clips=len(pairs), frames=frames, fps=float(fps),
-        bias=bias.tolist(), clip_means=means.tolist(), clip_drifts=np.stack(spans).tolist(),
+        source=",".join(sorted({c.estimator_name for c in pairs})),
+        clips=len(pairs),
+        frames=frames,
+        fps=float(fps),
+        bias=bias.tolist(),
+        clip_means=means.tolist(),
+        clip_drifts=np.stack(spans).tolist(),
         clip_scales=clip_scales.tolist(),
-        clip_frames=frames_per_clip.astype(int).tolist(), clip_categories=categories, clip_low_confidence=np.stack(clip_low).tolist(),
+        clip_frames=frames_per_clip.astype(int).tolist(),
+        clip_categories=categories,
+        clip_low_confidence=np.stack(clip_low).tolist(),
         covariance=covariance.tolist(),
         autocorrelation=acf.T.tolist(),
-        occluded_scale=occluded_scale.tolist(), dropout_rate=dropped_frames / max(frames, 1),
+        occluded_scale=occluded_scale.tolist(),
+        dropout_rate=dropped_frames / max(frames, 1),
         dropout_burst=float(np.mean(drop_runs)) if drop_runs else 1.0,
         low_confidence_rate=(low_frames / max(frames, 1)).tolist(),
         low_confidence_burst=[float(np.mean(r)) if r else 1.0 for r in low_runs],
@@ -315,10 +349,10 @@ def ar_coefficients(autocorrelation: np.ndarray, order: int = AR_ORDER) -> np.nd
     from scipy.linalg import solve_toeplitz
 
     for p in range(order, 0, -1):
-        rho = np.asarray(autocorrelation[:p + 1], dtype=np.float64)
+        rho = np.asarray(autocorrelation[: p + 1], dtype=np.float64)
         toeplitz = np.array([[rho[abs(i - j)] for j in range(p)] for i in range(p)])
         if np.linalg.eigvalsh(toeplitz).min() > 1e-6:
-            coefficients = solve_toeplitz(rho[:p], rho[1:p + 1])
+            coefficients = solve_toeplitz(rho[:p], rho[1 : p + 1])
             if np.all(np.abs(np.roots(np.concatenate([[1.0], -coefficients]))) < 0.999):
                 return coefficients
     return np.zeros(1)
@@ -335,7 +369,9 @@ def _impulse_response(a: np.ndarray) -> np.ndarray:
     return lfilter([1.0], np.concatenate([[1.0], -a]), impulse)
 
 
-def correlated_noise(rng: np.random.Generator, T: int, autocorrelation: np.ndarray, covariance: np.ndarray) -> np.ndarray:
+def correlated_noise(
+    rng: np.random.Generator, T: int, autocorrelation: np.ndarray, covariance: np.ndarray
+) -> np.ndarray:
     """(T, C) Gaussian noise: channel c an AR(5) process with ``autocorrelation[c]`` at lags 1-5,
     the channels' covariance (nearly) ``covariance`` (C, C)."""
     from scipy.signal import lfilter
@@ -364,8 +400,9 @@ def _psd_sqrt(matrix: np.ndarray) -> np.ndarray:
     return vectors * np.sqrt(np.clip(values, 0.0, None))
 
 
-def sample_noisy(model: NoiseModel, clean_q: np.ndarray, clean_root: np.ndarray, rng: np.random.Generator,
-                 like: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def sample_noisy(
+    model: NoiseModel, clean_q: np.ndarray, clean_root: np.ndarray, rng: np.random.Generator, like: int | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A noisy stream for a clean motion: (T, J, 4) rotations, (T, 3) root, (T, J) confidence.
 
     ``like``: the calibration clip whose offset, drift, size and occlusion it takes (drawn
@@ -378,21 +415,26 @@ def sample_noisy(model: NoiseModel, clean_q: np.ndarray, clean_root: np.ndarray,
     within = correlated_noise(rng, T, np.asarray(model.autocorrelation), np.asarray(model.covariance))  # (T, C)
     within *= np.asarray(model.clip_scales)[like]
     # The drift spans the simulated clip as it spanned the calibration clip, whatever the lengths.
-    offset = np.asarray(model.clip_means)[like] + np.outer(np.arange(T) / max(T - 1, 1) - 0.5,
-                                                           np.asarray(model.clip_drifts)[like])
+    offset = np.asarray(model.clip_means)[like] + np.outer(
+        np.arange(T) / max(T - 1, 1) - 0.5, np.asarray(model.clip_drifts)[like]
+    )
     # Occlusion follows the same calibration clip (a side view hides the far arm for most of a clip).
-    low = np.stack([_markov_mask(rng, T, r, b) for r, b in zip(model.clip_low_confidence[like],
-                                                                 model.low_confidence_burst)], axis=1)  # (T, J)
+    low = np.stack(
+        [_markov_mask(rng, T, r, b) for r, b in zip(model.clip_low_confidence[like], model.low_confidence_burst)],
+        axis=1,
+    )  # (T, J)
     error = within * _channel_scale(_occlusion_scale_per_frame(low, np.asarray(model.occluded_scale))) + offset
-    rotation_error = error[:, :NUM_JOINTS * 3].reshape(T, NUM_JOINTS, 3)
+    rotation_error = error[:, : NUM_JOINTS * 3].reshape(T, NUM_JOINTS, 3)
     # Past half a turn an axis-angle error wraps round to a small one of the other sign: keep it short of that.
     norm = np.linalg.norm(rotation_error, axis=-1, keepdims=True)
     rotation_error *= np.minimum(1.0, MAX_ROTATION_ERROR / np.maximum(norm, 1e-12))
     noisy_q = quat_wxyz_multiply(clean_q.astype(np.float64), axis_angle_to_quat_wxyz(rotation_error))
-    noisy_root = clean_root.astype(np.float64) + error[:, NUM_JOINTS * 3:]
-    confidence = np.where(low, rng.uniform(0.05, LOW_CONFIDENCE, (T, NUM_JOINTS)),
-                          np.clip(np.asarray(model.confidence_mean) + rng.normal(0, 0.03, (T, NUM_JOINTS)),
-                                  LOW_CONFIDENCE, 1.0))
+    noisy_root = clean_root.astype(np.float64) + error[:, NUM_JOINTS * 3 :]
+    confidence = np.where(
+        low,
+        rng.uniform(0.05, LOW_CONFIDENCE, (T, NUM_JOINTS)),
+        np.clip(np.asarray(model.confidence_mean) + rng.normal(0, 0.03, (T, NUM_JOINTS)), LOW_CONFIDENCE, 1.0),
+    )
     swapped = _markov_mask(rng, T, model.swap_rate, 3.0)
     if swapped.any():  # the limbs exchange sides; the trunk stays
         limbs = np.array([JOINT_NAMES[j].startswith(("left_", "right_")) for j in range(NUM_JOINTS)])
@@ -421,9 +463,13 @@ def error_statistics(clips: list, lags: int = 5) -> dict:
     sums = np.zeros((lags + 1, CHANNELS))
     lag_counts = np.zeros(lags + 1)
     for clip in pairs:
-        e = pair_errors(clip.clean.rotations_quat_wxyz, clip.clean.root_translation, clip.noisy.rotations_quat_wxyz,
-                        clip.noisy.root_translation)
-        rotation = e[:, :NUM_JOINTS * 3].reshape(len(e), NUM_JOINTS, 3)
+        e = pair_errors(
+            clip.clean.rotations_quat_wxyz,
+            clip.clean.root_translation,
+            clip.noisy.rotations_quat_wxyz,
+            clip.noisy.root_translation,
+        )
+        rotation = e[:, : NUM_JOINTS * 3].reshape(len(e), NUM_JOINTS, 3)
         angles.append(np.linalg.norm(rotation, axis=-1))
         centred = e - e.mean(axis=0)
         within.append(centred)
@@ -434,8 +480,13 @@ def error_statistics(clips: list, lags: int = 5) -> dict:
     angles = np.concatenate(angles)
     within = np.concatenate(within)
     acf = sums / np.maximum(lag_counts[:, None], 1)
-    acf = acf[:, :NUM_JOINTS * 3] / np.maximum(acf[:1, :NUM_JOINTS * 3], 1e-18)
-    spread = np.sqrt(np.mean(within[:, :NUM_JOINTS * 3].reshape(-1, NUM_JOINTS, 3) ** 2, axis=(0, 2)))
-    return {"clips": len(pairs), "frames": counts, "mean_deg": np.degrees(angles.mean(axis=0)).tolist(),
-            "spread_deg": np.degrees(spread).tolist(), "root_spread_m": within[:, NUM_JOINTS * 3:].std(axis=0).tolist(),
-            "autocorrelation": acf[1:].mean(axis=1).tolist()}
+    acf = acf[:, : NUM_JOINTS * 3] / np.maximum(acf[:1, : NUM_JOINTS * 3], 1e-18)
+    spread = np.sqrt(np.mean(within[:, : NUM_JOINTS * 3].reshape(-1, NUM_JOINTS, 3) ** 2, axis=(0, 2)))
+    return {
+        "clips": len(pairs),
+        "frames": counts,
+        "mean_deg": np.degrees(angles.mean(axis=0)).tolist(),
+        "spread_deg": np.degrees(spread).tolist(),
+        "root_spread_m": within[:, NUM_JOINTS * 3 :].std(axis=0).tolist(),
+        "autocorrelation": acf[1:].mean(axis=1).tolist(),
+    }

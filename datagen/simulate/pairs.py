@@ -12,9 +12,9 @@ holds clips ``k*n .. k*n+n-1``; a rerun keeps the shards already complete.
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -58,8 +58,8 @@ class SimulateReport:
 
 def simulated_clip(index: int, seed: int, library_clips: list, model: NoiseModel, frames: int):
     """Clip ``index`` of a simulated set (a schema ``Clip``)."""
-    from datagen.scene.body import rest_offsets, sample_body_shape
     from datagen.motion.subject_motion import motion_on_subject
+    from datagen.scene.body import rest_offsets, sample_body_shape
     from datagen.shards.schema import Clip, Motion
     from datagen.skeleton import canonical_rest_offsets
 
@@ -73,30 +73,46 @@ def simulated_clip(index: int, seed: int, library_clips: list, model: NoiseModel
     subject = int(rng.integers(0, 10_000))
     offsets = rest_offsets(sample_body_shape(subject))
     window = slice(start, start + length)
-    q, root = motion_on_subject(source.rotations_quat_wxyz[window], source.root_translation[window], source.offsets,
-                                offsets, source.fps)
+    q, root = motion_on_subject(
+        source.rotations_quat_wxyz[window], source.root_translation[window], source.offsets, offsets, source.fps
+    )
     # Calibration clips of the same category are taken in turn (in a seeded order): every one
     # as often, so the set's statistics follow the calibration's without the spread of random draws.
-    candidates = [k for k, c in enumerate(model.clip_categories) if c == source.category] or \
-        list(range(len(model.clip_frames)))
+    candidates = [k for k, c in enumerate(model.clip_categories) if c == source.category] or list(
+        range(len(model.clip_frames))
+    )
     order = [candidates[k] for k in np.random.default_rng([seed, len(candidates)]).permutation(len(candidates))]
     turn = index // len(usable)  # clips of one library clip come round once per pass over the library
     noisy_q, noisy_root, confidence = sample_noisy(model, q, root, rng, like=int(order[turn % len(order)]))
     return Clip(
-        clip_id=f"sim-{seed}-{index:06d}", subject_id=f"body:{subject:04d}", performer_id=source.performer_id,
-        category=source.category, motion_source=source.source, seed=int(np.random.SeedSequence([seed, index])
-                                                                           .generate_state(1, np.uint32)[0]),
-        estimator_name=f"simulated:{model.source}", estimator_version=f"noise-model-v1-{model.clips}clips",
-        gravity_mode="none", hdri_id="none", rest_offsets=offsets.astype(np.float32),
+        clip_id=f"sim-{seed}-{index:06d}",
+        subject_id=f"body:{subject:04d}",
+        performer_id=source.performer_id,
+        category=source.category,
+        motion_source=source.source,
+        seed=int(np.random.SeedSequence([seed, index]).generate_state(1, np.uint32)[0]),
+        estimator_name=f"simulated:{model.source}",
+        estimator_version=f"noise-model-v1-{model.clips}clips",
+        gravity_mode="none",
+        hdri_id="none",
+        rest_offsets=offsets.astype(np.float32),
         canonical_offsets=canonical_rest_offsets().astype(np.float32),
-        noisy=Motion(noisy_q, noisy_root), noisy_confidence=confidence,
+        noisy=Motion(noisy_q, noisy_root),
+        noisy_confidence=confidence,
         clean=Motion(q.astype(np.float32), root.astype(np.float32)),
     )
 
 
-def run_simulate(library: str, noise: str | Path | None, out_dir: str | Path, clips: int, seed: int,
-                 frames: int = 120, clips_per_shard: int = 64,
-                 on_clip: Callable[[str], None] | None = None) -> SimulateReport:
+def run_simulate(
+    library: str,
+    noise: str | Path | None,
+    out_dir: str | Path,
+    clips: int,
+    seed: int,
+    frames: int = 120,
+    clips_per_shard: int = 64,
+    on_clip: Callable[[str], None] | None = None,
+) -> SimulateReport:
     from datagen.shards.reader import ShardReader
     from datagen.shards.writer import ShardWriter
 
@@ -112,10 +128,18 @@ def run_simulate(library: str, noise: str | Path | None, out_dir: str | Path, cl
     out.mkdir(parents=True, exist_ok=True)
     report = SimulateReport(clips=clips)
     noise_path = Path(noise or DEFAULT_NOISE_MODEL)
-    job = {"simulate": {"library": library, "noise": str(noise_path), "clips": clips, "seed": seed,
-                        "frames": frames, "clips_per_shard": clips_per_shard,
-                        # a recalibrated model at the same path makes other pairs: kept shards must match it
-                        "noise_sha256": hashlib.sha256(noise_path.read_bytes()).hexdigest()}}
+    job = {
+        "simulate": {
+            "library": library,
+            "noise": str(noise_path),
+            "clips": clips,
+            "seed": seed,
+            "frames": frames,
+            "clips_per_shard": clips_per_shard,
+            # a recalibrated model at the same path makes other pairs: kept shards must match it
+            "noise_sha256": hashlib.sha256(noise_path.read_bytes()).hexdigest(),
+        }
+    }
     for k, first in enumerate(range(0, clips, clips_per_shard)):
         indices = range(first, min(first + clips_per_shard, clips))
         path = out / f"sim-{seed}-{k:06d}.h5"

@@ -47,8 +47,7 @@ def main() -> None:
         "turned_90_left_and_moved": (pose(pelvis=[0, 0, np.pi / 2]), [1.0, -2.0, 0.95]),
         "left_elbow_bent_90_forward": (pose(left_elbow=[0, 0, -np.pi / 2]), [0.0, 0.0, 0.95]),
         "arms_down_knee_bent": (
-            pose(left_shoulder=[0, 1.3, 0], right_shoulder=[0, -1.3, 0], left_knee=[1.0, 0, 0],
-                 left_hip=[-0.8, 0, 0]),
+            pose(left_shoulder=[0, 1.3, 0], right_shoulder=[0, -1.3, 0], left_knee=[1.0, 0, 0], left_hip=[-0.8, 0, 0]),
             [0.2, 0.1, 0.9],
         ),
         "lying_on_back": (pose(pelvis=[np.pi / 2, 0, 0]), [0.0, 0.0, 0.15]),

@@ -19,8 +19,9 @@ def run_ablation(shards: list, out: str | Path, config: TrainConfig, steps: int,
     from trainer.train.fit import fit
 
     out = Path(out)
-    settings = [("full", config)] + [(f"no_{term}", replace(config, loss=replace(config.loss, **{term: 0.0})))
-                                     for term in TERMS]
+    settings = [("full", config)] + [
+        (f"no_{term}", replace(config, loss=replace(config.loss, **{term: 0.0}))) for term in TERMS
+    ]
     rows = []
     for name, cfg in settings:
         if on_run:
@@ -32,7 +33,9 @@ def run_ablation(shards: list, out: str | Path, config: TrainConfig, steps: int,
         val = [r for r in lines if r.get("split") == "val"]
         if not val:
             raise ValueError(f"{run}: no validation row: the split gave no validation clips ([data] split)")
-        rows.append({"run": name, "steps": summary["steps"], **{k: v for k, v in val[-1].items() if k not in ("split", "step")}})
+        rows.append(
+            {"run": name, "steps": summary["steps"], **{k: v for k, v in val[-1].items() if k not in ("split", "step")}}
+        )
     full = rows[0]
     for row in rows:
         row["mpjpe_change_mm"] = row["mpjpe_mm"] - full["mpjpe_mm"]

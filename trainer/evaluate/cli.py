@@ -15,24 +15,34 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "eval",
         help="evaluate a run against raw, filters and a SmoothNet-style baseline; write metrics.json and a report",
         description="Evaluate the run's refiner on a split (default test: subjects and performers never seen in "
-                    "training) against the raw estimator stream, One-Euro, Savitzky-Golay and Gaussian filters "
-                    "(tuned on the validation split) and a SmoothNet-style MLP trained on the same split and budget. "
-                    "Writes REPORT_DIR/metrics.json and REPORT_DIR/report.html with its PNGs.",
+        "training) against the raw estimator stream, One-Euro, Savitzky-Golay and Gaussian filters "
+        "(tuned on the validation split) and a SmoothNet-style MLP trained on the same split and budget. "
+        "Writes REPORT_DIR/metrics.json and REPORT_DIR/report.html with its PNGs.",
     )
     p.add_argument("run", type=Path, metavar="RUN", help="a run folder (its latest checkpoint) or a checkpoint file")
     p.add_argument("--shards", nargs="+", required=True, metavar="DIR", help="the shards the run was trained from")
     p.add_argument("--out", type=Path, required=True, metavar="REPORT_DIR")
-    p.add_argument("--split", default="test", choices=("train", "val", "test", "heldout"),
-                   help="which clips: the run's test split (default), or heldout: clips it never split whose "
-                        "subjects and performers it never trained on (give their shards with the training ones)")
-    p.add_argument("--smoothnet-steps", type=int, metavar="N", help="training steps of the SmoothNet-style baseline "
-                                                                     "(default: as many as the run)")
+    p.add_argument(
+        "--split",
+        default="test",
+        choices=("train", "val", "test", "heldout"),
+        help="which clips: the run's test split (default), or heldout: clips it never split whose "
+        "subjects and performers it never trained on (give their shards with the training ones)",
+    )
+    p.add_argument(
+        "--smoothnet-steps",
+        type=int,
+        metavar="N",
+        help="training steps of the SmoothNet-style baseline (default: as many as the run)",
+    )
     p.add_argument("--json", action="store_true", help="print the summary table as JSON")
     p.set_defaults(func=run)
     h = subparsers.add_parser(
-        "headline", help="print an eval report's headline: raw vs refined MPJPE and acceleration error",
+        "headline",
+        help="print an eval report's headline: raw vs refined MPJPE and acceleration error",
         description="Read REPORT_DIR/metrics.json (from `trainer eval`) and print raw against refined MPJPE, "
-                    "acceleration error and foot skating over all clips, the ratios, and the best baseline on each.")
+        "acceleration error and foot skating over all clips, the ratios, and the best baseline on each.",
+    )
     h.add_argument("report", type=Path, metavar="REPORT_DIR")
     h.add_argument("--json", action="store_true", help="print the headline as JSON")
     h.set_defaults(func=run_headline)
@@ -45,41 +55,61 @@ def run_headline(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
-    print(f"headline ({summary['split']} split: {summary['clips']} clips, {summary['frames']} frames; "
-          f"refiner at step {summary['step']}):")
+    print(
+        f"headline ({summary['split']} split: {summary['clips']} clips, {summary['frames']} frames; "
+        f"refiner at step {summary['step']}):"
+    )
     for key, name, unit in HEADLINE_METRICS:
         row = summary["metrics"][key]
-        best = f"; best baseline {row['best_baseline']} {row['best_baseline_value']:.2f}" if row["best_baseline"] else ""
-        print(f"  {name:<19} raw {row['raw']:7.2f} -> refined {row['refiner']:7.2f} {unit} ({row['ratio']:.2f}x raw{best})")
+        best = (
+            f"; best baseline {row['best_baseline']} {row['best_baseline_value']:.2f}" if row["best_baseline"] else ""
+        )
+        print(
+            f"  {name:<19} raw {row['raw']:7.2f} -> refined {row['refiner']:7.2f} {unit} ({row['ratio']:.2f}x raw{best})"
+        )
     return 0
 
 
 def run(args: argparse.Namespace) -> int:
     from trainer.evaluate.evaluation import evaluate_run
 
-    result = evaluate_run(args.run, args.shards, args.out, args.split, args.smoothnet_steps,
-                          on_progress=lambda m: print(m, file=sys.stderr))
+    result = evaluate_run(
+        args.run,
+        args.shards,
+        args.out,
+        args.split,
+        args.smoothnet_steps,
+        on_progress=lambda m: print(m, file=sys.stderr),
+    )
     table = {m: result["metrics"][m]["all"] for m in result["methods"]}
     if args.json:
         print(json.dumps({"out": str(args.out), "all": table, "over_smoothing": result["over_smoothing"]}, indent=2))
         return 0
-    print(f"{'method':<15} {'MPJPE':>7} {'PA':>7} {'accel':>7} {'skating':>8}   ({len(result['clips'])} {args.split} clips)")
+    print(
+        f"{'method':<15} {'MPJPE':>7} {'PA':>7} {'accel':>7} {'skating':>8}   ({len(result['clips'])} {args.split} clips)"
+    )
     for method, m in table.items():
-        print(f"{method:<15} {m['mpjpe_mm']:7.1f} {m['pa_mpjpe_mm']:7.1f} {m['acceleration_error_mm']:7.2f} "
-              f"{m['foot_skating_mm_per_frame']:8.2f}")
+        print(
+            f"{method:<15} {m['mpjpe_mm']:7.1f} {m['pa_mpjpe_mm']:7.1f} {m['acceleration_error_mm']:7.2f} "
+            f"{m['foot_skating_mm_per_frame']:8.2f}"
+        )
     flag = result["over_smoothing"]
-    print(f"over-smoothing: refined speed {flag['speed_ratio']:.2f}x clean on the fastest clips"
-          + (" - FLAGGED" if flag["flagged"] else ""))
+    print(
+        f"over-smoothing: refined speed {flag['speed_ratio']:.2f}x clean on the fastest clips"
+        + (" - FLAGGED" if flag["flagged"] else "")
+    )
     print(f"report: {args.out / 'report.html'}")
     return 0
 
 
 def add_ablate_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
-        "ablate", help="retrain with each loss term removed in turn; tabulate each term's contribution",
+        "ablate",
+        help="retrain with each loss term removed in turn; tabulate each term's contribution",
         description="Train the full loss and then each of its five terms at weight 0 (same preset, config, seed, "
-                    "split and steps) into OUT/<run>/, and write OUT/ablation.json with each run's validation "
-                    "MPJPE and loss terms. Runs already finished in OUT are kept.")
+        "split and steps) into OUT/<run>/, and write OUT/ablation.json with each run's validation "
+        "MPJPE and loss terms. Runs already finished in OUT are kept.",
+    )
     p.add_argument("--shards", nargs="+", required=True, metavar="DIR")
     p.add_argument("--out", type=Path, required=True, metavar="OUT")
     p.add_argument("--preset", choices=("tiny", "small", "scaled"), default="tiny")
@@ -90,18 +120,27 @@ def add_ablate_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_ablate(args: argparse.Namespace) -> int:
-    from trainer.evaluate.ablate import run_ablation
     from trainer.config import load_config
+    from trainer.evaluate.ablate import run_ablation
 
     if args.max_steps < 1:
         raise ValueError(f"--max-steps {args.max_steps}: allowed 1 or more")
-    table = run_ablation(args.shards, args.out, load_config(args.preset, args.config), args.max_steps,
-                         on_run=lambda name: print(f"training {name}", file=sys.stderr))
+    table = run_ablation(
+        args.shards,
+        args.out,
+        load_config(args.preset, args.config),
+        args.max_steps,
+        on_run=lambda name: print(f"training {name}", file=sys.stderr),
+    )
     if args.json:
         print(json.dumps(table, indent=2))
         return 0
-    print(f"{'run':<16} {'val MPJPE':>10} {'change':>8} {'accel term':>11} {'change':>9}   ({table['steps']} steps each)")
+    print(
+        f"{'run':<16} {'val MPJPE':>10} {'change':>8} {'accel term':>11} {'change':>9}   ({table['steps']} steps each)"
+    )
     for r in table["runs"]:
-        print(f"{r['run']:<16} {r['mpjpe_mm']:10.1f} {r['mpjpe_change_mm']:+8.1f} {r['acceleration']:11.5f} "
-              f"{r['acceleration_change']:+9.5f}")
+        print(
+            f"{r['run']:<16} {r['mpjpe_mm']:10.1f} {r['mpjpe_change_mm']:+8.1f} {r['acceleration']:11.5f} "
+            f"{r['acceleration_change']:+9.5f}"
+        )
     return 0

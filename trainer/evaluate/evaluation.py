@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import json
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -37,7 +37,8 @@ def clip_metrics(q: np.ndarray, root: np.ndarray, clip, fps: float) -> dict:
     clean = clip.clean_positions
     limits = metrics.joint_limit_violations(q)
     return {
-        "mpjpe_mm": float(metrics.mpjpe(pred, clean)), "pa_mpjpe_mm": float(metrics.pa_mpjpe(pred, clean)),
+        "mpjpe_mm": float(metrics.mpjpe(pred, clean)),
+        "pa_mpjpe_mm": float(metrics.pa_mpjpe(pred, clean)),
         "global_mpjpe_mm": float(metrics.global_mpjpe(pred, clean)),
         "acceleration_error_mm": float(metrics.acceleration_error(pred, clean)),
         "jitter": float(metrics.jitter(pred, fps)),
@@ -59,10 +60,14 @@ def mean_joint_speed(q, root, offsets) -> float:
 
 def over_smoothing(clean_speeds: list[float], refined_speeds: list[float]) -> dict:
     """Refined against clean mean joint speed over the fastest quarter of the clips (by clean speed)."""
-    order = np.argsort(clean_speeds)[::-1][:max(1, len(clean_speeds) // 4)]
+    order = np.argsort(clean_speeds)[::-1][: max(1, len(clean_speeds) // 4)]
     ratio = float(np.mean([refined_speeds[k] / max(clean_speeds[k], 1e-9) for k in order]))
-    return {"fastest": [int(k) for k in order], "speed_ratio": ratio, "threshold": OVER_SMOOTHING_RATIO,
-            "flagged": ratio < OVER_SMOOTHING_RATIO}
+    return {
+        "fastest": [int(k) for k in order],
+        "speed_ratio": ratio,
+        "threshold": OVER_SMOOTHING_RATIO,
+        "flagged": ratio < OVER_SMOOTHING_RATIO,
+    }
 
 
 def tune_filters(clips, fps: float) -> dict:
@@ -85,15 +90,21 @@ def tune_filters(clips, fps: float) -> dict:
     return tuning
 
 
-def evaluate_run(run: str | Path, shards: list, out_dir: str | Path, split: str = "test",
-                 smoothnet_steps: int | None = None, on_progress: Callable[[str], None] | None = None) -> dict:
+def evaluate_run(
+    run: str | Path,
+    shards: list,
+    out_dir: str | Path,
+    split: str = "test",
+    smoothnet_steps: int | None = None,
+    on_progress: Callable[[str], None] | None = None,
+) -> dict:
     from trainer.checkpoint import load_checkpoint
     from trainer.config import TrainConfig
-    from trainer.train.dataset import WindowDataset, load_shards
     from trainer.evaluate.filters import FILTERS, filter_motion
-    from trainer.refine.refiner import Refiner, refine_windows
-    from trainer.model import RefinerNetwork
     from trainer.evaluate.smoothnet import WINDOW, train_smoothnet
+    from trainer.model import RefinerNetwork
+    from trainer.refine.refiner import Refiner, refine_windows
+    from trainer.train.dataset import WindowDataset, load_shards
 
     say = on_progress or (lambda _: None)
     state = load_checkpoint(run)
@@ -107,15 +118,24 @@ def evaluate_run(run: str | Path, shards: list, out_dir: str | Path, split: str 
         known = {i for ids in state["split"].values() for i in ids}
         seen = state.get("train_identities")
         if seen is None:
-            raise ValueError(f"{state['path']}: this checkpoint does not record its training subjects and "
-                             f"performers; evaluate --split test instead")
-        clips = [c for c in data.clips if c.clip_id not in known and c.subject_id not in seen["subjects"]
-                 and c.performer_id not in seen["performers"]]
+            raise ValueError(
+                f"{state['path']}: this checkpoint does not record its training subjects and "
+                f"performers; evaluate --split test instead"
+            )
+        clips = [
+            c
+            for c in data.clips
+            if c.clip_id not in known
+            and c.subject_id not in seen["subjects"]
+            and c.performer_id not in seen["performers"]
+        ]
     else:
         clips = [by_id[i] for i in state["split"][split] if i in by_id]
     if not clips:
-        raise ValueError(f"no {split} clip in these shards: for test/val/train give the shards the run was trained "
-                         f"from; for heldout, shards of subjects and performers it never trained on")
+        raise ValueError(
+            f"no {split} clip in these shards: for test/val/train give the shards the run was trained "
+            f"from; for heldout, shards of subjects and performers it never trained on"
+        )
     val = [by_id[i] for i in state["split"]["val"] if i in by_id]
     model = RefinerNetwork(config.model, num_joints=len(data.parents))
     model.load_state_dict(state["model"])
@@ -126,14 +146,18 @@ def evaluate_run(run: str | Path, shards: list, out_dir: str | Path, split: str 
     steps = smoothnet_steps if smoothnet_steps is not None else max(int(state["step"]), 1)
     say(f"training the SmoothNet-style baseline for {steps} steps")
     train_windows = WindowDataset(data, state["split"]["train"], WINDOW, WINDOW // 2, mirror_probability=0.5)
-    smoothnet = train_smoothnet(train_windows, data.parents, steps, config.optim.batch_size) if len(train_windows) else None
+    smoothnet = (
+        train_smoothnet(train_windows, data.parents, steps, config.optim.batch_size) if len(train_windows) else None
+    )
 
     outputs: dict[str, dict[str, tuple]] = defaultdict(dict)
     for clip in clips:
         say(f"evaluating {clip.clip_id}")
         outputs["raw"][clip.clip_id] = (clip.noisy_q, clip.noisy_root)
         for spec in FILTERS:
-            r6, rt = filter_motion(quat_wxyz_to_rot6d(clip.noisy_q), clip.noisy_root, spec, tuning[spec.name]["best"], fps)
+            r6, rt = filter_motion(
+                quat_wxyz_to_rot6d(clip.noisy_q), clip.noisy_root, spec, tuning[spec.name]["best"], fps
+            )
             outputs[spec.name][clip.clip_id] = (rot6d_to_quat_wxyz(r6), rt)
         if smoothnet is not None:
             r6, rt = refine_windows(smoothnet, clip.noisy_q, clip.noisy_root, clip.confidence, WINDOW)
@@ -144,28 +168,45 @@ def evaluate_run(run: str | Path, shards: list, out_dir: str | Path, split: str 
             r6, rt = refine_windows(model, clip.noisy_q, clip.noisy_root, clip.confidence, config.data.window)
             outputs["refiner"][clip.clip_id] = (rot6d_to_quat_wxyz(r6), rt)
 
-    per_clip = {m: {cid: clip_metrics(q, r, by_id[cid], fps) for cid, (q, r) in outs.items()} for m, outs in outputs.items()}
+    per_clip = {
+        m: {cid: clip_metrics(q, r, by_id[cid], fps) for cid, (q, r) in outs.items()} for m, outs in outputs.items()
+    }
     table = {}
     for method, rows in per_clip.items():
         groups = defaultdict(list)
         for cid, row in rows.items():
             groups[by_id[cid].category].append((by_id[cid].num_frames, row))
             groups["all"].append((by_id[cid].num_frames, row))
-        table[method] = {cat: {k: float(np.average([r[k] for _, r in e], weights=[n for n, _ in e])) for k in e[0][1]}
-                         | {"clips": len(e), "frames": int(sum(n for n, _ in e))} for cat, e in groups.items()}
+        table[method] = {
+            cat: {k: float(np.average([r[k] for _, r in e], weights=[n for n, _ in e])) for k in e[0][1]}
+            | {"clips": len(e), "frames": int(sum(n for n, _ in e))}
+            for cat, e in groups.items()
+        }
     # Over-smoothing: the refined speed against the clean one on the fastest clips.
     clean_speeds = [mean_joint_speed(c.clean_q, c.clean_root, c.rest_offsets) for c in clips]
     speeds = {m: [mean_joint_speed(*outs[c.clip_id], c.rest_offsets) for c in clips] for m, outs in outputs.items()}
     smoothing = over_smoothing(clean_speeds, speeds["refiner"])
     # The same ratio for every method, for scale: how much each one damps the fastest clips.
     by_method = {m: over_smoothing(clean_speeds, s)["speed_ratio"] for m, s in speeds.items()}
-    result = {"run": str(run), "checkpoint": state["path"], "step": int(state["step"]), "split": split, "fps": fps,
-              "clips": [c.clip_id for c in clips], "methods": [m for m in METHODS if m in table], "metrics": table,
-              "per_clip": per_clip, "filter_tuning": tuning, "smoothnet_steps": steps if smoothnet else 0,
-              "refiner_mode": "causal stream" if streaming is not None else "windows",
-              "over_smoothing": {"fastest_clips": [clips[k].clip_id for k in smoothing["fastest"]],
-                                 **{k: v for k, v in smoothing.items() if k != "fastest"},
-                                 "speed_ratio_by_method": by_method}}
+    result = {
+        "run": str(run),
+        "checkpoint": state["path"],
+        "step": int(state["step"]),
+        "split": split,
+        "fps": fps,
+        "clips": [c.clip_id for c in clips],
+        "methods": [m for m in METHODS if m in table],
+        "metrics": table,
+        "per_clip": per_clip,
+        "filter_tuning": tuning,
+        "smoothnet_steps": steps if smoothnet else 0,
+        "refiner_mode": "causal stream" if streaming is not None else "windows",
+        "over_smoothing": {
+            "fastest_clips": [clips[k].clip_id for k in smoothing["fastest"]],
+            **{k: v for k, v in smoothing.items() if k != "fastest"},
+            "speed_ratio_by_method": by_method,
+        },
+    }
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     from datagen.atomic_file import write_text_atomic

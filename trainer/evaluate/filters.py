@@ -9,15 +9,17 @@ smoothing. ``trainer.evaluate.evaluation.tune_filters`` picks each filter's para
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from scipy.signal import savgol_filter
 
 
-def one_euro(x: np.ndarray, fps: float, min_cutoff: float = 1.0, beta: float = 0.0, d_cutoff: float = 1.0) -> np.ndarray:
+def one_euro(
+    x: np.ndarray, fps: float, min_cutoff: float = 1.0, beta: float = 0.0, d_cutoff: float = 1.0
+) -> np.ndarray:
     """(T, ...) signal -> filtered (T, ...); cutoffs in Hz, run forward in time (causal)."""
     x = np.asarray(x, dtype=np.float64)
     out = np.empty_like(x)
@@ -55,19 +57,29 @@ class FilterSpec:
 
 
 FILTERS = (
-    FilterSpec("one_euro", tuple({"min_cutoff": c, "beta": b} for c in (0.5, 1.0, 2.0, 4.0, 8.0) for b in (0.0, 0.1, 0.5, 2.0)),
-               lambda x, fps, **p: one_euro(x, fps, **p)),
-    FilterSpec("savitzky_golay", tuple({"window": w, "order": o} for w in (5, 9, 15, 21, 31) for o in (2, 3)),
-               lambda x, fps, **p: savitzky_golay(x, **p)),
-    FilterSpec("gaussian", tuple({"sigma": s} for s in (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0)),
-               lambda x, fps, **p: gaussian(x, **p)),
+    FilterSpec(
+        "one_euro",
+        tuple({"min_cutoff": c, "beta": b} for c in (0.5, 1.0, 2.0, 4.0, 8.0) for b in (0.0, 0.1, 0.5, 2.0)),
+        lambda x, fps, **p: one_euro(x, fps, **p),
+    ),
+    FilterSpec(
+        "savitzky_golay",
+        tuple({"window": w, "order": o} for w in (5, 9, 15, 21, 31) for o in (2, 3)),
+        lambda x, fps, **p: savitzky_golay(x, **p),
+    ),
+    FilterSpec(
+        "gaussian",
+        tuple({"sigma": s} for s in (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0)),
+        lambda x, fps, **p: gaussian(x, **p),
+    ),
 )
 
 
-def filter_motion(rot6d: np.ndarray, root: np.ndarray, spec: FilterSpec, params: dict, fps: float
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def filter_motion(
+    rot6d: np.ndarray, root: np.ndarray, spec: FilterSpec, params: dict, fps: float
+) -> tuple[np.ndarray, np.ndarray]:
     """(T, J, 6) and (T, 3) -> filtered, the 6D re-orthonormalised (by ``rot6d_to_matrix`` downstream)."""
     T, J, _ = rot6d.shape
     channels = np.concatenate([rot6d.reshape(T, J * 6), root], axis=1)
     smoothed = spec.apply(channels, fps, **params)
-    return smoothed[:, :J * 6].reshape(T, J, 6), smoothed[:, J * 6:]
+    return smoothed[:, : J * 6].reshape(T, J, 6), smoothed[:, J * 6 :]

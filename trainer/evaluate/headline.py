@@ -6,8 +6,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-HEADLINE_METRICS = (("mpjpe_mm", "MPJPE", "mm"), ("acceleration_error_mm", "acceleration error", "mm/frame^2"),
-                    ("foot_skating_mm_per_frame", "foot skating", "mm/frame"))
+HEADLINE_METRICS = (
+    ("mpjpe_mm", "MPJPE", "mm"),
+    ("acceleration_error_mm", "acceleration error", "mm/frame^2"),
+    ("foot_skating_mm_per_frame", "foot skating", "mm/frame"),
+)
 
 
 def headline(result: dict) -> dict:
@@ -17,12 +20,21 @@ def headline(result: dict) -> dict:
     rows = {}
     for key, _, _ in HEADLINE_METRICS:
         best = min(baselines, key=lambda m: table[m][key]) if baselines else None
-        rows[key] = {"raw": table["raw"][key], "refiner": table["refiner"][key],
-                     "ratio": table["refiner"][key] / max(table["raw"][key], 1e-12),
-                     "best_baseline": best, "best_baseline_value": table[best][key] if best else None}
+        rows[key] = {
+            "raw": table["raw"][key],
+            "refiner": table["refiner"][key],
+            "ratio": table["refiner"][key] / max(table["raw"][key], 1e-12),
+            "best_baseline": best,
+            "best_baseline_value": table[best][key] if best else None,
+        }
     first = next(iter(table.values()))
-    return {"split": result["split"], "clips": first["clips"], "frames": first["frames"], "step": result["step"],
-            "metrics": rows}
+    return {
+        "split": result["split"],
+        "clips": first["clips"],
+        "frames": first["frames"],
+        "step": result["step"],
+        "metrics": rows,
+    }
 
 
 def read_headline(report_dir: Path) -> dict:

@@ -19,8 +19,15 @@ import numpy as np
 from datagen.kinematics import forward_kinematics
 from datagen.skeleton import PARENTS
 
-COLOURS = {"raw": "#999999", "one_euro": "#8c6bb1", "savitzky_golay": "#41ab5d", "gaussian": "#fd8d3c",
-           "smoothnet": "#4292c6", "refiner": "#cb181d", "clean": "#222222"}
+COLOURS = {
+    "raw": "#999999",
+    "one_euro": "#8c6bb1",
+    "savitzky_golay": "#41ab5d",
+    "gaussian": "#fd8d3c",
+    "smoothnet": "#4292c6",
+    "refiner": "#cb181d",
+    "clean": "#222222",
+}
 
 
 def _plt():
@@ -69,8 +76,13 @@ def acceleration_chart(result: dict, outputs: dict, clips: dict, out: Path) -> s
     for method in [m for m in ("raw", best_filter, "smoothnet", "refiner") if m and m in outputs]:
         q, root = outputs[method][clip.clip_id]
         pred = forward_kinematics(q[:T], clip.rest_offsets, root[:T]).positions
-        ax.plot(np.arange(1, T - 1), acceleration_error(pred, clean, per_frame=True), label=method,
-                color=COLOURS.get(method), lw=1.2)
+        ax.plot(
+            np.arange(1, T - 1),
+            acceleration_error(pred, clean, per_frame=True),
+            label=method,
+            color=COLOURS.get(method),
+            lw=1.2,
+        )
     ax.set_xlabel("frame")
     ax.set_ylabel("acceleration error (mm/frame²)")
     ax.set_title(f"{clip.clip_id} ({clip.category}), {T} frames")
@@ -101,18 +113,26 @@ def loss_chart(run: Path, out: Path) -> str | None:
 
 def stick_chart(clip, outputs: dict, out: Path) -> str:
     plt = _plt()
-    streams = {"clean": (clip.clean_q, clip.clean_root), "noisy": outputs["raw"][clip.clip_id],
-               "refined": outputs["refiner"][clip.clip_id]}
+    streams = {
+        "clean": (clip.clean_q, clip.clean_root),
+        "noisy": outputs["raw"][clip.clip_id],
+        "refined": outputs["refiner"][clip.clip_id],
+    }
     frames = sorted({0, clip.num_frames // 2, clip.num_frames - 1})
     fig, axes = plt.subplots(1, len(frames), figsize=(3.2 * len(frames), 3.6), squeeze=False)
     for ax, t in zip(axes[0], frames):
         for name, (q, root) in streams.items():
-            p = forward_kinematics(q[t:t + 1], clip.rest_offsets, root[t:t + 1]).positions[0]
+            p = forward_kinematics(q[t : t + 1], clip.rest_offsets, root[t : t + 1]).positions[0]
             colour = {"clean": COLOURS["clean"], "noisy": COLOURS["raw"], "refined": COLOURS["refiner"]}[name]
             for j, parent in enumerate(PARENTS):
                 if parent >= 0:
-                    ax.plot(p[[parent, j], 1], p[[parent, j], 2], color=colour, lw=2 if name == "clean" else 1.4,
-                            label=name if j == 1 else None)
+                    ax.plot(
+                        p[[parent, j], 1],
+                        p[[parent, j], 2],
+                        color=colour,
+                        lw=2 if name == "clean" else 1.4,
+                        label=name if j == 1 else None,
+                    )
         ax.set_aspect("equal")
         ax.set_title(f"frame {t + 1}", fontsize=9)
         ax.set_xlabel("y (m)")
@@ -132,30 +152,43 @@ def write_report(result: dict, outputs: dict, clips: dict, run: Path, out: Path)
         if clip.category not in seen:
             seen.add(clip.category)
             images.append(stick_chart(clip, outputs, out))
-    keys = ("mpjpe_mm", "pa_mpjpe_mm", "acceleration_error_mm", "foot_skating_mm_per_frame", "rotation_error_deg",
-            "root_error_mm", "jitter")
+    keys = (
+        "mpjpe_mm",
+        "pa_mpjpe_mm",
+        "acceleration_error_mm",
+        "foot_skating_mm_per_frame",
+        "rotation_error_deg",
+        "root_error_mm",
+        "jitter",
+    )
     rows = []
     for category in result["metrics"]["raw"]:
         for method in result["methods"]:
             m = result["metrics"][method].get(category)
             if m:
-                rows.append("<tr>" + f"<td>{html.escape(category)}</td><td>{method}</td><td>{m['clips']}</td>"
-                            + "".join(f"<td>{m[k]:.2f}</td>" for k in keys) + "</tr>")
+                rows.append(
+                    "<tr>"
+                    + f"<td>{html.escape(category)}</td><td>{method}</td><td>{m['clips']}</td>"
+                    + "".join(f"<td>{m[k]:.2f}</td>" for k in keys)
+                    + "</tr>"
+                )
     smooth = result["over_smoothing"]
-    tuning = "".join(f"<li>{name}: {html.escape(json.dumps(t['best']))} (on {t['tuned_on_clips']} validation clips)</li>"
-                     for name, t in result["filter_tuning"].items())
+    tuning = "".join(
+        f"<li>{name}: {html.escape(json.dumps(t['best']))} (on {t['tuned_on_clips']} validation clips)</li>"
+        for name, t in result["filter_tuning"].items()
+    )
     page = f"""<!doctype html><html><head><meta charset="utf-8"><title>mocap-refinery evaluation</title>
 <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto}}table{{border-collapse:collapse}}
 td,th{{border:1px solid #ccc;padding:3px 6px;font-size:13px;text-align:right}}img{{max-width:100%}}</style></head><body>
-<h1>Evaluation of {html.escape(result['checkpoint'])}</h1>
-<p>Step {result['step']}, {len(result['clips'])} clips of the <b>{result['split']}</b> split at {result['fps']:g} fps.
+<h1>Evaluation of {html.escape(result["checkpoint"])}</h1>
+<p>Step {result["step"]}, {len(result["clips"])} clips of the <b>{result["split"]}</b> split at {result["fps"]:g} fps.
 Every method posed on each subject's own body.</p>
-<table><tr><th>category</th><th>method</th><th>clips</th>{''.join(f'<th>{k}</th>' for k in keys)}</tr>{''.join(rows)}</table>
-<p>Over-smoothing check on the fastest clips: refined joint speed is {smooth['speed_ratio']:.2f}x the clean one
-({'<b>flagged</b>: lower the acceleration weight and fine-tune' if smooth['flagged'] else 'not flagged'});
-every method on the same clips: {', '.join(f"{html.escape(m)} {r:.2f}x" for m, r in smooth.get('speed_ratio_by_method', {}).items())}.</p>
+<table><tr><th>category</th><th>method</th><th>clips</th>{"".join(f"<th>{k}</th>" for k in keys)}</tr>{"".join(rows)}</table>
+<p>Over-smoothing check on the fastest clips: refined joint speed is {smooth["speed_ratio"]:.2f}x the clean one
+({"<b>flagged</b>: lower the acceleration weight and fine-tune" if smooth["flagged"] else "not flagged"});
+every method on the same clips: {", ".join(f"{html.escape(m)} {r:.2f}x" for m, r in smooth.get("speed_ratio_by_method", {}).items())}.</p>
 <p>Filter parameters tuned on the validation split:</p><ul>{tuning}</ul>
-<p>SmoothNet-style baseline trained for {result['smoothnet_steps']} steps.</p>
+<p>SmoothNet-style baseline trained for {result["smoothnet_steps"]} steps.</p>
 {chr(10).join(f'<p><img src="{name}" alt="{name}"></p>' for name in images)}
 </body></html>
 """

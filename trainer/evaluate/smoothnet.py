@@ -24,14 +24,23 @@ class SmoothNetBaseline(nn.Module):
         super().__init__()
         self.window = window
         self.encode = nn.Linear(window, hidden)
-        self.blocks = nn.ModuleList(nn.Sequential(nn.Linear(hidden, hidden), nn.LeakyReLU(0.1), nn.Dropout(dropout),
-                                                  nn.Linear(hidden, hidden), nn.LeakyReLU(0.1)) for _ in range(blocks))
+        self.blocks = nn.ModuleList(
+            nn.Sequential(
+                nn.Linear(hidden, hidden),
+                nn.LeakyReLU(0.1),
+                nn.Dropout(dropout),
+                nn.Linear(hidden, hidden),
+                nn.LeakyReLU(0.1),
+            )
+            for _ in range(blocks)
+        )
         self.decode = nn.Linear(hidden, window)
         nn.init.zeros_(self.decode.weight)  # starts as the identity, like the refiner
         nn.init.zeros_(self.decode.bias)
 
-    def forward(self, noisy_rot6d: torch.Tensor, confidence: torch.Tensor, noisy_root: torch.Tensor
-                ) -> tuple[torch.Tensor, torch.Tensor]:
+    def forward(
+        self, noisy_rot6d: torch.Tensor, confidence: torch.Tensor, noisy_root: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         B, T, J, _ = noisy_rot6d.shape
         x = torch.cat([noisy_rot6d.reshape(B, T, J * 6), noisy_root], dim=-1).transpose(1, 2)  # (B, C, T)
         if T < self.window:  # a clip shorter than the window: pad with its last frame
@@ -40,11 +49,12 @@ class SmoothNetBaseline(nn.Module):
         for block in self.blocks:
             h = h + block(h)
         y = (x + self.decode(h))[..., :T].transpose(1, 2)
-        return y[..., :J * 6].reshape(B, T, J, 6), y[..., J * 6:]
+        return y[..., : J * 6].reshape(B, T, J, 6), y[..., J * 6 :]
 
 
-def train_smoothnet(train_dataset, parents, steps: int, batch_size: int, learning_rate: float = 1e-3,
-                    seed: int = 0) -> SmoothNetBaseline:
+def train_smoothnet(
+    train_dataset, parents, steps: int, batch_size: int, learning_rate: float = 1e-3, seed: int = 0
+) -> SmoothNetBaseline:
     """Train on ``train_dataset`` (windows of ``WINDOW`` frames) for ``steps`` steps."""
     from trainer.torch_rotations import forward_kinematics, rot6d_to_matrix
 
@@ -53,7 +63,7 @@ def train_smoothnet(train_dataset, parents, steps: int, batch_size: int, learnin
     optimizer = torch.optim.AdamW(model.parameters(), lr=learning_rate, weight_decay=0.01)
     generator = torch.Generator().manual_seed(seed)
     model.train()
-    for step in range(steps):
+    for _step in range(steps):
         idx = torch.randint(len(train_dataset), (batch_size,), generator=generator).tolist()
         items = [train_dataset[i] for i in idx]
         batch = {k: torch.stack([it[k] for it in items]) for k in items[0]}

@@ -19,23 +19,34 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "refine",
         help="refine an estimator's output (shards, AMASS/SMPL npz, VIBE/HMR 2.0/WHAM/TRAM, BVH) -> BVH/USD/npz/h5",
         description="Refine motion with a trained refiner. INPUT is one of this project's shards (pairs or "
-                    "`datagen estimate --video` streams), an AMASS-style npz, the SMPL output of a camera-frame "
-                    "estimator (VIBE, HMR 2.0, WHAM, TRAM) or a BVH file; the layout is told from the file unless "
-                    "--layout names it. Clips of any length are refined in overlapping windows cross-faded into "
-                    "one another; other frame rates are resampled in and out. One clip goes to OUTPUT, several "
-                    "to OUTPUT/<clip>.<format> (h5 keeps them in one shard).",
+        "`datagen estimate --video` streams), an AMASS-style npz, the SMPL output of a camera-frame "
+        "estimator (VIBE, HMR 2.0, WHAM, TRAM) or a BVH file; the layout is told from the file unless "
+        "--layout names it. Clips of any length are refined in overlapping windows cross-faded into "
+        "one another; other frame rates are resampled in and out. One clip goes to OUTPUT, several "
+        "to OUTPUT/<clip>.<format> (h5 keeps them in one shard).",
     )
     p.add_argument("checkpoint", metavar="CKPT", help="a run folder (its latest checkpoint) or a checkpoint file")
     p.add_argument("input", type=Path, metavar="INPUT", help="the motion to refine")
-    p.add_argument("--out", type=Path, required=True, metavar="OUTPUT", help="output file (or folder for several clips)")
-    p.add_argument("--format", choices=FORMATS, help=f"output format (default: from OUTPUT's suffix: {', '.join(SUFFIXES)})")
+    p.add_argument(
+        "--out", type=Path, required=True, metavar="OUTPUT", help="output file (or folder for several clips)"
+    )
+    p.add_argument(
+        "--format", choices=FORMATS, help=f"output format (default: from OUTPUT's suffix: {', '.join(SUFFIXES)})"
+    )
     p.add_argument("--layout", default="auto", choices=LAYOUTS, help="input layout (default: told from the file)")
-    p.add_argument("--up", choices=tuple(UP_AXES), help="the input's up axis: z (AMASS), y (Y-up world), -y (camera "
-                                                         "frame, Y down); default: the layout's own")
+    p.add_argument(
+        "--up",
+        choices=tuple(UP_AXES),
+        help="the input's up axis: z (AMASS), y (Y-up world), -y (camera frame, Y down); default: the layout's own",
+    )
     p.add_argument("--frame", default="world", choices=FRAMES, help="WHAM: its world (default) or camera output")
     p.add_argument("--fps", type=float, help="the input's frame rate where the file does not say (default 30)")
-    p.add_argument("--overlap", type=float, default=DEFAULT_OVERLAP,
-                   help=f"share of a window the next one overlaps, 0 to below 1 (default {DEFAULT_OVERLAP})")
+    p.add_argument(
+        "--overlap",
+        type=float,
+        default=DEFAULT_OVERLAP,
+        help=f"share of a window the next one overlaps, 0 to below 1 (default {DEFAULT_OVERLAP})",
+    )
     p.add_argument("--clip", nargs="+", metavar="ID", help="refine only these clips of INPUT (default: all)")
     p.add_argument("--causal", action="store_true", help="stream frame by frame from past frames only (a causal run)")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
@@ -57,25 +68,41 @@ def run(args: argparse.Namespace) -> int:
     if args.clip:
         unknown = sorted(set(args.clip) - {c.clip_id for c in clips})
         if unknown:
-            raise ValueError(f"--clip {unknown[0]}: not in {args.input}; its clips: "
-                             f"{', '.join(c.clip_id for c in clips[:20])}{' ...' if len(clips) > 20 else ''}")
+            raise ValueError(
+                f"--clip {unknown[0]}: not in {args.input}; its clips: "
+                f"{', '.join(c.clip_id for c in clips[:20])}{' ...' if len(clips) > 20 else ''}"
+            )
         clips = [c for c in clips if c.clip_id in set(args.clip)]
     fmt = format_of(args.out, args.format)
     if len(clips) > 1 and fmt != "h5" and args.out.suffix.lower() in SUFFIXES:
-        raise ValueError(f"{args.input} holds {len(clips)} clips: give --out a folder (one file per clip) or a .h5 file")
+        raise ValueError(
+            f"{args.input} holds {len(clips)} clips: give --out a folder (one file per clip) or a .h5 file"
+        )
     paths = output_paths(args.out, fmt, clips)
     results, rows = [], []
     for clip in tqdm(clips, desc="refining", unit="clip", disable=len(clips) < 2, file=sys.stderr):
         start = time.perf_counter()
-        q, root = refiner.refine(clip.rotations_quat_wxyz, clip.root_translation, clip.fps, clip.confidence,
-                                 args.overlap, causal=args.causal)
+        q, root = refiner.refine(
+            clip.rotations_quat_wxyz, clip.root_translation, clip.fps, clip.confidence, args.overlap, causal=args.causal
+        )
         seconds = time.perf_counter() - start
         results.append((q, root))
-        rows.append({"clip": clip.clip_id, "frames": clip.num_frames, "fps": clip.fps, "seconds": seconds,
-                     "frames_per_s": clip.num_frames / max(seconds, 1e-9)})
+        rows.append(
+            {
+                "clip": clip.clip_id,
+                "frames": clip.num_frames,
+                "fps": clip.fps,
+                "seconds": seconds,
+                "frames_per_s": clip.num_frames / max(seconds, 1e-9),
+            }
+        )
     if fmt == "h5":
-        write_h5(paths[0], clips, results, {"checkpoint": refiner.path, "input": str(args.input), "overlap": args.overlap,
-                                            "causal": args.causal})
+        write_h5(
+            paths[0],
+            clips,
+            results,
+            {"checkpoint": refiner.path, "input": str(args.input), "overlap": args.overlap, "causal": args.causal},
+        )
     else:
         for path, clip, (q, root) in zip(paths, clips, results):
             write_clip(path, fmt, clip, q, root)
@@ -85,6 +112,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps({"checkpoint": refiner.path, "format": fmt, "causal": args.causal, "clips": rows}, indent=2))
     else:
         for row in rows:
-            print(f"{row['clip']}: {row['frames']} frames at {row['fps']:g} fps refined at {row['frames_per_s']:.0f} "
-                  f"frames/s -> {row['out']}")
+            print(
+                f"{row['clip']}: {row['frames']} frames at {row['fps']:g} fps refined at {row['frames_per_s']:.0f} "
+                f"frames/s -> {row['out']}"
+            )
     return 0

@@ -33,8 +33,10 @@ def format_of(path: Path, fmt: str | None) -> str:
         return fmt
     if path.suffix.lower() in SUFFIXES:
         return SUFFIXES[path.suffix.lower()]
-    raise ValueError(f"{path}: cannot tell the output format from {path.suffix or 'no suffix'!r}; give --format "
-                     f"({', '.join(FORMATS)}) or a name ending in {', '.join(SUFFIXES)}")
+    raise ValueError(
+        f"{path}: cannot tell the output format from {path.suffix or 'no suffix'!r}; give --format "
+        f"({', '.join(FORMATS)}) or a name ending in {', '.join(SUFFIXES)}"
+    )
 
 
 def write_npz(path: Path, rotations: np.ndarray, root: np.ndarray, fps: float) -> Path:
@@ -42,8 +44,13 @@ def write_npz(path: Path, rotations: np.ndarray, root: np.ndarray, fps: float) -
 
     poses, trans = smpl24_to_smpl(rotations, root, "z")
     buffer = io.BytesIO()
-    np.savez(buffer, poses=poses.astype(np.float64), trans=trans.astype(np.float64),
-             mocap_framerate=np.float64(fps), gender=np.str_("neutral"))
+    np.savez(
+        buffer,
+        poses=poses.astype(np.float64),
+        trans=trans.astype(np.float64),
+        mocap_framerate=np.float64(fps),
+        gender=np.str_("neutral"),
+    )
     return write_bytes_atomic(path, buffer.getvalue())
 
 
@@ -55,10 +62,22 @@ def _shard_clip(clip: InputClip, rotations: np.ndarray, root: np.ndarray):
         source = clip.shard_clip
         return dataclasses.replace(source, noisy=refined, estimator_name=f"{source.estimator_name}+refiner")
     offsets = clip.offsets.astype(np.float32)
-    return Clip(clip_id=clip.clip_id, subject_id=f"input:{clip.clip_id}", performer_id="unknown:input",
-                category="unknown", motion_source=clip.layout, seed=0, estimator_name=f"{clip.layout}+refiner",
-                estimator_version="", gravity_mode="none", hdri_id="none", rest_offsets=offsets,
-                canonical_offsets=offsets, noisy=refined, noisy_confidence=clip.confidence.astype(np.float32))
+    return Clip(
+        clip_id=clip.clip_id,
+        subject_id=f"input:{clip.clip_id}",
+        performer_id="unknown:input",
+        category="unknown",
+        motion_source=clip.layout,
+        seed=0,
+        estimator_name=f"{clip.layout}+refiner",
+        estimator_version="",
+        gravity_mode="none",
+        hdri_id="none",
+        rest_offsets=offsets,
+        canonical_offsets=offsets,
+        noisy=refined,
+        noisy_confidence=clip.confidence.astype(np.float32),
+    )
 
 
 def write_h5(path: Path, clips: list[InputClip], results: list[tuple[np.ndarray, np.ndarray]], job: dict) -> Path:
@@ -92,4 +111,3 @@ def output_paths(out: Path, fmt: str, clips: list[InputClip]) -> list[Path]:
     if fmt == "h5" or len(clips) == 1:
         return [out]
     return [out / f"{c.clip_id.replace(':', '_')}{DEFAULT_SUFFIX[fmt]}" for c in clips]
-

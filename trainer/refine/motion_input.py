@@ -68,13 +68,16 @@ class InputClip:
         return len(self.rotations_quat_wxyz)
 
 
-def check_motion(where: str, rotations: np.ndarray, root: np.ndarray, confidence: np.ndarray | None = None,
-                 fps: float | None = None) -> None:
+def check_motion(
+    where: str, rotations: np.ndarray, root: np.ndarray, confidence: np.ndarray | None = None, fps: float | None = None
+) -> None:
     """Shapes, finiteness and length of a motion; an :class:`InputError` naming the field otherwise."""
     rotations, root = np.asarray(rotations), np.asarray(root)
     if rotations.ndim != 3 or rotations.shape[1:] != (NUM_JOINTS, 4):
-        raise InputError(f"{where}: rotations shape {rotations.shape}, expected (T, {NUM_JOINTS}, 4) quat_wxyz "
-                         f"on the smpl24 skeleton")
+        raise InputError(
+            f"{where}: rotations shape {rotations.shape}, expected (T, {NUM_JOINTS}, 4) quat_wxyz "
+            f"on the smpl24 skeleton"
+        )
     T = len(rotations)
     if T == 0:
         raise InputError(f"{where}: zero frames")
@@ -97,31 +100,40 @@ def check_motion(where: str, rotations: np.ndarray, root: np.ndarray, confidence
         raise InputError(f"{where}: fps {fps!r}, expected above 0, up to 1000")
 
 
-def _array(where: str, data: dict, names: tuple[str, ...], dims: int | tuple[int, ...], last: tuple | None = None
-           ) -> np.ndarray:
+def _array(
+    where: str, data: dict, names: tuple[str, ...], dims: int | tuple[int, ...], last: tuple | None = None
+) -> np.ndarray:
     """The first of ``names`` in ``data`` as float64, checked for rank, trailing shape and finiteness."""
     name = next((n for n in names if n in data), None)
     if name is None:
-        raise InputError(f"{where}: no field {' or '.join(repr(n) for n in names)} (fields: {', '.join(map(str, data))})")
+        raise InputError(
+            f"{where}: no field {' or '.join(repr(n) for n in names)} (fields: {', '.join(map(str, data))})"
+        )
     try:
         x = np.asarray(data[name], dtype=np.float64)
     except (TypeError, ValueError):
         raise InputError(f"{where}: field {name!r} is not numeric") from None
     dims = (dims,) if isinstance(dims, int) else dims
-    if x.ndim not in dims or (last is not None and x.shape[x.ndim - len(last):] != last):
-        raise InputError(f"{where}: field {name!r} shape {x.shape}, expected {'/'.join(map(str, dims))} dims"
-                         + (f" ending in {last}" if last else ""))
+    if x.ndim not in dims or (last is not None and x.shape[x.ndim - len(last) :] != last):
+        raise InputError(
+            f"{where}: field {name!r} shape {x.shape}, expected {'/'.join(map(str, dims))} dims"
+            + (f" ending in {last}" if last else "")
+        )
     if len(x) == 0:
         raise InputError(f"{where}: field {name!r} has zero frames")
     if not np.isfinite(x).all():
-        raise InputError(f"{where}: field {name!r} has NaN or inf (first at frame {int(np.argwhere(~np.isfinite(x))[0][0])})")
+        raise InputError(
+            f"{where}: field {name!r} has NaN or inf (first at frame {int(np.argwhere(~np.isfinite(x))[0][0])})"
+        )
     return x
 
 
 def _same_length(where: str, **arrays: np.ndarray) -> None:
     lengths = {k: len(v) for k, v in arrays.items()}
     if len(set(lengths.values())) > 1:
-        raise InputError(f"{where}: fields disagree on the frame count: " + ", ".join(f"{k} {n}" for k, n in lengths.items()))
+        raise InputError(
+            f"{where}: fields disagree on the frame count: " + ", ".join(f"{k} {n}" for k, n in lengths.items())
+        )
 
 
 def _rotation_matrices(where: str, data: dict, name: str, joints: tuple[int, ...]) -> np.ndarray:
@@ -129,8 +141,10 @@ def _rotation_matrices(where: str, data: dict, name: str, joints: tuple[int, ...
     x = _array(where, data, (name,), (2, 3, 4))
     if x.ndim == 2:
         if x.shape[1] % 3 or x.shape[1] // 3 not in joints:
-            raise InputError(f"{where}: field {name!r} shape {x.shape}, expected (T, {' or '.join(str(3 * k) for k in joints)}) "
-                             f"axis-angle")
+            raise InputError(
+                f"{where}: field {name!r} shape {x.shape}, expected (T, {' or '.join(str(3 * k) for k in joints)}) "
+                f"axis-angle"
+            )
         return axis_angle_poses_to_matrices(x)
     if x.shape[-2:] != (3, 3):
         raise InputError(f"{where}: field {name!r} shape {x.shape}, expected rotation matrices (T, K, 3, 3)")
@@ -144,8 +158,10 @@ def _rotation_matrices(where: str, data: dict, name: str, joints: tuple[int, ...
     bad = ~((off < 1e-2) & (det > 0))
     if bad.any():
         frame, joint = map(int, np.argwhere(bad)[0])
-        raise InputError(f"{where}: field {name!r} frame {frame} joint {joint} is not a rotation matrix "
-                         f"(|R^T R - I| {off[frame, joint]:.3g}, det {det[frame, joint]:.3g})")
+        raise InputError(
+            f"{where}: field {name!r} frame {frame} joint {joint} is not a rotation matrix "
+            f"(|R^T R - I| {off[frame, joint]:.3g}, det {det[frame, joint]:.3g})"
+        )
     return x
 
 
@@ -158,8 +174,16 @@ def ground_by_feet(rotations: np.ndarray, root: np.ndarray, offsets: np.ndarray)
     return root + np.array([0.0, 0.0, rest_height - np.percentile(lowest, 5)])
 
 
-def _smpl_clip(where: str, clip_id: str, layout: str, matrices: np.ndarray, trans: np.ndarray, fps: float, up: str,
-               trans_is_pelvis: bool = False) -> InputClip:
+def _smpl_clip(
+    where: str,
+    clip_id: str,
+    layout: str,
+    matrices: np.ndarray,
+    trans: np.ndarray,
+    fps: float,
+    up: str,
+    trans_is_pelvis: bool = False,
+) -> InputClip:
     _same_length(where, rotations=matrices, trans=trans)
     offsets = canonical_rest_offsets()
     rotations, root = smpl_to_smpl24(matrices, trans, up, trans_is_pelvis, SMPL_NEUTRAL_PELVIS)
@@ -172,8 +196,10 @@ def _load_mapping(path: Path) -> dict:
     """npz/npy/pkl -> dict of fields; a clear error for anything else."""
     suffix = path.suffix.lower()
     if suffix not in (".npz", ".npy", ".pkl", ".pickle"):
-        raise InputError(f"{path}: unknown input type {suffix or '(no suffix)'!r}; allowed: .h5 (shards), .npz, .npy, "
-                         f".pkl (SMPL layouts), .bvh")
+        raise InputError(
+            f"{path}: unknown input type {suffix or '(no suffix)'!r}; allowed: .h5 (shards), .npz, .npy, "
+            f".pkl (SMPL layouts), .bvh"
+        )
     try:
         if suffix == ".npz":
             with np.load(path, allow_pickle=False) as f:
@@ -197,7 +223,9 @@ def _tracks(path: Path, data: dict, keys: tuple[str, ...]) -> dict[str, dict]:
         return {"0": data}
     tracks = {str(k): v for k, v in data.items() if isinstance(v, dict)}
     if not tracks:
-        raise InputError(f"{path}: no track with fields {', '.join(keys)} (top-level keys: {', '.join(map(str, data))})")
+        raise InputError(
+            f"{path}: no track with fields {', '.join(keys)} (top-level keys: {', '.join(map(str, data))})"
+        )
     return tracks
 
 
@@ -211,18 +239,25 @@ def detect_layout(path: Path, data: dict | None) -> str:
         raise InputError(f"{path}: unknown input type {suffix!r}; give --layout ({', '.join(LAYOUTS[1:])})")
     keys = set(map(str, data))
     inner = next((v for v in data.values() if isinstance(v, dict)), {})
-    for layout, needed in (("amass", {"poses", "trans"}), ("tram", {"pred_rotmat"}), ("hmr2", {"global_orient", "body_pose"})):
+    for layout, needed in (
+        ("amass", {"poses", "trans"}),
+        ("tram", {"pred_rotmat"}),
+        ("hmr2", {"global_orient", "body_pose"}),
+    ):
         if needed <= keys:
             return layout
     for layout, needed in (("wham", {"pose_world"}), ("vibe", {"pred_cam"})):
         if needed <= keys or needed <= set(map(str, inner)):
             return layout
-    raise InputError(f"{path}: cannot tell the layout from its fields ({', '.join(sorted(keys))}); give --layout "
-                     f"({', '.join(LAYOUTS[1:])})")
+    raise InputError(
+        f"{path}: cannot tell the layout from its fields ({', '.join(sorted(keys))}); give --layout "
+        f"({', '.join(LAYOUTS[1:])})"
+    )
 
 
-def load_input(path: str | os.PathLike, layout: str = "auto", up: str | None = None, frame: str = "world",
-               fps: float | None = None) -> list[InputClip]:
+def load_input(
+    path: str | os.PathLike, layout: str = "auto", up: str | None = None, frame: str = "world", fps: float | None = None
+) -> list[InputClip]:
     """Read every clip of ``path`` in ``layout``; ``up`` overrides the layout's axes, ``fps`` its rate."""
     path = Path(path)
     if layout not in LAYOUTS:
@@ -249,7 +284,9 @@ def load_input(path: str | os.PathLike, layout: str = "auto", up: str | None = N
     else:
         clips = _LOADERS[layout](path, data, up, frame, fps)
     for clip in clips:
-        check_motion(f"{path} ({clip.clip_id})", clip.rotations_quat_wxyz, clip.root_translation, clip.confidence, clip.fps)
+        check_motion(
+            f"{path} ({clip.clip_id})", clip.rotations_quat_wxyz, clip.root_translation, clip.confidence, clip.fps
+        )
     return clips
 
 
@@ -264,9 +301,19 @@ def _load_shard(path: Path) -> list[InputClip]:
         raise InputError(f"{path}: skeleton {header.skeleton!r}; this refiner works on smpl24")
     if not clips:
         raise InputError(f"{path}: a shard with no clips")
-    return [InputClip(c.clip_id, c.noisy.rotations_quat_wxyz.astype(np.float64), c.noisy.root_translation.astype(np.float64),
-                      c.noisy_confidence.astype(np.float64), header.fps, c.canonical_offsets.astype(np.float64), "shard", c)
-            for c in clips]
+    return [
+        InputClip(
+            c.clip_id,
+            c.noisy.rotations_quat_wxyz.astype(np.float64),
+            c.noisy.root_translation.astype(np.float64),
+            c.noisy_confidence.astype(np.float64),
+            header.fps,
+            c.canonical_offsets.astype(np.float64),
+            "shard",
+            c,
+        )
+        for c in clips
+    ]
 
 
 def _load_bvh(path: Path) -> InputClip:
@@ -282,8 +329,15 @@ def _load_bvh(path: Path) -> InputClip:
     except (BvhError, RetargetError) as exc:
         raise InputError(f"{path}: {exc}") from None
     rotations = result.rotations_quat_wxyz
-    return InputClip(path.stem, rotations, result.root_translation, np.ones((len(rotations), NUM_JOINTS)), source_fps,
-                     result.offsets, "bvh")
+    return InputClip(
+        path.stem,
+        rotations,
+        result.root_translation,
+        np.ones((len(rotations), NUM_JOINTS)),
+        source_fps,
+        result.offsets,
+        "bvh",
+    )
 
 
 def _load_amass(path, data, up, frame, fps):
@@ -296,7 +350,7 @@ def _load_amass(path, data, up, frame, fps):
     if rate is None:
         raise InputError(f"{where}: no field 'mocap_framerate'; give --fps")
     joints = 24 if poses.shape[1] == 72 else 22  # SMPL-H/X (156, 165) carry fingers after the 22 body joints
-    matrices = axis_angle_poses_to_matrices(poses[:, :3 * joints])
+    matrices = axis_angle_poses_to_matrices(poses[:, : 3 * joints])
     return [_smpl_clip(where, path.stem, "amass", matrices, trans, rate, up or "z")]
 
 
@@ -306,8 +360,7 @@ def _load_hmr2(path, data, up, frame, fps):
     body = _rotation_matrices(where, data, "body_pose", (21, 23))
     trans = _array(where, data, ("pred_cam_t", "transl", "trans"), (2, 3), (3,)).reshape(-1, 3)
     _same_length(where, global_orient=root, body_pose=body)
-    return [_smpl_clip(where, path.stem, "hmr2", np.concatenate([root, body], 1), trans, fps or 30.0,
-                       up or "-y")]
+    return [_smpl_clip(where, path.stem, "hmr2", np.concatenate([root, body], 1), trans, fps or 30.0, up or "-y")]
 
 
 def _load_vibe(path, data, up, frame, fps):
@@ -319,8 +372,17 @@ def _load_vibe(path, data, up, frame, fps):
         _same_length(where, pose=poses, pred_cam=cam)
         s = np.maximum(cam[:, 0], 1e-6)
         trans = np.stack([cam[:, 1], cam[:, 2], 2 * VIBE_FOCAL_PX / (VIBE_CROP_PX * s)], axis=-1)
-        clips.append(_smpl_clip(where, f"{path.stem}-{track}", "vibe", axis_angle_poses_to_matrices(poses), trans,
-                                fps or 30.0, up or "-y"))
+        clips.append(
+            _smpl_clip(
+                where,
+                f"{path.stem}-{track}",
+                "vibe",
+                axis_angle_poses_to_matrices(poses),
+                trans,
+                fps or 30.0,
+                up or "-y",
+            )
+        )
     return clips
 
 
@@ -331,8 +393,17 @@ def _load_wham(path, data, up, frame, fps):
         where = f"{path} track {track}"
         poses = _array(where, fields, (pose_key,), 2, (72,))
         trans = _array(where, fields, (trans_key,), 2, (3,))
-        clips.append(_smpl_clip(where, f"{path.stem}-{track}", "wham", axis_angle_poses_to_matrices(poses), trans,
-                                fps or 30.0, up or ("y" if frame == "world" else "-y")))
+        clips.append(
+            _smpl_clip(
+                where,
+                f"{path.stem}-{track}",
+                "wham",
+                axis_angle_poses_to_matrices(poses),
+                trans,
+                fps or 30.0,
+                up or ("y" if frame == "world" else "-y"),
+            )
+        )
     return clips
 
 

@@ -23,8 +23,8 @@ import torch
 from datagen.motion.resample import interpolate_motion
 from datagen.rotations import quat_wxyz_to_matrix, quat_wxyz_to_rot6d, rot6d_to_quat_wxyz
 from datagen.skeleton import NUM_JOINTS, PARENTS, SKELETON_NAME
-from trainer.train.dataset import canonical_shift, canonical_turn, turned_stream
 from trainer.refine.motion_input import check_motion
+from trainer.train.dataset import canonical_shift, canonical_turn, turned_stream
 
 DEFAULT_OVERLAP = 0.5
 
@@ -43,9 +43,9 @@ def window_starts(T: int, window: int, overlap: float = DEFAULT_OVERLAP) -> list
 def _canonical_window(rot6d, root_rot, root, confidence, s, w, first_q):
     """One window turned and shifted by its noisy first frame -> (inputs, turn, shift)."""
     turn = canonical_turn(first_q)
-    r6, turned_root = turned_stream(rot6d[s:s + w], root_rot[s:s + w], root[s:s + w], turn)
+    r6, turned_root = turned_stream(rot6d[s : s + w], root_rot[s : s + w], root[s : s + w], turn)
     shift = canonical_shift(turned_root)
-    return (r6, turned_root - shift, confidence[s:s + w]), turn, shift
+    return (r6, turned_root - shift, confidence[s : s + w]), turn, shift
 
 
 def _back_to_world(r6: np.ndarray, root: np.ndarray, turn: np.ndarray, shift: np.ndarray):
@@ -57,8 +57,15 @@ def _back_to_world(r6: np.ndarray, root: np.ndarray, turn: np.ndarray, shift: np
 
 
 @torch.no_grad()
-def refine_windows(model, noisy_q: np.ndarray, noisy_root: np.ndarray, confidence: np.ndarray, window: int,
-                   overlap: float = DEFAULT_OVERLAP, batch_size: int = 16) -> tuple[np.ndarray, np.ndarray]:
+def refine_windows(
+    model,
+    noisy_q: np.ndarray,
+    noisy_root: np.ndarray,
+    confidence: np.ndarray,
+    window: int,
+    overlap: float = DEFAULT_OVERLAP,
+    batch_size: int = 16,
+) -> tuple[np.ndarray, np.ndarray]:
     """noisy (T, J, 4) quat_wxyz, (T, 3), confidence (T, J) -> refined (T, J, 6) 6D and (T, 3), input frame."""
     if not 0 <= overlap < 1:
         raise ValueError(f"overlap {overlap}: allowed 0 (no overlap) up to below 1")
@@ -72,16 +79,16 @@ def refine_windows(model, noisy_q: np.ndarray, noisy_root: np.ndarray, confidenc
     out_rot, out_root, weight = np.zeros((T, noisy_q.shape[1], 6)), np.zeros((T, 3)), np.zeros(T)
     taper = np.hanning(w + 2)[1:-1] if len(starts) > 1 else np.ones(w)
     for k in range(0, len(starts), batch_size):
-        chunk = starts[k:k + batch_size]
+        chunk = starts[k : k + batch_size]
         windows = [_canonical_window(rot6d, root_rot, noisy_root, confidence, s, w, noisy_q[s, 0]) for s in chunk]
         tensor = lambda i: torch.as_tensor(np.stack([x[0][i] for x in windows]), dtype=torch.float32, device=device)  # noqa: E731
         pred_rot, pred_root = model(tensor(0), tensor(2), tensor(1))
         pred_rot, pred_root = pred_rot.float().cpu().numpy(), pred_root.float().cpu().numpy()
         for s, (_, turn, shift), r6, rt in zip(chunk, windows, pred_rot, pred_root):
             r6, rt = _back_to_world(r6, rt, turn, shift)
-            out_rot[s:s + w] += taper[:, None, None] * r6
-            out_root[s:s + w] += taper[:, None] * rt
-            weight[s:s + w] += taper
+            out_rot[s : s + w] += taper[:, None, None] * r6
+            out_root[s : s + w] += taper[:, None] * rt
+            weight[s : s + w] += taper
     weight = np.maximum(weight, 1e-9)
     return out_rot / weight[:, None, None], out_root / weight[:, None]
 
@@ -97,7 +104,7 @@ class Refiner:
         self.network, self.window, self.fps, self.causal, self.path = network.eval(), window, fps, causal, path
 
     @classmethod
-    def load(cls, checkpoint: str | Path, device: str = "cpu") -> "Refiner":
+    def load(cls, checkpoint: str | Path, device: str = "cpu") -> Refiner:
         """A run folder (its latest checkpoint) or a checkpoint file; refuses other schemas and skeletons."""
         from trainer.checkpoint import load_checkpoint
         from trainer.config import ConfigError, TrainConfig
@@ -107,8 +114,10 @@ class Refiner:
         path = state["path"]
         skeleton = state["skeleton"] if isinstance(state["skeleton"], dict) else {"name": state["skeleton"]}
         if skeleton.get("name") != SKELETON_NAME or tuple(skeleton.get("parents", PARENTS)) != PARENTS:
-            raise CheckpointError(f"{path}: trained on skeleton {skeleton.get('name')!r} with {len(skeleton.get('parents', []))} "
-                                  f"joints; this code refines {SKELETON_NAME} ({NUM_JOINTS} joints)")
+            raise CheckpointError(
+                f"{path}: trained on skeleton {skeleton.get('name')!r} with {len(skeleton.get('parents', []))} "
+                f"joints; this code refines {SKELETON_NAME} ({NUM_JOINTS} joints)"
+            )
         try:
             config = TrainConfig.from_dict(state["config"], path)
         except ConfigError as exc:
@@ -117,12 +126,20 @@ class Refiner:
         try:
             network.load_state_dict(state["model"])
         except RuntimeError as exc:
-            raise CheckpointError(f"{path}: its weights do not fit this code's model: {str(exc).splitlines()[0]}") from None
+            raise CheckpointError(
+                f"{path}: its weights do not fit this code's model: {str(exc).splitlines()[0]}"
+            ) from None
         return cls(network.to(device), config.data.window, float(state.get("fps", 30.0)), config.model.causal, path)
 
-    def refine(self, rotations_quat_wxyz: np.ndarray, root_translation: np.ndarray, fps: float | None = None,
-               confidence: np.ndarray | None = None, overlap: float = DEFAULT_OVERLAP, causal: bool = False
-               ) -> tuple[np.ndarray, np.ndarray]:
+    def refine(
+        self,
+        rotations_quat_wxyz: np.ndarray,
+        root_translation: np.ndarray,
+        fps: float | None = None,
+        confidence: np.ndarray | None = None,
+        overlap: float = DEFAULT_OVERLAP,
+        causal: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(T, J, 4) local quat_wxyz and (T, 3) pelvis, metres, Z up -> refined, same shapes and frames.
 
         ``causal`` pushes the clip through :meth:`stream` frame by frame (what an online user gets)."""
@@ -146,7 +163,7 @@ class Refiner:
             out_q, out_root = interpolate_motion(out_q, out_root, np.interp(np.arange(T), inner, np.arange(len(inner))))
         return out_q, out_root
 
-    def stream(self, history: int | None = None) -> "CausalStream":
+    def stream(self, history: int | None = None) -> CausalStream:
         """Frame-by-frame refinement; the checkpoint must come from a ``causal`` run."""
         if not self.causal:
             raise CheckpointError(f"{self.path}: not a causal model (train with [model] causal = true to stream)")
@@ -166,8 +183,9 @@ class CausalStream:
         self.frames: deque = deque(maxlen=history)
 
     @torch.no_grad()
-    def push(self, rotation_quat_wxyz: np.ndarray, root_translation: np.ndarray, confidence: np.ndarray | None = None
-             ) -> tuple[np.ndarray, np.ndarray]:
+    def push(
+        self, rotation_quat_wxyz: np.ndarray, root_translation: np.ndarray, confidence: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """One new frame (J, 4), (3,), (J,) -> its refined (J, 4) quat_wxyz and (3,) translation."""
         q = np.asarray(rotation_quat_wxyz, dtype=np.float64)
         root = np.asarray(root_translation, dtype=np.float64)
@@ -177,17 +195,20 @@ class CausalStream:
         qs = np.stack([f[0] for f in self.frames])
         roots = np.stack([f[1] for f in self.frames])
         confs = np.stack([f[2] for f in self.frames]).astype(np.float32)
-        inputs, turn, shift = _canonical_window(quat_wxyz_to_rot6d(qs).astype(np.float32), quat_wxyz_to_matrix(qs[:, 0]),
-                                                roots, confs, 0, len(qs), qs[0, 0])
+        inputs, turn, shift = _canonical_window(
+            quat_wxyz_to_rot6d(qs).astype(np.float32), quat_wxyz_to_matrix(qs[:, 0]), roots, confs, 0, len(qs), qs[0, 0]
+        )
         as_tensor = lambda x: torch.as_tensor(x[None], dtype=torch.float32)  # noqa: E731
         pred_rot, pred_root = self.refiner.network(as_tensor(inputs[0]), as_tensor(inputs[2]), as_tensor(inputs[1]))
         r6, rt = _back_to_world(pred_rot[0, -1:].numpy(), pred_root[0, -1:].numpy(), turn, shift)
         return rot6d_to_quat_wxyz(r6)[0], rt[0]
 
-    def run(self, rotations_quat_wxyz: np.ndarray, root_translation: np.ndarray, confidence: np.ndarray | None = None
-            ) -> tuple[np.ndarray, np.ndarray]:
+    def run(
+        self, rotations_quat_wxyz: np.ndarray, root_translation: np.ndarray, confidence: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """A whole clip pushed frame by frame: (T, J, 4), (T, 3) -> refined, same shapes."""
-        outs = [self.push(q, r, None if confidence is None else confidence[t])
-                for t, (q, r) in enumerate(zip(rotations_quat_wxyz, root_translation))]
+        outs = [
+            self.push(q, r, None if confidence is None else confidence[t])
+            for t, (q, r) in enumerate(zip(rotations_quat_wxyz, root_translation))
+        ]
         return np.stack([o[0] for o in outs]), np.stack([o[1] for o in outs])
-

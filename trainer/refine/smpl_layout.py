@@ -47,8 +47,13 @@ def _check_up(up: str) -> np.ndarray:
     return UP_AXES[up]
 
 
-def smpl_to_smpl24(joint_matrices: np.ndarray, trans: np.ndarray, up: str = "z", trans_is_pelvis: bool = False,
-                   pelvis_offset: np.ndarray = SMPL_NEUTRAL_PELVIS) -> tuple[np.ndarray, np.ndarray]:
+def smpl_to_smpl24(
+    joint_matrices: np.ndarray,
+    trans: np.ndarray,
+    up: str = "z",
+    trans_is_pelvis: bool = False,
+    pelvis_offset: np.ndarray = SMPL_NEUTRAL_PELVIS,
+) -> tuple[np.ndarray, np.ndarray]:
     """(T, K, 3, 3) SMPL rotations (K = 22..24, root first, missing hands identity) and (T, 3)
     ``trans`` in the ``up`` frame -> (T, 24, 4) local quat_wxyz and (T, 3) pelvis position, ours."""
     A = _check_up(up)
@@ -62,8 +67,9 @@ def smpl_to_smpl24(joint_matrices: np.ndarray, trans: np.ndarray, up: str = "z",
     return matrix_to_quat_wxyz(local), pelvis @ A.T
 
 
-def smpl24_to_smpl(rotations_quat_wxyz: np.ndarray, pelvis: np.ndarray, up: str = "z",
-                   pelvis_offset: np.ndarray = SMPL_NEUTRAL_PELVIS) -> tuple[np.ndarray, np.ndarray]:
+def smpl24_to_smpl(
+    rotations_quat_wxyz: np.ndarray, pelvis: np.ndarray, up: str = "z", pelvis_offset: np.ndarray = SMPL_NEUTRAL_PELVIS
+) -> tuple[np.ndarray, np.ndarray]:
     """The inverse of :func:`smpl_to_smpl24`: -> (T, 72) axis-angle poses and (T, 3) ``trans``."""
     A = _check_up(up)
     C = MODEL_TO_OURS

@@ -33,8 +33,14 @@ def _matrix(translation):
     return m
 
 
-def write_usd_skel(path: str | os.PathLike, rotations_quat_wxyz: np.ndarray, root_translation: np.ndarray,
-                   offsets: np.ndarray, fps: float, name: str = "Refined") -> Path:
+def write_usd_skel(
+    path: str | os.PathLike,
+    rotations_quat_wxyz: np.ndarray,
+    root_translation: np.ndarray,
+    offsets: np.ndarray,
+    fps: float,
+    name: str = "Refined",
+) -> Path:
     """Write (T, J, 4) local quat_wxyz, (T, 3) root and (J, 3) offsets to ``path`` (.usda/.usd/.usdc) atomically."""
     from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
 
@@ -54,7 +60,9 @@ def write_usd_skel(path: str | os.PathLike, rotations_quat_wxyz: np.ndarray, roo
         stage.SetDefaultPrim(root.GetPrim())
         skeleton = UsdSkel.Skeleton.Define(stage, root.GetPath().AppendChild("Skeleton"))
         joints = Vt.TokenArray(joint_paths())
-        rest_world = forward_kinematics(np.tile([1.0, 0, 0, 0], (1, len(PARENTS), 1)), offsets, np.zeros((1, 3))).positions[0]
+        rest_world = forward_kinematics(
+            np.tile([1.0, 0, 0, 0], (1, len(PARENTS), 1)), offsets, np.zeros((1, 3))
+        ).positions[0]
         skeleton.CreateJointsAttr(joints)
         skeleton.CreateBindTransformsAttr(Vt.Matrix4dArray([_matrix(p) for p in rest_world]))
         skeleton.CreateRestTransformsAttr(Vt.Matrix4dArray([_matrix(o) for o in offsets]))
@@ -68,8 +76,10 @@ def write_usd_skel(path: str | os.PathLike, rotations_quat_wxyz: np.ndarray, roo
         q = np.asarray(rotations_quat_wxyz, dtype=np.float64)
         for t in range(T):
             translations.Set(Vt.Vec3fArray([Gf.Vec3f(*map(float, v)) for v in local[t]]), Usd.TimeCode(t))
-            rotations.Set(Vt.QuatfArray([Gf.Quatf(float(w), float(x), float(y), float(z)) for w, x, y, z in q[t]]),
-                          Usd.TimeCode(t))
+            rotations.Set(
+                Vt.QuatfArray([Gf.Quatf(float(w), float(x), float(y), float(z)) for w, x, y, z in q[t]]),
+                Usd.TimeCode(t),
+            )
         binding = UsdSkel.BindingAPI.Apply(skeleton.GetPrim())
         binding.CreateAnimationSourceRel().SetTargets([animation.GetPath()])
         stage.GetRootLayer().Save()

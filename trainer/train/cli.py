@@ -14,21 +14,36 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "fit",
         help="train a refiner from paired shards",
         description="Train the per-joint, per-frame transformer refiner on paired shards. Writes RUN/ with "
-                    "checkpoints/ (step-numbered, the previous kept, `latest`), config.json, split.json, "
-                    "metrics.jsonl and tensorboard/. Under torchrun it trains data-parallel.",
+        "checkpoints/ (step-numbered, the previous kept, `latest`), config.json, split.json, "
+        "metrics.jsonl and tensorboard/. Under torchrun it trains data-parallel.",
     )
     p.add_argument("--shards", nargs="+", required=True, metavar="DIR", help="shard files or folders of *.h5")
     p.add_argument("--out", type=Path, required=True, metavar="RUN", help="the run folder to write")
-    p.add_argument("--preset", choices=("tiny", "small", "scaled"), default="small",
-                   help="model size and recipe (default small; tiny for tests and CPU demos)")
-    p.add_argument("--config", type=Path, metavar="FILE.toml", help="overrides of the preset ([model] [data] [optim] [loss])")
-    p.add_argument("--max-steps", type=int, metavar="N", help="stop after N steps; 0 writes the untrained (identity) model")
+    p.add_argument(
+        "--preset",
+        choices=("tiny", "small", "scaled"),
+        default="small",
+        help="model size and recipe (default small; tiny for tests and CPU demos)",
+    )
+    p.add_argument(
+        "--config", type=Path, metavar="FILE.toml", help="overrides of the preset ([model] [data] [optim] [loss])"
+    )
+    p.add_argument(
+        "--max-steps", type=int, metavar="N", help="stop after N steps; 0 writes the untrained (identity) model"
+    )
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its latest checkpoint")
-    p.add_argument("--init", type=Path, metavar="CKPT", help="start from these weights (a checkpoint or run folder), "
-                                                              "e.g. to fine-tune with other loss weights")
-    p.add_argument("--bad-shards", choices=BAD_SHARDS,
-                   help="a shard failing its checks: refuse (stop, naming it) or skip it with a warning; overrides "
-                        "[data] bad_shards, also when resuming")
+    p.add_argument(
+        "--init",
+        type=Path,
+        metavar="CKPT",
+        help="start from these weights (a checkpoint or run folder), e.g. to fine-tune with other loss weights",
+    )
+    p.add_argument(
+        "--bad-shards",
+        choices=BAD_SHARDS,
+        help="a shard failing its checks: refuse (stop, naming it) or skip it with a warning; overrides "
+        "[data] bad_shards, also when resuming",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
 
@@ -53,15 +68,25 @@ def run(args: argparse.Namespace) -> int:
         bar.update(1)
         bar.set_postfix(loss=f"{row['loss']:.4f}", lr=f"{row['lr']:.2e}")
 
-    summary = fit(args.shards, args.out, config, resume=args.resume, init=args.init, max_steps=args.max_steps,
-                  on_step=step, bad_shards=args.bad_shards)
+    summary = fit(
+        args.shards,
+        args.out,
+        config,
+        resume=args.resume,
+        init=args.init,
+        max_steps=args.max_steps,
+        on_step=step,
+        bad_shards=args.bad_shards,
+    )
     if bar is not None:
         bar.close()
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
-        print(f"{summary['run']}: {summary['steps']} of {summary['total_steps']} steps, {summary['parameters']:,} "
-              f"parameters; {summary['train_clips']}/{summary['val_clips']}/{summary['test_clips']} train/val/test clips "
-              f"({summary['train_windows']} training windows, {summary['skipped_short_clips']} clips too short)"
-              + (f"; {len(summary['bad_shards_skipped'])} bad shards skipped" if summary["bad_shards_skipped"] else ""))
+        print(
+            f"{summary['run']}: {summary['steps']} of {summary['total_steps']} steps, {summary['parameters']:,} "
+            f"parameters; {summary['train_clips']}/{summary['val_clips']}/{summary['test_clips']} train/val/test clips "
+            f"({summary['train_windows']} training windows, {summary['skipped_short_clips']} clips too short)"
+            + (f"; {len(summary['bad_shards_skipped'])} bad shards skipped" if summary["bad_shards_skipped"] else "")
+        )
     return 0

@@ -14,9 +14,9 @@ stream exists). Training windows are mirrored left/right with ``mirror_probabili
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import torch
@@ -64,8 +64,9 @@ class LoadedShards:
     bad_shards: dict[str, str] = field(default_factory=dict)  # skipped file -> why
 
 
-def load_shards(paths: list[str | Path], bad_shards: str = "refuse", warn: Callable[[str], None] | None = None
-                ) -> LoadedShards:
+def load_shards(
+    paths: list[str | Path], bad_shards: str = "refuse", warn: Callable[[str], None] | None = None
+) -> LoadedShards:
     """Every paired clip of the shards under ``paths`` (files or folders), in memory.
 
     A shard that fails its checks (cut off, a flipped byte, a newer schema) stops the load
@@ -89,9 +90,11 @@ def load_shards(paths: list[str | Path], bad_shards: str = "refuse", warn: Calla
                 header, shard_clips = reader.header, list(reader)
         except ShardError as exc:
             if bad_shards == "refuse":
-                raise ValueError(f"{exc}: refusing to train on it (`datagen shards check` lists every bad shard; "
-                                 f"`trainer fit --bad-shards skip`, or [data] bad_shards = \"skip\", leaves bad "
-                                 f"shards out with a warning)") from None
+                raise ValueError(
+                    f"{exc}: refusing to train on it (`datagen shards check` lists every bad shard; "
+                    f'`trainer fit --bad-shards skip`, or [data] bad_shards = "skip", leaves bad '
+                    f"shards out with a warning)"
+                ) from None
             bad[str(path)] = str(exc)
             if warn:
                 warn(f"skipping {path}: {exc}")
@@ -99,27 +102,49 @@ def load_shards(paths: list[str | Path], bad_shards: str = "refuse", warn: Calla
         if header0 is None:
             header0, fps = header, header.fps
         elif header.skeleton != header0.skeleton or abs(header.fps - fps) > 1e-6:
-            raise ValueError(f"{path}: skeleton {header.skeleton} at {header.fps} fps; the other shards are "
-                             f"{header0.skeleton} at {fps} fps: train on one skeleton and frame rate")
+            raise ValueError(
+                f"{path}: skeleton {header.skeleton} at {header.fps} fps; the other shards are "
+                f"{header0.skeleton} at {fps} fps: train on one skeleton and frame rate"
+            )
         for clip in shard_clips:
             if clip.clean is None:
                 streams += 1
                 continue
-            clips.append(ClipArrays(
-                clip.clip_id, clip.subject_id, clip.performer_id, clip.category,
-                clip.noisy.rotations_quat_wxyz.astype(np.float64), clip.noisy.root_translation.astype(np.float64),
-                clip.noisy_confidence.astype(np.float32), clip.clean.rotations_quat_wxyz.astype(np.float64),
-                clip.clean.root_translation.astype(np.float64), clip.rest_offsets.astype(np.float64),
-                clip.canonical_offsets.astype(np.float64)))
+            clips.append(
+                ClipArrays(
+                    clip.clip_id,
+                    clip.subject_id,
+                    clip.performer_id,
+                    clip.category,
+                    clip.noisy.rotations_quat_wxyz.astype(np.float64),
+                    clip.noisy.root_translation.astype(np.float64),
+                    clip.noisy_confidence.astype(np.float32),
+                    clip.clean.rotations_quat_wxyz.astype(np.float64),
+                    clip.clean.root_translation.astype(np.float64),
+                    clip.rest_offsets.astype(np.float64),
+                    clip.canonical_offsets.astype(np.float64),
+                )
+            )
     if not clips:
-        raise ValueError(f"no paired clips in {len(files)} shard file(s)" + (f" ({streams} stream clips)" if streams else "")
-                         + (f"; {len(bad)} skipped as bad" if bad else ""))
+        raise ValueError(
+            f"no paired clips in {len(files)} shard file(s)"
+            + (f" ({streams} stream clips)" if streams else "")
+            + (f"; {len(bad)} skipped as bad" if bad else "")
+        )
     ids = [c.clip_id for c in clips]
     if len(set(ids)) != len(ids):
         dup = next(i for i in ids if ids.count(i) > 1)
         raise ValueError(f"clip id {dup} appears in more than one shard: train on each clip once")
-    return LoadedShards(clips, float(fps), header0.skeleton, tuple(header0.parents), tuple(header0.mirror_indices),
-                        streams, [str(f) for f in files if str(f) not in bad], bad)
+    return LoadedShards(
+        clips,
+        float(fps),
+        header0.skeleton,
+        tuple(header0.parents),
+        tuple(header0.mirror_indices),
+        streams,
+        [str(f) for f in files if str(f) not in bad],
+        bad,
+    )
 
 
 # Mirroring a rotation matrix R through the YZ plane is M R M, M = diag(-1, 1, 1): in 6D
@@ -139,8 +164,9 @@ def canonical_shift(turned_root: np.ndarray) -> np.ndarray:
     return np.array([turned_root[0, 0], turned_root[0, 1], 0.0])
 
 
-def turned_stream(rot6d: np.ndarray, root_rotation: np.ndarray, root: np.ndarray, turn: np.ndarray
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def turned_stream(
+    rot6d: np.ndarray, root_rotation: np.ndarray, root: np.ndarray, turn: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """A stream's window turned: (T, J, 6) with the root joint's 6D replaced by ``turn @ root_rotation``
     (T, 3, 3), and the root translation (T, 3) turned."""
     rot6d = rot6d.copy()
@@ -159,8 +185,15 @@ class WindowDataset(torch.utils.data.Dataset):
     translation (and, mirrored, flips signs and swaps joints), so loading stays cheap.
     """
 
-    def __init__(self, data: LoadedShards, clip_ids: list[str], window: int, stride: int,
-                 mirror_probability: float = 0.0, seed: int = 0):
+    def __init__(
+        self,
+        data: LoadedShards,
+        clip_ids: list[str],
+        window: int,
+        stride: int,
+        mirror_probability: float = 0.0,
+        seed: int = 0,
+    ):
         from datagen.rotations import quat_wxyz_to_matrix
 
         wanted = set(clip_ids)
@@ -178,11 +211,14 @@ class WindowDataset(torch.utils.data.Dataset):
             if starts[-1] != clip.num_frames - window:
                 starts.append(clip.num_frames - window)
             self.index += [(k, s) for s in starts]
-            self.arrays.append({
-                "noisy6d": quat_wxyz_to_rot6d(clip.noisy_q).astype(np.float32),
-                "clean6d": quat_wxyz_to_rot6d(clip.clean_q).astype(np.float32),
-                "noisy_root_rot": quat_wxyz_to_matrix(clip.noisy_q[:, 0]), "clean_root_rot": quat_wxyz_to_matrix(clip.clean_q[:, 0]),
-            })
+            self.arrays.append(
+                {
+                    "noisy6d": quat_wxyz_to_rot6d(clip.noisy_q).astype(np.float32),
+                    "clean6d": quat_wxyz_to_rot6d(clip.clean_q).astype(np.float32),
+                    "noisy_root_rot": quat_wxyz_to_matrix(clip.noisy_q[:, 0]),
+                    "clean_root_rot": quat_wxyz_to_matrix(clip.clean_q[:, 0]),
+                }
+            )
         self.seed = seed
         self.epoch = 0  # set by the training loop so mirroring differs per epoch, reproducibly
 
@@ -198,11 +234,15 @@ class WindowDataset(torch.utils.data.Dataset):
         out = {}
         for stream in ("noisy", "clean"):
             out[f"{stream}_rot6d"], out[f"{stream}_root"] = turned_stream(
-                arrays[f"{stream}6d"][w], arrays[f"{stream}_root_rot"][w], getattr(clip, f"{stream}_root")[w], turn)
+                arrays[f"{stream}6d"][w], arrays[f"{stream}_root_rot"][w], getattr(clip, f"{stream}_root")[w], turn
+            )
         shift = canonical_shift(out["noisy_root"])
         out["noisy_root"], out["clean_root"] = out["noisy_root"] - shift, out["clean_root"] - shift
         out["confidence"], out["rest_offsets"], out["canonical_offsets"] = (
-            clip.confidence[w], clip.rest_offsets, clip.canonical_offsets)
+            clip.confidence[w],
+            clip.rest_offsets,
+            clip.canonical_offsets,
+        )
         if self.mirror_probability > 0:
             rng = np.random.default_rng([self.seed, self.epoch, i])
             if rng.random() < self.mirror_probability:

@@ -17,8 +17,8 @@ import math
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import torch
 
@@ -26,9 +26,9 @@ from datagen.atomic_file import write_text_atomic
 from datagen.version import code_version
 from trainer.checkpoint import load_checkpoint, load_resumable, save_checkpoint
 from trainer.config import TrainConfig
+from trainer.model import RefinerNetwork, parameter_count
 from trainer.train.dataset import WindowDataset, load_shards
 from trainer.train.losses import TERMS, refiner_loss
-from trainer.model import RefinerNetwork, parameter_count
 from trainer.train.split import split_clips
 
 
@@ -80,9 +80,16 @@ def evaluate(model, dataset: WindowDataset, parents, weights, batch_size: int, d
     return {k: v / max(count, 1) for k, v in sums.items()}
 
 
-def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False, init: str | Path | None = None,
-        max_steps: int | None = None, on_step: Callable[[int, int, dict], None] | None = None,
-        bad_shards: str | None = None) -> dict:
+def fit(
+    shards: list,
+    run: str | Path,
+    config: TrainConfig,
+    resume: bool = False,
+    init: str | Path | None = None,
+    max_steps: int | None = None,
+    on_step: Callable[[int, int, dict], None] | None = None,
+    bad_shards: str | None = None,
+) -> dict:
     """Train a refiner on ``shards`` into ``run``; returns a summary.
 
     ``max_steps`` (``--max-steps``) overrides the run length; 0 writes the untrained
@@ -91,7 +98,9 @@ def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False
     """
     run = Path(run)
     rank, world = _distributed()
-    device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0))) if torch.cuda.is_available() else torch.device("cpu")
+    device = (
+        torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0))) if torch.cuda.is_available() else torch.device("cpu")
+    )
 
     def warn(message: str) -> None:  # said once, by the first process
         if rank == 0:
@@ -107,24 +116,36 @@ def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False
     if state is not None:
         split = state["split"]
     else:
-        split = split_clips([c.clip_id for c in data.clips], [c.subject_id for c in data.clips],
-                            [c.performer_id for c in data.clips], [c.num_frames for c in data.clips],
-                            config.data.split, config.data.split_seed)
+        split = split_clips(
+            [c.clip_id for c in data.clips],
+            [c.subject_id for c in data.clips],
+            [c.performer_id for c in data.clips],
+            [c.num_frames for c in data.clips],
+            config.data.split,
+            config.data.split_seed,
+        )
     train_ids = set(split["train"])
-    train_identities = {"subjects": sorted({c.subject_id for c in data.clips if c.clip_id in train_ids}),
-                        "performers": sorted({c.performer_id for c in data.clips if c.clip_id in train_ids})}
+    train_identities = {
+        "subjects": sorted({c.subject_id for c in data.clips if c.clip_id in train_ids}),
+        "performers": sorted({c.performer_id for c in data.clips if c.clip_id in train_ids}),
+    }
     d, o = config.data, config.optim
     train = WindowDataset(data, split["train"], d.window, d.stride, d.mirror_probability, seed=o.seed)
     val = WindowDataset(data, split["val"], d.window, d.stride)
     for name, dataset in (("training", train), ("validation", val)):
         if dataset.skipped_short and rank == 0:  # said at the start, not only in the summary
-            print(f"trainer: {len(dataset.skipped_short)} {name} clips are shorter than the {d.window}-frame window "
-                  f"and are skipped ([data] window)", file=sys.stderr)
+            print(
+                f"trainer: {len(dataset.skipped_short)} {name} clips are shorter than the {d.window}-frame window "
+                f"and are skipped ([data] window)",
+                file=sys.stderr,
+            )
     if len(val) == 0 and split["val"] and rank == 0:
         print("trainer: no validation windows: validation is skipped", file=sys.stderr)
     if len(train) == 0:
-        raise ValueError(f"no training windows: {len(split['train'])} training clips, {len(train.skipped_short)} of "
-                         f"them shorter than the {d.window}-frame window ([data] window)")
+        raise ValueError(
+            f"no training windows: {len(split['train'])} training clips, {len(train.skipped_short)} of "
+            f"them shorter than the {d.window}-frame window ([data] window)"
+        )
     torch.manual_seed(o.seed)
     model = RefinerNetwork(config.model, num_joints=len(data.parents)).to(device)
     if init is not None and state is None:
@@ -163,13 +184,29 @@ def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False
     def checkpoint(at: int) -> None:
         if rank != 0:
             return
-        save_checkpoint(run, at, {
-            "model": model.state_dict(), "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
-            "step": at, "config": config.to_dict(), "split": split, "fps": data.fps, "code_version": code_version(),
-            "skeleton": {"name": data.skeleton, "parents": list(parents), "mirror_indices": list(data.mirror_indices)},
-            "rng": {"torch": torch.get_rng_state()}, "parameters": parameter_count(model), "total_steps": total,
-            "train_identities": train_identities,
-        })
+        save_checkpoint(
+            run,
+            at,
+            {
+                "model": model.state_dict(),
+                "optimizer": optimizer.state_dict(),
+                "scheduler": scheduler.state_dict(),
+                "step": at,
+                "config": config.to_dict(),
+                "split": split,
+                "fps": data.fps,
+                "code_version": code_version(),
+                "skeleton": {
+                    "name": data.skeleton,
+                    "parents": list(parents),
+                    "mirror_indices": list(data.mirror_indices),
+                },
+                "rng": {"torch": torch.get_rng_state()},
+                "parameters": parameter_count(model),
+                "total_steps": total,
+                "train_identities": train_identities,
+            },
+        )
 
     def log(row: dict) -> None:
         if rank != 0:
@@ -180,7 +217,9 @@ def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False
             if isinstance(value, (int, float)) and key != "step":
                 writer.add_scalar(f"{row.get('split', 'train')}/{key}", value, row["step"])
 
-    autocast = torch.autocast("cuda", dtype=torch.bfloat16) if device.type == "cuda" else torch.autocast("cpu", enabled=False)
+    autocast = (
+        torch.autocast("cuda", dtype=torch.bfloat16) if device.type == "cuda" else torch.autocast("cpu", enabled=False)
+    )
     started, samples = time.perf_counter(), 0
     if total == 0:
         checkpoint(0)
@@ -192,7 +231,7 @@ def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False
         for index in range(position, steps_per_epoch):
             if step >= total:
                 break
-            chunk = order[index * per_step:(index + 1) * per_step][rank::world]
+            chunk = order[index * per_step : (index + 1) * per_step][rank::world]
             batch = {k: v.to(device) for k, v in _collate([train[i] for i in chunk]).items()}
             with autocast:
                 rot, root = wrapped(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"])
@@ -204,8 +243,14 @@ def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False
             scheduler.step()
             step += 1
             samples += len(chunk) * world
-            row = {"step": step, "epoch": epoch, "loss": loss.item(), **{k: v.item() for k, v in terms.items()},
-                   "lr": optimizer.param_groups[0]["lr"], "grad_norm": float(grad_norm)}
+            row = {
+                "step": step,
+                "epoch": epoch,
+                "loss": loss.item(),
+                **{k: v.item() for k, v in terms.items()},
+                "lr": optimizer.param_groups[0]["lr"],
+                "grad_norm": float(grad_norm),
+            }
             if step % o.log_every == 0 or step == total:
                 log(row)
             if len(val) and (step % o.val_every == 0 or step == total):
@@ -218,8 +263,19 @@ def fit(shards: list, run: str | Path, config: TrainConfig, resume: bool = False
     if rank == 0:
         metrics.close()
         writer.close()
-    return {"run": str(run), "steps": step, "total_steps": total, "train_windows": len(train), "val_windows": len(val),
-            "train_clips": len(split["train"]), "val_clips": len(split["val"]), "test_clips": len(split["test"]),
-            "skipped_short_clips": len(train.skipped_short), "parameters": parameter_count(model),
-            "samples_per_s": samples / seconds if seconds > 0 and samples else None, "seconds": seconds,
-            "warmup_steps": warmup, "bad_shards_skipped": data.bad_shards}
+    return {
+        "run": str(run),
+        "steps": step,
+        "total_steps": total,
+        "train_windows": len(train),
+        "val_windows": len(val),
+        "train_clips": len(split["train"]),
+        "val_clips": len(split["val"]),
+        "test_clips": len(split["test"]),
+        "skipped_short_clips": len(train.skipped_short),
+        "parameters": parameter_count(model),
+        "samples_per_s": samples / seconds if seconds > 0 and samples else None,
+        "seconds": seconds,
+        "warmup_steps": warmup,
+        "bad_shards_skipped": data.bad_shards,
+    }

@@ -17,8 +17,9 @@ from trainer.torch_rotations import forward_kinematics, matrix_to_rot6d, rot6d_t
 TERMS = ("rotation", "root", "position", "velocity", "acceleration")
 
 
-def refiner_loss(pred_rot6d: torch.Tensor, pred_root: torch.Tensor, batch: dict, weights: LossConfig,
-                 parents: tuple[int, ...]) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+def refiner_loss(
+    pred_rot6d: torch.Tensor, pred_root: torch.Tensor, batch: dict, weights: LossConfig, parents: tuple[int, ...]
+) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
     """(weighted total, {term: value}) for predictions (B, T, J, 6) and (B, T, 3)."""
     pred_matrix = rot6d_to_matrix(pred_rot6d.float())
     clean_matrix = rot6d_to_matrix(batch["clean_rot6d"])

@@ -40,16 +40,24 @@ def clip_groups(subjects: list[str], performers: list[str]) -> list[int]:
     return [numbering[r] for r in roots]
 
 
-def split_clips(clip_ids: list[str], subjects: list[str], performers: list[str], frames: list[int],
-                shares: tuple[float, float, float], seed: int) -> dict[str, list[str]]:
+def split_clips(
+    clip_ids: list[str],
+    subjects: list[str],
+    performers: list[str],
+    frames: list[int],
+    shares: tuple[float, float, float],
+    seed: int,
+) -> dict[str, list[str]]:
     """{"train": [...], "val": [...], "test": [...]} clip ids."""
     groups = clip_groups(subjects, performers)
     count = max(groups) + 1 if groups else 0
     wanted = [s for s, share in zip(SPLITS, shares) if share > 0]
     if count < len(wanted):
-        raise SplitError(f"{count} independent subject/performer group(s) among {len(clip_ids)} clips, but the "
-                         f"split asks for {len(wanted)} non-empty splits ({', '.join(wanted)}): add clips with other "
-                         f"subjects and performers, or set a share to 0 in [data] split")
+        raise SplitError(
+            f"{count} independent subject/performer group(s) among {len(clip_ids)} clips, but the "
+            f"split asks for {len(wanted)} non-empty splits ({', '.join(wanted)}): add clips with other "
+            f"subjects and performers, or set a share to 0 in [data] split"
+        )
     group_frames = np.zeros(count)
     for g, n in zip(groups, frames):
         group_frames[g] += n
@@ -63,7 +71,7 @@ def split_clips(clip_ids: list[str], subjects: list[str], performers: list[str],
     totals = {s: 0.0 for s in SPLITS}
     for g, s in assignment.items():
         totals[s] += group_frames[g]
-    for g in order[len(wanted):]:
+    for g in order[len(wanted) :]:
         lacking = max(wanted, key=lambda s: shares[SPLITS.index(s)] * group_frames.sum() - totals[s])
         assignment[g] = lacking
         totals[lacking] += group_frames[g]

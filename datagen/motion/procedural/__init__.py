@@ -11,7 +11,14 @@ solved with analytic two-bone IK on the performer's own rest offsets, with the u
 body layered on top; see ``generator`` for how randomness and placement work.
 """
 
-from datagen.motion.procedural.generator import CATEGORY_ORDER, KINDS, category_of, generate_clip, generate_library, kinds_of
+from datagen.motion.procedural.generator import (
+    CATEGORY_ORDER,
+    KINDS,
+    category_of,
+    generate_clip,
+    generate_library,
+    kinds_of,
+)
 
 MOTION_KINDS: dict[str, tuple[str, ...]] = {category: tuple(kinds) for category, kinds in KINDS.items()}
 

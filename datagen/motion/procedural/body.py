@@ -78,7 +78,7 @@ class BodyDimensions:
     floor_clearance: np.ndarray  # (J,) joint-centre height when that part rests on the floor
 
     @classmethod
-    def from_offsets(cls, offsets: np.ndarray | None = None) -> "BodyDimensions":
+    def from_offsets(cls, offsets: np.ndarray | None = None) -> BodyDimensions:
         """Measure a body; ``None`` means the canonical one."""
         offsets = canonical_rest_offsets() if offsets is None else np.asarray(offsets, dtype=np.float64)
         if offsets.shape != (len(J), 3):
@@ -128,6 +128,8 @@ class BodyDimensions:
         """Smallest heel-up pitch (rad, pivoting about the toe-base joint) that lifts both ankles to ``height`` metres."""
         pitches = np.deg2rad(np.linspace(0.0, 90.0, 181))
         c, s = np.cos(pitches), np.sin(pitches)
-        lowest = np.min([self.toe_height - (s * self.legs[k].foot[1] + c * self.legs[k].foot[2]) for k in SIDES], axis=0)
+        lowest = np.min(
+            [self.toe_height - (s * self.legs[k].foot[1] + c * self.legs[k].foot[2]) for k in SIDES], axis=0
+        )
         above = np.flatnonzero(lowest >= height)
         return float(pitches[above[0]] if above.size else pitches[-1])

@@ -50,7 +50,9 @@ def crawl(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fps: fl
     # Offsets in the body's ground frame (yaw 0) of each planted limb at mid-stance.
     knee_rel = {s: kneeling_knee(body, s, toes0[s], 0.0) for s in SIDES}
     hand_rel = {s: fours.hands[s][0] for s in SIDES}
-    ankle_rel = {s: ankle_from_toe(body, s, np.r_[toes0[s], body.toe_height], 0.0, TUCKED_TOE_PITCH) - knee_rel[s] for s in SIDES}
+    ankle_rel = {
+        s: ankle_from_toe(body, s, np.r_[toes0[s], body.toe_height], 0.0, TUCKED_TOE_PITCH) - knee_rel[s] for s in SIDES
+    }
     phase0 = rng.uniform(0, period)
     limb_tracks = {}
     for (limb, side), phase in PHASES.items():
@@ -62,7 +64,10 @@ def crawl(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fps: fl
         xy = mid_xy + np.einsum("nab,b->na", rot_z(mid_yaw)[:, :2, :2], offset)
         # Hands leave the floor a little earlier than knees, before the arm straightens behind the shoulder.
         on = stance if limb == "knee" else 0.85 * stance
-        plants = [FootPlant((float(x), float(y)), float(yw), float(a), float(a + on)) for (x, y), yw, a in zip(xy, mid_yaw, t_on)]
+        plants = [
+            FootPlant((float(x), float(y)), float(yw), float(a), float(a + on))
+            for (x, y), yw, a in zip(xy, mid_yaw, t_on)
+        ]
         lift = (0.05 if limb == "knee" else 0.07) * body.scale
         limb_tracks[limb, side] = foot_track(plants, t, float(rel[2]), SwingStyle(height=lift, rise=0.35, fall=0.35))
     root_xy, yaw = pelvis_at(t)
@@ -86,11 +91,17 @@ def crawl(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fps: fl
         knee = limb_tracks["knee", side]
         turn = rot_z(knee.yaw)
         ankle = knee.toe + np.einsum("tab,b->ta", turn, ankle_rel[side])
-        legs[side] = LegGoal(ankle=ankle, foot_rotation=foot_rotation(knee.yaw, np.full(n, TUCKED_TOE_PITCH)), knee_axis=root_rotation[:, :, 0].copy())
+        legs[side] = LegGoal(
+            ankle=ankle,
+            foot_rotation=foot_rotation(knee.yaw, np.full(n, TUCKED_TOE_PITCH)),
+            knee_axis=root_rotation[:, :, 0].copy(),
+        )
     hands = {
         side: HandGoal(
-            wrist=limb_tracks["hand", side].toe, hand_rotation=palm_down_rotation(side, limb_tracks["hand", side].yaw),
-            elbow_axis=-root_rotation[:, :, 0], weight=np.ones(n),
+            wrist=limb_tracks["hand", side].toe,
+            hand_rotation=palm_down_rotation(side, limb_tracks["hand", side].yaw),
+            elbow_axis=-root_rotation[:, :, 0],
+            weight=np.ones(n),
         )  # fmt: skip
         for side in SIDES
     }

@@ -16,7 +16,13 @@ from datagen.motion.procedural.plan import MotionPlan
 from datagen.motion.procedural.pose import PoseTracks
 from datagen.motion.procedural.smooth_noise import smooth_noise
 from datagen.motion.procedural.standing import (
-    LATERAL, Step, balanced_root_xy, random_stance, relaxed_upper_body, stepping_tracks, weight_shift_for_steps,
+    LATERAL,
+    Step,
+    balanced_root_xy,
+    random_stance,
+    relaxed_upper_body,
+    stepping_tracks,
+    weight_shift_for_steps,
 )  # fmt: skip
 from datagen.motion.procedural.support import support_pelvis
 
@@ -67,15 +73,21 @@ def dance(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fps: fl
             home = {s: toe[s].copy() for s in SIDES}
         t_beat += beat
         k += 1
-    swing = SwingStyle(height=(0.14 if pattern == "march" else 0.08) * body.scale, rise=0.35, fall=0.35, lift_delay=0.5, land_delay=0.5)
+    swing = SwingStyle(
+        height=(0.14 if pattern == "march" else 0.08) * body.scale, rise=0.35, fall=0.35, lift_delay=0.5, land_delay=0.5
+    )
     tracks = stepping_tracks(stance, steps, t, body, swing)
     weight = weight_shift_for_steps(t, steps, amount=0.9, lead_s=0.3 * beat)
     root_xy, root_yaw = balanced_root_xy(body, tracks, weight)
     groove = np.cos(2 * np.pi * (t - t[0]) / beat)
     roll = -5 * D2R * weight
-    root_rotation = yaw_pitch_roll(root_yaw + smooth_noise(rng, t, 4 * D2R, 0.1, 0.4), np.full(n, rng.uniform(2, 6) * D2R), roll)
+    root_rotation = yaw_pitch_roll(
+        root_yaw + smooth_noise(rng, t, 4 * D2R, 0.1, 0.4), np.full(n, rng.uniform(2, 6) * D2R), roll
+    )
     desired_z = body.standing_pelvis_height - (0.035 + 0.02 * groove) * body.scale
-    root, legs, _ = support_pelvis(body, tracks, root_xy, root_rotation, desired_z, fps, smooth_s=0.06, raise_heels=False)
+    root, legs, _ = support_pelvis(
+        body, tracks, root_xy, root_rotation, desired_z, fps, smooth_s=0.06, raise_heels=False
+    )
     upper = relaxed_upper_body(rng, t, liveliness=0.6)
     half = np.sin(np.pi * (t - t[0]) / beat)  # one swing per two beats
     style = str(rng.choice(["swing", "pump", "overhead"]))

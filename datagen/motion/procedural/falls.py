@@ -27,7 +27,10 @@ def fall_forward(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, 
     stance = random_stance(rng, body, width=(0.0, 0.03), stagger=(0.0, 0.0))
     stand = standing(body, stance)
     # Knees land a shin length ahead of the planted toes; the hips come forward over them.
-    knees_at = [kneeling_knee(body, s, stance.toe_xy[s], 0.0)[:2] - LATERAL[s] * np.array([abs(body.legs[s].hip[0]), 0.0]) for s in SIDES]
+    knees_at = [
+        kneeling_knee(body, s, stance.toe_xy[s], 0.0)[:2] - LATERAL[s] * np.array([abs(body.legs[s].hip[0]), 0.0])
+        for s in SIDES
+    ]
     centre = 0.5 * (knees_at[0] + knees_at[1])
     knees, _ = kneel(body, centre)
     fours, _ = all_fours(body, centre)
@@ -52,7 +55,18 @@ def fall_forward(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, 
     # Feet roll onto tucked toes as the knees go down; they never slide.
     for k in keys[3:]:
         k.foot_pitch = {s: TUCKED_TOE_PITCH for s in SIDES}
-    return run_sequence(rng, body, t, fps, "fall_forward", "falling forward onto the knees and hands, ending face down", stance, keys, [], liveliness=0.3)
+    return run_sequence(
+        rng,
+        body,
+        t,
+        fps,
+        "fall_forward",
+        "falling forward onto the knees and hands, ending face down",
+        stance,
+        keys,
+        [],
+        liveliness=0.3,
+    )
 
 
 def fall_backward(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fps: float) -> MotionPlan:
@@ -64,7 +78,9 @@ def fall_backward(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray,
     stepped = {s: stance.toe_xy[s].copy() for s in SIDES}
     stepped[step_side] = stepped[step_side] + np.array([0.0, step_back])
     after = replace_stance(stance, stepped)
-    stagger = replace(standing(body, after), pitch=-6 * D2R, arms={s: (60 * D2R, 40 * D2R, 0.0, 30 * D2R) for s in SIDES})
+    stagger = replace(
+        standing(body, after), pitch=-6 * D2R, arms={s: (60 * D2R, 40 * D2R, 0.0, 30 * D2R) for s in SIDES}
+    )
     buckle = squat(body, after, rng.uniform(0.35, 0.55))
     buckle = replace(buckle, pitch=-5 * D2R, arms={s: (50 * D2R, 60 * D2R, 0.0, 30 * D2R) for s in SIDES})
     sit = sit_on_floor(body, after)
@@ -84,5 +100,9 @@ def fall_backward(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray,
         keys[3] = replace(keys[3], hands={s: (sit.hands[s][0], 0.0) for s in SIDES}, hand_turn=sit.hand_turn)
         keys[5] = replace(keys[5], hands={s: (sit.hands[s][0], 0.0) for s in SIDES}, hand_turn=sit.hand_turn)
     steps = [KeyedStep(step_side, 1, 2, stepped[step_side], lift_delay=0.05, land_early=0.2)]
-    words = "falling backward after a step back, sitting down hard" + (" onto the hands" if catch else "") + " and rolling onto the back"
+    words = (
+        "falling backward after a step back, sitting down hard"
+        + (" onto the hands" if catch else "")
+        + " and rolling onto the back"
+    )
     return run_sequence(rng, body, t, fps, "fall_backward", words, stance, keys, steps, liveliness=0.3)

@@ -32,7 +32,9 @@ def ankle_from_toe(body: BodyDimensions, side: str, toe: np.ndarray, yaw: float,
     return np.asarray(toe) - r @ body.legs[side].foot
 
 
-def kneeling_knee(body: BodyDimensions, side: str, toe_xy: np.ndarray, yaw: float, pitch: float = TUCKED_TOE_PITCH) -> np.ndarray:
+def kneeling_knee(
+    body: BodyDimensions, side: str, toe_xy: np.ndarray, yaw: float, pitch: float = TUCKED_TOE_PITCH
+) -> np.ndarray:
     """(3,) knee on the floor in front of a tucked foot: the shin slopes down from the ankle."""
     toe = np.r_[toe_xy, body.toe_height]
     ankle = ankle_from_toe(body, side, toe, yaw, pitch)
@@ -50,14 +52,18 @@ def hip_from_knee(body: BodyDimensions, side: str, knee: np.ndarray, yaw: float,
     return np.r_[knee[:2] + thigh * np.sin(lean_back) * back, knee[2] + thigh * np.cos(lean_back)]
 
 
-def root_from_hips(body: BodyDimensions, hips: dict[str, np.ndarray], yaw: float, pitch: float, roll: float = 0.0) -> np.ndarray:
+def root_from_hips(
+    body: BodyDimensions, hips: dict[str, np.ndarray], yaw: float, pitch: float, roll: float = 0.0
+) -> np.ndarray:
     """(3,) pelvis position that puts the hips' midpoint at the mean of ``hips`` for that pelvis rotation."""
     r = yaw_pitch_roll(np.array(yaw), np.array(pitch), np.array(roll))
     offset = 0.5 * (body.legs["left"].hip + body.legs["right"].hip)
     return 0.5 * (hips["left"] + hips["right"]) - r @ offset
 
 
-def shoulder_height(body: BodyDimensions, root: np.ndarray, yaw: float, pitches: np.ndarray, upper: UpperBody) -> np.ndarray:
+def shoulder_height(
+    body: BodyDimensions, root: np.ndarray, yaw: float, pitches: np.ndarray, upper: UpperBody
+) -> np.ndarray:
     """(K,) mean shoulder height for each pelvis pitch in ``pitches`` (K,), with the trunk of ``upper`` (K frames).
 
     ``root`` is the pelvis position, (3,) for all pitches or (K, 3) one per pitch.
@@ -67,7 +73,9 @@ def shoulder_height(body: BodyDimensions, root: np.ndarray, yaw: float, pitches:
     local[:, 0] = yaw_pitch_roll(np.full(k, yaw), pitches, np.zeros(k))
     for j, m in upper.local_rotations().items():
         local[:, j] = m
-    pos, _ = global_chain(local, body.offsets, np.broadcast_to(root, (k, 3)), max(J["left_shoulder"], J["right_shoulder"]))
+    pos, _ = global_chain(
+        local, body.offsets, np.broadcast_to(root, (k, 3)), max(J["left_shoulder"], J["right_shoulder"])
+    )
     return 0.5 * (pos[:, J["left_shoulder"], 2] + pos[:, J["right_shoulder"], 2])
 
 
@@ -82,5 +90,3 @@ def palm_down_rotation(side: str, yaw: np.ndarray, finger_tilt: float = np.deg2r
 def hand_on_floor(body: BodyDimensions, side: str, xy: np.ndarray) -> np.ndarray:
     """(3,) wrist target for a palm resting on the floor at ground point ``xy`` (2,)."""
     return np.r_[xy, body.floor_clearance[J[f"{side}_wrist"]] + 0.012]
-
-

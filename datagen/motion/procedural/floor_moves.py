@@ -12,7 +12,17 @@ import numpy as np
 from datagen.motion.procedural.body import SIDES, BodyDimensions
 from datagen.motion.procedural.choreography import choreographed_plan
 from datagen.motion.procedural.floor_contact import TUCKED_TOE_PITCH, kneeling_knee
-from datagen.motion.procedural.floor_poses import all_fours, at, half_kneel, kneel, prone, sit_on_floor, squat, standing, supine
+from datagen.motion.procedural.floor_poses import (
+    all_fours,
+    at,
+    half_kneel,
+    kneel,
+    prone,
+    sit_on_floor,
+    squat,
+    standing,
+    supine,
+)
 from datagen.motion.procedural.footsteps import SwingStyle
 from datagen.motion.procedural.keyframes import KeyPose, play
 from datagen.motion.procedural.plan import MotionPlan
@@ -178,11 +188,17 @@ def get_up(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fps: f
     for st in steps:
         prior_xy, prior_pitch = where[st.side]
         a, b = n_keys - st.end, n_keys - st.start
-        reversed_steps.append(KeyedStep(st.side, a, b, prior_xy, pitch=prior_pitch, lift_delay=st.land_early, land_early=st.lift_delay))
+        reversed_steps.append(
+            KeyedStep(st.side, a, b, prior_xy, pitch=prior_pitch, lift_delay=st.land_early, land_early=st.lift_delay)
+        )
         where[st.side] = (np.asarray(st.xy), st.pitch)
     start_stance = replace_stance(stance, {s: where[s][0] for s in SIDES})
     rev.append(at(rev[-1], rev[-1].time + rng.uniform(0.3, 1.0)))
-    words = "getting up from lying face down via all fours and kneeling" if face_down else "getting up from lying on the back via sitting"
+    words = (
+        "getting up from lying face down via all fours and kneeling"
+        if face_down
+        else "getting up from lying on the back via sitting"
+    )
     return run_sequence(rng, body, t, fps, "get_up", words, start_stance, rev, reversed_steps, liveliness=0.4)
 
 
@@ -206,10 +222,13 @@ def crouch(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fps: f
             break
         low = squat(body, stance, depth)
         look = rng.uniform(-40, 40) * D2R
-        keys += [at(low, cur + down_s), at(low, cur + down_s + hold_s, head=(look, low.head[1])), at(stand, cur + down_s + hold_s + up_s)]
+        keys += [
+            at(low, cur + down_s),
+            at(low, cur + down_s + hold_s, head=(look, low.head[1])),
+            at(stand, cur + down_s + hold_s + up_s),
+        ]
         cur += down_s + hold_s + up_s + rng.uniform(0.3, 1.0)
         keys.append(at(stand, cur))
         depths.append(depth)
     words = f"crouching down {len(depths)} time{'s' if len(depths) > 1 else ''}, pelvis down to {body.standing_pelvis_height - 0.36 * max(depths) * body.scale:.2f} m"
     return run_sequence(rng, body, t, fps, "crouch", words, stance, keys, [], liveliness=0.5)
-

@@ -14,7 +14,13 @@ import numpy as np
 
 from datagen.motion.procedural.body import SIDES, BodyDimensions
 from datagen.motion.procedural.floor_contact import (
-    TUCKED_TOE_PITCH, forward_2d, hand_on_floor, hip_from_knee, kneeling_knee, root_from_hips, shoulder_height,
+    TUCKED_TOE_PITCH,
+    forward_2d,
+    hand_on_floor,
+    hip_from_knee,
+    kneeling_knee,
+    root_from_hips,
+    shoulder_height,
 )  # fmt: skip
 from datagen.motion.procedural.keyframes import KeyPose
 from datagen.motion.procedural.standing import LATERAL, Stance, pelvis_over
@@ -26,13 +32,17 @@ LATERAL_2D = {"left": np.array([1.0, 0.0]), "right": np.array([-1.0, 0.0])}
 
 def standing(body: BodyDimensions, stance: Stance) -> KeyPose:
     """Upright, arms hanging, over ``stance``."""
-    return KeyPose(0.0, np.r_[pelvis_over(stance, body), body.standing_pelvis_height - 0.01 * body.scale], pitch=2 * D2R)
+    return KeyPose(
+        0.0, np.r_[pelvis_over(stance, body), body.standing_pelvis_height - 0.01 * body.scale], pitch=2 * D2R
+    )
 
 
 def squat(body: BodyDimensions, stance: Stance, depth: float) -> KeyPose:
     """Squat of ``depth`` in [0, 1] (1: pelvis about 0.35 m lower), hips back, arms forward for balance."""
     base = pelvis_over(stance, body)
-    root = np.r_[base + np.array([0.0, 0.16 * depth * body.scale]), body.standing_pelvis_height - 0.36 * depth * body.scale]
+    root = np.r_[
+        base + np.array([0.0, 0.16 * depth * body.scale]), body.standing_pelvis_height - 0.36 * depth * body.scale
+    ]
     arm = (80 * D2R, 75 * depth * D2R, 0.0, (15 + 25 * depth) * D2R)
     return KeyPose(0.0, root, pitch=38 * depth * D2R, trunk=(12 * depth * D2R, 0.0, 0.0), head=(0.0, -25 * depth * D2R),
                    arms={s: arm for s in SIDES}, foot_pitch={s: 8 * depth * D2R for s in SIDES})  # fmt: skip
@@ -71,7 +81,9 @@ def knees_under_hips(body: BodyDimensions, centre_xy: np.ndarray) -> dict[str, n
     return {s: centre_xy + LATERAL_2D[s] * abs(body.legs[s].hip[0]) for s in SIDES}
 
 
-def kneel(body: BodyDimensions, centre_xy: np.ndarray, lean_back_deg: float = 0.0) -> tuple[KeyPose, dict[str, np.ndarray]]:
+def kneel(
+    body: BodyDimensions, centre_xy: np.ndarray, lean_back_deg: float = 0.0
+) -> tuple[KeyPose, dict[str, np.ndarray]]:
     """Both knees down, toes tucked; thighs ``lean_back_deg`` behind vertical (0 kneels tall, ~60 sits on the heels)."""
     knees_xy = knees_under_hips(body, centre_xy)
     toes = kneeling_toes(body, knees_xy)
@@ -81,11 +93,20 @@ def kneel(body: BodyDimensions, centre_xy: np.ndarray, lean_back_deg: float = 0.
     root = root_from_hips(body, hips, 0.0, pitch)
     trunk = (-0.2 * lean_back_deg * D2R, 0.0, 0.0)
     arm = (80 * D2R, 20 * D2R, 0.0, 30 * D2R)
-    key = KeyPose(0.0, root, pitch=pitch, trunk=trunk, arms={s: arm for s in SIDES}, foot_pitch={s: TUCKED_TOE_PITCH for s in SIDES})
+    key = KeyPose(
+        0.0,
+        root,
+        pitch=pitch,
+        trunk=trunk,
+        arms={s: arm for s in SIDES},
+        foot_pitch={s: TUCKED_TOE_PITCH for s in SIDES},
+    )
     return key, toes
 
 
-def _pitch_for_shoulders(body: BodyDimensions, hips: dict[str, np.ndarray], trunk_flex: float, target_z: float) -> float:
+def _pitch_for_shoulders(
+    body: BodyDimensions, hips: dict[str, np.ndarray], trunk_flex: float, target_z: float
+) -> float:
     """Pelvis pitch (rad, forward lean) that puts the shoulders at ``target_z`` with the hips held at ``hips``."""
     pitches = np.deg2rad(np.linspace(20.0, 100.0, 81))
     upper = UpperBody.neutral(pitches.shape[0])
@@ -110,7 +131,12 @@ def all_fours(body: BodyDimensions, centre_xy: np.ndarray) -> tuple[KeyPose, dic
     reach_forward = torso[2] * np.sin(pitch) + 0.26 * body.scale  # hands ahead of the shoulders: less wrist extension
     hands = {}
     for s in SIDES:
-        xy = np.array([root[0] + LATERAL[s] * (abs(body.rest_positions[16 if s == "left" else 17][0]) - 0.02), root[1] - reach_forward])
+        xy = np.array(
+            [
+                root[0] + LATERAL[s] * (abs(body.rest_positions[16 if s == "left" else 17][0]) - 0.02),
+                root[1] - reach_forward,
+            ]
+        )
         hands[s] = (hand_on_floor(body, s, xy), 1.0)
     key = replace(key, root=root, pitch=pitch, trunk=(trunk_flex, 0.0, 0.0), head=(0.0, -50 * D2R), hands=hands,
                   arms={s: (80 * D2R, 80 * D2R, 0.0, 10 * D2R) for s in SIDES})  # fmt: skip
@@ -141,7 +167,9 @@ def sit_on_floor(body: BodyDimensions, stance: Stance) -> KeyPose:
     """Sitting behind the feet (knees up, feet flat), leaning back on the hands."""
     centre = 0.5 * (stance.toe_xy["left"] + stance.toe_xy["right"])
     root = np.r_[centre + np.array([0.0, 0.55 * body.scale]), 0.15 * body.scale]
-    hands = {s: (hand_on_floor(body, s, root[:2] + np.array([LATERAL[s] * 0.22, 0.22]) * body.scale), 1.0) for s in SIDES}
+    hands = {
+        s: (hand_on_floor(body, s, root[:2] + np.array([LATERAL[s] * 0.22, 0.22]) * body.scale), 1.0) for s in SIDES
+    }
     # Fingers point back: a hand behind the body needs less wrist extension that way.
     return KeyPose(0.0, root, pitch=-33 * D2R, trunk=(27 * D2R, 0.0, 0.0), head=(0.0, 10 * D2R), hands=hands,
                    arms={s: (80 * D2R, -30 * D2R, 0.0, 10 * D2R) for s in SIDES}, hand_turn=np.pi)  # fmt: skip
@@ -152,11 +180,11 @@ def supine(body: BodyDimensions, stance: Stance, arms_out: bool) -> KeyPose:
     centre = 0.5 * (stance.toe_xy["left"] + stance.toe_xy["right"])
     root = np.r_[centre + np.array([0.0, 0.6 * body.scale]), body.floor_clearance[0] + 0.01]
     arm = (35 * D2R, 5 * D2R, 0.0, 20 * D2R) if arms_out else (80 * D2R, 8 * D2R, 0.0, 15 * D2R)
-    return KeyPose(0.0, root, pitch=-86 * D2R, trunk=(4 * D2R, 0.0, 0.0), head=(0.0, 12 * D2R), arms={s: arm for s in SIDES})
+    return KeyPose(
+        0.0, root, pitch=-86 * D2R, trunk=(4 * D2R, 0.0, 0.0), head=(0.0, 12 * D2R), arms={s: arm for s in SIDES}
+    )
 
 
 def at(key: KeyPose, time: float, ease: str = "smooth", **changes) -> KeyPose:
     """A copy of ``key`` at ``time`` with the segment into it eased as ``ease``."""
     return replace(key, time=float(time), ease=ease, **changes)
-
-

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from datagen.motion.procedural.axis_rotations import unwrap_angle_delta
-from datagen.motion.procedural.easing import smoothstep, smootherstep
+from datagen.motion.procedural.easing import smootherstep, smoothstep
 
 
 @dataclass(frozen=True)

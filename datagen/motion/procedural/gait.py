@@ -20,8 +20,8 @@ from datagen.motion.procedural.footsteps import FootPlant, SwingStyle, foot_trac
 from datagen.motion.procedural.paths import arc_length_over_time, random_path, speed_profile
 from datagen.motion.procedural.plan import MotionPlan
 from datagen.motion.procedural.pose import PoseTracks
-from datagen.motion.procedural.support import CONTACT_ANKLE_Z, support_pelvis
 from datagen.motion.procedural.smooth_noise import smooth_noise
+from datagen.motion.procedural.support import CONTACT_ANKLE_Z, support_pelvis
 from datagen.motion.procedural.upper_body import ArmAngles, UpperBody
 
 D2R = np.pi / 180.0
@@ -89,7 +89,9 @@ def _turn_lean(path, s: np.ndarray, speed: np.ndarray) -> np.ndarray:
     return np.clip(np.arctan(speed**2 * curvature / GRAVITY), -MAX_TURN_LEAN, MAX_TURN_LEAN)
 
 
-def _plan_gait(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fps: float, style: GaitStyle) -> MotionPlan:
+def _plan_gait(
+    rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fps: float, style: GaitStyle
+) -> MotionPlan:
     n = t.shape[0]
     s_body = body.scale
     speed = _u(rng, style.speed) * np.sqrt(s_body)
@@ -135,7 +137,9 @@ def _plan_gait(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fp
     tracks = {}
     first_touchdown = {}
     for side, lateral, offset in (("left", 1.0, 0.0), ("right", -1.0, 0.5)):
-        k = np.arange(int(np.floor((t_fine[0] + stride - phase0) / stride)) - 1, int(np.ceil((t[-1] - phase0) / stride)) + 2)
+        k = np.arange(
+            int(np.floor((t_fine[0] + stride - phase0) / stride)) - 1, int(np.ceil((t[-1] - phase0) / stride)) + 2
+        )
         t_on = phase0 + (k + offset) * stride
         t_on = t_on[(t_on > t_fine[0] + stride) & (t_on < t_fine[-1] - stride)]
         t_mid = t_on + style.under_hip * stance
@@ -176,7 +180,9 @@ def _plan_gait(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fp
         desired_z = base + running_bounce(t, first_touchdown["left"], 0.5 * stride, stance)
     else:
         desired_z = base + _u(rng, style.bob) * s_body * np.cos(2 * mid_phase)
-    root, legs, _ = support_pelvis(body, tracks, root_xy, root_rotation, desired_z, fps, smooth_s=0.03 if style.flight else 0.05)
+    root, legs, _ = support_pelvis(
+        body, tracks, root_xy, root_rotation, desired_z, fps, smooth_s=0.03 if style.flight else 0.05
+    )
 
     # Upper body: counter-rotating trunk, arms swinging against the legs, steady gaze.
     upper = UpperBody.neutral(n)
@@ -189,7 +195,9 @@ def _plan_gait(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fp
     upper.head_yaw = -0.2 * (yaw - facing) - upper.trunk_twist + 0.5 * look_ahead + smooth_noise(rng, t, 0.1, 0.05, 0.3)
     if style.facing == "backward":
         upper.head_yaw = upper.head_yaw + rng.choice([-1, 1]) * rng.uniform(0.2, 0.6) * np.sin(np.pi * t / t[-1]) ** 2
-    upper.head_pitch = -0.7 * (upper.trunk_flex + pitch) + rng.uniform(3, 12) * D2R + smooth_noise(rng, t, 0.04, 0.1, 0.4)
+    upper.head_pitch = (
+        -0.7 * (upper.trunk_flex + pitch) + rng.uniform(3, 12) * D2R + smooth_noise(rng, t, 0.04, 0.1, 0.4)
+    )
     upper.head_roll = -0.6 * (roll + upper.trunk_lateral)
     for side, sign in (("left", 1.0), ("right", -1.0)):
         arm = ArmAngles.hanging(n, elbow_deg=np.rad2deg(elbow))
@@ -200,8 +208,7 @@ def _plan_gait(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fp
         arm.twist = np.full(n, rng.uniform(-0.1, 0.2))
         upper.arms[side] = arm
     description = (
-        f"{style.kind.replace('_', ' ')} at {speed:.2f} m/s along {path.label}, "
-        f"{60 * cadence:.0f} steps per minute"
+        f"{style.kind.replace('_', ' ')} at {speed:.2f} m/s along {path.label}, {60 * cadence:.0f} steps per minute"
     )
     if style.facing == "sideways":
         description += f", stepping to the {'left' if side_sign > 0 else 'right'}"

@@ -8,7 +8,7 @@ random starting yaw and moved to a random starting position.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -74,7 +74,9 @@ def category_of(kind: str) -> str:
     for category, kinds in KINDS.items():
         if kind in kinds:
             return category
-    raise ValueError(f"unknown procedural motion kind {kind!r}; known: {', '.join(k for c in KINDS.values() for k in c)}")
+    raise ValueError(
+        f"unknown procedural motion kind {kind!r}; known: {', '.join(k for c in KINDS.values() for k in c)}"
+    )
 
 
 def generate_clip(

@@ -18,7 +18,12 @@ from datagen.motion.procedural.plan import MotionPlan
 from datagen.motion.procedural.pose import HandGoal, PoseTracks
 from datagen.motion.procedural.smooth_noise import smooth_noise
 from datagen.motion.procedural.standing import (
-    Step, balanced_root_xy, planted_tracks, random_stance, relaxed_upper_body, stepping_tracks,
+    Step,
+    balanced_root_xy,
+    planted_tracks,
+    random_stance,
+    relaxed_upper_body,
+    stepping_tracks,
     weight_shift_for_steps,
 )  # fmt: skip
 from datagen.motion.procedural.support import support_pelvis
@@ -27,7 +32,9 @@ from datagen.motion.procedural.upper_body import UpperBody
 D2R = np.pi / 180.0
 
 
-def _alternating_keys(rng: np.random.Generator, t: np.ndarray, gap: tuple[float, float], amplitude: tuple[float, float]):
+def _alternating_keys(
+    rng: np.random.Generator, t: np.ndarray, gap: tuple[float, float], amplitude: tuple[float, float]
+):
     """Key times and values alternating in sign (weight from one foot to the other)."""
     times, values = [t[0]], [rng.uniform(-0.3, 0.3)]
     sign = rng.choice([-1.0, 1.0])
@@ -70,7 +77,9 @@ def idle_breathe(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, 
     tracks = planted_tracks(stance, t, body)
     weight = smooth_noise(rng, t, rng.uniform(0.1, 0.35), 0.03, 0.15)
     upper = relaxed_upper_body(rng, t, liveliness=rng.uniform(0.5, 1.0))
-    return _finish(rng, body, t, fps, "idle_breathe", "standing still and breathing with slight sway", tracks, weight, upper)
+    return _finish(
+        rng, body, t, fps, "idle_breathe", "standing still and breathing with slight sway", tracks, weight, upper
+    )
 
 
 def idle_weight_shift(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fps: float) -> MotionPlan:
@@ -156,7 +165,11 @@ def idle_step(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fps
             # Keep a comfortable stance: feet 14-40 cm apart, never crossing.
             sep = new_xy - other
             lateral = 1.0 if side == "left" else -1.0
-            if np.linalg.norm(sep) < 0.14 * body.scale or np.linalg.norm(sep) > 0.4 * body.scale or sep[0] * lateral < 0.08 * body.scale:
+            if (
+                np.linalg.norm(sep) < 0.14 * body.scale
+                or np.linalg.norm(sep) > 0.4 * body.scale
+                or sep[0] * lateral < 0.08 * body.scale
+            ):
                 new_xy = other + np.array([lateral * 0.2 * body.scale, rng.uniform(-0.08, 0.08)])
             new_yaw = yaw[side] + rng.uniform(-8, 8) * D2R
         steps.append(Step(side, t_next, t_next + duration, new_xy.copy(), float(new_yaw)))
@@ -169,4 +182,14 @@ def idle_step(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fps
     upper = relaxed_upper_body(rng, t, liveliness=0.9)
     turned = any(abs(s.yaw - stance.yaw[s.side]) > 0.2 for s in steps)
     what = "turning on the spot" if turned else "shuffling the feet"
-    return _finish(rng, body, t, fps, "idle_step", f"standing, {what} with {len(steps)} small steps", tracks, np.clip(weight, -1, 1), upper)
+    return _finish(
+        rng,
+        body,
+        t,
+        fps,
+        "idle_step",
+        f"standing, {what} with {len(steps)} small steps",
+        tracks,
+        np.clip(weight, -1, 1),
+        upper,
+    )

@@ -14,9 +14,15 @@ from __future__ import annotations
 import numpy as np
 
 from datagen.motion.procedural.axis_rotations import rot_z, yaw_pitch_roll
-from datagen.motion.procedural.ballistics import GRAVITY, GRAVITY_VECTOR, flight_position, launch_velocity, running_bounce
+from datagen.motion.procedural.ballistics import (
+    GRAVITY,
+    GRAVITY_VECTOR,
+    flight_position,
+    launch_velocity,
+    running_bounce,
+)
 from datagen.motion.procedural.body import SIDES, BodyDimensions
-from datagen.motion.procedural.easing import eased_keys, quintic_hermite, smooth_keys, smoothstep, smootherstep
+from datagen.motion.procedural.easing import eased_keys, quintic_hermite, smooth_keys, smootherstep, smoothstep
 from datagen.motion.procedural.footsteps import FootPlant, SwingStyle, foot_track
 from datagen.motion.procedural.plan import MotionPlan
 from datagen.motion.procedural.pose import PoseTracks
@@ -124,11 +130,33 @@ def _jump_sequence(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray
         g = GRAVITY_VECTOR
         z3 = np.zeros(3)
         pieces += [
-            (t_c0, t_c1, lambda tt, a=t_c0, b=t_c1, p0=p_stand.copy(), p1=p_low: quintic_hermite(tt, a, b, (p0, z3, z3), (p1, z3, z3))),
-            (t_c1, t_to, lambda tt, a=t_c1, b=t_to, p0=p_low, p1=p_to, v1=v_to: quintic_hermite(tt, a, b, (p0, z3, z3), (p1, v1, g))),
+            (
+                t_c0,
+                t_c1,
+                lambda tt, a=t_c0, b=t_c1, p0=p_stand.copy(), p1=p_low: quintic_hermite(
+                    tt, a, b, (p0, z3, z3), (p1, z3, z3)
+                ),
+            ),
+            (
+                t_c1,
+                t_to,
+                lambda tt, a=t_c1, b=t_to, p0=p_low, p1=p_to, v1=v_to: quintic_hermite(
+                    tt, a, b, (p0, z3, z3), (p1, v1, g)
+                ),
+            ),
             (t_to, t_ld, lambda tt, a=t_to, p0=p_to, v0=v_to: flight_position(tt, a, p0, v0)),
-            (t_ld, t_ab, lambda tt, a=t_ld, b=t_ab, p0=p_ld, v0=v_ld, p1=p_absorb: quintic_hermite(tt, a, b, (p0, v0, g), (p1, z3, z3))),
-            (t_ab, t_up, lambda tt, a=t_ab, b=t_up, p0=p_absorb, p1=p_up: quintic_hermite(tt, a, b, (p0, z3, z3), (p1, z3, z3))),
+            (
+                t_ld,
+                t_ab,
+                lambda tt, a=t_ld, b=t_ab, p0=p_ld, v0=v_ld, p1=p_absorb: quintic_hermite(
+                    tt, a, b, (p0, v0, g), (p1, z3, z3)
+                ),
+            ),
+            (
+                t_ab,
+                t_up,
+                lambda tt, a=t_ab, b=t_up, p0=p_absorb, p1=p_up: quintic_hermite(tt, a, b, (p0, z3, z3), (p1, z3, z3)),
+            ),
         ]
         flights.append((t_to, t_ld))
         for s in SIDES:
@@ -166,7 +194,7 @@ def _jump_sequence(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray
     # Feet: planted, heels rising through the push-off, toes pointed in the air.
     tracks = {s: foot_track(plants[s], t, body.toe_height, SwingStyle(height=0.0)) for s in SIDES}
     in_flight = np.zeros(n, dtype=bool)
-    for (t_c1, t_to, t_ld, t_ab, p_to_p, p_ld_p) in foot_pitch_events:
+    for t_c1, t_to, t_ld, t_ab, p_to_p, p_ld_p in foot_pitch_events:
         push = (t >= t_c1) & (t <= t_to)
         air = (t > t_to) & (t < t_ld)
         land = (t >= t_ld) & (t <= t_ab)
@@ -181,7 +209,7 @@ def _jump_sequence(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray
     pitch = eased_keys(t, pitch_keys_t, pitch_keys_v) + smooth_noise(rng, t, 1.0 * D2R, 0.05, 0.3)
     root_rotation = yaw_pitch_roll(yaw, pitch, smooth_noise(rng, t, 1.0 * D2R, 0.05, 0.3))
     # In the air the feet leave the floor with the body and swing to the landing spot.
-    for (t_to, t_ld) in flights:
+    for t_to, t_ld in flights:
         air = (t > t_to) & (t < t_ld)
         if not np.any(air):
             continue
@@ -204,7 +232,9 @@ def _jump_sequence(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray
             tr.yaw[air] = tr.yaw[max(i_to, 0)] + (yaw[air] - yaw[max(i_to, 0)])
     desired_z = root[:, 2].copy()
     root_xy = root[:, :2].copy()
-    root_full, legs, held = support_pelvis(body, tracks, root_xy, root_rotation, desired_z, fps, smooth_s=0.04, raise_heels=False)
+    root_full, legs, held = support_pelvis(
+        body, tracks, root_xy, root_rotation, desired_z, fps, smooth_s=0.04, raise_heels=False
+    )
     # The flight is ballistic: never let the reach fit touch it.
     root_full[in_flight] = root[in_flight]
     upper = relaxed_upper_body(rng, t, liveliness=0.5)
@@ -218,7 +248,9 @@ def _jump_sequence(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray
         arm.forward, arm.down, arm.elbow = fwd + 0.05 * LATERAL[s] * np.sin(t), down, elbow
     what = "in place" if mode == "vertical" else f"forward {distance_total:.2f} m in total"
     turn_txt = f", turning {abs(np.rad2deg(total_turn)):.0f} degrees" if abs(total_turn) > 1e-3 else ""
-    description = f"{jumps} countermovement jump{'s' if jumps > 1 else ''} {what}{turn_txt}, up to {max(heights):.2f} m high"
+    description = (
+        f"{jumps} countermovement jump{'s' if jumps > 1 else ''} {what}{turn_txt}, up to {max(heights):.2f} m high"
+    )
     kind = "jump_vertical" if mode == "vertical" else "jump_forward"
     return MotionPlan(kind, PoseTracks(root_full, root_rotation, upper.local_rotations(), legs), description)
 
@@ -255,7 +287,11 @@ def jumping_jacks(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray,
         last = k == count - 1
         for s in SIDES:
             xy = stance.toe_xy[s] + np.array([LATERAL[s] * wide * (k % 2 == 0), 0.0])
-            plants[s].append(FootPlant(tuple(xy), stance.yaw[s], t_on, t[-1] + 1.0 if last else t_on + ground, pitch=0.0 if last else ball))
+            plants[s].append(
+                FootPlant(
+                    tuple(xy), stance.yaw[s], t_on, t[-1] + 1.0 if last else t_on + ground, pitch=0.0 if last else ball
+                )
+            )
     swing = SwingStyle(height=0.05 * body.scale, rise=0.5, fall=0.5, lift_delay=0.5, land_delay=0.5, strike=True)
     tracks = {s: foot_track(plants[s], t, body.toe_height, swing) for s in SIDES}
     centre = 0.5 * (tracks["left"].toe[:, :2] + tracks["right"].toe[:, :2])

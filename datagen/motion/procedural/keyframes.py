@@ -79,7 +79,9 @@ def play(keys: list[KeyPose], t: np.ndarray) -> PlayedKeys:
         return a + (b - a) * ww
 
     root = track(np.array([k.root for k in keys]))
-    scalars = {name: track(np.array([getattr(k, name) for k in keys])) for name in ("yaw", "pitch", "roll", "hand_turn")}
+    scalars = {
+        name: track(np.array([getattr(k, name) for k in keys])) for name in ("yaw", "pitch", "roll", "hand_turn")
+    }
     trunk = track(np.array([k.trunk for k in keys]))
     head = track(np.array([k.head for k in keys]))
     arms, wrist, weight, feet = {}, {}, {}, {}
@@ -93,7 +95,17 @@ def play(keys: list[KeyPose], t: np.ndarray) -> PlayedKeys:
         filled = _fill_missing(targets)
         wrist[s] = track(np.array(filled)) if filled is not None else np.zeros((t.shape[0], 3))
     return PlayedKeys(
-        root, scalars["yaw"], scalars["pitch"], scalars["roll"], trunk, head, arms, wrist, weight, feet, scalars["hand_turn"]
+        root,
+        scalars["yaw"],
+        scalars["pitch"],
+        scalars["roll"],
+        trunk,
+        head,
+        arms,
+        wrist,
+        weight,
+        feet,
+        scalars["hand_turn"],
     )
 
 

@@ -26,7 +26,7 @@ class GroundPath:
     label: str
 
     @classmethod
-    def from_curvature(cls, curvature, length: float, label: str, margin: float = 8.0) -> "GroundPath":
+    def from_curvature(cls, curvature, length: float, label: str, margin: float = 8.0) -> GroundPath:
         """Integrate a curvature function ``curvature(s) -> (N,)`` over [0, length] (straight outside)."""
         s = np.arange(-margin, length + margin + _DS, _DS)
         inside = (s >= 0) & (s <= length)
@@ -63,7 +63,9 @@ def random_path(rng: np.random.Generator, length: float, max_curvature: float) -
     if shape == "arc":
         k = side * rng.uniform(0.3, 1.0) * max_curvature
         word = "left" if k > 0 else "right"
-        return GroundPath.from_curvature(lambda s: np.full_like(s, k), length, f"a curve to the {word} of radius {1 / abs(k):.1f} m")
+        return GroundPath.from_curvature(
+            lambda s: np.full_like(s, k), length, f"a curve to the {word} of radius {1 / abs(k):.1f} m"
+        )
     if shape == "turn":
         angle = rng.uniform(np.deg2rad(45), np.deg2rad(120))
         turn_len = max(2.0 * angle / max_curvature, 0.3 * length)  # the bump's peak is twice its mean

@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from datagen.motion.procedural.axis_rotations import rot_axis
 from datagen.motion.procedural.body import SIDES, BodyDimensions
 from datagen.motion.procedural.envelope import smooth_upper_envelope
 from datagen.motion.procedural.foot_ik import LegGoal
-from datagen.motion.procedural.axis_rotations import rot_axis
 from datagen.motion.procedural.limb_ik import solve_two_bone
 from datagen.rotations import make_quat_continuous, matrix_to_quat_wxyz, quat_wxyz_to_matrix
 from datagen.skeleton import JOINT_INDEX as J
@@ -112,7 +112,9 @@ def _solve_limbs(tracks: PoseTracks, body: BodyDimensions, root: np.ndarray) -> 
     for side in SIDES:
         leg, goal = body.legs[side], tracks.legs[side]
         hip_pos = root + np.einsum("tab,b->ta", pelvis, leg.hip)
-        sol = solve_two_bone(hip_pos, pelvis, leg.thigh, leg.shin, KNEE_HINGE, goal.ankle, goal.knee_axis, 0.0, KNEE_MAX_FLEX)
+        sol = solve_two_bone(
+            hip_pos, pelvis, leg.thigh, leg.shin, KNEE_HINGE, goal.ankle, goal.knee_axis, 0.0, KNEE_MAX_FLEX
+        )
         local[:, J[f"{side}_hip"]] = sol.upper_local
         local[:, J[f"{side}_knee"]] = sol.middle_local
         ankle_local = np.swapaxes(sol.middle_global, -1, -2) @ goal.foot_rotation
@@ -130,7 +132,18 @@ def _solve_limbs(tracks: PoseTracks, body: BodyDimensions, root: np.ndarray) -> 
                 wrist = chest_pos + np.einsum("tab,tb->ta", chest_rot, wrist)
                 hand_rot = None if hand_rot is None else chest_rot @ hand_rot
                 axis = np.einsum("tab,tb->ta", chest_rot, axis)
-            sol = solve_two_bone(pos[:, s], rot[:, c], arm.upper, arm.fore, ELBOW_HINGE[side], wrist, axis, 0.0, ELBOW_MAX_FLEX, soft_from=0.94)
+            sol = solve_two_bone(
+                pos[:, s],
+                rot[:, c],
+                arm.upper,
+                arm.fore,
+                ELBOW_HINGE[side],
+                wrist,
+                axis,
+                0.0,
+                ELBOW_MAX_FLEX,
+                soft_from=0.94,
+            )
             elbow_local = sol.middle_local
             if hand_rot is None:
                 wrist_local = local[:, J[f"{side}_wrist"]]
@@ -138,7 +151,11 @@ def _solve_limbs(tracks: PoseTracks, body: BodyDimensions, root: np.ndarray) -> 
                 wrist_local = np.swapaxes(sol.middle_global, -1, -2) @ hand_rot
                 elbow_local, wrist_local = _share_forearm_twist(elbow_local, wrist_local, arm.fore)
             w = np.clip(goal.weight, 0.0, 1.0)
-            for joint, ik in ((s, sol.upper_local), (J[f"{side}_elbow"], elbow_local), (J[f"{side}_wrist"], wrist_local)):
+            for joint, ik in (
+                (s, sol.upper_local),
+                (J[f"{side}_elbow"], elbow_local),
+                (J[f"{side}_wrist"], wrist_local),
+            ):
                 local[:, joint] = _slerp_matrices(local[:, joint], ik, w)
     return local
 
@@ -158,7 +175,9 @@ def _limit_ankle_pitch(ankle_local: np.ndarray, foot: np.ndarray, free: np.ndarr
     return rot_axis(np.array([1.0, 0.0, 0.0]), -excess) @ ankle_local
 
 
-def _share_forearm_twist(elbow_local: np.ndarray, wrist_local: np.ndarray, forearm: np.ndarray, limit: float = np.deg2rad(80.0)):
+def _share_forearm_twist(
+    elbow_local: np.ndarray, wrist_local: np.ndarray, forearm: np.ndarray, limit: float = np.deg2rad(80.0)
+):
     """Move the wrist's twist about the forearm into the elbow (pronation/supination), up to ``limit``.
 
     A hand turned palm-down on the floor needs the forearm to rotate, not the wrist alone.
@@ -199,4 +218,3 @@ def solve_pose(tracks: PoseTracks, body: BodyDimensions, fps: float) -> tuple[np
             local = _solve_limbs(tracks, body, root)
     quat = make_quat_continuous(matrix_to_quat_wxyz(local), axis=0)
     return quat, root
-

@@ -81,7 +81,9 @@ def raise_heels_for_reach(
     return pitch + smooth_upper_envelope(excess, max(1, int(round(0.04 * fps))))
 
 
-def pull_into_reach(ankle: np.ndarray, hip: np.ndarray, reach: float, free: np.ndarray, margin: float = REACH_MARGIN) -> np.ndarray:
+def pull_into_reach(
+    ankle: np.ndarray, hip: np.ndarray, reach: float, free: np.ndarray, margin: float = REACH_MARGIN
+) -> np.ndarray:
     """Move unreachable ankle targets (T, 3) of a swinging foot toward the hip.
 
     On ``free`` (T,) frames (the foot in the air) a target beyond ``margin * reach`` of

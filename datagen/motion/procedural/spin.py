@@ -41,7 +41,9 @@ def spin(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fps: flo
     turn = angle * smootherstep((t - t_rise) / spin_s)
     pivot_toe = stance.toe_xy[pivot]
     # Pivot foot: planted all along, turning with the body, on its ball during the spin.
-    pivot_track = foot_track([FootPlant(tuple(pivot_toe), stance.yaw[pivot], t[0] - 1, t[-1] + 1)], t, body.toe_height, SwingStyle())
+    pivot_track = foot_track(
+        [FootPlant(tuple(pivot_toe), stance.yaw[pivot], t[0] - 1, t[-1] + 1)], t, body.toe_height, SwingStyle()
+    )
     pivot_track.yaw = stance.yaw[pivot] + turn
     on_ball = ramp(t, t_prep + 0.15, t_rise) * (1.0 - ramp(t, t_end_spin, t_land + 0.25))
     pivot_track.pitch = ball * on_ball
@@ -63,15 +65,21 @@ def spin(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fps: flo
     xy_both, _ = balanced_root_xy(body, tracks, np.zeros(n))
     yaw = 0.5 * (stance.yaw["left"] + stance.yaw["right"]) + turn
     # Where the pivot toe sits in the pelvis's ground frame when balanced over it.
-    over_ball = np.array([body.rest_toe(pivot)[0] - LATERAL[pivot] * 0.05 * body.scale, body.rest_toe(pivot)[1] + 0.02 * body.scale])
+    over_ball = np.array(
+        [body.rest_toe(pivot)[0] - LATERAL[pivot] * 0.05 * body.scale, body.rest_toe(pivot)[1] + 0.02 * body.scale]
+    )
     xy_pivot = pivot_toe - np.einsum("tab,b->ta", rot_z(yaw)[:, :2, :2], over_ball)
     root_xy = xy_both + (xy_pivot - xy_both) * weight_to_pivot[:, None]
     pitch = rng.uniform(0, 4) * D2R + smooth_noise(rng, t, 1 * D2R, 0.05, 0.3)
     roll = -4 * D2R * weight
     root_rotation = yaw_pitch_roll(yaw, pitch, roll)
-    plie = 0.05 * body.scale * bump(t, t_prep - 0.2, t_rise + 0.05, rise=0.45) + 0.05 * body.scale * bump(t, t_end_spin, t_land + 0.5, rise=0.45)
+    plie = 0.05 * body.scale * bump(t, t_prep - 0.2, t_rise + 0.05, rise=0.45) + 0.05 * body.scale * bump(
+        t, t_end_spin, t_land + 0.5, rise=0.45
+    )
     desired_z = body.standing_pelvis_height + 0.06 * body.scale * on_ball - plie
-    root, legs, held = support_pelvis(body, tracks, root_xy, root_rotation, desired_z, fps, smooth_s=0.06, raise_heels=False)
+    root, legs, held = support_pelvis(
+        body, tracks, root_xy, root_rotation, desired_z, fps, smooth_s=0.06, raise_heels=False
+    )
     # Passe: the free foot is drawn up beside the standing knee while turning.
     m = (t > t_rise - 0.05) & (t < t_land)
     # It travels only once lifted by its own swing, and is back above its landing spot before it lowers.

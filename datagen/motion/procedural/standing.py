@@ -54,7 +54,12 @@ def random_stance(
 def planted_tracks(stance: Stance, t: np.ndarray, body: BodyDimensions) -> dict[str, FootTrack]:
     """Both feet planted for the whole clip."""
     return {
-        s: foot_track([FootPlant(tuple(stance.toe_xy[s]), stance.yaw[s], float(t[0]), float(t[-1]))], t, body.toe_height, SwingStyle())
+        s: foot_track(
+            [FootPlant(tuple(stance.toe_xy[s]), stance.yaw[s], float(t[0]), float(t[-1]))],
+            t,
+            body.toe_height,
+            SwingStyle(),
+        )
         for s in SIDES
     }
 
@@ -74,7 +79,9 @@ def relaxed_upper_body(rng: np.random.Generator, t: np.ndarray, liveliness: floa
     upper = UpperBody.neutral(n)
     breath_hz = rng.uniform(0.2, 0.33)
     breath = np.sin(2 * np.pi * breath_hz * t + rng.uniform(0, 2 * np.pi))
-    upper.trunk_flex = rng.uniform(-2, 4) * D2R - 1.2 * D2R * breath + smooth_noise(rng, t, 1.5 * D2R * liveliness, 0.05, 0.3)
+    upper.trunk_flex = (
+        rng.uniform(-2, 4) * D2R - 1.2 * D2R * breath + smooth_noise(rng, t, 1.5 * D2R * liveliness, 0.05, 0.3)
+    )
     upper.trunk_lateral = smooth_noise(rng, t, 1.5 * D2R * liveliness, 0.05, 0.3)
     upper.trunk_twist = smooth_noise(rng, t, 3 * D2R * liveliness, 0.05, 0.3)
     upper.head_yaw = smooth_noise(rng, t, 12 * D2R * liveliness, 0.05, 0.35)
@@ -130,7 +137,9 @@ def weight_shift_for_steps(t: np.ndarray, steps: list[Step], amount: float = 0.8
     return np.clip(w, -1.0, 1.0)
 
 
-def balanced_root_xy(body: BodyDimensions, tracks: dict[str, FootTrack], weight: np.ndarray, shift: float = 0.8) -> tuple[np.ndarray, np.ndarray]:
+def balanced_root_xy(
+    body: BodyDimensions, tracks: dict[str, FootTrack], weight: np.ndarray, shift: float = 0.8
+) -> tuple[np.ndarray, np.ndarray]:
     """Pelvis ground position (T, 2) and heading (T,) over the feet.
 
     The pelvis sits over the midpoint of the feet (rest offset removed, turned with the

@@ -19,7 +19,14 @@ from datagen.motion.procedural.plan import MotionPlan
 from datagen.motion.procedural.pose import HandGoal, PoseTracks
 from datagen.motion.procedural.smooth_noise import smooth_noise
 from datagen.motion.procedural.standing import (
-    LATERAL, Stance, Step, balanced_root_xy, planted_tracks, random_stance, relaxed_upper_body, stepping_tracks,
+    LATERAL,
+    Stance,
+    Step,
+    balanced_root_xy,
+    planted_tracks,
+    random_stance,
+    relaxed_upper_body,
+    stepping_tracks,
     weight_shift_for_steps,
 )  # fmt: skip
 from datagen.motion.procedural.support import support_pelvis
@@ -73,9 +80,11 @@ def front_kick(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fp
     yaw = yaw + smooth_noise(rng, t, 2 * D2R, 0.05, 0.3)
     root_rotation = yaw_pitch_roll(yaw, rng.uniform(0, 4) * D2R + lean, roll)
     desired_z = body.standing_pelvis_height - rng.uniform(0.02, 0.04) * body.scale - 0.02 * np.abs(weight)
-    root, legs, held = support_pelvis(body, tracks, root_xy, root_rotation, desired_z, fps, smooth_s=0.1, raise_heels=False)
+    root, legs, held = support_pelvis(
+        body, tracks, root_xy, root_rotation, desired_z, fps, smooth_s=0.1, raise_heels=False
+    )
     # The kicking ankle follows keyframes in the pelvis frame; feet on the floor stay put.
-    for (s, a, c, e, h, r, d, elev, kyaw) in kicks:
+    for s, a, c, e, h, r, d, elev, kyaw in kicks:
         leg = body.legs[s]
         m = (t > a) & (t < d)
         # The last planted frame before the lift and the first one after the landing.
@@ -90,7 +99,16 @@ def front_kick(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fp
         chambered = hip + np.array([0.0, -0.3, -0.42]) * body.scale
         lift = start + np.array([0.0, 0.0, 0.06]) * body.scale
         key_t = [a, a + 0.07, c, e, h, r, d - 0.08, d]
-        key_p = [start, lift, chambered, extended, extended, chambered, end + np.array([0.0, 0.0, 0.05]) * body.scale, end]
+        key_p = [
+            start,
+            lift,
+            chambered,
+            extended,
+            extended,
+            chambered,
+            end + np.array([0.0, 0.0, 0.05]) * body.scale,
+            end,
+        ]
         rel = smooth_keys(t[m], key_t, np.array(key_p))
         world = root[m] + np.einsum("tab,tb->ta", root_rotation[m], rel)
         # Near the floor the foot is fixed in the world, not to the moving pelvis.
@@ -168,7 +186,7 @@ def punches(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fps: 
     twist = np.zeros(n)
     hands: dict[str, HandGoal] = {}
     wrist = {s: np.tile(_GUARD * np.array([LATERAL[s], 1.0, 1.0]) * body.scale, (n, 1)) for s in SIDES}
-    for (s, name, a, b, c) in combo_events:
+    for s, name, a, b, c in combo_events:
         w = smoothstep(np.interp(t, [a, b, c], [0.0, 1.0, 0.0]))
         direction = _PUNCH_DIRECTIONS[name] * np.array([LATERAL[s], 1.0, 1.0])
         direction = direction / np.linalg.norm(direction)
@@ -186,7 +204,9 @@ def punches(rng: np.random.Generator, body: BodyDimensions, t: np.ndarray, fps: 
     root_rotation = yaw_pitch_roll(yaw, np.full(n, rng.uniform(4, 10) * D2R), np.zeros(n))
     bounce = 0.012 * body.scale * np.sin(2 * np.pi * bounce_hz * t)
     desired_z = body.standing_pelvis_height - rng.uniform(0.05, 0.08) * body.scale + bounce
-    root, legs, _ = support_pelvis(body, tracks, root_xy, root_rotation, desired_z, fps, smooth_s=0.1, raise_heels=False)
+    root, legs, _ = support_pelvis(
+        body, tracks, root_xy, root_rotation, desired_z, fps, smooth_s=0.1, raise_heels=False
+    )
     upper = relaxed_upper_body(rng, t, liveliness=0.3)
     _guard_arms(upper, n, rng)
     upper.trunk_twist = 0.5 * twist - 0.5 * turn * np.ones(n)

@@ -66,7 +66,14 @@ def support_pelvis(
             for s in SIDES:
                 leg, tr = body.legs[s], tracks[s]
                 tr.pitch = raise_heels_for_reach(
-                    tr.toe, tr.yaw, scheduled[s], tr.contact, _hips(root, root_rotation, body, s), leg.foot, leg.reach, fps
+                    tr.toe,
+                    tr.yaw,
+                    scheduled[s],
+                    tr.contact,
+                    _hips(root, root_rotation, body, s),
+                    leg.foot,
+                    leg.reach,
+                    fps,
                 )
         legs = goals()
         # Feet must reach while planted and while still near the floor (lifting, landing).
@@ -82,6 +89,8 @@ def support_pelvis(
     legs = goals()
     root = np.column_stack([root_xy, z])
     for s in SIDES:
-        legs[s].ankle = pull_into_reach(legs[s].ankle, _hips(root, root_rotation, body, s), body.legs[s].reach, ~held[s])
+        legs[s].ankle = pull_into_reach(
+            legs[s].ankle, _hips(root, root_rotation, body, s), body.legs[s].reach, ~held[s]
+        )
         legs[s].free = ~held[s]
     return root, legs, held

@@ -45,7 +45,7 @@ class ArmAngles:
     protraction: np.ndarray  # collar forward, > 0 rounds the shoulder forward
 
     @classmethod
-    def hanging(cls, n: int, elbow_deg: float = 12.0) -> "ArmAngles":
+    def hanging(cls, n: int, elbow_deg: float = 12.0) -> ArmAngles:
         """Relaxed arms at the sides (about 80 deg down, a slight elbow bend)."""
         return cls(
             down=np.full(n, np.deg2rad(78.0)), forward=np.full(n, np.deg2rad(4.0)), twist=_zeros(n),
@@ -78,7 +78,7 @@ class UpperBody:
     arms: dict[str, ArmAngles] = field(default_factory=dict)
 
     @classmethod
-    def neutral(cls, n: int) -> "UpperBody":
+    def neutral(cls, n: int) -> UpperBody:
         return cls(
             _zeros(n), _zeros(n), _zeros(n), _zeros(n), _zeros(n), _zeros(n),
             {"left": ArmAngles.hanging(n), "right": ArmAngles.hanging(n)},

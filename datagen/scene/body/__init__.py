@@ -19,7 +19,19 @@ from datagen.scene.body.shape import BodyShape, body_subject_key, parse_body_sub
 from datagen.scene.body.skinning import skin_vertices
 
 __all__ = [
-    "Appearance", "BodyMesh", "BodyShape", "REGION_NAMES", "body_subject_key", "build_body_mesh",
-    "default_voxel_size", "parse_body_subject_key", "rest_offsets", "rest_positions", "sample_appearance",
-    "sample_body_shape", "save_body_preview", "shirt_pattern_mask", "skin_vertices",
+    "Appearance",
+    "BodyMesh",
+    "BodyShape",
+    "REGION_NAMES",
+    "body_subject_key",
+    "build_body_mesh",
+    "default_voxel_size",
+    "parse_body_subject_key",
+    "rest_offsets",
+    "rest_positions",
+    "sample_appearance",
+    "sample_body_shape",
+    "save_body_preview",
+    "shirt_pattern_mask",
+    "skin_vertices",
 ]

@@ -51,22 +51,49 @@ def _lin(r: int, g: int, b: int) -> np.ndarray:
 
 # Fitzpatrick-like skin types I..VI (sRGB of typical cheek tones).
 SKIN_TONES_SRGB: tuple[tuple[int, int, int], ...] = (
-    (241, 214, 196), (226, 187, 159), (199, 155, 120), (164, 117, 84), (117, 79, 55), (70, 48, 36),
+    (241, 214, 196),
+    (226, 187, 159),
+    (199, 155, 120),
+    (164, 117, 84),
+    (117, 79, 55),
+    (70, 48, 36),
 )
 HAIR_COLOURS_SRGB: dict[str, tuple[int, int, int]] = {
-    "black": (24, 20, 18), "dark_brown": (52, 36, 27), "brown": (92, 63, 41), "light_brown": (138, 100, 66),
-    "blonde": (198, 163, 110), "auburn": (132, 62, 33), "grey": (150, 146, 140), "white": (212, 208, 202),
+    "black": (24, 20, 18),
+    "dark_brown": (52, 36, 27),
+    "brown": (92, 63, 41),
+    "light_brown": (138, 100, 66),
+    "blonde": (198, 163, 110),
+    "auburn": (132, 62, 33),
+    "grey": (150, 146, 140),
+    "white": (212, 208, 202),
 }
 EYE_COLOURS_SRGB: dict[str, tuple[int, int, int]] = {
-    "dark_brown": (40, 27, 20), "brown": (66, 42, 28), "hazel": (92, 72, 42), "green": (66, 84, 56),
-    "blue": (62, 86, 112), "grey": (84, 92, 98),
+    "dark_brown": (40, 27, 20),
+    "brown": (66, 42, 28),
+    "hazel": (92, 72, 42),
+    "green": (66, 84, 56),
+    "blue": (62, 86, 112),
+    "grey": (84, 92, 98),
 }
 LEGWEAR_COLOURS_SRGB: tuple[tuple[int, int, int], ...] = (
-    (52, 74, 112), (40, 55, 85), (30, 30, 34), (85, 88, 92), (150, 135, 105), (95, 70, 50), (70, 78, 52),
-    (120, 40, 40), (170, 170, 165),
+    (52, 74, 112),
+    (40, 55, 85),
+    (30, 30, 34),
+    (85, 88, 92),
+    (150, 135, 105),
+    (95, 70, 50),
+    (70, 78, 52),
+    (120, 40, 40),
+    (170, 170, 165),
 )
 SHOE_COLOURS_SRGB: tuple[tuple[int, int, int], ...] = (
-    (22, 22, 24), (235, 235, 230), (90, 60, 40), (110, 110, 115), (40, 50, 90), (160, 40, 35),
+    (22, 22, 24),
+    (235, 235, 230),
+    (90, 60, 40),
+    (110, 110, 115),
+    (40, 50, 90),
+    (160, 40, 35),
 )
 
 
@@ -106,8 +133,17 @@ class Appearance:
     def __post_init__(self) -> None:
         if not 1 <= self.skin_type <= 6:
             raise ValueError(f"skin_type must be 1..6, got {self.skin_type}")
-        for name in ("skin_rgb", "lip_rgb", "eye_rgb", "eye_white_rgb", "hair_rgb", "shirt_rgb", "shirt_pattern_rgb",
-                     "legwear_rgb", "shoes_rgb"):
+        for name in (
+            "skin_rgb",
+            "lip_rgb",
+            "eye_rgb",
+            "eye_white_rgb",
+            "hair_rgb",
+            "shirt_rgb",
+            "shirt_pattern_rgb",
+            "legwear_rgb",
+            "shoes_rgb",
+        ):
             rgb = np.asarray(getattr(self, name))
             if rgb.shape != (3,) or not np.all((rgb >= 0) & (rgb <= 1)):
                 raise ValueError(f"Appearance.{name} must be 3 linear-RGB floats in [0, 1], got {rgb}")
@@ -121,14 +157,26 @@ class Appearance:
             raise ValueError(f"shirt_pattern_scale_m out of range: {self.shirt_pattern_scale_m}")
 
     @classmethod
-    def default(cls) -> "Appearance":
+    def default(cls) -> Appearance:
         """A plain mannequin like the reference picture: blue shirt, grey trousers, dark shoes."""
         blue = _rgb(_lin(60, 120, 200))
-        return cls(skin_type=2, skin_rgb=_rgb(_lin(226, 187, 159)), lip_rgb=_rgb(_lin(170, 100, 95)),
-                   eye_rgb=_rgb(_lin(40, 27, 20)), eye_white_rgb=_rgb(_lin(225, 220, 212)),
-                   hair_rgb=_rgb(_lin(40, 30, 24)), hair_style="short", shirt_rgb=blue, shirt_pattern="solid",
-                   shirt_pattern_rgb=blue, shirt_pattern_scale_m=0.05, sleeves="short", legwear="trousers",
-                   legwear_rgb=_rgb(_lin(72, 74, 96)), shoes_rgb=_rgb(_lin(24, 24, 26)))
+        return cls(
+            skin_type=2,
+            skin_rgb=_rgb(_lin(226, 187, 159)),
+            lip_rgb=_rgb(_lin(170, 100, 95)),
+            eye_rgb=_rgb(_lin(40, 27, 20)),
+            eye_white_rgb=_rgb(_lin(225, 220, 212)),
+            hair_rgb=_rgb(_lin(40, 30, 24)),
+            hair_style="short",
+            shirt_rgb=blue,
+            shirt_pattern="solid",
+            shirt_pattern_rgb=blue,
+            shirt_pattern_scale_m=0.05,
+            sleeves="short",
+            legwear="trousers",
+            legwear_rgb=_rgb(_lin(72, 74, 96)),
+            shoes_rgb=_rgb(_lin(24, 24, 26)),
+        )
 
 
 def _rgb(x: np.ndarray) -> RGB:
@@ -175,12 +223,21 @@ def sample_appearance(subject: int | np.random.Generator, shape: BodyShape | Non
     # Hair: darker skin types mostly have dark hair; grey/white hair at any type.
     names = tuple(HAIR_COLOURS_SRGB)
     light = max(0.0, (3.5 - skin_type) / 2.5)  # 1 for type I, 0 from type IV
-    weights = {"black": 1.0 + 2.0 * (1 - light), "dark_brown": 1.5, "brown": 1.2 * (0.4 + light),
-               "light_brown": 1.0 * light, "blonde": 1.0 * light, "auburn": 0.4 * light, "grey": 0.35, "white": 0.12}
+    weights = {
+        "black": 1.0 + 2.0 * (1 - light),
+        "dark_brown": 1.5,
+        "brown": 1.2 * (0.4 + light),
+        "light_brown": 1.0 * light,
+        "blonde": 1.0 * light,
+        "auburn": 0.4 * light,
+        "grey": 0.35,
+        "white": 0.12,
+    }
     hair_name = _pick(rng, names, [weights[n] for n in names])
     hair = _lin(*HAIR_COLOURS_SRGB[hair_name]) * np.exp(rng.normal(0.0, 0.1))
-    hair_style = _pick(rng, ("short", "long", "none"), [0.85 - 0.6 * sex - 0.12 * (1 - sex), 0.15 + 0.6 * sex,
-                                                        0.12 * (1 - sex)])
+    hair_style = _pick(
+        rng, ("short", "long", "none"), [0.85 - 0.6 * sex - 0.12 * (1 - sex), 0.15 + 0.6 * sex, 0.12 * (1 - sex)]
+    )
     eye_names = tuple(EYE_COLOURS_SRGB)
     eye_w = [2.0 + (1 - light), 1.5, 0.5, 0.4 * light, 0.9 * light, 0.3 * light]
     eye = _lin(*EYE_COLOURS_SRGB[_pick(rng, eye_names, eye_w)])
@@ -198,11 +255,21 @@ def sample_appearance(subject: int | np.random.Generator, shape: BodyShape | Non
     legwear_rgb = _lin(*LEGWEAR_COLOURS_SRGB[int(rng.integers(len(LEGWEAR_COLOURS_SRGB)))]) * np.exp(rng.normal(0, 0.1))
     shoes = _lin(*SHOE_COLOURS_SRGB[_pick(rng, range(len(SHOE_COLOURS_SRGB)), [4, 2, 1.5, 1, 0.7, 0.5])])
     return Appearance(
-        skin_type=skin_type, skin_rgb=_rgb(skin), lip_rgb=_rgb(lips), eye_rgb=_rgb(eye),
-        eye_white_rgb=_rgb(eye_white), hair_rgb=_rgb(hair),
-        hair_style=hair_style, shirt_rgb=_rgb(shirt), shirt_pattern=pattern,
-        shirt_pattern_rgb=_rgb(second if pattern != "solid" else shirt), shirt_pattern_scale_m=scale,
-        sleeves=sleeves, legwear=legwear, legwear_rgb=_rgb(legwear_rgb), shoes_rgb=_rgb(shoes),
+        skin_type=skin_type,
+        skin_rgb=_rgb(skin),
+        lip_rgb=_rgb(lips),
+        eye_rgb=_rgb(eye),
+        eye_white_rgb=_rgb(eye_white),
+        hair_rgb=_rgb(hair),
+        hair_style=hair_style,
+        shirt_rgb=_rgb(shirt),
+        shirt_pattern=pattern,
+        shirt_pattern_rgb=_rgb(second if pattern != "solid" else shirt),
+        shirt_pattern_scale_m=scale,
+        sleeves=sleeves,
+        legwear=legwear,
+        legwear_rgb=_rgb(legwear_rgb),
+        shoes_rgb=_rgb(shoes),
         subject_id=subject_id,
     )
 

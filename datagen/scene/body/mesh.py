@@ -108,9 +108,13 @@ def default_voxel_size(shape: BodyShape) -> float:
     return DEFAULT_VOXEL_SIZE_M * float(np.sqrt(ratio))
 
 
-def build_body_mesh(shape: BodyShape, appearance: Appearance | None = None,
-                    voxel_size: float | None = None, smoothing_iterations: int = 3,
-                    detail_levels: int = DETAIL_LEVELS) -> BodyMesh:
+def build_body_mesh(
+    shape: BodyShape,
+    appearance: Appearance | None = None,
+    voxel_size: float | None = None,
+    smoothing_iterations: int = 3,
+    detail_levels: int = DETAIL_LEVELS,
+) -> BodyMesh:
     """Build the skinned rest-pose mesh of ``shape``.
 
     Args:
@@ -139,13 +143,25 @@ def build_body_mesh(shape: BodyShape, appearance: Appearance | None = None,
     parts = dominant_parts(solids, surface.vertices)
     regions = label_regions(surface.vertices, parts, joints, appearance.sleeves, appearance.legwear)
     centroids = surface.vertices[surface.faces].mean(axis=1)
-    face_labels = label_regions(centroids, dominant_parts(solids, centroids), joints, appearance.sleeves,
-                                appearance.legwear)
-    return BodyMesh(vertices=surface.vertices, faces=surface.faces, normals=surface.normals, weights=weights,
-                    regions=regions, face_regions=face_labels, region_names=REGION_NAMES, parts=tuple(parts),
-                    mirror=surface.mirror,
-                    joint_positions=joints, offsets=rest_offsets(shape), shape=shape, voxel_size=float(voxel_size),
-                    solids=tuple(solids))
+    face_labels = label_regions(
+        centroids, dominant_parts(solids, centroids), joints, appearance.sleeves, appearance.legwear
+    )
+    return BodyMesh(
+        vertices=surface.vertices,
+        faces=surface.faces,
+        normals=surface.normals,
+        weights=weights,
+        regions=regions,
+        face_regions=face_labels,
+        region_names=REGION_NAMES,
+        parts=tuple(parts),
+        mirror=surface.mirror,
+        joint_positions=joints,
+        offsets=rest_offsets(shape),
+        shape=shape,
+        voxel_size=float(voxel_size),
+        solids=tuple(solids),
+    )
 
 
 def _leaf_segments(shape: BodyShape, joints: np.ndarray) -> dict[str, list[np.ndarray]]:
@@ -154,8 +170,9 @@ def _leaf_segments(shape: BodyShape, joints: np.ndarray) -> dict[str, list[np.nd
     head = joints[JOINT_INDEX["head"]]
     out: dict[str, list[np.ndarray]] = {
         # Head bones into the jaw, the face and the crown, so the face follows the head, not the neck.
-        "head": [head + k.head * np.array(end) for end in ((0.0, -0.045, -0.03), (0.0, -0.05, 0.06),
-                                                            (0.0, 0.03, 0.12))],
+        "head": [
+            head + k.head * np.array(end) for end in ((0.0, -0.045, -0.03), (0.0, -0.05, 0.06), (0.0, 0.03, 0.12))
+        ],
     }
     for side, sx in (("left", 1.0), ("right", -1.0)):
         wrist, hand = joints[JOINT_INDEX[f"{side}_wrist"]], joints[JOINT_INDEX[f"{side}_hand"]]
@@ -167,8 +184,9 @@ def _leaf_segments(shape: BodyShape, joints: np.ndarray) -> dict[str, list[np.nd
     return out
 
 
-def _refine_details(surface: SurfaceMesh, solids: list[Solid], joints: np.ndarray, appearance: Appearance,
-                    voxel_size: float) -> SurfaceMesh:
+def _refine_details(
+    surface: SurfaceMesh, solids: list[Solid], joints: np.ndarray, appearance: Appearance, voxel_size: float
+) -> SurfaceMesh:
     """One refinement pass near the facial features and across region borders (kept symmetric)."""
     verts, faces = surface.vertices, surface.faces
     centroids = verts[faces].mean(axis=1)

@@ -30,16 +30,26 @@ BACKGROUND_RGB = (0.82, 0.84, 0.86)  # display sRGB
 def region_colours(appearance: Appearance) -> np.ndarray:
     """(R, 3) linear-RGB colour of each region in REGION_NAMES order."""
     colours = {
-        "skin": appearance.skin_rgb, "hair": appearance.hair_rgb, "eyes": appearance.eye_rgb,
-        "eye_whites": appearance.eye_white_rgb, "lips": appearance.lip_rgb, "shirt": appearance.shirt_rgb,
-        "legwear": appearance.legwear_rgb, "shoes": appearance.shoes_rgb,
+        "skin": appearance.skin_rgb,
+        "hair": appearance.hair_rgb,
+        "eyes": appearance.eye_rgb,
+        "eye_whites": appearance.eye_white_rgb,
+        "lips": appearance.lip_rgb,
+        "shirt": appearance.shirt_rgb,
+        "legwear": appearance.legwear_rgb,
+        "shoes": appearance.shoes_rgb,
     }
     return np.array([colours[name] for name in REGION_INDEX])
 
 
-def render_view(mesh: BodyMesh, appearance: Appearance, view: str = "front", height_px: int = 512,
-                vertices: np.ndarray | None = None, extent_m: tuple[float, float, float, float] | None = None
-                ) -> np.ndarray:
+def render_view(
+    mesh: BodyMesh,
+    appearance: Appearance,
+    view: str = "front",
+    height_px: int = 512,
+    vertices: np.ndarray | None = None,
+    extent_m: tuple[float, float, float, float] | None = None,
+) -> np.ndarray:
     """(H, W, 3) float display-sRGB image of the mesh seen orthographically from ``view``.
 
     Args:
@@ -79,7 +89,7 @@ def render_view(mesh: BodyMesh, appearance: Appearance, view: str = "front", hei
     bucket = np.ceil(np.log2(np.maximum(size, 1))).astype(np.int64)
     for b in np.unique(bucket[front]):
         faces_b = np.nonzero(front & (bucket == b))[0]
-        n = 2**int(b) + 1
+        n = 2 ** int(b) + 1
         oi, oj = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
         cu = lo_u[faces_b, None] + oi.ravel()[None]  # (Fb, n*n) candidate pixel columns
         cv = lo_v[faces_b, None] + oj.ravel()[None]
@@ -124,9 +134,14 @@ def render_view(mesh: BodyMesh, appearance: Appearance, view: str = "front", hei
     return image
 
 
-def save_body_preview(mesh: BodyMesh, appearance: Appearance, path: str | Path,
-                      views: tuple[str, ...] = ("front", "left", "back", "three_quarter"), height_px: int = 512,
-                      vertices: np.ndarray | None = None) -> Path:
+def save_body_preview(
+    mesh: BodyMesh,
+    appearance: Appearance,
+    path: str | Path,
+    views: tuple[str, ...] = ("front", "left", "back", "three_quarter"),
+    height_px: int = 512,
+    vertices: np.ndarray | None = None,
+) -> Path:
     """Write a PNG with the requested views side by side; returns the path.
 
     ``vertices`` (V, 3) draws a posed copy (e.g. from ``skin_vertices``) instead of the rest pose.

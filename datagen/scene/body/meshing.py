@@ -49,13 +49,17 @@ def half_grid_for(solids: list[Solid], voxel_size: float, floor_z: float = 0.0, 
     x_max = max(abs(lo[0]), abs(hi[0])) + pad
     z0 = floor_z - (pad_voxels - 0.5) * h  # samples at floor + (k - pad + 0.5) h: never on the floor
     y0 = lo[1] - pad
-    shape = (int(np.ceil(x_max / h)) + 1, int(np.ceil((hi[1] + pad - y0) / h)) + 1,
-             int(np.ceil((hi[2] + pad - z0) / h)) + 1)
+    shape = (
+        int(np.ceil(x_max / h)) + 1,
+        int(np.ceil((hi[1] + pad - y0) / h)) + 1,
+        int(np.ceil((hi[2] + pad - z0) / h)) + 1,
+    )
     return Grid(origin=np.array([0.0, y0, z0]), spacing=h, shape=shape)
 
 
-def mesh_from_solids(solids: list[Solid], voxel_size: float, smoothing_iterations: int = 3,
-                     floor_z: float = 0.0) -> SurfaceMesh:
+def mesh_from_solids(
+    solids: list[Solid], voxel_size: float, smoothing_iterations: int = 3, floor_z: float = 0.0
+) -> SurfaceMesh:
     """Mesh the zero level set of the solids' field (cut flat at ``floor_z``).
 
     Args:
@@ -150,8 +154,14 @@ def symmetrize(verts: np.ndarray, mirror: np.ndarray) -> np.ndarray:
     return out
 
 
-def taubin_smooth(verts: np.ndarray, faces: np.ndarray, iterations: int, lam: float = 0.5, mu: float = -0.53,
-                  pinned_z: np.ndarray | None = None) -> np.ndarray:
+def taubin_smooth(
+    verts: np.ndarray,
+    faces: np.ndarray,
+    iterations: int,
+    lam: float = 0.5,
+    mu: float = -0.53,
+    pinned_z: np.ndarray | None = None,
+) -> np.ndarray:
     """Taubin lambda/mu smoothing with the umbrella operator: removes marching-cubes
     terracing without shrinking the body. ``pinned_z`` (V,) bool keeps those z fixed."""
     if iterations <= 0:
@@ -198,8 +208,9 @@ def face_mirror_map(faces: np.ndarray, mirror: np.ndarray) -> np.ndarray:
     return order[pos]
 
 
-def refine_faces(verts: np.ndarray, faces: np.ndarray, marked: np.ndarray, mirror: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def refine_faces(
+    verts: np.ndarray, faces: np.ndarray, marked: np.ndarray, mirror: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Red-green refinement: marked faces split 1 -> 4 at their edge midpoints; a face
     with one split edge is bisected, one with two or more is split fully (repeated to
     a fixed point), so the result is conforming and stays watertight.
@@ -236,8 +247,15 @@ def refine_faces(verts: np.ndarray, faces: np.ndarray, marked: np.ndarray, mirro
     new_mirror = np.concatenate([mirror, new_index[mirror_edge]])
     out = [faces[~marked & (count == 0)]]
     f, m = faces[marked], new_index[eid[marked]]  # m[:, k] = midpoint of edge k
-    out += [np.stack(c, axis=1) for c in ((f[:, 0], m[:, 0], m[:, 2]), (m[:, 0], f[:, 1], m[:, 1]),
-                                          (m[:, 2], m[:, 1], f[:, 2]), (m[:, 0], m[:, 1], m[:, 2]))]
+    out += [
+        np.stack(c, axis=1)
+        for c in (
+            (f[:, 0], m[:, 0], m[:, 2]),
+            (m[:, 0], f[:, 1], m[:, 1]),
+            (m[:, 2], m[:, 1], f[:, 2]),
+            (m[:, 0], m[:, 1], m[:, 2]),
+        )
+    ]
     one = ~marked & (count == 1)
     f1, s1 = faces[one], split[eid[one]]
     k = np.argmax(s1, axis=1)  # the split edge runs from corner k to k+1
@@ -251,8 +269,9 @@ def refine_faces(verts: np.ndarray, faces: np.ndarray, marked: np.ndarray, mirro
     return np.concatenate([verts, mids]), np.concatenate(out), new_mirror, touched
 
 
-def project_to_surface(solids: list[Solid], points: np.ndarray, floor_z: float | None = 0.0, iterations: int = 2,
-                       step: float = 2e-4) -> np.ndarray:
+def project_to_surface(
+    solids: list[Solid], points: np.ndarray, floor_z: float | None = 0.0, iterations: int = 2, step: float = 2e-4
+) -> np.ndarray:
     """(N, 3) points moved onto the field's zero level set by damped Newton steps along
     the field's gradient (a tetrahedral finite-difference stencil; moves capped at 3 mm per step)."""
     p = points.copy()

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from datagen.scene.body.shape import BodyShape
 from datagen.kinematics import rest_positions as _chain_rest_positions
+from datagen.scene.body.shape import BodyShape
 from datagen.skeleton import (
     JOINT_INDEX,
     JOINT_NAMES,
@@ -130,6 +130,15 @@ def pelvis_height(shape: BodyShape) -> float:
     return float(rest_positions(shape)[JOINT_INDEX["pelvis"], 2])
 
 
-assert abs(CANONICAL_ANKLE_HEIGHT_M + CANONICAL_LEG_DROP_M + CANONICAL_HIP_DROP_M + CANONICAL_TRUNK_RISE_M
-           + CANONICAL_HEAD_TOP_M - CANONICAL_STATURE_M) < 1e-12
+assert (
+    abs(
+        CANONICAL_ANKLE_HEIGHT_M
+        + CANONICAL_LEG_DROP_M
+        + CANONICAL_HIP_DROP_M
+        + CANONICAL_TRUNK_RISE_M
+        + CANONICAL_HEAD_TOP_M
+        - CANONICAL_STATURE_M
+    )
+    < 1e-12
+)
 assert abs(canonical_pelvis_height() - CANONICAL_ANKLE_HEIGHT_M - CANONICAL_LEG_DROP_M - CANONICAL_HIP_DROP_M) < 1e-12

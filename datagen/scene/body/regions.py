@@ -30,7 +30,7 @@ def _kind(part: str) -> str:
     """'left_upper_arm' -> 'upper_arm'."""
     for side in ("left_", "right_"):
         if part.startswith(side):
-            return part[len(side):]
+            return part[len(side) :]
     return part
 
 
@@ -53,8 +53,9 @@ def dominant_parts(solids: list[Solid], vertices: np.ndarray, margin: float = 0.
     return [names[i] for i in best]
 
 
-def label_regions(vertices: np.ndarray, parts: Sequence[str], joint_positions: np.ndarray, sleeves: str,
-                  legwear: str) -> np.ndarray:
+def label_regions(
+    vertices: np.ndarray, parts: Sequence[str], joint_positions: np.ndarray, sleeves: str, legwear: str
+) -> np.ndarray:
     """(V,) uint8 region index (into REGION_NAMES) of each rest-pose vertex.
 
     Args:

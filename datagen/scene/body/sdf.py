@@ -66,7 +66,7 @@ class RoundCone:
         r = max(self.ra, self.rb)
         return np.minimum(self.a, self.b) - r, np.maximum(self.a, self.b) + r
 
-    def mirrored(self) -> "RoundCone":
+    def mirrored(self) -> RoundCone:
         return RoundCone(self.a * MIRROR_X, self.b * MIRROR_X, self.ra, self.rb)
 
 
@@ -88,7 +88,7 @@ class Ellipsoid:
         half = np.sqrt(((self.axes * self.radii) ** 2).sum(axis=1))  # exact AABB half extents
         return self.center - half, self.center + half
 
-    def mirrored(self) -> "Ellipsoid":
+    def mirrored(self) -> Ellipsoid:
         # Mirroring the frame's rows keeps (p - c) @ axes identical for mirrored points.
         return Ellipsoid(self.center * MIRROR_X, self.radii, self.axes * MIRROR_X[:, None])
 
@@ -111,7 +111,7 @@ class RoundedBox:
         half = (np.abs(self.axes) * self.half).sum(axis=1)
         return self.center - half, self.center + half
 
-    def mirrored(self) -> "RoundedBox":
+    def mirrored(self) -> RoundedBox:
         return RoundedBox(self.center * MIRROR_X, self.half, self.rounding, self.axes * MIRROR_X[:, None])
 
 
@@ -147,7 +147,7 @@ class Solid:
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         return self.primitive.bounds()
 
-    def mirrored(self) -> "Solid":
+    def mirrored(self) -> Solid:
         """The x -> -x mirror image, with left_/right_ swapped in the part name."""
         part = self.part
         if part.startswith("left_"):
@@ -166,8 +166,9 @@ def combine(d: np.ndarray, solid: Solid, p: np.ndarray) -> np.ndarray:
     return smooth_max(d, -s, solid.blend)
 
 
-def evaluate_points(solids: list[Solid], points: np.ndarray, floor_z: float | None = 0.0,
-                    far: float = 0.02) -> np.ndarray:
+def evaluate_points(
+    solids: list[Solid], points: np.ndarray, floor_z: float | None = 0.0, far: float = 0.02
+) -> np.ndarray:
     """(N, 3) points -> (N,) body signed distance, metres; the same field the grid samples.
 
     The field is built for x >= 0 and mirrored (the mesh is too), so points are

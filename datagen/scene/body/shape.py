@@ -38,7 +38,7 @@ def parse_body_subject_key(key: str) -> int:
     """``"body:0042"`` -> 42; raises ValueError on any other namespace."""
     if not key.startswith(SUBJECT_KEY_PREFIX):
         raise ValueError(f"not a synthetic body subject key (want 'body:NNNN'): {key!r}")
-    return _check_subject_id(int(key[len(SUBJECT_KEY_PREFIX):]))
+    return _check_subject_id(int(key[len(SUBJECT_KEY_PREFIX) :]))
 
 
 def subject_rng(subject_id: int, stream: int) -> np.random.Generator:
@@ -111,10 +111,18 @@ class BodyShape:
         return None if self.subject_id is None else body_subject_key(self.subject_id)
 
     @classmethod
-    def canonical(cls) -> "BodyShape":
+    def canonical(cls) -> BodyShape:
         """The 1.75 m body whose rest offsets equal ``datagen.skeleton.canonical_rest_offsets()``."""
-        return cls(stature_m=1.75, leg_ratio=1.0, shoulder_width_m=0.35, hip_width_m=0.17,
-                   limb_girth=1.0, torso_girth=1.0, bmi=23.0, sex_blend=0.5)
+        return cls(
+            stature_m=1.75,
+            leg_ratio=1.0,
+            shoulder_width_m=0.35,
+            hip_width_m=0.17,
+            limb_girth=1.0,
+            torso_girth=1.0,
+            bmi=23.0,
+            sex_blend=0.5,
+        )
 
 
 def _truncated_normal(rng: np.random.Generator, mean: float, sd: float, lo: float, hi: float) -> float:

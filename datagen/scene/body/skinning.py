@@ -20,8 +20,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy import sparse
 
-from datagen.scene.body.meshing import vertex_adjacency
 from datagen.kinematics import forward_kinematics
+from datagen.scene.body.meshing import vertex_adjacency
 from datagen.skeleton import JOINT_INDEX, JOINT_NAMES, MIRROR_INDICES, NUM_JOINTS, PARENTS
 
 if TYPE_CHECKING:
@@ -97,8 +97,14 @@ def segment_distances(points: np.ndarray, segments: list[Segment]) -> np.ndarray
     return d
 
 
-def skinning_weights(vertices: np.ndarray, faces: np.ndarray, mirror: np.ndarray, joint_positions: np.ndarray,
-                     extras: dict[str, list[np.ndarray]], side_fade_m: float = 0.04) -> np.ndarray:
+def skinning_weights(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    mirror: np.ndarray,
+    joint_positions: np.ndarray,
+    extras: dict[str, list[np.ndarray]],
+    side_fade_m: float = 0.04,
+) -> np.ndarray:
     """(V, 24) float64 weights of rest-pose ``vertices`` (V, 3); rows sum to 1, <= 4 non-zero.
 
     Args:
@@ -147,8 +153,13 @@ def _normalize(w: np.ndarray) -> np.ndarray:
     return w / np.where(s > 0, s, 1.0)
 
 
-def skin_vertices(mesh: BodyMesh, local_quat_wxyz: np.ndarray, root_translation: np.ndarray,
-                  offsets: np.ndarray | None = None, frames_per_chunk: int = 16) -> np.ndarray:
+def skin_vertices(
+    mesh: BodyMesh,
+    local_quat_wxyz: np.ndarray,
+    root_translation: np.ndarray,
+    offsets: np.ndarray | None = None,
+    frames_per_chunk: int = 16,
+) -> np.ndarray:
     """Linear blend skinning: (T, V, 3) posed vertex positions, metres.
 
     Args:
@@ -176,7 +187,7 @@ def skin_vertices(mesh: BodyMesh, local_quat_wxyz: np.ndarray, root_translation:
     v = mesh.vertices
     out = np.empty((q.shape[0], len(v), 3))
     for s in range(0, q.shape[0], frames_per_chunk):
-        blended = np.einsum("vj,tjk->tvk", w, affine[s:s + frames_per_chunk])  # (t, V, 12)
+        blended = np.einsum("vj,tjk->tvk", w, affine[s : s + frames_per_chunk])  # (t, V, 12)
         r = blended[..., :9].reshape(*blended.shape[:2], 3, 3)
-        out[s:s + frames_per_chunk] = np.einsum("tvab,vb->tva", r, v) + blended[..., 9:]
+        out[s : s + frames_per_chunk] = np.einsum("tvab,vb->tva", r, v) + blended[..., 9:]
     return out

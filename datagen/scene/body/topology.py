@@ -60,14 +60,18 @@ def winding_numbers(verts: np.ndarray, faces: np.ndarray, points: np.ndarray, ch
     out = np.empty(len(points))
     tri = verts[faces]  # (F, 3, 3)
     for s in range(0, len(points), chunk):
-        p = points[s:s + chunk]
+        p = points[s : s + chunk]
         r = tri[None] - p[:, None, None, :]  # (P, F, 3, 3)
         a, b, c = r[..., 0, :], r[..., 1, :], r[..., 2, :]
         la, lb, lc = (np.linalg.norm(x, axis=-1) for x in (a, b, c))
         num = np.einsum("pfi,pfi->pf", a, np.cross(b, c))
-        den = (la * lb * lc + np.einsum("pfi,pfi->pf", a, b) * lc + np.einsum("pfi,pfi->pf", b, c) * la
-               + np.einsum("pfi,pfi->pf", c, a) * lb)
-        out[s:s + chunk] = 2.0 * np.arctan2(num, den).sum(axis=1) / (4.0 * np.pi)
+        den = (
+            la * lb * lc
+            + np.einsum("pfi,pfi->pf", a, b) * lc
+            + np.einsum("pfi,pfi->pf", b, c) * la
+            + np.einsum("pfi,pfi->pf", c, a) * lb
+        )
+        out[s : s + chunk] = 2.0 * np.arctan2(num, den).sum(axis=1) / (4.0 * np.pi)
     return out
 
 

@@ -19,8 +19,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     manifest = build_bank(args.folder, count=args.count, seed=args.seed, width=args.width)
     entries = load_bank(args.folder)
-    print(f"{args.folder}: {len(manifest['environments'])} procedural + "
-          f"{sum(e.source == 'user' for e in entries)} user environments")
+    print(
+        f"{args.folder}: {len(manifest['environments'])} procedural + "
+        f"{sum(e.source == 'user' for e in entries)} user environments"
+    )
     for e in entries:
         print(f"  {e.id:12s} {e.kind:14s} {e.width}x{e.height}  mean luminance {e.mean_luminance:.4g}")
     if args.sheet is not None:

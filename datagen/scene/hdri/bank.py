@@ -31,8 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from datagen.scene.hdri.equirect import luminance, mean_luminance
 from datagen.atomic_file import write_text_atomic
+from datagen.scene.hdri.equirect import luminance, mean_luminance
 from datagen.scene.hdri.image_files import HdriReadError, read_hdri, read_provenance, write_exr
 from datagen.scene.hdri.procedural import (
     GENERATOR_VERSION,
@@ -84,17 +84,27 @@ def environment_file_name(index: int) -> str:
 
 
 def _provenance(seed: int, index: int, width: int) -> dict[str, Any]:
-    return {"generator_version": GENERATOR_VERSION, "seed": int(seed), "index": int(index),
-            "kind": kind_for_index(index), "width": int(width), "height": int(width) // 2}
+    return {
+        "generator_version": GENERATOR_VERSION,
+        "seed": int(seed),
+        "index": int(index),
+        "kind": kind_for_index(index),
+        "width": int(width),
+        "height": int(width) // 2,
+    }
 
 
 def _manifest_record(index: int, file_name: str, image: np.ndarray, params: dict[str, Any]) -> dict[str, Any]:
     kind = kind_for_index(index)
     mean = mean_luminance(image)
     return {
-        "id": environment_id(index), "index": index, "kind": kind, "file": file_name,
+        "id": environment_id(index),
+        "index": index,
+        "kind": kind,
+        "file": file_name,
         "resolution": [int(image.shape[1]), int(image.shape[0])],
-        "mean_luminance": mean, "luminance_range": list(KIND_LUMINANCE_RANGES[kind]),
+        "mean_luminance": mean,
+        "luminance_range": list(KIND_LUMINANCE_RANGES[kind]),
         "max_luminance": float(np.max(luminance(image))),
         "suggested_exposure_ev": float(np.log2(EXPOSURE_KEY_LUMINANCE / max(mean, 1e-9))),
         "params": params,
@@ -131,8 +141,9 @@ def read_manifest(folder: str | Path) -> dict[str, Any] | None:
     return manifest
 
 
-def build_bank(folder: str | Path = DEFAULT_BANK_DIR, count: int = 30, seed: int = 0,
-               width: int = 512) -> dict[str, Any]:
+def build_bank(
+    folder: str | Path = DEFAULT_BANK_DIR, count: int = 30, seed: int = 0, width: int = 512
+) -> dict[str, Any]:
     """Generate (or complete) the procedural bank in ``folder``; returns the manifest.
 
     Environments 0..count-1, ``width`` x ``width/2`` pixels. A map already present and
@@ -144,13 +155,18 @@ def build_bank(folder: str | Path = DEFAULT_BANK_DIR, count: int = 30, seed: int
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     manifest: dict[str, Any] = {
-        "schema": MANIFEST_SCHEMA, "schema_version": MANIFEST_SCHEMA_VERSION,
-        "generator_version": GENERATOR_VERSION, "seed": int(seed), "count": int(count),
+        "schema": MANIFEST_SCHEMA,
+        "schema_version": MANIFEST_SCHEMA_VERSION,
+        "generator_version": GENERATOR_VERSION,
+        "seed": int(seed),
+        "count": int(count),
         "luminance": "Rec.709 Y of linear RGB, solid-angle weighted mean over the sphere, scene units",
         "equirect": "rows top-down from the zenith; middle column looks along world +X, "
-                    "left quarter +Y, right quarter -Y (Blender's Environment Texture, no mapping)",
-        "kinds": {k: {"luminance_range": list(r), "description": KIND_DESCRIPTIONS[k]}
-                  for k, r in KIND_LUMINANCE_RANGES.items()},
+        "left quarter +Y, right quarter -Y (Blender's Environment Texture, no mapping)",
+        "kinds": {
+            k: {"luminance_range": list(r), "description": KIND_DESCRIPTIONS[k]}
+            for k, r in KIND_LUMINANCE_RANGES.items()
+        },
         "environments": [],
     }
     for index in range(count):
@@ -189,18 +205,31 @@ def load_bank(folder: str | Path = DEFAULT_BANK_DIR) -> list[HdriEntry]:
     for rec in (manifest or {}).get("environments", []):
         path = folder / rec["file"]
         if not path.is_file():
-            raise FileNotFoundError(f"HDRI bank {folder}: manifest lists {rec['file']}, which is missing "
-                                    "(rerun build_bank to restore it)")
+            raise FileNotFoundError(
+                f"HDRI bank {folder}: manifest lists {rec['file']}, which is missing (rerun build_bank to restore it)"
+            )
         listed.add(rec["file"])
         width, height = rec["resolution"]
-        entries.append(HdriEntry(
-            id=rec["id"], kind=rec["kind"], path=path, width=int(width), height=int(height),
-            mean_luminance=float(rec["mean_luminance"]), luminance_range=tuple(rec["luminance_range"]),
-            source="procedural", params=dict(rec.get("params", {})),
-        ))
+        entries.append(
+            HdriEntry(
+                id=rec["id"],
+                kind=rec["kind"],
+                path=path,
+                width=int(width),
+                height=int(height),
+                mean_luminance=float(rec["mean_luminance"]),
+                luminance_range=tuple(rec["luminance_range"]),
+                source="procedural",
+                params=dict(rec.get("params", {})),
+            )
+        )
     for path in sorted(folder.iterdir()):
-        if (path.name in listed or path.name.startswith(".") or path.suffix.lower() not in USER_SUFFIXES
-                or not path.is_file()):
+        if (
+            path.name in listed
+            or path.name.startswith(".")
+            or path.suffix.lower() not in USER_SUFFIXES
+            or not path.is_file()
+        ):
             continue
         if path.suffix.lower() == ".exr" and _provenance_matches(read_provenance(path)):
             continue  # generated by a build of this bank that no longer lists it
@@ -208,8 +237,16 @@ def load_bank(folder: str | Path = DEFAULT_BANK_DIR) -> list[HdriEntry]:
         height, width = image.shape[:2]
         if abs(width - 2 * height) > 1:
             raise HdriReadError(f"HDRI file {path} is {width}x{height}: an equirectangular map must be 2:1")
-        entries.append(HdriEntry(
-            id=f"user:{path.stem}", kind="user", path=path, width=width, height=height,
-            mean_luminance=mean_luminance(image), luminance_range=None, source="user",
-        ))
+        entries.append(
+            HdriEntry(
+                id=f"user:{path.stem}",
+                kind="user",
+                path=path,
+                width=width,
+                height=height,
+                mean_luminance=mean_luminance(image),
+                luminance_range=None,
+                source="user",
+            )
+        )
     return entries

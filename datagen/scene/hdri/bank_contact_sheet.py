@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 
 from datagen.atomic_file import write_image_atomic
-
 from datagen.scene.hdri.bank import HdriEntry, load_bank
 from datagen.scene.hdri.equirect import luminance, pixel_solid_angles
 from datagen.scene.hdri.image_files import read_hdri
@@ -68,14 +67,16 @@ def _thumbnail(entry: HdriEntry, thumb_width: int) -> np.ndarray:
     src = oiio.ImageBuf(oiio.ImageSpec(image.shape[1], image.shape[0], 3, oiio.FLOAT))
     src.set_pixels(oiio.ROI(0, image.shape[1], 0, image.shape[0], 0, 1, 0, 3), image)
     # Box filter: a sharp filter rings around the sun into negative values.
-    small = oiio.ImageBufAlgo.resize(src, filtername="box",
-                                     roi=oiio.ROI(0, thumb_width, 0, thumb_width // 2, 0, 1, 0, 3))
+    small = oiio.ImageBufAlgo.resize(
+        src, filtername="box", roi=oiio.ROI(0, thumb_width, 0, thumb_width // 2, 0, 1, 0, 3)
+    )
     pixels = np.asarray(small.get_pixels(oiio.FLOAT), dtype=np.float64).reshape(thumb_width // 2, thumb_width, 3)
     return tone_map(np.maximum(pixels, 0.0))
 
 
-def write_contact_sheet(bank_folder: str | Path, out_png: str | Path, columns: int = 6,
-                        thumb_width: int = 256) -> ContactSheet:
+def write_contact_sheet(
+    bank_folder: str | Path, out_png: str | Path, columns: int = 6, thumb_width: int = 256
+) -> ContactSheet:
     """Write a preview PNG of every map ``load_bank(bank_folder)`` lists; atomically."""
     import OpenImageIO as oiio
 
@@ -96,12 +97,16 @@ def write_contact_sheet(bank_folder: str | Path, out_png: str | Path, columns: i
         sheet.set_pixels(oiio.ROI(x, x + thumb_width, y, y + thumb_width // 2, 0, 1, 0, 3), thumb.astype(np.float32))
         if labelled:
             text = f"{entry.id} {entry.kind}  L={entry.mean_luminance:.3g}"
-            ok = oiio.ImageBufAlgo.render_text(sheet, x + 2, y + thumb_width // 2 + LABEL_HEIGHT - 5, text,
-                                               fontsize=12, textcolor=(0.95, 0.95, 0.95))
+            ok = oiio.ImageBufAlgo.render_text(
+                sheet, x + 2, y + thumb_width // 2 + LABEL_HEIGHT - 5, text, fontsize=12, textcolor=(0.95, 0.95, 0.95)
+            )
             if not ok:
                 labelled = False
-                warnings.warn(f"contact sheet without labels: OpenImageIO text rendering failed "
-                              f"({sheet.geterror() or 'no font'})", stacklevel=2)
+                warnings.warn(
+                    f"contact sheet without labels: OpenImageIO text rendering failed "
+                    f"({sheet.geterror() or 'no font'})",
+                    stacklevel=2,
+                )
     out_png = Path(out_png)
     out_png.parent.mkdir(parents=True, exist_ok=True)
     write_image_atomic(sheet, out_png, oiio.UINT8)

@@ -22,8 +22,9 @@ class LightingSample(NamedTuple):
     intensity_multiplier: float
 
 
-def sample_lighting(rng: np.random.Generator, bank: Sequence[HdriEntry],
-                    intensity_range: tuple[float, float] = DEFAULT_INTENSITY_RANGE) -> LightingSample:
+def sample_lighting(
+    rng: np.random.Generator, bank: Sequence[HdriEntry], intensity_range: tuple[float, float] = DEFAULT_INTENSITY_RANGE
+) -> LightingSample:
     """Draw a clip's lighting: an environment uniformly from ``bank``, a rotation about the
     vertical uniform over the circle, an intensity log-uniform in ``intensity_range``.
 

@@ -35,8 +35,9 @@ def _value_noise(table: np.ndarray, p: np.ndarray) -> np.ndarray:
     return out
 
 
-def fractal_noise(rng: np.random.Generator, points: np.ndarray, frequency: float,
-                  octaves: int = 4, persistence: float = 0.5) -> np.ndarray:
+def fractal_noise(
+    rng: np.random.Generator, points: np.ndarray, frequency: float, octaves: int = 4, persistence: float = 0.5
+) -> np.ndarray:
     """(..., 3) points -> (...,) noise in about [-1, 1], mean ~0; deterministic given rng.
 
     ``frequency`` is lattice cells per unit length of the first octave; each next octave

@@ -18,10 +18,12 @@ _PEREZ_Y = np.array([[0.1787, -1.4630], [-0.3554, 0.4275], [-0.0227, 5.3251], [0
 _PEREZ_X = np.array([[-0.0193, -0.2592], [-0.0665, 0.0008], [-0.0004, 0.2125], [-0.0641, -0.8989], [-0.0033, 0.0452]])
 _PEREZ_YC = np.array([[-0.0167, -0.2608], [-0.0950, 0.0092], [-0.0079, 0.2102], [-0.0441, -1.6537], [-0.0109, 0.0529]])
 # Zenith chromaticity: [T^2, T, 1] @ M @ [theta_s^3, theta_s^2, theta_s, 1].
-_ZENITH_X = np.array([[0.00166, -0.00375, 0.00209, 0.0], [-0.02903, 0.06377, -0.03202, 0.00394],
-                      [0.11693, -0.21196, 0.06052, 0.25886]])
-_ZENITH_Y = np.array([[0.00275, -0.00610, 0.00317, 0.0], [-0.04214, 0.08970, -0.04153, 0.00516],
-                      [0.15346, -0.26756, 0.06670, 0.26688]])
+_ZENITH_X = np.array(
+    [[0.00166, -0.00375, 0.00209, 0.0], [-0.02903, 0.06377, -0.03202, 0.00394], [0.11693, -0.21196, 0.06052, 0.25886]]
+)
+_ZENITH_Y = np.array(
+    [[0.00275, -0.00610, 0.00317, 0.0], [-0.04214, 0.08970, -0.04153, 0.00516], [0.15346, -0.26756, 0.06670, 0.26688]]
+)
 
 
 def direction_from_angles(azimuth_rad: float, elevation_rad: float) -> np.ndarray:
@@ -54,8 +56,14 @@ def preetham_sky(directions: np.ndarray, sun_direction: np.ndarray, turbidity: f
     return xyY_to_rgb(x_z * relative(_PEREZ_X), y_z * relative(_PEREZ_YC), relative(_PEREZ_Y))
 
 
-def disk_weights(directions: np.ndarray, solid_angles: np.ndarray, centre: np.ndarray,
-                 radius_rad: float, pixel_rad: float, mask: np.ndarray | None = None) -> np.ndarray:
+def disk_weights(
+    directions: np.ndarray,
+    solid_angles: np.ndarray,
+    centre: np.ndarray,
+    radius_rad: float,
+    pixel_rad: float,
+    mask: np.ndarray | None = None,
+) -> np.ndarray:
     """(H, W) anti-aliased disk weights normalised so that ``sum(w * solid_angle) == 1``.
 
     Multiply by an irradiance (scene units, normal to the source) to get the radiance
@@ -109,10 +117,18 @@ def skyline_mask(rng: np.random.Generator, directions: np.ndarray, style: str, m
     return ((elevation >= -0.01) & (elevation < profile)).astype(float)
 
 
-def lit_ground(rng: np.random.Generator, directions: np.ndarray, albedo: np.ndarray, irradiance: np.ndarray,
-               haze: np.ndarray, eye_height_m: float = 1.6, texture: float = 0.3,
-               texture_scale_m: float = 2.0, haze_distance_m: float = 400.0,
-               lamps: list[tuple[np.ndarray, np.ndarray]] | None = None) -> np.ndarray:
+def lit_ground(
+    rng: np.random.Generator,
+    directions: np.ndarray,
+    albedo: np.ndarray,
+    irradiance: np.ndarray,
+    haze: np.ndarray,
+    eye_height_m: float = 1.6,
+    texture: float = 0.3,
+    texture_scale_m: float = 2.0,
+    haze_distance_m: float = 400.0,
+    lamps: list[tuple[np.ndarray, np.ndarray]] | None = None,
+) -> np.ndarray:
     """(H, W, 3) radiance of a flat Lambertian ground seen from ``eye_height_m``.
 
     ``L = albedo * E / pi`` with ``E`` the horizontal irradiance (3,) from the sky and
@@ -137,4 +153,3 @@ def lit_ground(rng: np.random.Generator, directions: np.ndarray, albedo: np.ndar
     ground = albedo * e / np.pi * tex[..., None]
     mix = (1.0 - np.exp(-dist / haze_distance_m))[..., None]
     return (1.0 - mix) * ground + mix * haze
-

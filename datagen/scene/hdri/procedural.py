@@ -86,8 +86,12 @@ _WALL_ALBEDOS = [
     (0.75, 0.74, 0.70), (0.70, 0.62, 0.50), (0.55, 0.60, 0.62), (0.45, 0.55, 0.45), (0.62, 0.50, 0.45),
     (0.80, 0.80, 0.80), (0.35, 0.38, 0.45), (0.60, 0.58, 0.52),
 ]  # fmt: skip
-_FLOOR_ALBEDOS = {"planks": (0.35, 0.22, 0.12), "tiles": (0.55, 0.53, 0.50), "carpet": (0.20, 0.20, 0.24),
-                  "plain": (0.30, 0.30, 0.30)}
+_FLOOR_ALBEDOS = {
+    "planks": (0.35, 0.22, 0.12),
+    "tiles": (0.55, 0.53, 0.50),
+    "carpet": (0.20, 0.20, 0.24),
+    "plain": (0.30, 0.30, 0.30),
+}
 
 
 @dataclass(frozen=True)
@@ -130,30 +134,56 @@ class _Grid:
         """A source's drawn angular radius: its real size, but at least 1.5 pixels."""
         return max(np.radians(real_radius_deg), 1.5 * self.pixel_rad)
 
-    def add_disk(self, image: np.ndarray, direction: np.ndarray, irradiance_rgb: np.ndarray,
-                 radius_rad: float, mask: np.ndarray | None = None) -> None:
+    def add_disk(
+        self,
+        image: np.ndarray,
+        direction: np.ndarray,
+        irradiance_rgb: np.ndarray,
+        radius_rad: float,
+        mask: np.ndarray | None = None,
+    ) -> None:
         """Add a small source carrying ``irradiance_rgb`` (3,), on the ``mask`` pixels only."""
         # Only the open sky (above the horizon, not behind a skyline), renormalised there:
         # a low sun's drawn disk is bigger at coarse resolutions and would lose more light.
-        w = disk_weights(self.dirs, self.omega, direction, radius_rad, self.pixel_rad,
-                         mask=self.up if mask is None else mask)
+        w = disk_weights(
+            self.dirs, self.omega, direction, radius_rad, self.pixel_rad, mask=self.up if mask is None else mask
+        )
         image += w[..., None] * irradiance_rgb
 
 
-def _ground(rng: np.random.Generator, grid: _Grid, sky: np.ndarray, name: str | None = None,
-            lamps: list | None = None, haze_scale: float = 0.8) -> tuple[np.ndarray, str]:
+def _ground(
+    rng: np.random.Generator,
+    grid: _Grid,
+    sky: np.ndarray,
+    name: str | None = None,
+    lamps: list | None = None,
+    haze_scale: float = 0.8,
+) -> tuple[np.ndarray, str]:
     """Replace the lower hemisphere of ``sky`` with Lambertian ground lit by the upper one."""
     name = name or str(rng.choice(list(_GROUND_ALBEDOS)))
     albedo = np.array(_GROUND_ALBEDOS[name]) * rng.uniform(0.8, 1.2)
     haze = haze_scale * grid.horizon_colour(sky)
-    ground = lit_ground(rng, grid.dirs, albedo, upper_irradiance(np.where(grid.up[..., None], sky, 0.0)),
-                        haze, texture=rng.uniform(0.2, 0.45), texture_scale_m=rng.uniform(0.5, 4.0), lamps=lamps)
+    ground = lit_ground(
+        rng,
+        grid.dirs,
+        albedo,
+        upper_irradiance(np.where(grid.up[..., None], sky, 0.0)),
+        haze,
+        texture=rng.uniform(0.2, 0.45),
+        texture_scale_m=rng.uniform(0.5, 4.0),
+        lamps=lamps,
+    )
     return np.where(grid.up[..., None], sky, ground), name
 
 
-def _skyline(rng: np.random.Generator, grid: _Grid, image: np.ndarray, params: dict,
-             sun_irradiance: np.ndarray | None = None,
-             below_rad: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+def _skyline(
+    rng: np.random.Generator,
+    grid: _Grid,
+    image: np.ndarray,
+    params: dict,
+    sun_irradiance: np.ndarray | None = None,
+    below_rad: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Maybe hide the bottom of the sky behind distant trees, hills or buildings.
 
     ``sun_irradiance`` (3,): horizontal irradiance of a sun not yet drawn (it lights the
@@ -179,6 +209,7 @@ def _skyline(rng: np.random.Generator, grid: _Grid, image: np.ndarray, params: d
 
 
 # --- the kinds -----------------------------------------------------------------------
+
 
 def _clear_sky(rng: np.random.Generator, grid: _Grid, params: dict) -> np.ndarray:
     elevation = np.radians(rng.uniform(12.0, 75.0))
@@ -216,8 +247,12 @@ def _overcast(rng: np.random.Generator, grid: _Grid, params: dict) -> np.ndarray
     sky = (zenith * gradient * glow * lumps)[..., None] * kelvin_to_rgb(kelvin)
     sky, _ = _skyline(rng, grid, sky, params)
     image, ground = _ground(rng, grid, sky, haze_scale=0.9)
-    params.update(zenith_luminance=float(zenith), sky_kelvin=float(kelvin), ground=ground,
-                  hidden_sun_direction=hidden_sun.tolist())
+    params.update(
+        zenith_luminance=float(zenith),
+        sky_kelvin=float(kelvin),
+        ground=ground,
+        hidden_sun_direction=hidden_sun.tolist(),
+    )
     return image
 
 
@@ -252,8 +287,9 @@ def _sunset(rng: np.random.Generator, grid: _Grid, params: dict) -> np.ndarray:
     return _finish_sunlit(rng, grid, sky, params, sun, sun_rgb, elevation, azimuth, kelvin, e_sun, turbidity, zenith)
 
 
-def _street_lamps(rng: np.random.Generator, grid: _Grid, image: np.ndarray, count: int,
-                  eye_height: float = 1.6) -> list[tuple[np.ndarray, np.ndarray]]:
+def _street_lamps(
+    rng: np.random.Generator, grid: _Grid, image: np.ndarray, count: int, eye_height: float = 1.6
+) -> list[tuple[np.ndarray, np.ndarray]]:
     """Add ``count`` lamp heads to the sky part of ``image``; return them as ground lights."""
     lamps = []
     for _ in range(count):
@@ -288,8 +324,11 @@ def _dusk_night(rng: np.random.Generator, grid: _Grid, params: dict) -> np.ndarr
         star_dirs[:, 2] = np.abs(star_dirs[:, 2]) + 0.2
         star_dirs /= np.linalg.norm(star_dirs, axis=1, keepdims=True)
         cols, rows = direction_to_pixel(star_dirs, grid.height, grid.width).T.astype(int)
-        np.add.at(sky, (np.minimum(rows, grid.height - 1), cols % grid.width),
-                  rng.uniform(1e-5, 8e-5, (150, 1)) / grid.omega[np.minimum(rows, grid.height - 1)])
+        np.add.at(
+            sky,
+            (np.minimum(rows, grid.height - 1), cols % grid.width),
+            rng.uniform(1e-5, 8e-5, (150, 1)) / grid.omega[np.minimum(rows, grid.height - 1)],
+        )
         if rng.uniform() < 0.5:
             moon = direction_from_angles(rng.uniform(0, 2 * np.pi), np.radians(rng.uniform(15, 60)))
             moon_light = rng.uniform(0.003, 0.01) * kelvin_to_rgb(4500.0)
@@ -311,10 +350,12 @@ def _dusk_night(rng: np.random.Generator, grid: _Grid, params: dict) -> np.ndarr
         grid.add_disk(sky, moon, moon_light, grid.sun_radius(), mask=open_sky)
     lamps = _street_lamps(rng, grid, sky, num_lamps)  # near: in front of any skyline
     # Little haze: at night the distant ground is dark, not lit fog.
-    image, ground = _ground(rng, grid, sky, name=str(rng.choice(["asphalt", "concrete", "grass", "gravel"])),
-                            lamps=lamps, haze_scale=0.3)
-    params.update(variant="night" if night else "dusk", zenith_luminance=float(zenith), street_lamps=len(lamps),
-                  ground=ground)
+    image, ground = _ground(
+        rng, grid, sky, name=str(rng.choice(["asphalt", "concrete", "grass", "gravel"])), lamps=lamps, haze_scale=0.3
+    )
+    params.update(
+        variant="night" if night else "dusk", zenith_luminance=float(zenith), street_lamps=len(lamps), ground=ground
+    )
     return image
 
 
@@ -327,11 +368,16 @@ def _room_shell(rng: np.random.Generator, dim: float = 1.0) -> dict:
     if rng.uniform() < 0.4:
         accent = np.array(_WALL_ALBEDOS[int(rng.integers(len(_WALL_ALBEDOS)))]) * rng.uniform(0.4, 1.0) * dim
     return dict(
-        half_x=half_x, half_y=half_y, height=rng.uniform(2.6, 4.0),
+        half_x=half_x,
+        half_y=half_y,
+        height=rng.uniform(2.6, 4.0),
         eye=np.array([rng.uniform(-0.3, 0.3) * half_x, rng.uniform(-0.3, 0.3) * half_y, rng.uniform(1.0, 1.5)]),
-        wall_albedo=wall, floor_albedo=np.array(_FLOOR_ALBEDOS[pattern]) * rng.uniform(0.7, 1.3) * dim,
-        ceiling_albedo=np.array([0.8, 0.8, 0.78]) * dim, floor_pattern=pattern,
-        accent_wall=str(rng.choice(["+x", "-x", "+y", "-y"])) if accent is not None else None, accent_albedo=accent,
+        wall_albedo=wall,
+        floor_albedo=np.array(_FLOOR_ALBEDOS[pattern]) * rng.uniform(0.7, 1.3) * dim,
+        ceiling_albedo=np.array([0.8, 0.8, 0.78]) * dim,
+        floor_pattern=pattern,
+        accent_wall=str(rng.choice(["+x", "-x", "+y", "-y"])) if accent is not None else None,
+        accent_albedo=accent,
     )
 
 
@@ -344,9 +390,16 @@ def _ceiling_panels(rng: np.random.Generator, shell: dict, count: int, radiance:
     size = rng.uniform(0.3, 1.2, 2)
     nx = max(1, int(np.ceil(np.sqrt(count * hx / hy))))
     ny = max(1, int(np.ceil(count / nx)))
-    return [Emitter("ceiling", (float((i + 0.5) / nx * 2 * hx - hx), float((j + 0.5) / ny * 2 * hy - hy)),
-                    (float(size[0]), float(size[1])), radiance)
-            for i in range(nx) for j in range(ny)][:count]
+    return [
+        Emitter(
+            "ceiling",
+            (float((i + 0.5) / nx * 2 * hx - hx), float((j + 0.5) / ny * 2 * hy - hy)),
+            (float(size[0]), float(size[1])),
+            radiance,
+        )
+        for i in range(nx)
+        for j in range(ny)
+    ][:count]
 
 
 def _indoor(rng: np.random.Generator, grid: _Grid, params: dict) -> np.ndarray:
@@ -363,10 +416,18 @@ def _indoor(rng: np.random.Generator, grid: _Grid, params: dict) -> np.ndarray:
         sill = rng.uniform(0.6, min(1.0, shell["height"] - height - 0.1))
         for k in range(n):
             centre = ((k + 0.5) / n * 2 * span - span, sill + height / 2)
-            emitters.append(Emitter(face, (float(centre[0]), float(centre[1])), (float(width), float(height)),
-                                    window_radiance, kind="window", horizon=float(rng.uniform(0.2, 0.5)),
-                                    ground_radiance=window_radiance * rng.uniform(0.1, 0.3),
-                                    mullions=int(rng.integers(0, 3))))
+            emitters.append(
+                Emitter(
+                    face,
+                    (float(centre[0]), float(centre[1])),
+                    (float(width), float(height)),
+                    window_radiance,
+                    kind="window",
+                    horizon=float(rng.uniform(0.2, 0.5)),
+                    ground_radiance=window_radiance * rng.uniform(0.1, 0.3),
+                    mullions=int(rng.integers(0, 3)),
+                )
+            )
     n_lights = int(rng.integers(1 if walls else 2, 7))
     light_kelvin = rng.uniform(2700.0, 5000.0)
     emitters += _ceiling_panels(rng, shell, n_lights, rng.uniform(8.0, 40.0) * kelvin_to_rgb(light_kelvin))
@@ -375,9 +436,14 @@ def _indoor(rng: np.random.Generator, grid: _Grid, params: dict) -> np.ndarray:
         sun = direction_from_angles(rng.uniform(0, 2 * np.pi), np.radians(rng.uniform(15.0, 55.0)))
         sun_e = rng.uniform(15.0, 35.0) * kelvin_to_rgb(rng.uniform(4800.0, 6000.0))
     room = Room(**shell, emitters=emitters, sun_direction=sun, sun_irradiance=sun_e)
-    params.update(room_m=[2 * shell["half_x"], 2 * shell["half_y"], shell["height"]], windows=sum(
-        e.kind == "window" for e in emitters), ceiling_lights=n_lights, light_kelvin=float(light_kelvin),
-        floor=shell["floor_pattern"], sunlit=sun is not None)
+    params.update(
+        room_m=[2 * shell["half_x"], 2 * shell["half_y"], shell["height"]],
+        windows=sum(e.kind == "window" for e in emitters),
+        ceiling_lights=n_lights,
+        light_kelvin=float(light_kelvin),
+        floor=shell["floor_pattern"],
+        sunlit=sun is not None,
+    )
     return render_room(rng, room, grid.dirs, grid.omega)
 
 
@@ -397,8 +463,10 @@ def _coloured(rng: np.random.Generator, grid: _Grid, params: dict) -> np.ndarray
             centre = (float(rng.uniform(-0.7, 0.7) * span), float(rng.uniform(1.0, shell["height"] - 0.5)))
         emitters.append(Emitter(face, centre, size, colour))
     room = Room(**shell, emitters=emitters)
-    params.update(room_m=[2 * shell["half_x"], 2 * shell["half_y"], shell["height"]],
-                  light_hues=[round(float(h), 3) for h in hues])
+    params.update(
+        room_m=[2 * shell["half_x"], 2 * shell["half_y"], shell["height"]],
+        light_hues=[round(float(h), 3) for h in hues],
+    )
     return render_room(rng, room, grid.dirs, grid.omega)
 
 
@@ -416,8 +484,14 @@ def _high_contrast(rng: np.random.Generator, grid: _Grid, params: dict) -> np.nd
         albedo = rng.uniform(0.03, 0.07) * np.array([1.0, 0.95, 0.9])
         e_up = upper_irradiance(np.where(grid.up[..., None], sky, 0.0))
         ground = lit_ground(rng, grid.dirs, albedo, e_up, 0.5 * grid.horizon_colour(sky), texture=0.4)
-        params.update(variant="harsh_sun", sun_direction=sun.tolist(), sun_elevation_deg=float(np.degrees(elevation)),
-                      sun_kelvin=float(kelvin), sun_irradiance=float(e_sun), zenith_luminance=float(zenith))
+        params.update(
+            variant="harsh_sun",
+            sun_direction=sun.tolist(),
+            sun_elevation_deg=float(np.degrees(elevation)),
+            sun_kelvin=float(kelvin),
+            sun_irradiance=float(e_sun),
+            zenith_luminance=float(zenith),
+        )
         return np.where(grid.up[..., None], sky, ground)
     # One small hard spot in a black studio.
     shell = _room_shell(rng, dim=rng.uniform(0.04, 0.1))
@@ -427,8 +501,10 @@ def _high_contrast(rng: np.random.Generator, grid: _Grid, params: dict) -> np.nd
     if face == "ceiling":
         centre = (float(rng.uniform(-0.4, 0.4) * shell["half_x"]), float(rng.uniform(-0.4, 0.4) * shell["half_y"]))
     else:
-        centre = (float(rng.uniform(-0.5, 0.5) * _wall_span(shell, face)),
-                  float(rng.uniform(1.5, shell["height"] - 0.3)))
+        centre = (
+            float(rng.uniform(-0.5, 0.5) * _wall_span(shell, face)),
+            float(rng.uniform(1.5, shell["height"] - 0.3)),
+        )
     # Radiance set from the irradiance wanted at the eye: E ~ L A / d^2.
     spot = Emitter(face, centre, (size, size), np.zeros(3))
     position, _, area = emitter_frame(Room(**shell, emitters=[spot]), spot)
@@ -496,7 +572,14 @@ def _finish_sunlit(rng, grid, sky, params, sun, sun_rgb, elevation, azimuth, kel
     sky, open_sky = _skyline(rng, grid, sky, params, sun_rgb * np.sin(elevation), elevation - np.radians(0.5))
     grid.add_disk(sky, sun, sun_rgb, grid.sun_radius(), mask=open_sky)
     image, ground = _ground(rng, grid, sky)
-    params.update(sun_elevation_deg=float(np.degrees(elevation)), sun_azimuth_deg=float(np.degrees(azimuth)),
-                  sun_direction=sun.tolist(), sun_kelvin=float(kelvin), sun_irradiance=float(e_sun),
-                  turbidity=float(turbidity), zenith_luminance=float(zenith), ground=ground)
+    params.update(
+        sun_elevation_deg=float(np.degrees(elevation)),
+        sun_azimuth_deg=float(np.degrees(azimuth)),
+        sun_direction=sun.tolist(),
+        sun_kelvin=float(kelvin),
+        sun_irradiance=float(e_sun),
+        turbidity=float(turbidity),
+        zenith_luminance=float(zenith),
+        ground=ground,
+    )
     return image

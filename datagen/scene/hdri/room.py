@@ -157,8 +157,7 @@ def _sun_through_window(room: Room, e: Emitter, points: np.ndarray, normals: np.
     origin, tu, tv = _face_geometry(room, e.face)
     s = (origin[axis] - points[..., axis]) / sun[axis]  # along the sun ray to the wall plane
     hit = points + s[..., None] * sun
-    rel = ((np.stack([(hit - origin) @ tu, (hit - origin) @ tv], -1) - np.asarray(e.centre))
-           / np.asarray(e.size) + 0.5)
+    rel = (np.stack([(hit - origin) @ tu, (hit - origin) @ tv], -1) - np.asarray(e.centre)) / np.asarray(e.size) + 0.5
     through = (s > 1e-3) & np.all((rel > 0.02) & (rel < 0.98), axis=-1)
     cos_s = np.clip(normals @ sun, 0.0, 1.0)
     return np.asarray(room.sun_irradiance) * (through * cos_s)[..., None]
@@ -171,8 +170,9 @@ def _floor_texture(rng: np.random.Generator, room: Room, points: np.ndarray) -> 
     if room.floor_pattern == "planks":
         width = rng.uniform(0.12, 0.22)
         plank = np.floor(y / width)
-        shade = 1.0 + 0.18 * fractal_noise(rng, np.stack([plank * 0.917, plank * 0.31, np.zeros_like(plank)], -1),
-                                           frequency=1.0, octaves=1)
+        shade = 1.0 + 0.18 * fractal_noise(
+            rng, np.stack([plank * 0.917, plank * 0.31, np.zeros_like(plank)], -1), frequency=1.0, octaves=1
+        )
         grain = 1.0 + 0.08 * fractal_noise(rng, flat * np.array([1.0, 12.0, 1.0]), frequency=2.0, octaves=3)
         seam = np.where(((y / width) % 1.0) < 0.04, 0.6, 1.0)
         return shade * grain * seam
@@ -186,8 +186,7 @@ def _floor_texture(rng: np.random.Generator, room: Room, points: np.ndarray) -> 
     return 1.0 + 0.04 * fractal_noise(rng, flat, frequency=1.0, octaves=3)
 
 
-def render_room(rng: np.random.Generator, room: Room, directions: np.ndarray,
-                solid_angles: np.ndarray) -> np.ndarray:
+def render_room(rng: np.random.Generator, room: Room, directions: np.ndarray, solid_angles: np.ndarray) -> np.ndarray:
     """(H, W, 3) float64 radiance of the room seen from ``room.eye``."""
     points, face_idx = intersect(room, directions)
     normals = np.stack([FACES[n][2] for n in FACE_NAMES])[face_idx]
