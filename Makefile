@@ -55,7 +55,7 @@ DEMO_STEPS ?= 600
 DEMO_CONFIG ?= configs/cpu-tiny.toml
 
 .DEFAULT_GOAL := help
-.PHONY: help setup test demo bench clean assets refine datagen estimate calibrate simulate train eval all
+.PHONY: help setup lint test test-fast demo bench clean assets refine datagen estimate calibrate simulate train eval all
 .NOTPARALLEL:
 
 help:  ## list the targets and their variables
@@ -85,9 +85,19 @@ $(STAMP): pyproject.toml $(CONSTRAINTS)
 
 setup: $(STAMP)  ## create .venv and install the package with every extra (EXTRAS=all)
 
-test: $(STAMP)  ## run the whole test suite (sets up first when needed)
+lint: $(STAMP)  ## ruff check, ruff format --check and the import-linter layering contracts (pyproject.toml)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/lint-imports
+
+test: $(STAMP) lint  ## lint, then every test tier: unit, integration, e2e (sets up first when needed)
 	@$(PY) -m pytest $(PYTEST_ARGS); rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests (exit 5): that is a failure" >&2; fi; \
+	exit $$rc
+
+test-fast: $(STAMP)  ## the unit tier without tests marked slow: the edit loop (under 3 minutes)
+	@$(PY) -m pytest tests/unit -m "not slow" $(PYTEST_ARGS); rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "make test-fast: pytest collected no tests (exit 5): that is a failure" >&2; fi; \
 	exit $$rc
 
 demo: $(STAMP) assets  ## the closed loop, small: library, render, estimate, calibrate, simulate, train, eval on held-out subjects, refine to BVH + USD (LIB=BVH folder)

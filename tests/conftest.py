@@ -1,4 +1,4 @@
-"""Shared fixtures: seeded RNG, random rotations, the golden FK file, ../shared."""
+"""Pytest fixtures for every tier: a seeded RNG, the golden FK file, ../shared (skipped when absent)."""
 
 from __future__ import annotations
 
@@ -7,18 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-SHARED_DIR = REPO_ROOT.parent / "shared"
-GOLDEN_FK = Path(__file__).with_name("golden") / "fk_golden.json"
-
-
-def random_quat_wxyz(rng: np.random.Generator, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
-    """(*shape, 4) uniformly random unit quat_wxyz."""
-    n = int(np.prod(shape)) if shape else 1
-    xyzw = Rotation.random(n, random_state=int(rng.integers(2**31))).as_quat()
-    return xyzw[:, [3, 0, 1, 2]].reshape(*shape, 4).astype(dtype)
+from tests.fixtures import GOLDEN_FK, SHARED_DIR
 
 
 @pytest.fixture

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 import pytest
-from bvh_factory import DAZ_NAMES, MIXAMO_NAMES, bvh_text_for_skeleton, walk_clip
+from tests.fixtures.bvh import DAZ_NAMES, MIXAMO_NAMES, bvh_text_for_skeleton, walk_clip
 
 from datagen.kinematics import forward_kinematics
 from datagen.motion.bvh import BvhError, parse_bvh, read_bvh

@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from conftest import random_quat_wxyz
+from tests.fixtures import random_quat_wxyz
 
 from datagen.kinematics import forward_kinematics, rest_positions
 from datagen.rotations import axis_angle_to_quat_wxyz, quat_wxyz_multiply, quat_wxyz_to_matrix

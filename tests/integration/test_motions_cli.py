@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 import pytest
-from bvh_factory import walk_clip
+from tests.fixtures.bvh import walk_clip
 
 from datagen.kinematics import forward_kinematics
 from datagen.motion.bvh_export import write_smpl24_bvh

@@ -4,7 +4,7 @@ MediaPipe or Ray, and the trainer works with the datagen extra not installed at 
 import subprocess
 import sys
 
-from conftest import REPO_ROOT
+from tests.fixtures import REPO_ROOT
 
 HEAVY = ("bpy", "mediapipe", "ray")
 DATAGEN_EXTRA = ("bpy", "mediapipe", "ray", "OpenImageIO", "OpenEXR", "cv2", "jax")

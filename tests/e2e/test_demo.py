@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 CI_SIZE = ["DEMO_CLIPS=2", "DEMO_FRAMES=32", "DEMO_HELDOUT_CLIPS=1", "DEMO_SIM=16", "DEMO_STEPS=20"]
 
 

@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from conftest import random_quat_wxyz
+from tests.fixtures import random_quat_wxyz
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation

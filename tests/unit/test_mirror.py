@@ -1,5 +1,5 @@
 import numpy as np
-from conftest import random_quat_wxyz
+from tests.fixtures import random_quat_wxyz
 
 from datagen.kinematics import forward_kinematics
 from datagen.mirror import mirror_joint_values, mirror_joint_vectors, mirror_motion, mirror_vectors

@@ -5,7 +5,7 @@ import sys
 import h5py
 import numpy as np
 import pytest
-from shard_factory import full_clip
+from tests.fixtures.shards import full_clip
 
 from datagen.cli import main
 from datagen.shards import write_shard

@@ -8,7 +8,7 @@ import pickle
 
 import numpy as np
 import pytest
-from bvh_factory import bvh_text_for_skeleton, walk_clip
+from tests.fixtures.bvh import bvh_text_for_skeleton, walk_clip
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -186,7 +186,7 @@ def test_the_bad_input_survey_finds_no_unclear_error_and_no_silent_garbage():
     import sys
     from pathlib import Path
 
-    script = Path(__file__).resolve().parent.parent / "benchmarks" / "bad_inputs.py"
+    script = Path(__file__).resolve().parents[2] / "benchmarks" / "bad_inputs.py"
     result = subprocess.run(
         [sys.executable, str(script), "--count", "30", "--seed", "7", "--json"],
         capture_output=True,

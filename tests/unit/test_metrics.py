@@ -2,7 +2,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import random_quat_wxyz
+from tests.fixtures import random_quat_wxyz
 from scipy.spatial.transform import Rotation
 
 from datagen.kinematics import rest_positions

@@ -440,7 +440,7 @@ def test_make_refine_takes_footage_to_bvh_and_usd(rendered, tmp_path):
             "skeleton": {"name": "smpl24", "parents": list(PARENTS)},
         },
     )
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     result = subprocess.run(
         [
             "make",
