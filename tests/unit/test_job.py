@@ -59,6 +59,24 @@ def test_invalid_fields_fail_with_name_value_and_allowed_values(case):
     assert message in str(err.value)
 
 
+@pytest.mark.xfail(
+    strict=True,
+    raises=JobError,
+    reason="known bug: job_toml writes a newline inside a string field raw, which is not valid TOML; "
+    "escape it there (or have parse_job refuse control characters) and remove this marker",
+)
+@pytest.mark.parametrize("field", ["name", "output_root"])
+def test_a_string_field_with_a_newline_is_refused_or_written_back_to_the_same_job(field):
+    text = f'{field} = "two\\nlines"\n'
+    try:
+        job = parse_job(text, "job.toml")
+    except JobError as exc:
+        assert str(exc).startswith(f"job.toml: {field} = ")
+        return
+    assert getattr(job, field) == "two\nlines"
+    assert parse_job(job_toml(job)) == job
+
+
 def test_render_init_and_check_commands(tmp_path):
     job_file = tmp_path / "jobs" / "tiny.toml"
     run = lambda *a: subprocess.run(
