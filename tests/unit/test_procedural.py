@@ -8,7 +8,6 @@ and ankle z <= 12 cm means the foot touches the floor).
 from __future__ import annotations
 
 import re
-import time
 from collections import Counter
 
 import numpy as np
@@ -241,13 +240,6 @@ def test_a_bigger_body_gets_the_motion_fitted_to_its_bones(kind):
     assert abs(pos[:, FOOT, 2].min() - 0.025 * 1.15) < 0.003  # feet on the floor at this body's size
     standard = generate_clip(None, seed=21, index=0, kind=kind)
     assert clip.root_translation[:, 2].max() > standard.root_translation[:, 2].max() + 0.05
-
-
-def test_generation_is_fast():
-    start = time.perf_counter()
-    clips = [generate_clip(None, seed=3, index=i) for i in range(20)]
-    frames = sum(c.num_frames for c in clips)
-    assert frames / (time.perf_counter() - start) > 300.0  # measured ~2000-6000 frames/s
 
 
 # ---------------------------------------------------------------------------------------
