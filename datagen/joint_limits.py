@@ -29,7 +29,7 @@ positive swing about +X; the hip flexes (thigh forward) with a negative one; the
 elbow flexes (forearm forward, -Y) with a negative swing about +Z, the right elbow with
 a positive one; the left shoulder brings the arm down by the side with about +87
 degrees about +Y and overhead with about -90. The right side's table is the mirror of
-the left's (DESIGN.md: quat_wxyz (w, x, y, z) -> (w, x, -y, -z)): swing ranges about
+the left's (docs/conventions.md: quat_wxyz (w, x, y, z) -> (w, x, -y, -z)): swing ranges about
 +X are unchanged, those about +Y / +Z and the twist range are negated and swapped, so a
 mirrored pose has exactly the mirrored violations.
 

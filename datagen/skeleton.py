@@ -1,6 +1,6 @@
 """The ``smpl24`` skeleton: joint names, parents, left/right mirror table, rest offsets.
 
-Conventions (see DESIGN.md): world is right-handed, Z up, metres. The rest pose is a
+Conventions (see docs/conventions.md): world is right-handed, Z up, metres. The rest pose is a
 T-pose facing -Y with the body's left on +X and the feet on the floor (z = 0).
 ``offsets[j]`` is the rest-pose vector from ``parents[j]`` to joint ``j`` in the
 parent's frame (identical to world axes at rest); ``offsets[0]`` is zero because the

@@ -2,7 +2,7 @@
 
 Conventions
 -----------
-World: right-handed, Z up, metres (DESIGN.md). Camera axes are **OpenCV's**: x right,
+World: right-handed, Z up, metres (docs/conventions.md). Camera axes are **OpenCV's**: x right,
 y down, z forward (the optical axis); ``world_to_camera`` (4, 4) maps homogeneous
 world points to camera points, ``p_cam = R @ p_world + t``.
 

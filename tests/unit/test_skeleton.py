@@ -13,13 +13,14 @@ from datagen.skeleton import (
     get_skeleton,
 )
 
-DESIGN_PARENTS = [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21]
+# the smpl24 parents table of docs/conventions.md
+DOCUMENTED_PARENTS = [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21]
 
 
 def test_joint_order_and_parents_follow_smpl():
     assert NUM_JOINTS == 24
     assert JOINT_NAMES[0] == "pelvis" and JOINT_NAMES[15] == "head" and JOINT_NAMES[23] == "right_hand"
-    assert list(PARENTS) == DESIGN_PARENTS
+    assert list(PARENTS) == DOCUMENTED_PARENTS
     assert all(p < j for j, p in enumerate(PARENTS) if p >= 0)
 
 
