@@ -444,3 +444,83 @@ def motion_quality(
         "joint_limit_violation_fraction": limits.fraction,
         "joint_limit_max_violation_degrees": limits.max_degrees,
     }
+
+
+# ---------------------------------------------------------------------------------------
+# One clip against its clean motion
+
+# The body every position metric of a clip is computed on, for the clean motion and for
+# whatever is scored against it (the raw estimator stream, a filter, the refiner): the
+# clip's rest offsets, the subject's own body the clean motion was made on. The estimator
+# fits on a canonical body, but posing its stream there would mix the bone-length
+# difference into the error of the rotations and root; shards report, ``trainer eval``
+# and the training loop's validation all say this in their output.
+POSED_ON = "subject's own body (rest_offsets)"
+
+# What clip_metrics computes, in the order it returns them.
+CLIP_METRICS = (
+    "mpjpe_mm",
+    "pa_mpjpe_mm",
+    "global_mpjpe_mm",
+    "acceleration_error_mm",
+    "jitter",
+    "foot_skating_mm_per_frame",
+    "floor_penetration_mm",
+    "joint_limit_violation_fraction",
+    "rotation_error_deg",
+    "root_error_mm",
+)
+_MIN_FRAMES = {"acceleration_error_mm": 3, "jitter": 4}
+
+
+def clip_metrics(
+    pred_quat_wxyz: np.ndarray,
+    pred_root: np.ndarray,
+    clean_quat_wxyz: np.ndarray,
+    clean_root: np.ndarray,
+    rest_offsets: np.ndarray,
+    fps: float,
+    names: tuple[str, ...] = CLIP_METRICS,
+) -> dict[str, float]:
+    """The error of one motion against the clean motion of the same clip, both posed on :data:`POSED_ON`.
+
+    The one definition of a clip's error: ``datagen shards report`` (the raw stream),
+    ``trainer eval`` (every method) and the training loop's validation (MPJPE of windows)
+    all call it. Leading batch dimensions (windows of one length) are averaged over like
+    frames.
+
+    Args:
+        pred_quat_wxyz, clean_quat_wxyz: (..., T, 24, 4) smpl24 local rotations, quat_wxyz.
+        pred_root, clean_root: (..., T, 3) root translations, metres.
+        rest_offsets: (24, 3) or (..., 24, 3) the subject's rest offsets, metres.
+        fps: frames per second (jitter, and the contact rule's speed test).
+        names: which of :data:`CLIP_METRICS` to compute (validation needs only MPJPE).
+
+    Returns:
+        ``{name: float}`` in the order of ``names``, units as each metric's function
+        states; NaN for a metric the clip is too short for (acceleration error under 3
+        frames, jitter under 4). Computed in float64 whatever the input dtype.
+    """
+    unknown = [n for n in names if n not in CLIP_METRICS]
+    if unknown:
+        raise ValueError(f"unknown clip metric {unknown[0]!r}; known: {', '.join(CLIP_METRICS)}")
+    pred_q = _quats(pred_quat_wxyz, "pred_quat_wxyz")
+    clean_q = _quats(clean_quat_wxyz, "clean_quat_wxyz")
+    _same_shape(pred_q, clean_q, "pred_quat_wxyz", "clean_quat_wxyz")
+    offsets = np.asarray(rest_offsets, dtype=np.float64)
+    pred = forward_kinematics(pred_q, offsets, np.asarray(pred_root, dtype=np.float64)).positions
+    clean = forward_kinematics(clean_q, offsets, np.asarray(clean_root, dtype=np.float64)).positions
+    num_frames = pred_q.shape[-3]
+    compute = {
+        "mpjpe_mm": lambda: mpjpe(pred, clean),
+        "pa_mpjpe_mm": lambda: pa_mpjpe(pred, clean),
+        "global_mpjpe_mm": lambda: global_mpjpe(pred, clean),
+        "acceleration_error_mm": lambda: acceleration_error(pred, clean),
+        "jitter": lambda: jitter(pred, fps),
+        "foot_skating_mm_per_frame": lambda: foot_skating(pred, clean, fps=fps),
+        "floor_penetration_mm": lambda: floor_penetration(pred),
+        "joint_limit_violation_fraction": lambda: joint_limit_violations(pred_q).fraction,
+        "rotation_error_deg": lambda: rotation_geodesic_error(pred_q, clean_q),
+        "root_error_mm": lambda: root_translation_error(pred_root, clean_root),
+    }
+    return {n: float(compute[n]()) if num_frames >= _MIN_FRAMES.get(n, 1) else float("nan") for n in names}

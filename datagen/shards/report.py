@@ -2,10 +2,12 @@
 
 Per estimator (a real one and its simulation are told apart by name) and per category:
 root-aligned MPJPE (mm), PA-MPJPE (mm), acceleration error (mm/frame^2) and foot skating
-(mm/frame, contacts from the clean motion), frame-weighted over clips. The noisy motion
-is posed on the canonical body its fit used and the clean one on the subject's own.
-With more than one estimator, their error statistics (per-joint rotation error mean and
-spread, and its autocorrelation at lags 1-5) are set side by side.
+(mm/frame, contacts from the clean motion), frame-weighted over clips, each clip's from
+:func:`datagen.metrics.clip_metrics`: both streams posed on the subject's own body, as
+``trainer eval`` poses them, so its raw row is this report's (the report says so in its
+``posed_on`` field and last line). With more than one estimator, their error statistics
+(per-joint rotation error mean and spread, and its autocorrelation at lags 1-5) are set
+side by side.
 """
 
 from __future__ import annotations
@@ -14,28 +16,28 @@ from collections import defaultdict
 
 import numpy as np
 
+from datagen.metrics import POSED_ON, clip_metrics
+
 MIN_COMPARED_ERROR_DEG = 1.0
 METRICS = ("mpjpe_mm", "pa_mpjpe_mm", "acceleration_error_mm", "foot_skating_mm_per_frame")
 
 
-def clip_metrics(clip, fps: float) -> dict:
-    from datagen.kinematics import forward_kinematics
-    from datagen.metrics import acceleration_error, foot_skating, mpjpe, pa_mpjpe
-
-    clean = forward_kinematics(clip.clean.rotations_quat_wxyz, clip.rest_offsets, clip.clean.root_translation).positions
-    noisy = forward_kinematics(
-        clip.noisy.rotations_quat_wxyz, clip.canonical_offsets, clip.noisy.root_translation
-    ).positions
-    return {
-        "mpjpe_mm": float(mpjpe(noisy, clean)),
-        "pa_mpjpe_mm": float(pa_mpjpe(noisy, clean)),
-        "acceleration_error_mm": float(acceleration_error(noisy, clean)) if clip.num_frames >= 3 else float("nan"),
-        "foot_skating_mm_per_frame": float(foot_skating(noisy, clean, fps=fps)),
-    }
+def raw_clip_metrics(clip, fps: float) -> dict:
+    """:data:`METRICS` of a paired shard clip's noisy stream against its clean motion."""
+    return clip_metrics(
+        clip.noisy.rotations_quat_wxyz,
+        clip.noisy.root_translation,
+        clip.clean.rotations_quat_wxyz,
+        clip.clean.root_translation,
+        clip.rest_offsets,
+        fps,
+        METRICS,
+    )
 
 
 def pairs_report(paths: list) -> dict:
-    """{"estimators": {name: {"categories": {category: metrics + clips + frames}, "all": ...}}, "comparison"}."""
+    """{"estimators": {name: {"categories": {category: metrics + clips + frames}, "all": ...}},
+    "posed_on", "stream_clips_skipped", "comparison"}."""
     from datagen.shards.reader import ShardReader
     from datagen.simulate.noise_model import error_statistics
 
@@ -49,7 +51,7 @@ def pairs_report(paths: list) -> dict:
                 if clip.clean is None:
                     streams += 1
                     continue
-                rows[clip.estimator_name].append((clip.category, clip.num_frames, clip_metrics(clip, fps)))
+                rows[clip.estimator_name].append((clip.category, clip.num_frames, raw_clip_metrics(clip, fps)))
                 clips_by_estimator[clip.estimator_name].append(clip)
     if not rows:
         raise ValueError(
@@ -75,7 +77,7 @@ def pairs_report(paths: list) -> dict:
             "all": summarise(entries),
             "statistics": error_statistics(clips_by_estimator[name]),
         }
-    report = {"estimators": estimators, "stream_clips_skipped": streams}
+    report = {"estimators": estimators, "posed_on": POSED_ON, "stream_clips_skipped": streams}
     if len(estimators) > 1:
         names = list(estimators)
         real = next((n for n in names if not n.startswith("simulated:")), names[0])
@@ -133,5 +135,8 @@ def format_report(report: dict) -> str:
             f"autocorrelation (lags 1-5) differs by at "
             f"most {cmp['worst_autocorrelation_difference']:.2f}"
         )
-    lines.append("(mm; acceleration error mm/frame^2; foot skating mm/frame over the clean motion's contacts)")
+    lines.append(
+        "(mm; acceleration error mm/frame^2; foot skating mm/frame over the clean motion's contacts; "
+        f"posed on: {report['posed_on']})"
+    )
     return "\n".join(lines)

@@ -2,13 +2,14 @@ import time
 
 import numpy as np
 import pytest
-from tests.fixtures import random_quat_wxyz
 from scipy.spatial.transform import Rotation
 
-from datagen.kinematics import rest_positions
+from datagen.kinematics import forward_kinematics, rest_positions
 from datagen.metrics import (
+    CLIP_METRICS,
     JointLimitViolations,
     acceleration_error,
+    clip_metrics,
     floor_penetration,
     floor_penetration_fraction,
     foot_contacts,
@@ -25,6 +26,7 @@ from datagen.metrics import (
 )
 from datagen.rotations import axis_angle_to_quat_wxyz
 from datagen.skeleton import JOINT_INDEX, canonical_rest_offsets
+from tests.fixtures import random_quat_wxyz
 
 J = 24
 L_FOOT, R_FOOT = JOINT_INDEX["left_foot"], JOINT_INDEX["right_foot"]
@@ -277,6 +279,32 @@ def test_motion_quality_of_a_clean_standing_clip_and_a_sunken_one():
     assert quality["penetrating_frame_fraction"] == 1.0
     assert quality["joint_limit_violation_fraction"] == pytest.approx(1 / 23)
     assert quality["joint_limit_max_violation_degrees"] == pytest.approx(35.0, abs=0.5)
+
+
+def test_clip_metrics_poses_both_streams_on_the_given_body_and_matches_each_metric(rng):
+    T = 12
+    clean_q, pred_q = random_quat_wxyz(rng, (T, J)), random_quat_wxyz(rng, (T, J))
+    clean_root, pred_root = rng.normal(size=(T, 3)), rng.normal(size=(T, 3))
+    body = canonical_rest_offsets() * 1.08
+    got = clip_metrics(pred_q, pred_root, clean_q, clean_root, body, fps=30.0)
+    assert tuple(got) == CLIP_METRICS and all(isinstance(v, float) for v in got.values())
+    pred = forward_kinematics(pred_q, body, pred_root).positions
+    clean = forward_kinematics(clean_q, body, clean_root).positions
+    assert got["mpjpe_mm"] == pytest.approx(mpjpe(pred, clean), abs=1e-9)
+    assert got["pa_mpjpe_mm"] == pytest.approx(pa_mpjpe(pred, clean), abs=1e-9)
+    assert got["foot_skating_mm_per_frame"] == pytest.approx(foot_skating(pred, clean, fps=30.0), abs=1e-9)
+    assert got["rotation_error_deg"] == pytest.approx(rotation_geodesic_error(pred_q, clean_q), abs=1e-9)
+    # Another body, another error: the body is the caller's (the subject's rest offsets).
+    other = clip_metrics(pred_q, pred_root, clean_q, clean_root, canonical_rest_offsets(), 30.0, ("mpjpe_mm",))
+    assert set(other) == {"mpjpe_mm"} and other["mpjpe_mm"] != pytest.approx(got["mpjpe_mm"])
+    # float32 input is computed in float64; a clip scored against itself has no error.
+    same = clip_metrics(clean_q.astype(np.float32), clean_root, clean_q, clean_root, body, 30.0, ("mpjpe_mm",))
+    assert same["mpjpe_mm"] < 1e-3
+    # Too short for a metric: NaN for that one only.
+    short = clip_metrics(pred_q[:3], pred_root[:3], clean_q[:3], clean_root[:3], body, 30.0)
+    assert np.isnan(short["jitter"]) and np.isfinite(short["acceleration_error_mm"])
+    with pytest.raises(ValueError, match="unknown clip metric 'mpjpe'"):
+        clip_metrics(pred_q, pred_root, clean_q, clean_root, body, 30.0, ("mpjpe",))
 
 
 # --- shape checks --------------------------------------------------------------------

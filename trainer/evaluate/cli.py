@@ -83,10 +83,12 @@ def run(args: argparse.Namespace) -> int:
     )
     table = {m: result["metrics"][m]["all"] for m in result["methods"]}
     if args.json:
-        print(json.dumps({"out": str(args.out), "all": table, "over_smoothing": result["over_smoothing"]}, indent=2))
+        summary = {"out": str(args.out), "posed_on": result["posed_on"], "all": table}
+        print(json.dumps(summary | {"over_smoothing": result["over_smoothing"]}, indent=2))
         return 0
     print(
-        f"{'method':<15} {'MPJPE':>7} {'PA':>7} {'accel':>7} {'skating':>8}   ({len(result['clips'])} {args.split} clips)"
+        f"{'method':<15} {'MPJPE':>7} {'PA':>7} {'accel':>7} {'skating':>8}   ({len(result['clips'])} {args.split} "
+        f"clips; posed on: {result['posed_on']})"
     )
     for method, m in table.items():
         print(

@@ -5,10 +5,12 @@ training; ``heldout``: clips the run never split whose subject and performer it 
 trained on, e.g. a render job with new subject ids and motion): ``raw`` (the estimator's stream), ``one_euro``, ``savitzky_golay`` and
 ``gaussian`` (each filter's parameters tuned on the validation split by MPJPE, the
 tuning recorded), ``smoothnet`` (the SmoothNet-style temporal MLP trained on the run's
-training split for as many steps as the run) and ``refiner``. Every method's motion is
-posed on the subject's own body (its rest offsets), as the loss does, so the numbers
-compare rotations and trajectories, not bodies. Metrics come from ``datagen.metrics``,
-per category and over all clips (frame-weighted). The over-smoothing check compares the
+training split for as many steps as the run) and ``refiner``. Each clip's metrics are
+:func:`datagen.metrics.clip_metrics`, the function ``datagen shards report`` and the
+training loop's validation call: every method's motion posed on the subject's own body
+(its rest offsets), as the loss does, so the numbers compare rotations and trajectories,
+not bodies (``posed_on`` in metrics.json), and the raw row is the shards report's. Per
+category and over all clips (frame-weighted). The over-smoothing check compares the
 refined joint speed (relative to the pelvis) with the clean one on the fastest quarter of the clips and flags a
 ratio under 0.85: the cue to lower the acceleration weight and fine-tune.
 """
@@ -23,31 +25,16 @@ from pathlib import Path
 import numpy as np
 
 from datagen.kinematics import forward_kinematics
-from datagen.rotations import quat_wxyz_to_rot6d, rot6d_to_quat_wxyz
+from datagen.metrics import CLIP_METRICS, POSED_ON, clip_metrics
+from datagen.rotations import rot6d_to_quat_wxyz
 
 OVER_SMOOTHING_RATIO = 0.85
 METHODS = ("raw", "one_euro", "savitzky_golay", "gaussian", "smoothnet", "refiner")
 
 
-def clip_metrics(q: np.ndarray, root: np.ndarray, clip, fps: float) -> dict:
-    """Every metric of one method's output on one clip (q (T, J, 4), root (T, 3))."""
-    from datagen import metrics
-
-    pred = forward_kinematics(q, clip.rest_offsets, root).positions
-    clean = clip.clean_positions
-    limits = metrics.joint_limit_violations(q)
-    return {
-        "mpjpe_mm": float(metrics.mpjpe(pred, clean)),
-        "pa_mpjpe_mm": float(metrics.pa_mpjpe(pred, clean)),
-        "global_mpjpe_mm": float(metrics.global_mpjpe(pred, clean)),
-        "acceleration_error_mm": float(metrics.acceleration_error(pred, clean)),
-        "jitter": float(metrics.jitter(pred, fps)),
-        "foot_skating_mm_per_frame": float(metrics.foot_skating(pred, clean, fps=fps)),
-        "floor_penetration_mm": float(metrics.floor_penetration(pred)),
-        "joint_limit_violation_fraction": float(limits.fraction),
-        "rotation_error_deg": float(metrics.rotation_geodesic_error(q, clip.clean_q)),
-        "root_error_mm": float(metrics.root_translation_error(root, clip.clean_root)),
-    }
+def scored_against_clean(q: np.ndarray, root: np.ndarray, clip, fps: float, names=CLIP_METRICS) -> dict:
+    """:func:`datagen.metrics.clip_metrics` of one method's output (q (T, J, 4), root (T, 3)) on ``clip``."""
+    return clip_metrics(q, root, clip.clean_q, clip.clean_root, clip.rest_offsets, fps, names)
 
 
 def mean_joint_speed(q, root, offsets) -> float:
@@ -72,7 +59,6 @@ def over_smoothing(clean_speeds: list[float], refined_speeds: list[float]) -> di
 
 def tune_filters(clips, fps: float) -> dict:
     """For each filter, the grid point with the lowest mean MPJPE over ``clips``; the whole grid recorded."""
-    from datagen.metrics import mpjpe
     from trainer.evaluate.filters import FILTERS, filter_motion
 
     tuning = {}
@@ -81,9 +67,9 @@ def tune_filters(clips, fps: float) -> dict:
         for params in spec.grid:
             errors = []
             for clip in clips:
-                r6, rt = filter_motion(quat_wxyz_to_rot6d(clip.noisy_q), clip.noisy_root, spec, params, fps)
-                pred = forward_kinematics(rot6d_to_quat_wxyz(r6), clip.rest_offsets, rt).positions
-                errors.append(float(mpjpe(pred, clip.clean_positions)))  # only what the choice needs
+                q, root = filter_motion(clip.noisy_q, clip.noisy_root, spec, params, fps)
+                # only what the choice needs
+                errors.append(scored_against_clean(q, root, clip, fps, ("mpjpe_mm",))["mpjpe_mm"])
             scores.append({"params": params, "mpjpe_mm": float(np.mean(errors)) if errors else None})
         best = min(scores, key=lambda s: s["mpjpe_mm"]) if clips else {"params": spec.grid[len(spec.grid) // 2]}
         tuning[spec.name] = {"best": best["params"], "grid": scores, "tuned_on_clips": len(clips)}
@@ -155,10 +141,9 @@ def evaluate_run(
         say(f"evaluating {clip.clip_id}")
         outputs["raw"][clip.clip_id] = (clip.noisy_q, clip.noisy_root)
         for spec in FILTERS:
-            r6, rt = filter_motion(
-                quat_wxyz_to_rot6d(clip.noisy_q), clip.noisy_root, spec, tuning[spec.name]["best"], fps
+            outputs[spec.name][clip.clip_id] = filter_motion(
+                clip.noisy_q, clip.noisy_root, spec, tuning[spec.name]["best"], fps
             )
-            outputs[spec.name][clip.clip_id] = (rot6d_to_quat_wxyz(r6), rt)
         if smoothnet is not None:
             r6, rt = refine_windows(smoothnet, clip.noisy_q, clip.noisy_root, clip.confidence, WINDOW)
             outputs["smoothnet"][clip.clip_id] = (rot6d_to_quat_wxyz(r6), rt)
@@ -169,7 +154,8 @@ def evaluate_run(
             outputs["refiner"][clip.clip_id] = (rot6d_to_quat_wxyz(r6), rt)
 
     per_clip = {
-        m: {cid: clip_metrics(q, r, by_id[cid], fps) for cid, (q, r) in outs.items()} for m, outs in outputs.items()
+        m: {cid: scored_against_clean(q, r, by_id[cid], fps) for cid, (q, r) in outs.items()}
+        for m, outs in outputs.items()
     }
     table = {}
     for method, rows in per_clip.items():
@@ -196,6 +182,7 @@ def evaluate_run(
         "fps": fps,
         "clips": [c.clip_id for c in clips],
         "methods": [m for m in METHODS if m in table],
+        "posed_on": POSED_ON,
         "metrics": table,
         "per_clip": per_clip,
         "filter_tuning": tuning,

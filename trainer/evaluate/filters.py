@@ -16,6 +16,8 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from scipy.signal import savgol_filter
 
+from datagen.rotations import quat_wxyz_to_rot6d, rot6d_to_quat_wxyz
+
 
 def one_euro(
     x: np.ndarray, fps: float, min_cutoff: float = 1.0, beta: float = 0.0, d_cutoff: float = 1.0
@@ -76,10 +78,12 @@ FILTERS = (
 
 
 def filter_motion(
-    rot6d: np.ndarray, root: np.ndarray, spec: FilterSpec, params: dict, fps: float
+    quat_wxyz: np.ndarray, root: np.ndarray, spec: FilterSpec, params: dict, fps: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(T, J, 6) and (T, 3) -> filtered, the 6D re-orthonormalised (by ``rot6d_to_matrix`` downstream)."""
+    """A clip (T, J, 4) quat_wxyz and (T, 3) metres, filtered: its 6D rotations and root smoothed
+    together, the 6D re-orthonormalised back to quat_wxyz."""
+    rot6d = quat_wxyz_to_rot6d(quat_wxyz)
     T, J, _ = rot6d.shape
     channels = np.concatenate([rot6d.reshape(T, J * 6), root], axis=1)
     smoothed = spec.apply(channels, fps, **params)
-    return smoothed[:, : J * 6].reshape(T, J, 6), smoothed[:, J * 6 :]
+    return rot6d_to_quat_wxyz(smoothed[:, : J * 6].reshape(T, J, 6)), smoothed[:, J * 6 :]

@@ -182,7 +182,7 @@ def write_report(result: dict, outputs: dict, clips: dict, run: Path, out: Path)
 td,th{{border:1px solid #ccc;padding:3px 6px;font-size:13px;text-align:right}}img{{max-width:100%}}</style></head><body>
 <h1>Evaluation of {html.escape(result["checkpoint"])}</h1>
 <p>Step {result["step"]}, {len(result["clips"])} clips of the <b>{result["split"]}</b> split at {result["fps"]:g} fps.
-Every method posed on each subject's own body.</p>
+Every method posed on: {html.escape(result["posed_on"])}.</p>
 <table><tr><th>category</th><th>method</th><th>clips</th>{"".join(f"<th>{k}</th>" for k in keys)}</tr>{"".join(rows)}</table>
 <p>Over-smoothing check on the fastest clips: refined joint speed is {smooth["speed_ratio"]:.2f}x the clean one
 ({"<b>flagged</b>: lower the acceleration weight and fine-tune" if smooth["flagged"] else "not flagged"});

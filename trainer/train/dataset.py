@@ -13,7 +13,6 @@ stream exists). Training windows are mirrored left/right with ``mirror_probabili
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,13 +42,6 @@ class ClipArrays:
     @property
     def num_frames(self) -> int:
         return len(self.noisy_q)
-
-    @functools.cached_property
-    def clean_positions(self) -> np.ndarray:
-        """(T, J, 3) the clean motion on the subject's body (made once: evaluation scores many methods)."""
-        from datagen.kinematics import forward_kinematics
-
-        return forward_kinematics(self.clean_q, self.rest_offsets, self.clean_root).positions
 
 
 @dataclass

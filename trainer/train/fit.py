@@ -55,11 +55,27 @@ def _distributed() -> tuple[int, int]:
     return rank, world
 
 
-@torch.no_grad()
-def evaluate(model, dataset: WindowDataset, parents, weights, batch_size: int, device) -> dict:
-    """Loss terms and root-aligned MPJPE (mm) of the refined and of the raw noisy stream."""
-    from trainer.torch_rotations import forward_kinematics, rot6d_to_matrix
+def window_mpjpe(rot6d: torch.Tensor, root: torch.Tensor, batch: dict, fps: float) -> float:
+    """MPJPE (mm) of windows (B, T, J, 6) and (B, T, 3) against the batch's clean windows, by
+    :func:`datagen.metrics.clip_metrics` (the error ``trainer eval`` and ``datagen shards report`` give)."""
+    from datagen.metrics import clip_metrics
+    from datagen.rotations import rot6d_to_quat_wxyz
 
+    as_numpy = lambda t: t.detach().double().cpu().numpy()  # noqa: E731
+    return clip_metrics(
+        rot6d_to_quat_wxyz(as_numpy(rot6d)),
+        as_numpy(root),
+        rot6d_to_quat_wxyz(as_numpy(batch["clean_rot6d"])),
+        as_numpy(batch["clean_root"]),
+        as_numpy(batch["rest_offsets"]),
+        fps,
+        ("mpjpe_mm",),
+    )["mpjpe_mm"]
+
+
+@torch.no_grad()
+def evaluate(model, dataset: WindowDataset, parents, weights, batch_size: int, device, fps: float) -> dict:
+    """Loss terms and root-aligned MPJPE (mm) of the refined and of the raw noisy stream."""
     model.eval()
     sums, count = {t: 0.0 for t in (*TERMS, "loss", "mpjpe_mm", "raw_mpjpe_mm")}, 0
     for start in range(0, len(dataset), batch_size):
@@ -67,11 +83,8 @@ def evaluate(model, dataset: WindowDataset, parents, weights, batch_size: int, d
         batch = {k: v.to(device) for k, v in batch.items()}
         rot, root = model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"])
         total, terms = refiner_loss(rot, root, batch, weights, parents)
-        fk = lambda r6, tr: forward_kinematics(rot6d_to_matrix(r6), batch["rest_offsets"], tr, parents)  # noqa: E731
-        clean = fk(batch["clean_rot6d"], batch["clean_root"])
-        for name, pos in (("mpjpe_mm", fk(rot, root)), ("raw_mpjpe_mm", fk(batch["noisy_rot6d"], batch["noisy_root"]))):
-            aligned = (pos - pos[..., :1, :]) - (clean - clean[..., :1, :])
-            sums[name] += 1000 * aligned.norm(dim=-1).mean().item() * len(rot)
+        sums["mpjpe_mm"] += window_mpjpe(rot, root, batch, fps) * len(rot)
+        sums["raw_mpjpe_mm"] += window_mpjpe(batch["noisy_rot6d"], batch["noisy_root"], batch, fps) * len(rot)
         for name, value in terms.items():
             sums[name] += value.item() * len(rot)
         sums["loss"] += total.item() * len(rot)
@@ -254,7 +267,13 @@ def fit(
             if step % o.log_every == 0 or step == total:
                 log(row)
             if len(val) and (step % o.val_every == 0 or step == total):
-                log({"step": step, "split": "val", **evaluate(model, val, parents, config.loss, o.batch_size, device)})
+                log(
+                    {
+                        "step": step,
+                        "split": "val",
+                        **evaluate(model, val, parents, config.loss, o.batch_size, device, data.fps),
+                    }
+                )
             if step % o.checkpoint_every == 0 or step == total:
                 checkpoint(step)
             if on_step and rank == 0:
