@@ -52,11 +52,28 @@ def forward_kinematics(
     local_quat_wxyz = np.asarray(local_quat_wxyz)
     if local_quat_wxyz.ndim < 3:
         raise ValueError(f"local_quat_wxyz must be (..., T, J, 4), got shape {local_quat_wxyz.shape}")
-    *batch, num_frames, num_joints, _ = local_quat_wxyz.shape
+    return forward_kinematics_matrices(quat_wxyz_to_matrix(local_quat_wxyz), offsets, root_translation, parents)
+
+
+def forward_kinematics_matrices(
+    local_rotations: np.ndarray,
+    offsets: np.ndarray,
+    root_translation: np.ndarray,
+    parents: tuple[int, ...] | np.ndarray = PARENTS,
+) -> ForwardKinematicsResult:
+    """``forward_kinematics`` for local rotations given as (..., T, J, 3, 3) matrices.
+
+    ``parents`` may be a prefix of a skeleton's (``PARENTS[:k]`` with the first k joints'
+    rotations and offsets): parents precede children, so the first k joints need no others.
+    """
+    local = np.asarray(local_rotations)
+    if local.ndim < 4 or local.shape[-2:] != (3, 3):
+        raise ValueError(f"local_rotations must be (..., T, J, 3, 3), got shape {local.shape}")
+    num_frames, num_joints = local.shape[-4:-2]
     parents = tuple(int(p) for p in parents)
     if len(parents) != num_joints:
         raise ValueError(f"{num_joints} joints in the rotations but {len(parents)} parents")
-    dtype = local_quat_wxyz.dtype if np.issubdtype(local_quat_wxyz.dtype, np.floating) else np.float64
+    dtype = local.dtype if np.issubdtype(local.dtype, np.floating) else np.float64
     offsets = np.asarray(offsets, dtype=dtype)
     root_translation = np.asarray(root_translation, dtype=dtype)
     if offsets.shape[-2:] != (num_joints, 3):
@@ -67,7 +84,6 @@ def forward_kinematics(
         )
     offsets = offsets[..., None, :, :]  # (..., 1, J, 3): shared by every frame
 
-    local = quat_wxyz_to_matrix(local_quat_wxyz)  # (..., T, J, 3, 3)
     out_shape = np.broadcast_shapes(local.shape[:-3], offsets.shape[:-2], root_translation.shape[:-1])
     rotations = np.empty((*out_shape, num_joints, 3, 3), dtype=dtype)
     positions = np.empty((*out_shape, num_joints, 3), dtype=dtype)
@@ -83,6 +99,21 @@ def forward_kinematics(
                 "...ab,...b->...a", rotations[..., p, :, :], offsets[..., j, :]
             )
     return ForwardKinematicsResult(positions=positions, rotations=rotations)
+
+
+def global_to_local_rotations(
+    global_rotations: np.ndarray, parents: tuple[int, ...] | np.ndarray = PARENTS
+) -> np.ndarray:
+    """(..., J, 3, 3) global rotations -> (..., J, 3, 3) local ones, ``R_parent^T R_j``; a root keeps its global.
+
+    The inverse of the rotations of ``forward_kinematics_matrices``.
+    """
+    global_rotations = np.asarray(global_rotations)
+    parents = np.asarray(parents, dtype=int)
+    local = np.swapaxes(global_rotations[..., np.maximum(parents, 0), :, :], -1, -2) @ global_rotations
+    roots = parents < 0
+    local[..., roots, :, :] = global_rotations[..., roots, :, :]
+    return local
 
 
 def rest_positions(offsets: np.ndarray, parents: tuple[int, ...] | np.ndarray = PARENTS) -> np.ndarray:

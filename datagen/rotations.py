@@ -162,6 +162,29 @@ def quat_wxyz_normalize(quat_wxyz: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
+def slerp_quat_wxyz(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Spherical interpolation from q0 (t = 0) to q1 (t = 1) along the shorter arc.
+
+    q0, q1: (..., 4) unit quat_wxyz; t: (...) weights, broadcasting with them. Returns
+    (..., 4) unit quat_wxyz on q0's side of {q, -q}, in the inputs' common float dtype.
+    Element-wise pairs with their own weights, which scipy's ``Slerp`` (one key
+    sequence, shared times) does not do.
+    """
+    q0, q1 = np.asarray(q0), np.asarray(q1)
+    dot = np.sum(q0 * q1, axis=-1, keepdims=True)
+    q1 = np.where(dot < 0, -q1, q1)
+    dot = np.abs(dot)
+    t = np.asarray(t)[..., None]
+    theta = np.arccos(np.clip(dot, -1.0, 1.0))
+    sin_theta = np.sin(theta)
+    near = sin_theta < 1e-6  # nearly identical: linear interpolation is exact enough
+    safe = np.where(near, 1.0, sin_theta)
+    w0 = np.where(near, 1 - t, np.sin((1 - t) * theta) / safe)
+    w1 = np.where(near, t, np.sin(t * theta) / safe)
+    out = w0 * q0 + w1 * q1
+    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
 def quat_wxyz_about_z(angle: np.ndarray) -> np.ndarray:
     """(...,) angles in radians -> (..., 4) quat_wxyz of rotations about +Z."""
     half = 0.5 * np.asarray(angle)

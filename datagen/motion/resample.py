@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from datagen.rotations import make_quat_continuous
+from datagen.rotations import make_quat_continuous, slerp_quat_wxyz
 
 
 def resample_times(num_frames: int, source_fps: float, target_fps: float) -> np.ndarray:
@@ -12,22 +12,6 @@ def resample_times(num_frames: int, source_fps: float, target_fps: float) -> np.
     duration = (num_frames - 1) / source_fps
     count = int(np.floor(duration * target_fps + 1e-6)) + 1  # frame times are printed rounded
     return np.arange(count) * (source_fps / target_fps)
-
-
-def slerp_quat_wxyz(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Spherical interpolation of unit quat_wxyz (..., 4) by t (...), shortest arc."""
-    dot = np.sum(q0 * q1, axis=-1, keepdims=True)
-    q1 = np.where(dot < 0, -q1, q1)
-    dot = np.abs(dot)
-    t = t[..., None]
-    theta = np.arccos(np.clip(dot, -1.0, 1.0))
-    sin_theta = np.sin(theta)
-    near = sin_theta < 1e-6  # nearly identical: linear interpolation is exact enough
-    safe = np.where(near, 1.0, sin_theta)
-    w0 = np.where(near, 1 - t, np.sin((1 - t) * theta) / safe)
-    w1 = np.where(near, t, np.sin(t * theta) / safe)
-    out = w0 * q0 + w1 * q1
-    return out / np.linalg.norm(out, axis=-1, keepdims=True)
 
 
 def resample_motion(
@@ -51,7 +35,6 @@ def interpolate_motion(
     i0 = np.minimum(np.floor(pos).astype(int), T - 2)
     frac = pos - i0
     q = make_quat_continuous(rotations_quat_wxyz, axis=0)
-    frac_j = np.broadcast_to(frac[:, None], (len(pos), q.shape[1]))
-    rotations = slerp_quat_wxyz(q[i0], q[i0 + 1], frac_j)
+    rotations = slerp_quat_wxyz(q[i0], q[i0 + 1], frac[:, None])  # one weight per frame, for every joint
     translation = root_translation[i0] * (1 - frac[:, None]) + root_translation[i0 + 1] * frac[:, None]
     return rotations, translation

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from datagen.kinematics import forward_kinematics
+from datagen.kinematics import forward_kinematics, global_to_local_rotations
 from datagen.motion.bvh import BvhMotion
 from datagen.motion.bvh_mapping import CORE_JOINTS, BvhMapping
 from datagen.motion.resample import resample_motion
@@ -225,11 +225,7 @@ def retarget_bvh(
     # -- offsets from the reference pose ---------------------------------------------------
     offsets = _offsets(positions[-1], G[-1], canonical)
 
-    local = np.empty_like(G)
-    local[:, 0] = G[:, 0]
-    for j in range(1, NUM_JOINTS):
-        local[:, j] = np.swapaxes(G[:, PARENTS[j]], -1, -2) @ G[:, j]
-    local, G, positions = local[:-1], G[:-1], positions[:-1]  # drop the reference frame
+    local, positions = global_to_local_rotations(G[:-1]), positions[:-1]  # the reference frame dropped
     rotations = matrix_to_quat_wxyz(local)
     root = positions[:, 0].copy()
 

@@ -1,6 +1,5 @@
 import numpy as np
 import pytest
-from tests.fixtures import random_quat_wxyz
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
@@ -22,7 +21,9 @@ from datagen.rotations import (
     quat_wxyz_to_rot6d,
     rot6d_to_matrix,
     rot6d_to_quat_wxyz,
+    slerp_quat_wxyz,
 )
+from tests.fixtures import random_quat_wxyz
 
 TOL = {np.float32: 2e-6, np.float64: 1e-12}
 DTYPES = [np.float32, np.float64]
@@ -132,3 +133,62 @@ def test_any_quaternion_round_trips_through_every_representation(v):
         axis_angle_to_quat_wxyz(quat_wxyz_to_axis_angle(q)),
     ):
         assert same_rotation(back, q, 1e-9)
+
+
+def _angle_between(a, b):
+    """(...) rotation angle in radians taking quat_wxyz a to b."""
+    return 2.0 * np.arccos(np.clip(np.abs(np.sum(a * b, axis=-1)), 0.0, 1.0))
+
+
+def test_slerp_hand_worked_half_of_a_quarter_turn():
+    quarter = np.array([np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)])
+    half = slerp_quat_wxyz(np.array([1.0, 0, 0, 0]), quarter, np.array(0.5))
+    np.testing.assert_allclose(half, [np.cos(np.pi / 8), 0, 0, np.sin(np.pi / 8)], atol=1e-15)
+
+
+def test_slerp_endpoints_midpoint_and_constant_speed(rng):
+    q0, q1 = random_quat_wxyz(rng, (64,)), random_quat_wxyz(rng, (64,))
+    np.testing.assert_allclose(slerp_quat_wxyz(q0, q1, np.zeros(64)), q0, atol=1e-12)
+    end = slerp_quat_wxyz(q0, q1, np.ones(64))
+    assert same_rotation(end, q1, 1e-12)
+    assert np.all(np.sum(end * q0, axis=-1) >= 0)  # on q0's side of {q, -q}
+    total = _angle_between(q0, q1)
+    assert np.all(total <= np.pi + 1e-12)  # the shorter arc
+    for t in (0.25, 0.5, 0.9):
+        mid = slerp_quat_wxyz(q0, q1, np.full(64, t))
+        np.testing.assert_allclose(np.linalg.norm(mid, axis=-1), 1.0, atol=1e-12)
+        np.testing.assert_allclose(_angle_between(q0, mid), t * total, atol=1e-9)
+        np.testing.assert_allclose(_angle_between(mid, q1), (1 - t) * total, atol=1e-9)
+
+
+def test_slerp_matches_scipy_and_ignores_the_sign_of_either_end(rng):
+    from scipy.spatial.transform import Slerp
+
+    q0, q1 = random_quat_wxyz(rng, (20,)), random_quat_wxyz(rng, (20,))
+    t = rng.uniform(0, 1, 20)
+    ours = slerp_quat_wxyz(q0, q1, t)
+    for k in range(20):
+        keys = Rotation.from_quat(np.stack([q0[k], q1[k]])[:, [1, 2, 3, 0]])
+        theirs = Slerp([0.0, 1.0], keys)(t[k]).as_quat()[[3, 0, 1, 2]]
+        assert same_rotation(ours[k], theirs, 1e-12), k
+    np.testing.assert_allclose(slerp_quat_wxyz(q0, -q1, t), ours, atol=1e-15)
+    np.testing.assert_allclose(slerp_quat_wxyz(-q0, q1, t), -ours, atol=1e-15)
+
+
+def test_slerp_of_nearly_equal_rotations_is_finite_and_between(rng):
+    q0 = random_quat_wxyz(rng, (8,))
+    rotvec = rng.normal(size=(8, 3)) * 1e-9  # below the angle where the formula divides by ~0
+    q1 = quat_wxyz_multiply(q0, axis_angle_to_quat_wxyz(rotvec))
+    mid = slerp_quat_wxyz(q0, q1, np.full(8, 0.5))
+    assert np.isfinite(mid).all()
+    np.testing.assert_allclose(mid, quat_wxyz_multiply(q0, axis_angle_to_quat_wxyz(0.5 * rotvec)), atol=1e-15)
+    np.testing.assert_allclose(slerp_quat_wxyz(q0, q0, np.full(8, 0.3)), q0, atol=1e-15)
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_slerp_broadcasts_one_weight_per_frame_over_the_joints(rng, dtype):
+    q0, q1 = random_quat_wxyz(rng, (5, 24), dtype), random_quat_wxyz(rng, (5, 24), dtype)
+    t = rng.uniform(0, 1, 5).astype(dtype)
+    out = slerp_quat_wxyz(q0, q1, t[:, None])
+    assert out.shape == (5, 24, 4) and out.dtype == dtype
+    np.testing.assert_array_equal(out, slerp_quat_wxyz(q0, q1, np.broadcast_to(t[:, None], (5, 24))))

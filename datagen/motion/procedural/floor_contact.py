@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from datagen.kinematics import forward_kinematics_matrices
 from datagen.motion.procedural.axis_rotations import rot_y, rot_z, yaw_pitch_roll
 from datagen.motion.procedural.body import BodyDimensions
 from datagen.motion.procedural.foot_ik import foot_rotation
-from datagen.motion.procedural.pose import global_chain
 from datagen.motion.procedural.upper_body import UpperBody
 from datagen.skeleton import JOINT_INDEX as J
-from datagen.skeleton import NUM_JOINTS
+from datagen.skeleton import NUM_JOINTS, PARENTS
 
 TUCKED_TOE_PITCH = np.deg2rad(98.0)  # heel-up pitch of a foot kneeling on tucked toes (ankle near neutral)
 
@@ -73,9 +73,10 @@ def shoulder_height(
     local[:, 0] = yaw_pitch_roll(np.full(k, yaw), pitches, np.zeros(k))
     for j, m in upper.local_rotations().items():
         local[:, j] = m
-    pos, _ = global_chain(
-        local, body.offsets, np.broadcast_to(root, (k, 3)), max(J["left_shoulder"], J["right_shoulder"])
-    )
+    n = max(J["left_shoulder"], J["right_shoulder"]) + 1  # the joints up to both shoulders
+    pos = forward_kinematics_matrices(
+        local[:, :n], body.offsets[:n], np.broadcast_to(root, (k, 3)), PARENTS[:n]
+    ).positions
     return 0.5 * (pos[:, J["left_shoulder"], 2] + pos[:, J["right_shoulder"], 2])
 
 

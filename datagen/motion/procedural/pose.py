@@ -13,12 +13,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from datagen.kinematics import forward_kinematics_matrices
 from datagen.motion.procedural.axis_rotations import rot_axis
 from datagen.motion.procedural.body import SIDES, BodyDimensions
 from datagen.motion.procedural.envelope import smooth_upper_envelope
 from datagen.motion.procedural.foot_ik import LegGoal
 from datagen.motion.procedural.limb_ik import solve_two_bone
-from datagen.rotations import make_quat_continuous, matrix_to_quat_wxyz, quat_wxyz_to_matrix
+from datagen.rotations import make_quat_continuous, matrix_to_quat_wxyz, quat_wxyz_to_matrix, slerp_quat_wxyz
 from datagen.skeleton import JOINT_INDEX as J
 from datagen.skeleton import NUM_JOINTS, PARENTS
 
@@ -70,37 +71,6 @@ class PoseTracks:
     floor_guard: bool = True
 
 
-def _slerp_matrices(a: np.ndarray, b: np.ndarray, weight: np.ndarray) -> np.ndarray:
-    """(T, 3, 3) rotations, weight (T,) in [0, 1] -> (T, 3, 3) spherical blend."""
-    qa, qb = matrix_to_quat_wxyz(a), matrix_to_quat_wxyz(b)
-    dot = np.sum(qa * qb, axis=-1)
-    qb = np.where(dot[:, None] < 0, -qb, qb)
-    dot = np.abs(dot).clip(max=1.0)
-    omega = np.arccos(dot)
-    w = np.asarray(weight, dtype=np.float64)
-    small = omega < 1e-6
-    so = np.where(small, 1.0, np.sin(omega))
-    ca = np.where(small, 1.0 - w, np.sin((1.0 - w) * omega) / so)
-    cb = np.where(small, w, np.sin(w * omega) / so)
-    q = ca[:, None] * qa + cb[:, None] * qb
-    return quat_wxyz_to_matrix(q / np.linalg.norm(q, axis=-1, keepdims=True))
-
-
-def global_chain(local: np.ndarray, offsets: np.ndarray, root: np.ndarray, upto: int) -> tuple[np.ndarray, np.ndarray]:
-    """FK on matrices (T, J, 3, 3) for joints 0..upto: (T, upto+1, 3) positions and (T, upto+1, 3, 3) rotations."""
-    T = local.shape[0]
-    rot = np.empty((T, upto + 1, 3, 3))
-    pos = np.empty((T, upto + 1, 3))
-    for j in range(upto + 1):
-        p = PARENTS[j]
-        if p < 0:
-            rot[:, j], pos[:, j] = local[:, j], root
-        else:
-            rot[:, j] = rot[:, p] @ local[:, j]
-            pos[:, j] = pos[:, p] + np.einsum("tab,b->ta", rot[:, p], offsets[j])
-    return pos, rot
-
-
 def _solve_limbs(tracks: PoseTracks, body: BodyDimensions, root: np.ndarray) -> np.ndarray:
     """(T, J, 3, 3) local rotations for a given root position track."""
     T = root.shape[0]
@@ -122,7 +92,9 @@ def _solve_limbs(tracks: PoseTracks, body: BodyDimensions, root: np.ndarray) -> 
             ankle_local = _limit_ankle_pitch(ankle_local, leg.foot, goal.free)
         local[:, J[f"{side}_ankle"]] = ankle_local
     if tracks.hands:
-        pos, rot = global_chain(local, body.offsets, root, max(J["left_shoulder"], J["right_shoulder"]))
+        n = max(J["left_shoulder"], J["right_shoulder"]) + 1  # the joints up to both shoulders
+        fk = forward_kinematics_matrices(local[:, :n], body.offsets[:n], root, PARENTS[:n])
+        pos, rot = fk.positions, fk.rotations
         for side, goal in tracks.hands.items():
             arm = body.arms[side]
             s, c, ch = J[f"{side}_shoulder"], J[f"{side}_collar"], J["spine3"]
@@ -156,7 +128,8 @@ def _solve_limbs(tracks: PoseTracks, body: BodyDimensions, root: np.ndarray) -> 
                 (J[f"{side}_elbow"], elbow_local),
                 (J[f"{side}_wrist"], wrist_local),
             ):
-                local[:, joint] = _slerp_matrices(local[:, joint], ik, w)
+                blend = slerp_quat_wxyz(matrix_to_quat_wxyz(local[:, joint]), matrix_to_quat_wxyz(ik), w)
+                local[:, joint] = quat_wxyz_to_matrix(blend)
     return local
 
 
@@ -192,11 +165,6 @@ def _share_forearm_twist(
     return elbow_local @ turn, np.swapaxes(turn, -1, -2) @ wrist_local
 
 
-def _positions(local: np.ndarray, offsets: np.ndarray, root: np.ndarray) -> np.ndarray:
-    pos, _ = global_chain(local, offsets, root, NUM_JOINTS - 1)
-    return pos
-
-
 def solve_pose(tracks: PoseTracks, body: BodyDimensions, fps: float) -> tuple[np.ndarray, np.ndarray]:
     """Solve a pose description.
 
@@ -210,7 +178,7 @@ def solve_pose(tracks: PoseTracks, body: BodyDimensions, fps: float) -> tuple[np
         guarded = np.array([j not in _GUARD_EXEMPT for j in range(NUM_JOINTS)])
         radius = max(1, int(round(0.08 * fps)))
         for _ in range(3):  # lifting re-bends the limbs; a couple of passes settle it
-            z = _positions(local, body.offsets, root)[..., 2]
+            z = forward_kinematics_matrices(local, body.offsets, root).positions[..., 2]
             deficit = np.max(np.where(guarded, clearance - z, -np.inf), axis=-1)
             if np.max(deficit) <= 1e-4:
                 break
