@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from datagen.srgb import linear_to_srgb
+
 TASK_FORMAT = "mocap-refinery/rendered-task"
 TASK_FORMAT_VERSION = 1
 DONE_NAME = "done.json"
@@ -71,8 +73,7 @@ def display_srgb(linear_rgb: np.ndarray, view_transform: str) -> np.ndarray:
     """(..., 3) scene-linear Rec.709 -> (..., 3) display sRGB in [0, 1], as Blender shows it."""
     if view_transform not in VIEW_TRANSFORMS:
         raise ValueError(f"view transform {view_transform!r}: this version converts {', '.join(VIEW_TRANSFORMS)}")
-    x = np.clip(linear_rgb, 0.0, 1.0)
-    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055).astype(np.float32)
+    return linear_to_srgb(linear_rgb).astype(np.float32)
 
 
 @dataclass(frozen=True)

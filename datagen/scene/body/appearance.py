@@ -22,6 +22,7 @@ import numpy as np
 
 from datagen.scene.body.anatomy import HAIR_STYLES, HairStyle
 from datagen.scene.body.shape import BodyShape, sample_body_shape, subject_rng
+from datagen.srgb import srgb_to_linear
 
 APPEARANCE_STREAM = 0xA99EA2
 
@@ -31,18 +32,6 @@ SleeveLength = Literal["short", "long"]
 Legwear = Literal["trousers", "shorts"]
 
 RGB = tuple[float, float, float]
-
-
-def srgb_to_linear(srgb: np.ndarray) -> np.ndarray:
-    """sRGB in [0, 1] -> linear RGB in [0, 1] (IEC 61966-2-1 transfer curve)."""
-    c = np.clip(np.asarray(srgb, dtype=np.float64), 0.0, 1.0)
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
-
-
-def linear_to_srgb(linear: np.ndarray) -> np.ndarray:
-    """Linear RGB in [0, 1] -> sRGB in [0, 1]."""
-    c = np.clip(np.asarray(linear, dtype=np.float64), 0.0, 1.0)
-    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055)
 
 
 def _lin(r: int, g: int, b: int) -> np.ndarray:

@@ -12,9 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from datagen.scene.body.appearance import Appearance, linear_to_srgb, shirt_pattern_mask
+from datagen.scene.body.appearance import Appearance, shirt_pattern_mask
 from datagen.scene.body.mesh import BodyMesh
 from datagen.scene.body.regions import REGION_INDEX
+from datagen.srgb import linear_to_srgb
 
 # View name -> (camera forward (the looking direction), image right, image up).
 VIEWS: dict[str, tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]] = {

@@ -19,6 +19,7 @@ from datagen.atomic_file import write_image_atomic
 from datagen.scene.hdri.bank import HdriEntry, load_bank
 from datagen.scene.hdri.equirect import luminance, pixel_solid_angles
 from datagen.scene.hdri.image_files import read_hdri
+from datagen.srgb import linear_to_srgb
 
 PAD = 6  # pixels between and around the cells
 LABEL_HEIGHT = 18
@@ -56,8 +57,7 @@ def tone_map(image: np.ndarray, exposure: float | None = None) -> np.ndarray:
     white = 4.0
     mapped = scaled * (1.0 + scaled / white**2) / (1.0 + scaled)
     rgb = image * (exposure * mapped / np.maximum(scaled, 1e-12))[..., None]
-    rgb = np.clip(rgb, 0.0, 1.0)
-    return np.where(rgb <= 0.0031308, 12.92 * rgb, 1.055 * np.power(rgb, 1 / 2.4) - 0.055)
+    return linear_to_srgb(rgb)
 
 
 def _thumbnail(entry: HdriEntry, thumb_width: int) -> np.ndarray:
