@@ -34,6 +34,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.ndimage import uniform_filter1d
 
 from datagen.mirror import mirror_local_quat_wxyz
 from datagen.rotations import axis_angle_to_quat_wxyz, quat_wxyz_conjugate, quat_wxyz_multiply, quat_wxyz_to_axis_angle
@@ -185,10 +186,9 @@ def swapped_frames(clean_positions: np.ndarray, noisy_positions: np.ndarray) -> 
 def _occlusion_scale_per_frame(low: np.ndarray, occluded_scale: np.ndarray) -> np.ndarray:
     """(T, J) error multiplier: ``occluded_scale`` on low-confidence frames, ramped at the edges."""
     scale = np.where(low, occluded_scale, 1.0)
-    if len(scale) >= OCCLUSION_RAMP_FRAMES:
-        kernel = np.ones(OCCLUSION_RAMP_FRAMES) / OCCLUSION_RAMP_FRAMES
-        padded = np.pad(scale, ((OCCLUSION_RAMP_FRAMES // 2,) * 2, (0, 0)), mode="edge")
-        scale = np.stack([np.convolve(padded[:, j], kernel, mode="valid") for j in range(scale.shape[1])], 1)
+    if len(scale) >= OCCLUSION_RAMP_FRAMES:  # shorter clips keep their steps
+        # A centred moving average over time, the first and last frames repeated past the ends.
+        scale = uniform_filter1d(scale, OCCLUSION_RAMP_FRAMES, axis=0, mode="nearest")
     return scale
 
 
