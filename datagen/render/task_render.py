@@ -1,6 +1,10 @@
 """Rendering one task: the scene built from the task's seed, every frame as multilayer EXR,
 and the task's ground truth beside the frames.
 
+Three steps: ``plan_task_render`` (``task_plan``, no Blender) decides everything,
+``build_scene`` and ``render_frames`` apply the plan in Blender, ``write_task_outputs``
+writes the ground truth and sidecars beside the rendered frames.
+
 Output, under ``<output_root>/<job name>/<task_id>/`` (format version 1)::
 
     frames/frame_0001.exr ...   multilayer EXR, one part per pass: ViewLayer.Combined (RGBA),
@@ -22,7 +26,6 @@ is written, so nothing half-written ever looks finished.
 
 from __future__ import annotations
 
-import functools
 import json
 import os
 import shutil
@@ -34,34 +37,19 @@ import numpy as np
 from datagen.atomic_file import write_text_atomic
 from datagen.farm.job import JobSpec
 from datagen.farm.tasks import RenderTask
-from datagen.kinematics import forward_kinematics
 from datagen.motion.clip import MotionClip
-from datagen.motion.subject_motion import motion_on_subject
+from datagen.render.blender_camera import add_camera
 from datagen.render.rendered_task import DONE_NAME, TASK_FORMAT, TASK_FORMAT_VERSION, display_srgb, read_pass
+from datagen.render.rig import build_subject, keyframe_motion
+from datagen.render.scene_builder import add_ground, apply_render_preset, reset_scene, set_world_hdri
 from datagen.render.task_contact_sheet import sheet_frames, write_task_contact_sheet
-from datagen.scene.body import build_body_mesh, sample_appearance, sample_body_shape
-from datagen.scene.camera import CameraRanges, point_depths, project_points, sample_camera
+from datagen.render.task_plan import TaskPaths, TaskRenderPlan, plan_task_render, task_dir
 from datagen.scene.hdri.image_files import read_hdri
-from datagen.scene.hdri.lighting import sample_lighting
-from datagen.scene.render_preset import RenderPreset
 from datagen.version import code_version
 
 # A joint counts as visible when it is in the frame and at most this far behind the
 # surface the depth pass sees at its pixel (joints sit inside the body).
 VISIBILITY_DEPTH_TOLERANCE_M = 0.12
-SUBJECT_CACHE_SIZE = 8  # bodies a worker keeps (a job cycles through its subjects)
-
-
-@functools.lru_cache(maxsize=SUBJECT_CACHE_SIZE)
-def subject_body(subject_id: int):
-    """(appearance, mesh) of a subject: deterministic from its id, a few seconds to build, so kept."""
-    shape = sample_body_shape(subject_id)
-    appearance = sample_appearance(subject_id, shape)
-    return appearance, build_body_mesh(shape, appearance)
-
-
-def task_dir(job: JobSpec, task: RenderTask) -> Path:
-    return Path(job.output_root) / job.name / task.task_id
 
 
 def is_done(job: JobSpec, task: RenderTask) -> bool:
@@ -80,133 +68,117 @@ def joint_visibility(pixels: np.ndarray, depths: np.ndarray, depth_map: np.ndarr
 
 def render_task(task: RenderTask, job: JobSpec, clip: MotionClip, bank: list) -> Path:
     """Render ``task`` (skipped when already done); returns its output folder."""
-    import bpy
-
-    from datagen.render.blender_camera import add_camera
-    from datagen.render.rig import build_subject, keyframe_motion
-    from datagen.render.scene_builder import GroundLook, add_ground, apply_render_preset, reset_scene, set_world_hdri
-
-    final = task_dir(job, task)
-    if (final / DONE_NAME).is_file():
-        return final
-    partial = final.with_name(f".{task.task_id}.partial")
-    shutil.rmtree(partial, ignore_errors=True)
-    shutil.rmtree(final, ignore_errors=True)  # a folder without done.json is unfinished
-    (partial / "frames").mkdir(parents=True)
+    paths = TaskPaths.of(job, task)
+    if paths.done_marker.is_file():
+        return paths.final
+    start_partial_folder(paths)
     timings: dict[str, float] = {}
     start = time.perf_counter()
-
-    # -- everything random, from the task's seed, in a fixed order -----------------------
-    rng = np.random.default_rng(task.seed)
-    appearance, mesh = subject_body(task.subject_id)
-    window = slice(task.start_frame, task.start_frame + task.num_frames)
-    q, root = motion_on_subject(
-        clip.rotations_quat_wxyz[window], clip.root_translation[window], clip.offsets, mesh.offsets, clip.fps
-    )
-    joints = forward_kinematics(q, mesh.offsets, root).positions  # (T, J, 3)
-    r = job.render
-    c = job.camera
-    ranges = CameraRanges(
-        distance_m=c.distance_m,
-        height_m=c.height_m,
-        focal_length_mm=c.focal_length_mm,
-        sensor_width_mm=c.sensor_width_mm,
-        image_width=r.resolution[0],
-        image_height=r.resolution[1],
-    )
-    camera = sample_camera(rng, ranges, joints)
-    lighting = sample_lighting(rng, bank, job.lighting.intensity)
-    ground = GroundLook.sample(rng)
+    plan = plan_task_render(job, task, clip, bank)
     timings["plan_s"] = time.perf_counter() - start
 
-    # -- the scene ------------------------------------------------------------------
     t0 = time.perf_counter()
-    preset = RenderPreset(
-        r.preset, r.engine, tuple(r.resolution), r.samples, r.denoise, threads=job.executor.threads_per_worker
-    )
+    build_scene(plan)
+    timings["scene_s"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    render_frames()
+    timings["render_s"] = time.perf_counter() - t0
+    timings["render_s_per_frame"] = timings["render_s"] / plan.num_frames
+
+    write_task_outputs(plan, timings, start)
+    return paths.final
+
+
+def start_partial_folder(paths: TaskPaths) -> None:
+    """An empty work folder; a leftover one, or a final folder without done.json, is unfinished and goes."""
+    shutil.rmtree(paths.partial, ignore_errors=True)
+    shutil.rmtree(paths.final, ignore_errors=True)
+    paths.frames_dir.mkdir(parents=True)
+
+
+def build_scene(plan: TaskRenderPlan):
+    """The plan as a Blender scene, set to write every frame as multilayer EXR. Returns the scene."""
     scene = reset_scene()
-    apply_render_preset(scene, preset)
-    arm, _ = build_subject(scene, mesh, appearance)
-    keyframe_motion(arm, q, root, mesh.joint_positions[0])
-    add_ground(scene, ground)
-    entry = lighting.entry
+    apply_render_preset(scene, plan.preset)
+    arm, _ = build_subject(scene, plan.mesh, plan.appearance)
+    keyframe_motion(arm, plan.rotations_quat_wxyz, plan.root_translation, plan.mesh.joint_positions[0])
+    add_ground(scene, plan.ground)
+    entry = plan.lighting.entry
     read_hdri(entry.path)  # read whole and checked finite first: Blender may take a damaged file without a word
-    set_world_hdri(
-        scene,
-        str(entry.path),
-        lighting.rotation_z_radians,
-        lighting.intensity_multiplier * 2.0**entry.suggested_exposure_ev,
-    )
-    add_camera(scene, camera)
+    set_world_hdri(scene, str(entry.path), plan.lighting.rotation_z_radians, plan.world_strength)
+    add_camera(scene, plan.camera)
     layer = scene.view_layers[0]
     layer.use_pass_z = True  # always: depth decides the ground-truth visibility
-    layer.use_pass_normal = "normal" in r.passes
-    layer.use_pass_vector = "vector" in r.passes
-    layer.use_pass_object_index = "object_index" in r.passes and r.engine == "CYCLES"
+    layer.use_pass_normal = plan.passes.normal
+    layer.use_pass_vector = plan.passes.vector
+    layer.use_pass_object_index = plan.passes.object_index
     scene.render.use_motion_blur = False  # the Vector pass needs it off
     scene.render.use_persistent_data = True  # 3x faster frames: Cycles keeps its scene between frames
     settings = scene.render.image_settings
     settings.media_type = "MULTI_LAYER_IMAGE"  # bpy 5.0: before choosing multilayer EXR
     settings.file_format = "OPEN_EXR_MULTILAYER"
     settings.color_depth = "32"
-    scene.frame_start, scene.frame_end = 1, task.num_frames
-    scene.render.fps = int(round(clip.fps))
-    scene.render.filepath = str(partial / "frames" / "frame_")
-    timings["scene_s"] = time.perf_counter() - t0
+    scene.frame_start, scene.frame_end = plan.render_frames[0], plan.render_frames[-1]
+    scene.render.fps = plan.scene_fps
+    scene.render.filepath = str(plan.paths.frame_prefix)
+    return scene
 
-    t0 = time.perf_counter()
+
+def render_frames() -> None:
+    """Render the current scene's animation to its output path."""
+    import bpy
+
     bpy.ops.render.render(animation=True)
-    timings["render_s"] = time.perf_counter() - t0
-    timings["render_s_per_frame"] = timings["render_s"] / task.num_frames
 
-    # -- ground truth ---------------------------------------------------------------------
-    frames = sorted((partial / "frames").glob("frame_*.exr"))
-    if len(frames) != task.num_frames:
-        raise RuntimeError(f"{task.task_id}: rendered {len(frames)} frames of {task.num_frames}")
-    pixels = project_points(camera, joints)  # (T, J, 2)
-    depths = point_depths(camera, joints)  # (T, J)
+
+def write_task_outputs(plan: TaskRenderPlan, timings: dict[str, float], start: float) -> None:
+    """After the render: ground truth (visibility from the depth pass), contact sheet and task.json,
+    then the folder renamed to its final name and done.json written. ``start``: the task's
+    ``time.perf_counter()`` start, for the total time."""
+    paths, task = plan.paths, plan.task
+    frames = sorted(paths.frames_dir.glob("frame_*.exr"))
+    if len(frames) != plan.num_frames:
+        raise RuntimeError(f"{task.task_id}: rendered {len(frames)} frames of {plan.num_frames}")
     visibility = np.stack(
-        [joint_visibility(pixels[t], depths[t], read_pass(f, "Depth")[..., 0]) for t, f in enumerate(frames)]
+        [
+            joint_visibility(plan.joints_2d[t], plan.joint_depths[t], read_pass(f, "Depth")[..., 0])
+            for t, f in enumerate(frames)
+        ]
     )
-    np.savez_compressed(
-        partial / "ground_truth.npz",
-        rotations_quat_wxyz=q.astype(np.float32),
-        root_translation=root.astype(np.float32),
-        rest_offsets=mesh.offsets.astype(np.float32),
-        joints_3d=joints.astype(np.float32),
-        joints_2d=pixels.astype(np.float32),
-        visibility=visibility,
-        intrinsics=camera.intrinsics,
-        extrinsics_world_to_camera=np.tile(camera.world_to_camera, (task.num_frames, 1, 1)),
-    )
+    np.savez_compressed(paths.ground_truth, **plan.ground_truth_arrays(visibility))
     timings["total_s"] = time.perf_counter() - start
-    info = {
+    shown = sheet_frames(plan.num_frames)
+    write_task_contact_sheet(
+        [display_srgb(read_pass(frames[t], "Combined")[..., :3], plan.preset.view_transform) for t in shown],
+        shown,
+        plan.joints_2d[shown],
+        visibility[shown],
+        paths.contact_sheet,
+        title=task.task_id,
+    )
+    write_text_atomic(paths.task_json, json.dumps(task_info(plan, [f.name for f in frames], timings), indent=1) + "\n")
+    os.replace(paths.partial, paths.final)
+    write_text_atomic(paths.done_marker, json.dumps({"task_id": task.task_id, "frames": len(frames)}) + "\n")
+
+
+def task_info(plan: TaskRenderPlan, frame_names: list[str], timings: dict[str, float]) -> dict:
+    """task.json's content: ids, the resolved task and job, the plan's draws, the frames, timings."""
+    lighting = plan.lighting
+    return {
         "format": TASK_FORMAT,
         "format_version": TASK_FORMAT_VERSION,
         "generator_version": code_version(),
-        "task": task.to_dict(),
-        "job": job.resolved(),
-        "subject_id": f"body:{task.subject_id:04d}",
-        "hdri_id": entry.id,
-        "hdri_kind": entry.kind,
+        "task": plan.task.to_dict(),
+        "job": plan.job.resolved(),
+        "subject_id": f"body:{plan.task.subject_id:04d}",
+        "hdri_id": lighting.entry.id,
+        "hdri_kind": lighting.entry.kind,
         "hdri_rotation_z": lighting.rotation_z_radians,
         "hdri_intensity": lighting.intensity_multiplier,
-        "view_transform": preset.view_transform,
-        "fps": clip.fps,
-        "frames": [f.name for f in frames],
-        "image_size": list(r.resolution),
+        "view_transform": plan.preset.view_transform,
+        "fps": plan.clip_fps,
+        "frames": frame_names,
+        "image_size": list(plan.job.render.resolution),
         "timings": timings,
     }
-    shown = sheet_frames(task.num_frames)
-    write_task_contact_sheet(
-        [display_srgb(read_pass(frames[t], "Combined")[..., :3], preset.view_transform) for t in shown],
-        shown,
-        pixels[shown],
-        visibility[shown],
-        partial / "contact_sheet.png",
-        title=task.task_id,
-    )
-    write_text_atomic(partial / "task.json", json.dumps(info, indent=1) + "\n")
-    os.replace(partial, final)
-    write_text_atomic(final / DONE_NAME, json.dumps({"task_id": task.task_id, "frames": len(frames)}) + "\n")
-    return final
