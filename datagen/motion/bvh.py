@@ -20,6 +20,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from datagen.kinematics import forward_kinematics_matrices
+
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
 ROTATION_CHANNELS = ("Xrotation", "Yrotation", "Zrotation")
 ALLOWED_CHANNELS = POSITION_CHANNELS + ROTATION_CHANNELS
@@ -93,17 +95,11 @@ class BvhMotion:
     def global_transforms(self) -> tuple[np.ndarray, np.ndarray]:
         """Global rotations (F, J, 3, 3) and joint positions (F, J, 3), file axes and units."""
         local_r, local_t = self.local_transforms()
-        glob_r = np.empty_like(local_r)
-        glob_p = np.empty_like(local_t)
-        for j, joint in enumerate(self.joints):
-            if joint.parent < 0:
-                glob_r[:, j] = local_r[:, j]
-                glob_p[:, j] = local_t[:, j]
-            else:
-                p = joint.parent
-                glob_r[:, j] = glob_r[:, p] @ local_r[:, j]
-                glob_p[:, j] = glob_p[:, p] + np.einsum("fab,fb->fa", glob_r[:, p], local_t[:, j])
-        return glob_r, glob_p
+        # each frame a batch of one: BVH joints may carry per-frame translations, so the
+        # per-frame local translations are that frame's offsets (the root's is its position)
+        parents = [joint.parent for joint in self.joints]
+        fk = forward_kinematics_matrices(local_r[:, None], local_t, local_t[:, None, 0], parents)
+        return fk.rotations[:, 0], fk.positions[:, 0]
 
 
 class _Tokens:
