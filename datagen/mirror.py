@@ -2,8 +2,9 @@
 
 One function, used by training augmentation and by tests. With M = diag(-1, 1, 1):
 
-- a local rotation R becomes M R M, i.e. quat_wxyz (w, x, y, z) -> (w, x, -y, -z),
-  and is moved to the joint's left/right counterpart;
+- a local rotation R becomes M R M, i.e. quat_wxyz (w, x, y, z) -> (w, x, -y, -z)
+  and 6D (first column, second column) -> (c0x, -c0y, -c0z, -c1x, c1y, c1z), and is
+  moved to the joint's left/right counterpart;
 - a translation (x, y, z) becomes (-x, y, z);
 - rest offsets become offsets'[j] = M offsets[mirror(j)].
 
@@ -18,6 +19,8 @@ import numpy as np
 from datagen.skeleton import MIRROR_INDICES
 
 _QUAT_WXYZ_SIGNS = np.array([1.0, 1.0, -1.0, -1.0])
+# M R M negates the first column's y, z and the second column's x.
+_ROT6D_SIGNS = np.array([1.0, -1.0, -1.0, -1.0, 1.0, 1.0])
 _VECTOR_SIGNS = np.array([-1.0, 1.0, 1.0])
 
 
@@ -25,6 +28,12 @@ def mirror_local_quat_wxyz(local_quat_wxyz: np.ndarray, mirror_indices=MIRROR_IN
     """(..., J, 4) local quat_wxyz -> (..., J, 4) mirrored, joints swapped."""
     q = np.asarray(local_quat_wxyz)
     return q[..., list(mirror_indices), :] * _QUAT_WXYZ_SIGNS.astype(q.dtype)
+
+
+def mirror_local_rot6d(local_rot6d: np.ndarray, mirror_indices=MIRROR_INDICES) -> np.ndarray:
+    """(..., J, 6) local 6D rotations -> (..., J, 6) mirrored, joints swapped (as :func:`mirror_local_quat_wxyz`)."""
+    r = np.asarray(local_rot6d)
+    return r[..., list(mirror_indices), :] * _ROT6D_SIGNS.astype(r.dtype)
 
 
 def mirror_vectors(vectors: np.ndarray) -> np.ndarray:

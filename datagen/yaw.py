@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from datagen.rotations import quat_wxyz_about_z, quat_wxyz_multiply, quat_wxyz_to_matrix
+from datagen.rotations import matrix_about_z, quat_wxyz_about_z, quat_wxyz_multiply, quat_wxyz_to_matrix
 
 # Below this horizontal length the left-right axis is within ~14.5 degrees of vertical
 # and its heading is unreliable; the forward axis is then at least ~97% horizontal.
@@ -29,6 +29,13 @@ def yaw_from_root_quat_wxyz(root_quat_wxyz: np.ndarray) -> np.ndarray:
     yaw_forward = np.arctan2(forward[..., 0], -forward[..., 1])
     yaw = np.where(left_horizontal >= LEFT_AXIS_MIN_HORIZONTAL, yaw_left, yaw_forward)
     return yaw.astype(_result_dtype(root_quat_wxyz))
+
+
+def yaw_removing_matrix(root_quat_wxyz: np.ndarray) -> np.ndarray:
+    """(..., 4) root (pelvis) global rotation quat_wxyz -> (..., 3, 3) float64 turn about +Z that
+    gives it zero yaw (``turn @ R_root``); the matrix form of what :func:`remove_yaw` applies."""
+    yaw = yaw_from_root_quat_wxyz(root_quat_wxyz)
+    return matrix_about_z(-np.asarray(yaw, dtype=np.float64))
 
 
 def _result_dtype(x) -> np.dtype:

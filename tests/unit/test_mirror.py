@@ -1,10 +1,17 @@
 import numpy as np
-from tests.fixtures import random_quat_wxyz
 
 from datagen.kinematics import forward_kinematics
-from datagen.mirror import mirror_joint_values, mirror_joint_vectors, mirror_motion, mirror_vectors
-from datagen.rotations import quat_wxyz_to_matrix
+from datagen.mirror import (
+    mirror_joint_values,
+    mirror_joint_vectors,
+    mirror_local_quat_wxyz,
+    mirror_local_rot6d,
+    mirror_motion,
+    mirror_vectors,
+)
+from datagen.rotations import quat_wxyz_to_matrix, quat_wxyz_to_rot6d
 from datagen.skeleton import JOINT_INDEX, MIRROR_INDICES, canonical_rest_offsets
+from tests.fixtures import random_quat_wxyz
 
 M = np.diag([-1.0, 1.0, 1.0])
 
@@ -63,3 +70,12 @@ def test_a_walk_to_the_left_becomes_a_walk_to_the_right(rng):
     t = np.stack([np.linspace(0, 1, 10), np.zeros(10), np.full(10, 0.95)], -1)
     _, t_m, _ = mirror_motion(q, t, canonical_rest_offsets())
     assert t_m[-1, 0] == -1.0 and np.all(t_m[:, 1:] == t[:, 1:])
+
+
+def test_the_6d_mirror_is_the_quaternion_mirror_in_6d(rng):
+    q = random_quat_wxyz(rng, (5, 24))
+    expected = quat_wxyz_to_rot6d(mirror_local_quat_wxyz(q))
+    np.testing.assert_allclose(mirror_local_rot6d(quat_wxyz_to_rot6d(q)), expected, atol=1e-12)
+    r6 = quat_wxyz_to_rot6d(q).astype(np.float32)
+    assert mirror_local_rot6d(r6).dtype == np.float32
+    np.testing.assert_array_equal(mirror_local_rot6d(mirror_local_rot6d(r6)), r6)

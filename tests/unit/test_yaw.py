@@ -1,17 +1,18 @@
 import numpy as np
 import pytest
-from tests.fixtures import random_quat_wxyz
 
 from datagen.kinematics import forward_kinematics
 from datagen.rotations import (
     axis_angle_to_quat_wxyz,
     matrix_about_z,
+    matrix_to_quat_wxyz,
     quat_wxyz_about_z,
     quat_wxyz_multiply,
     quat_wxyz_to_matrix,
 )
 from datagen.skeleton import canonical_rest_offsets
-from datagen.yaw import remove_yaw, rotate_about_z, yaw_from_root_quat_wxyz
+from datagen.yaw import remove_yaw, rotate_about_z, yaw_from_root_quat_wxyz, yaw_removing_matrix
+from tests.fixtures import random_quat_wxyz
 
 
 def wrap(a):
@@ -84,3 +85,15 @@ def test_a_pair_is_turned_by_the_clean_clips_yaw(rng):
     noisy2, _, _ = remove_yaw(noisy, t, yaw=yaw)
     assert abs(yaw_from_root_quat_wxyz(clean2[0, 0])) < 1e-12
     assert abs(wrap(yaw_from_root_quat_wxyz(noisy2[0, 0]) - 0.3)) < 1e-12
+
+
+def test_the_yaw_removing_matrix_turns_a_root_rotation_to_zero_yaw(rng):
+    q = random_quat_wxyz(rng, (50,))
+    turn = yaw_removing_matrix(q)
+    assert turn.shape == (50, 3, 3) and turn.dtype == np.float64
+    np.testing.assert_allclose(turn[:, 2], np.tile([0.0, 0.0, 1.0], (50, 1)), atol=1e-15)  # about +Z only
+    turned = matrix_to_quat_wxyz(turn @ quat_wxyz_to_matrix(q))
+    np.testing.assert_allclose(yaw_from_root_quat_wxyz(turned), 0.0, atol=1e-9)
+    # The same turn remove_yaw applies to the root joint.
+    removed, _, _ = remove_yaw(q[:, None, None, :], np.zeros((50, 1, 3)))
+    np.testing.assert_allclose(quat_wxyz_to_matrix(removed[:, 0, 0]), turn @ quat_wxyz_to_matrix(q), atol=1e-12)

@@ -20,8 +20,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from datagen.rotations import quat_wxyz_to_rot6d
-from datagen.yaw import yaw_from_root_quat_wxyz
+from datagen.mirror import mirror_joint_values, mirror_joint_vectors, mirror_local_rot6d, mirror_vectors
+from datagen.rotations import matrix_to_rot6d, quat_wxyz_to_matrix, quat_wxyz_to_rot6d
+from datagen.yaw import yaw_removing_matrix
 from trainer.config import BAD_SHARDS
 
 
@@ -139,16 +140,9 @@ def load_shards(
     )
 
 
-# Mirroring a rotation matrix R through the YZ plane is M R M, M = diag(-1, 1, 1): in 6D
-# (first and second columns) the first column becomes (x, -y, -z) and the second (-x, y, z).
-_MIRROR_6D = np.array([1, -1, -1, -1, 1, 1], dtype=np.float32)
-
-
 def canonical_turn(noisy_root_quat_wxyz: np.ndarray) -> np.ndarray:
     """(3, 3) turn about +Z that gives the window's first noisy root rotation (4,) zero yaw."""
-    angle = -float(yaw_from_root_quat_wxyz(noisy_root_quat_wxyz))
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return yaw_removing_matrix(noisy_root_quat_wxyz)
 
 
 def canonical_shift(turned_root: np.ndarray) -> np.ndarray:
@@ -162,8 +156,7 @@ def turned_stream(
     """A stream's window turned: (T, J, 6) with the root joint's 6D replaced by ``turn @ root_rotation``
     (T, 3, 3), and the root translation (T, 3) turned."""
     rot6d = rot6d.copy()
-    turned = turn @ root_rotation
-    rot6d[:, 0] = np.concatenate([turned[:, :, 0], turned[:, :, 1]], axis=-1)
+    rot6d[:, 0] = matrix_to_rot6d(turn @ root_rotation)
     return rot6d, root @ turn.T
 
 
@@ -186,8 +179,6 @@ class WindowDataset(torch.utils.data.Dataset):
         mirror_probability: float = 0.0,
         seed: int = 0,
     ):
-        from datagen.rotations import quat_wxyz_to_matrix
-
         wanted = set(clip_ids)
         self.clips = [c for c in data.clips if c.clip_id in wanted]
         self.window, self.mirror_probability = window, mirror_probability
@@ -240,9 +231,9 @@ class WindowDataset(torch.utils.data.Dataset):
             if rng.random() < self.mirror_probability:
                 m = self.mirror_indices
                 for stream in ("noisy", "clean"):
-                    out[f"{stream}_rot6d"] = out[f"{stream}_rot6d"][:, m] * _MIRROR_6D
-                    out[f"{stream}_root"] = out[f"{stream}_root"] * [-1.0, 1.0, 1.0]
-                out["confidence"] = out["confidence"][:, m]
+                    out[f"{stream}_rot6d"] = mirror_local_rot6d(out[f"{stream}_rot6d"], m)
+                    out[f"{stream}_root"] = mirror_vectors(out[f"{stream}_root"])
+                out["confidence"] = mirror_joint_values(out["confidence"], m)
                 for name in ("rest_offsets", "canonical_offsets"):
-                    out[name] = out[name][m] * [-1.0, 1.0, 1.0]
+                    out[name] = mirror_joint_vectors(out[name], m)
         return {k: torch.as_tensor(np.ascontiguousarray(v), dtype=torch.float32) for k, v in out.items()}
