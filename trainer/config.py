@@ -42,7 +42,6 @@ class DataConfig:
     mirror_probability: float = 0.5
     split: tuple[float, float, float] = (0.8, 0.1, 0.1)  # train, val, test share of subject/performer groups
     split_seed: int = 0
-    in_memory: bool = True  # load shards into memory (see benchmarks/loader.py) instead of lazy h5py reads
     bad_shards: str = "refuse"  # a shard failing its checks: "refuse" (stop, naming it) or "skip" (warn, leave it out)
 
 
@@ -83,7 +82,14 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, data: dict, where: str = "<config>") -> TrainConfig:
-        return _build(data, where)
+        """A saved config (a checkpoint's, config.json); fields older runs saved and this code no
+        longer has (:data:`RETIRED_FIELDS`) are dropped: they never changed what a run did."""
+        tables = {
+            name: {k: v for k, v in table.items() if k not in RETIRED_FIELDS.get(name, {})}
+            for name, table in data.items()
+            if isinstance(table, dict)
+        }
+        return _build(data | tables, where)
 
 
 PRESETS: dict[str, TrainConfig] = {
@@ -99,6 +105,13 @@ PRESETS: dict[str, TrainConfig] = {
     "scaled": TrainConfig(preset="scaled", model=ModelConfig(d_model=512, layers=7, heads=8, feedforward=2048)),
 }
 TABLES = {"model": ModelConfig, "data": DataConfig, "optim": OptimConfig, "loss": LossConfig}
+# Fields a config may no longer set, and why; a TOML file that sets one is refused with this.
+RETIRED_FIELDS = {
+    "data": {
+        "in_memory": "it was never read: shards are always loaded into memory (benchmarks/loader.py "
+        "measured lazy per-window h5py reads at about 0.12x the in-memory rate)"
+    },
+}
 
 
 def _coerce(where: str, value, default):
@@ -137,7 +150,11 @@ def _build(data: dict, where: str, base: TrainConfig | None = None) -> TrainConf
         known = {f.name for f in fields(cls)}
         bad = sorted(set(table) - known)
         if bad:
-            raise ConfigError(f"{where}: unknown field [{name}] {bad[0]}; allowed: {', '.join(sorted(known))}")
+            retired = RETIRED_FIELDS.get(name, {}).get(bad[0])
+            what = (
+                f"[{name}] {bad[0]} is no longer a field ({retired})" if retired else f"unknown field [{name}] {bad[0]}"
+            )
+            raise ConfigError(f"{where}: {what}; allowed: {', '.join(sorted(known))}")
         current = getattr(config, name)
         values[name] = replace(
             current, **{k: _coerce(f"{where}: [{name}] {k}", v, getattr(current, k)) for k, v in table.items()}

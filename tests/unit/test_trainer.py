@@ -224,6 +224,24 @@ def test_config_errors_name_the_field(tmp_path):
     assert load_config("tiny", good).loss.acceleration == 0.25 and load_config("tiny", good).model.d_model == 32
 
 
+def test_in_memory_is_refused_in_a_config_and_dropped_from_a_saved_one(tmp_path):
+    from trainer.config import TrainConfig
+
+    bad = tmp_path / "lazy.toml"
+    bad.write_text("[data]\nin_memory = false\n")
+    with pytest.raises(
+        ConfigError,
+        match=r"\[data\] in_memory is no longer a field \(it was never read: shards are always loaded into memory.*"
+        r"; allowed: bad_shards, mirror_probability, split, split_seed, stride, window$",
+    ):
+        load_config("tiny", bad)
+    # A run saved before the field was removed still loads (resume, eval, refine), as the same config.
+    saved = PRESETS["tiny"].to_dict()
+    assert "in_memory" not in saved["data"]
+    saved["data"]["in_memory"] = True
+    assert TrainConfig.from_dict(saved, "old run") == PRESETS["tiny"]
+
+
 def test_fine_tuning_from_a_checkpoint_with_new_loss_weights(shard_dir, tmp_path):
     from trainer.cli import main as trainer_main
     from trainer.train.fit import fit
