@@ -145,8 +145,10 @@ def make_checkpoint(folder: Path) -> Path:
 
 
 def make_noise_model(folder: Path) -> Path:
+    from datagen.simulate.pairs import DEFAULT_NOISE_MODEL
+
     path = folder / "noise.json"
-    path.write_text((ROOT / "datagen" / "estimate" / "default_noise.json").read_text())
+    path.write_text(DEFAULT_NOISE_MODEL.read_text())
     return path
 
 

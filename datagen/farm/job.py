@@ -8,6 +8,7 @@ JSON-ready form written into every output.
 
 from __future__ import annotations
 
+import json
 import os
 import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -154,6 +155,14 @@ def _table(path: str, name: str, cls, data: dict):
 
 def _validate(path: str, job: JobSpec) -> None:
     m, s, c, light, r, e = job.motion, job.subjects, job.camera, job.lighting, job.render, job.executor
+    # the name is the job's folder under output_root
+    _check(
+        path,
+        "name",
+        job.name not in ("", ".", "..") and not any(ch in job.name for ch in "/\\") and job.name.isprintable(),
+        job.name,
+        "a folder name: not empty, not . or .., no / or \\, no control characters",
+    )
     _check(path, "[motion] clips", 1 <= m.clips <= 1_000_000, m.clips, "1 to 1000000")
     _check(path, "[motion] clip_frames", 1 <= m.clip_frames <= 100_000, m.clip_frames, "1 to 100000")
     _check(path, "[motion] fps", 1.0 <= m.fps <= 240.0, m.fps, "1 to 240")
@@ -278,7 +287,9 @@ def _toml_value(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        # JSON's string escapes are TOML basic-string escapes; DEL is the one control
+        # character TOML forbids that JSON leaves raw
+        return json.dumps(v, ensure_ascii=False).replace("\x7f", "\\u007f")
     if isinstance(v, tuple):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     return repr(v)

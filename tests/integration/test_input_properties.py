@@ -106,9 +106,7 @@ def _assert_parsed_job(job: JobSpec, text: str) -> None:
     assert "object_index" not in r.passes or r.engine == "CYCLES"
     assert e.kind in EXECUTORS and 1 <= e.workers <= 4096 and 0 <= e.threads_per_worker <= 1024
     assert 1 <= e.attempts <= 100 and 1.0 <= e.task_timeout_s <= 7 * 86400
-    strings = (job.name, job.output_root, m.library, light.hdri_bank, r.preset, r.engine, e.address)
-    if not any(ch in v for v in strings for ch in "\n\r"):  # see test_job.py: job_toml and a newline in a string
-        assert parse_job(job_toml(job), "rewritten.toml") == job
+    assert parse_job(job_toml(job), "rewritten.toml") == job
 
 
 @SETTINGS

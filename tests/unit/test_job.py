@@ -59,22 +59,18 @@ def test_invalid_fields_fail_with_name_value_and_allowed_values(case):
     assert message in str(err.value)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=JobError,
-    reason="known bug: job_toml writes a newline inside a string field raw, which is not valid TOML; "
-    "escape it there (or have parse_job refuse control characters) and remove this marker",
+@pytest.mark.parametrize(
+    "text", ['"two\\nlines"', '"tab\\there"', '"del\\u007fhere"', '"quote \\" and \\\\"', '"naïve ünïcode"']
 )
-@pytest.mark.parametrize("field", ["name", "output_root"])
-def test_a_string_field_with_a_newline_is_refused_or_written_back_to_the_same_job(field):
-    text = f'{field} = "two\\nlines"\n'
-    try:
-        job = parse_job(text, "job.toml")
-    except JobError as exc:
-        assert str(exc).startswith(f"job.toml: {field} = ")
-        return
-    assert getattr(job, field) == "two\nlines"
+def test_a_string_with_escapes_is_written_back_to_the_same_job(text):
+    job = parse_job(f"output_root = {text}\n", "job.toml")
     assert parse_job(job_toml(job)) == job
+
+
+@pytest.mark.parametrize("name", ["", ".", "..", "a/b", "a\\\\b", "two\\nlines"])
+def test_a_job_name_that_is_not_a_folder_name_is_refused(name):
+    with pytest.raises(JobError, match=r"job.toml: name = .*allowed a folder name"):
+        parse_job(f'name = "{name}"\n', "job.toml")
 
 
 def test_render_init_and_check_commands(tmp_path):
