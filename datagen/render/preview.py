@@ -44,13 +44,13 @@ def render_preview(
     from datagen.render.blender_camera import add_camera
     from datagen.render.rig import build_subject, keyframe_motion
     from datagen.render.scene_builder import (
-        GroundLook,
         add_ground,
         apply_render_preset,
         render_still,
         reset_scene,
         set_world_hdri,
     )
+    from datagen.scene.floor import GroundLook
 
     start = time.perf_counter()
     rng = np.random.default_rng([seed, subject_id])

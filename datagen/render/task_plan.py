@@ -24,9 +24,9 @@ from datagen.kinematics import forward_kinematics
 from datagen.motion.clip import MotionClip
 from datagen.motion.subject_motion import motion_on_subject
 from datagen.render.rendered_task import DONE_NAME
-from datagen.render.scene_builder import GroundLook
 from datagen.scene.body import Appearance, BodyMesh, build_body_mesh, sample_appearance, sample_body_shape
 from datagen.scene.camera import CameraRanges, PinholeCamera, point_depths, project_points, sample_camera
+from datagen.scene.floor import GroundLook
 from datagen.scene.hdri.bank import HdriEntry
 from datagen.scene.hdri.lighting import LightingSample, sample_lighting
 from datagen.scene.render_preset import RenderPreset
