@@ -368,51 +368,16 @@ def test_simulate_without_a_noise_file_uses_the_default_model(tmp_path):
     from datagen.shards.reader import read_shard
     from datagen.simulate.pairs import DEFAULT_NOISE_MODEL
 
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "datagen",
-            "simulate",
-            "procedural",
-            "--out",
-            str(tmp_path),
-            "--clips",
-            "3",
-            "--frames",
-            "40",
-            "--json",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    command = [sys.executable, "-m", "datagen", "simulate", "procedural", "--out", str(tmp_path)]
+    command += ["--clips", "3", "--frames", "40", "--json"]
+    simulate = lambda: subprocess.run(command, capture_output=True, text=True, timeout=300)  # noqa: E731
+    result = simulate()
     assert result.returncode == 0, result.stderr[-2000:]
     header, clips = read_shard(next(tmp_path.glob("*.h5")))
     assert len(clips) == 3 and all(c.num_frames == 40 and c.gravity_mode == "none" for c in clips)
     assert header.job["simulate"]["noise"] == str(DEFAULT_NOISE_MODEL)
     assert len({c.subject_id for c in clips}) == 3  # each clip on its own body
-    again = json.loads(
-        subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "datagen",
-                "simulate",
-                "procedural",
-                "--out",
-                str(tmp_path),
-                "--clips",
-                "3",
-                "--frames",
-                "40",
-                "--json",
-            ],
-            capture_output=True,
-            text=True,
-            timeout=300,
-        ).stdout
-    )
+    again = json.loads(simulate().stdout)
     assert again["new_shards"] == [] and len(again["kept_shards"]) == 1
 
 

@@ -61,23 +61,11 @@ def test_a_cycles_render_of_a_sampled_subject_is_detected_by_mediapipe(assets, t
 
     out, _ = assets
     png = tmp_path / "still.png"
-    run(
-        "-m",
-        "datagen",
-        "preview",
-        "--subject",
-        "3",
-        "--hdri",
-        "1",
-        "--seed",
-        "2",
-        "--preset",
-        "demo",
-        "--bank",
-        str(out / "hdri_bank"),
-        "--out",
-        str(png),
-    )
+    preview = lambda out_png, *more: run(  # noqa: E731
+        "-m", "datagen", "preview", "--subject", "3", "--hdri", "1", "--bank", str(out / "hdri_bank"), "--out",
+        str(out_png), *more,
+    )  # fmt: skip
+    preview(png, "--seed", "2", "--preset", "demo")
     image = oiio.ImageBuf(str(png)).get_pixels(oiio.UINT8)[..., :3]
     assert image.shape == (256, 256, 3)
     with mp.solutions.pose.Pose(static_image_mode=True, model_complexity=1, min_detection_confidence=0.5) as pose:
@@ -85,23 +73,7 @@ def test_a_cycles_render_of_a_sampled_subject_is_detected_by_mediapipe(assets, t
     assert result.pose_landmarks is not None, "MediaPipe found no person"
     # The quick look: the workbench preset, a pose from another motion kind.
     quick = tmp_path / "quick.png"
-    run(
-        "-m",
-        "datagen",
-        "preview",
-        "--subject",
-        "3",
-        "--hdri",
-        "1",
-        "--preset",
-        "preview",
-        "--kind",
-        "sidestep",
-        "--bank",
-        str(out / "hdri_bank"),
-        "--out",
-        str(quick),
-    )
+    preview(quick, "--preset", "preview", "--kind", "sidestep")
     assert quick.stat().st_size > 1000
     landmark = mp.solutions.pose.PoseLandmark
     for side in ("LEFT", "RIGHT"):
