@@ -6,7 +6,6 @@ import sys
 
 import numpy as np
 import pytest
-from tests.fixtures.bvh import DAZ_NAMES, MIXAMO_NAMES, bvh_text_for_skeleton, walk_clip
 
 from datagen.kinematics import forward_kinematics
 from datagen.motion.bvh import BvhError, parse_bvh, read_bvh
@@ -15,6 +14,7 @@ from datagen.motion.bvh_mapping import SCHEMES, detect_mapping, load_mapping_fil
 from datagen.motion.resample import resample_motion
 from datagen.motion.retarget import Y_UP_TO_Z_UP, RetargetError, retarget_bvh
 from datagen.skeleton import JOINT_INDEX, JOINT_NAMES, PARENTS
+from tests.fixtures.bvh import DAZ_NAMES, MIXAMO_NAMES, bvh_text_for_skeleton, walk_clip
 
 TINY = """HIERARCHY
 ROOT Hips
@@ -221,6 +221,7 @@ def test_blender_reads_an_exported_clip_where_we_put_it(tmp_path):
 # The real CMU clips (from ../shared; skipped without it).
 
 
+@pytest.mark.needs_shared
 def test_every_cmu_clip_retargets_with_bone_directions_within_3_degrees(shared_dir):
     import csv
 

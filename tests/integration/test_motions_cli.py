@@ -6,11 +6,11 @@ import sys
 
 import numpy as np
 import pytest
-from tests.fixtures.bvh import walk_clip
 
 from datagen.kinematics import forward_kinematics
 from datagen.motion.bvh_export import write_smpl24_bvh
 from datagen.motion.library import LibraryError, MotionLibrary
+from tests.fixtures.bvh import walk_clip
 
 
 def datagen(*argv):
@@ -105,6 +105,7 @@ def test_a_clip_file_that_no_longer_matches_its_index_entry_is_refused(tmp_path)
         MotionLibrary(tmp_path / "lib").load(short.clip_id)
 
 
+@pytest.mark.needs_shared
 def test_import_of_the_cmu_folder_uses_its_index(shared_dir, tmp_path):
     lib = tmp_path / "cmu-lib"
     cmu = shared_dir / "motions" / "cmu"

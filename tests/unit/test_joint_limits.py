@@ -1,6 +1,5 @@
 import numpy as np
 import pytest
-from tests.fixtures import random_quat_wxyz
 
 from datagen.joint_limits import (
     JOINT_LIMITS,
@@ -14,6 +13,7 @@ from datagen.kinematics import forward_kinematics
 from datagen.mirror import mirror_local_quat_wxyz
 from datagen.rotations import axis_angle_to_quat_wxyz, quat_wxyz_multiply
 from datagen.skeleton import JOINT_INDEX, JOINT_NAMES, MIRROR_INDICES, canonical_rest_offsets
+from tests.fixtures import random_quat_wxyz
 
 J = len(JOINT_NAMES)
 

@@ -8,7 +8,6 @@ import sys
 import h5py
 import numpy as np
 import pytest
-from tests.fixtures.shards import full_clip
 
 from datagen.shards import (
     SCHEMA_VERSION,
@@ -22,6 +21,7 @@ from datagen.shards import (
 )
 from datagen.shards.attributes import read_attrs
 from datagen.shards.writer import temporary_path
+from tests.fixtures.shards import full_clip
 
 JOB = {"seed": 7, "clips": 2, "render": {"engine": "CYCLES", "resolution": 256}}
 

@@ -37,6 +37,7 @@ def test_a_procedural_walk_on_a_smaller_or_larger_body_stays_planted(scale):
     assert leg_length(offsets) / leg_length(clip.offsets) == pytest.approx(scale)
 
 
+@pytest.mark.needs_shared
 def test_a_cmu_walk_on_another_body_skates_no_more_than_the_source(shared_dir):
     bvh = read_bvh(shared_dir / "motions" / "cmu" / "07_01.bvh")
     clip = retarget_bvh(bvh, detect_mapping(bvh.joint_names))
