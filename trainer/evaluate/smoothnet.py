@@ -57,6 +57,7 @@ def train_smoothnet(
 ) -> SmoothNetBaseline:
     """Train on ``train_dataset`` (windows of ``WINDOW`` frames) for ``steps`` steps."""
     from trainer.torch_rotations import forward_kinematics, rot6d_to_matrix
+    from trainer.train.dataset import collate
 
     torch.manual_seed(seed)
     model = SmoothNetBaseline()
@@ -65,8 +66,7 @@ def train_smoothnet(
     model.train()
     for _step in range(steps):
         idx = torch.randint(len(train_dataset), (batch_size,), generator=generator).tolist()
-        items = [train_dataset[i] for i in idx]
-        batch = {k: torch.stack([it[k] for it in items]) for k in items[0]}
+        batch = collate([train_dataset[i] for i in idx])
         rot, root = model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"])
         fk = lambda r6, tr: forward_kinematics(rot6d_to_matrix(r6), batch["rest_offsets"], tr, parents)  # noqa: E731
         pred, clean = fk(rot, root), fk(batch["clean_rot6d"], batch["clean_root"])

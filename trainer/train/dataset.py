@@ -160,6 +160,11 @@ def turned_stream(
     return rot6d, root @ turn.T
 
 
+def collate(items: list[dict[str, torch.Tensor]]) -> dict[str, torch.Tensor]:
+    """Window items (dicts of tensors) stacked into one batch, key by key."""
+    return {k: torch.stack([it[k] for it in items]) for k in items[0]}
+
+
 class WindowDataset(torch.utils.data.Dataset):
     """Windows of the clips in ``clip_ids``; items are dicts of float32 tensors::
 

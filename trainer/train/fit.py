@@ -17,8 +17,11 @@ import math
 import os
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, TextIO
 
 import torch
 
@@ -27,70 +30,12 @@ from datagen.version import code_version
 from trainer.checkpoint import load_checkpoint, load_resumable, save_checkpoint
 from trainer.config import TrainConfig
 from trainer.model import RefinerNetwork, parameter_count
-from trainer.train.dataset import WindowDataset, load_shards
+from trainer.train.dataset import LoadedShards, WindowDataset, collate, load_shards
 from trainer.train.losses import TERMS, refiner_loss
 from trainer.train.split import split_clips
 
-
-def warmup_for(config: TrainConfig, total_steps: int) -> int:
-    return max(1, min(config.optim.warmup_steps, total_steps // 10))
-
-
-def lr_factor(step: int, warmup: int, total: int) -> float:
-    if step < warmup:
-        return (step + 1) / warmup
-    progress = (step - warmup) / max(1, total - warmup)
-    return 0.5 * (1.0 + math.cos(math.pi * min(1.0, progress)))
-
-
-def _collate(items: list[dict]) -> dict:
-    return {k: torch.stack([it[k] for it in items]) for k in items[0]}
-
-
-def _distributed() -> tuple[int, int]:
-    world = int(os.environ.get("WORLD_SIZE", "1"))
-    if world > 1 and not torch.distributed.is_initialized():
-        torch.distributed.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
-    rank = torch.distributed.get_rank() if world > 1 else 0
-    return rank, world
-
-
-def window_mpjpe(rot6d: torch.Tensor, root: torch.Tensor, batch: dict, fps: float) -> float:
-    """MPJPE (mm) of windows (B, T, J, 6) and (B, T, 3) against the batch's clean windows, by
-    :func:`datagen.metrics.clip_metrics` (the error ``trainer eval`` and ``datagen shards report`` give)."""
-    from datagen.metrics import clip_metrics
-    from datagen.rotations import rot6d_to_quat_wxyz
-
-    as_numpy = lambda t: t.detach().double().cpu().numpy()  # noqa: E731
-    return clip_metrics(
-        rot6d_to_quat_wxyz(as_numpy(rot6d)),
-        as_numpy(root),
-        rot6d_to_quat_wxyz(as_numpy(batch["clean_rot6d"])),
-        as_numpy(batch["clean_root"]),
-        as_numpy(batch["rest_offsets"]),
-        fps,
-        ("mpjpe_mm",),
-    )["mpjpe_mm"]
-
-
-@torch.no_grad()
-def evaluate(model, dataset: WindowDataset, parents, weights, batch_size: int, device, fps: float) -> dict:
-    """Loss terms and root-aligned MPJPE (mm) of the refined and of the raw noisy stream."""
-    model.eval()
-    sums, count = {t: 0.0 for t in (*TERMS, "loss", "mpjpe_mm", "raw_mpjpe_mm")}, 0
-    for start in range(0, len(dataset), batch_size):
-        batch = _collate([dataset[i] for i in range(start, min(start + batch_size, len(dataset)))])
-        batch = {k: v.to(device) for k, v in batch.items()}
-        rot, root = model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"])
-        total, terms = refiner_loss(rot, root, batch, weights, parents)
-        sums["mpjpe_mm"] += window_mpjpe(rot, root, batch, fps) * len(rot)
-        sums["raw_mpjpe_mm"] += window_mpjpe(batch["noisy_rot6d"], batch["noisy_root"], batch, fps) * len(rot)
-        for name, value in terms.items():
-            sums[name] += value.item() * len(rot)
-        sums["loss"] += total.item() * len(rot)
-        count += len(rot)
-    model.train()
-    return {k: v / max(count, 1) for k, v in sums.items()}
+if TYPE_CHECKING:
+    from torch.utils.tensorboard import SummaryWriter
 
 
 def fit(
@@ -110,62 +55,166 @@ def fit(
     ("refuse" or "skip") overrides ``[data] bad_shards``, a resumed run's too.
     """
     run = Path(run)
-    rank, world = _distributed()
-    device = (
-        torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0))) if torch.cuda.is_available() else torch.device("cpu")
+    rank, world = join_process_group()
+    warn = lambda message: tell(rank, f"warning: {message}")
+    state = resume_or_start(run, resume, warn)
+    if state is not None:
+        config = TrainConfig.from_dict(state["config"], f"{state['path']} (config)")
+    data = load_shards(shards, bad_shards or config.data.bad_shards, warn=warn)
+    split = state["split"] if state is not None else split_by_identity(data, config)
+    t = start_training(run, config, data, split, state, init, max_steps, rank, world)
+    o = config.optim
+    with open_run_folder(t, resumed_at=None if state is None else t.step) as log:
+        started, samples = time.perf_counter(), 0
+        if t.total == 0:
+            write_checkpoint(t)
+        t.model.train()
+        for epoch, windows in training_batches(t):
+            row = train_step(t, windows, epoch)
+            samples += len(windows) * world
+            if due(t, o.log_every):
+                log.log_step(row)
+            if len(t.val) and due(t, o.val_every):
+                log.log_step({"step": t.step, "split": "val", **validate(t)})
+            if due(t, o.checkpoint_every):
+                write_checkpoint(t)
+            if on_step and rank == 0:
+                on_step(t.step, t.total, row)
+        seconds = time.perf_counter() - started
+    return summary(t, samples, seconds)
+
+
+# ---------------------------------------------------------------------------------------
+# Setting up
+
+
+@dataclass
+class Training:
+    """One run while it trains: its data, model, optimiser and where it stands."""
+
+    run: Path
+    config: TrainConfig
+    data: LoadedShards
+    split: dict[str, list[str]]
+    train_identities: dict[str, list[str]]  # subjects and performers of the training clips
+    train: WindowDataset
+    val: WindowDataset
+    model: RefinerNetwork
+    wrapped: torch.nn.Module  # the model, DistributedDataParallel under torchrun
+    optimizer: torch.optim.Optimizer
+    scheduler: torch.optim.lr_scheduler.LambdaLR
+    warmup: int
+    total: int  # steps of the whole run
+    step: int  # steps done
+    steps_per_epoch: int
+    windows_per_step: int  # over all processes
+    rank: int
+    world: int
+    device: torch.device
+
+
+def join_process_group() -> tuple[int, int]:
+    """(rank, world size): under torchrun (``WORLD_SIZE`` > 1) this process joins the group."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world > 1 and not torch.distributed.is_initialized():
+        torch.distributed.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
+    rank = torch.distributed.get_rank() if world > 1 else 0
+    return rank, world
+
+
+def tell(rank: int, message: str) -> None:
+    """``message`` on stderr, said once: by the first process."""
+    if rank == 0:
+        print(f"trainer: {message}", file=sys.stderr)
+
+
+def resume_or_start(run: Path, resume: bool, warn: Callable[[str], None]) -> dict | None:
+    """The checkpoint to resume from, or None for a new run (refused where a run already is)."""
+    if resume:
+        return load_resumable(run, warn)
+    if (run / "checkpoints" / "latest").exists():
+        raise ValueError(f"{run}: already holds a training run; pass --resume to continue it or choose another --out")
+    return None
+
+
+def split_by_identity(data: LoadedShards, config: TrainConfig) -> dict[str, list[str]]:
+    """train/val/test clip ids, no subject or performer in two of them."""
+    clips = data.clips
+    return split_clips(
+        [c.clip_id for c in clips],
+        [c.subject_id for c in clips],
+        [c.performer_id for c in clips],
+        [c.num_frames for c in clips],
+        config.data.split,
+        config.data.split_seed,
     )
 
-    def warn(message: str) -> None:  # said once, by the first process
-        if rank == 0:
-            print(f"trainer: warning: {message}", file=sys.stderr)
 
-    state = None
-    if resume:
-        state = load_resumable(run, warn)
-        config = TrainConfig.from_dict(state["config"], f"{state['path']} (config)")
-    elif (run / "checkpoints" / "latest").exists():
-        raise ValueError(f"{run}: already holds a training run; pass --resume to continue it or choose another --out")
-    data = load_shards(shards, bad_shards or config.data.bad_shards, warn=warn)
-    if state is not None:
-        split = state["split"]
-    else:
-        split = split_clips(
-            [c.clip_id for c in data.clips],
-            [c.subject_id for c in data.clips],
-            [c.performer_id for c in data.clips],
-            [c.num_frames for c in data.clips],
-            config.data.split,
-            config.data.split_seed,
-        )
-    train_ids = set(split["train"])
-    train_identities = {
-        "subjects": sorted({c.subject_id for c in data.clips if c.clip_id in train_ids}),
-        "performers": sorted({c.performer_id for c in data.clips if c.clip_id in train_ids}),
-    }
+def window_datasets(
+    data: LoadedShards, split: dict, config: TrainConfig, rank: int
+) -> tuple[WindowDataset, WindowDataset]:
+    """The training windows (mirrored, in a per-epoch order) and the validation windows; clips too
+    short for a window are said at the start, not only in the summary."""
     d, o = config.data, config.optim
     train = WindowDataset(data, split["train"], d.window, d.stride, d.mirror_probability, seed=o.seed)
     val = WindowDataset(data, split["val"], d.window, d.stride)
     for name, dataset in (("training", train), ("validation", val)):
-        if dataset.skipped_short and rank == 0:  # said at the start, not only in the summary
-            print(
-                f"trainer: {len(dataset.skipped_short)} {name} clips are shorter than the {d.window}-frame window "
+        if dataset.skipped_short:
+            tell(
+                rank,
+                f"{len(dataset.skipped_short)} {name} clips are shorter than the {d.window}-frame window "
                 f"and are skipped ([data] window)",
-                file=sys.stderr,
             )
-    if len(val) == 0 and split["val"] and rank == 0:
-        print("trainer: no validation windows: validation is skipped", file=sys.stderr)
+    if len(val) == 0 and split["val"]:
+        tell(rank, "no validation windows: validation is skipped")
     if len(train) == 0:
         raise ValueError(
             f"no training windows: {len(split['train'])} training clips, {len(train.skipped_short)} of "
             f"them shorter than the {d.window}-frame window ([data] window)"
         )
+    return train, val
+
+
+def warmup_for(config: TrainConfig, total_steps: int) -> int:
+    return max(1, min(config.optim.warmup_steps, total_steps // 10))
+
+
+def lr_factor(step: int, warmup: int, total: int) -> float:
+    if step < warmup:
+        return (step + 1) / warmup
+    progress = (step - warmup) / max(1, total - warmup)
+    return 0.5 * (1.0 + math.cos(math.pi * min(1.0, progress)))
+
+
+def start_training(
+    run: Path,
+    config: TrainConfig,
+    data: LoadedShards,
+    split: dict,
+    state: dict | None,
+    init: str | Path | None,
+    max_steps: int | None,
+    rank: int,
+    world: int,
+) -> Training:
+    """Model, optimiser and schedule, fresh (seeded; from ``init``'s weights when given) or as ``state`` left them."""
+    device = (
+        torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0))) if torch.cuda.is_available() else torch.device("cpu")
+    )
+    train, val = window_datasets(data, split, config, rank)
+    train_ids = set(split["train"])
+    identities = {
+        "subjects": sorted({c.subject_id for c in data.clips if c.clip_id in train_ids}),
+        "performers": sorted({c.performer_id for c in data.clips if c.clip_id in train_ids}),
+    }
+    o = config.optim
     torch.manual_seed(o.seed)
     model = RefinerNetwork(config.model, num_joints=len(data.parents)).to(device)
     if init is not None and state is None:
         model.load_state_dict(load_checkpoint(init)["model"])
     optimizer = torch.optim.AdamW(model.parameters(), lr=o.learning_rate, weight_decay=o.weight_decay)
-    per_step = o.batch_size * world
-    steps_per_epoch = math.ceil(len(train) / per_step)
+    windows_per_step = o.batch_size * world
+    steps_per_epoch = math.ceil(len(train) / windows_per_step)
     total = max_steps if max_steps is not None else (o.max_steps if o.max_steps > 0 else o.epochs * steps_per_epoch)
     if state is not None:
         total = int(state.get("total_steps", total))
@@ -178,123 +227,211 @@ def fit(
         scheduler.load_state_dict(state["scheduler"])
         step = int(state["step"])
         torch.set_rng_state(state["rng"]["torch"])
-    wrapped = torch.nn.parallel.DistributedDataParallel(model) if world > 1 else model
-    parents = data.parents
-    writer = None
-    if rank == 0:
-        run.mkdir(parents=True, exist_ok=True)
-        write_text_atomic(run / "config.json", json.dumps(config.to_dict(), indent=1) + "\n")
-        write_text_atomic(run / "split.json", json.dumps(split, indent=1) + "\n")
-        metrics_path = run / "metrics.jsonl"
-        if state is not None and metrics_path.is_file():  # rows past the checkpoint are redone
-            kept = [line for line in metrics_path.read_text().splitlines() if line and json.loads(line)["step"] <= step]
-            write_text_atomic(metrics_path, "".join(line + "\n" for line in kept))
-        metrics = open(metrics_path, "a")
-        from torch.utils.tensorboard import SummaryWriter
+    return Training(
+        run=run,
+        config=config,
+        data=data,
+        split=split,
+        train_identities=identities,
+        train=train,
+        val=val,
+        model=model,
+        wrapped=torch.nn.parallel.DistributedDataParallel(model) if world > 1 else model,
+        optimizer=optimizer,
+        scheduler=scheduler,
+        warmup=warmup,
+        total=total,
+        step=step,
+        steps_per_epoch=steps_per_epoch,
+        windows_per_step=windows_per_step,
+        rank=rank,
+        world=world,
+        device=device,
+    )
 
-        writer = SummaryWriter(str(run / "tensorboard"))
 
-    def checkpoint(at: int) -> None:
-        if rank != 0:
+# ---------------------------------------------------------------------------------------
+# The run folder
+
+
+@dataclass
+class StepLog:
+    """Where logged rows go: a line of metrics.jsonl and a TensorBoard scalar per number (on rank 0;
+    other ranks log nothing)."""
+
+    metrics: TextIO | None = None
+    tensorboard: SummaryWriter | None = None
+
+    def log_step(self, row: dict) -> None:
+        if self.metrics is None:
             return
-        save_checkpoint(
-            run,
-            at,
-            {
-                "model": model.state_dict(),
-                "optimizer": optimizer.state_dict(),
-                "scheduler": scheduler.state_dict(),
-                "step": at,
-                "config": config.to_dict(),
-                "split": split,
-                "fps": data.fps,
-                "code_version": code_version(),
-                "skeleton": {
-                    "name": data.skeleton,
-                    "parents": list(parents),
-                    "mirror_indices": list(data.mirror_indices),
-                },
-                "rng": {"torch": torch.get_rng_state()},
-                "parameters": parameter_count(model),
-                "total_steps": total,
-                "train_identities": train_identities,
-            },
-        )
-
-    def log(row: dict) -> None:
-        if rank != 0:
-            return
-        metrics.write(json.dumps(row) + "\n")
-        metrics.flush()
+        self.metrics.write(json.dumps(row) + "\n")
+        self.metrics.flush()
         for key, value in row.items():
             if isinstance(value, (int, float)) and key != "step":
-                writer.add_scalar(f"{row.get('split', 'train')}/{key}", value, row["step"])
+                self.tensorboard.add_scalar(f"{row.get('split', 'train')}/{key}", value, row["step"])
 
-    autocast = (
-        torch.autocast("cuda", dtype=torch.bfloat16) if device.type == "cuda" else torch.autocast("cpu", enabled=False)
+
+@contextmanager
+def open_run_folder(t: Training, resumed_at: int | None) -> Iterator[StepLog]:
+    """Rank 0 writes config.json and split.json and opens metrics.jsonl and TensorBoard; a resumed
+    run's rows past its checkpoint (``resumed_at``) are dropped from metrics.jsonl, to be redone."""
+    if t.rank != 0:
+        yield StepLog()
+        return
+    t.run.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(t.run / "config.json", json.dumps(t.config.to_dict(), indent=1) + "\n")
+    write_text_atomic(t.run / "split.json", json.dumps(t.split, indent=1) + "\n")
+    metrics_path = t.run / "metrics.jsonl"
+    if resumed_at is not None and metrics_path.is_file():
+        rows = metrics_path.read_text().splitlines()
+        kept = [line for line in rows if line and json.loads(line)["step"] <= resumed_at]
+        write_text_atomic(metrics_path, "".join(line + "\n" for line in kept))
+    from torch.utils.tensorboard import SummaryWriter
+
+    with open(metrics_path, "a") as metrics:
+        tensorboard = SummaryWriter(str(t.run / "tensorboard"))
+        yield StepLog(metrics, tensorboard)
+        # Closed after a finished run only: after a failure (a full disk) its flush could fail too and hide why.
+        tensorboard.close()
+
+
+def write_checkpoint(t: Training) -> None:
+    """The checkpoint of step ``t.step`` (rank 0): everything a resume, ``trainer eval`` or ``trainer refine`` needs."""
+    if t.rank != 0:
+        return
+    save_checkpoint(
+        t.run,
+        t.step,
+        {
+            "model": t.model.state_dict(),
+            "optimizer": t.optimizer.state_dict(),
+            "scheduler": t.scheduler.state_dict(),
+            "step": t.step,
+            "config": t.config.to_dict(),
+            "split": t.split,
+            "fps": t.data.fps,
+            "code_version": code_version(),
+            "skeleton": {
+                "name": t.data.skeleton,
+                "parents": list(t.data.parents),
+                "mirror_indices": list(t.data.mirror_indices),
+            },
+            "rng": {"torch": torch.get_rng_state()},
+            "parameters": parameter_count(t.model),
+            "total_steps": t.total,
+            "train_identities": t.train_identities,
+        },
     )
-    started, samples = time.perf_counter(), 0
-    if total == 0:
-        checkpoint(0)
-    model.train()
-    while step < total:
-        epoch, position = divmod(step, steps_per_epoch)
-        train.epoch = epoch
-        order = torch.randperm(len(train), generator=torch.Generator().manual_seed(o.seed * 100_003 + epoch)).tolist()
-        for index in range(position, steps_per_epoch):
-            if step >= total:
-                break
-            chunk = order[index * per_step : (index + 1) * per_step][rank::world]
-            batch = {k: v.to(device) for k, v in _collate([train[i] for i in chunk]).items()}
-            with autocast:
-                rot, root = wrapped(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"])
-            loss, terms = refiner_loss(rot, root, batch, config.loss, parents)
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            grad_norm = torch.nn.utils.clip_grad_norm_(model.parameters(), o.grad_clip)
-            optimizer.step()
-            scheduler.step()
-            step += 1
-            samples += len(chunk) * world
-            row = {
-                "step": step,
-                "epoch": epoch,
-                "loss": loss.item(),
-                **{k: v.item() for k, v in terms.items()},
-                "lr": optimizer.param_groups[0]["lr"],
-                "grad_norm": float(grad_norm),
-            }
-            if step % o.log_every == 0 or step == total:
-                log(row)
-            if len(val) and (step % o.val_every == 0 or step == total):
-                log(
-                    {
-                        "step": step,
-                        "split": "val",
-                        **evaluate(model, val, parents, config.loss, o.batch_size, device, data.fps),
-                    }
-                )
-            if step % o.checkpoint_every == 0 or step == total:
-                checkpoint(step)
-            if on_step and rank == 0:
-                on_step(step, total, row)
-    seconds = time.perf_counter() - started
-    if rank == 0:
-        metrics.close()
-        writer.close()
+
+
+# ---------------------------------------------------------------------------------------
+# Training and validating
+
+
+def training_batches(t: Training) -> Iterator[tuple[int, list[int]]]:
+    """(epoch, this process's window indices) for each step still to do. Each epoch's order comes
+    from (seed, epoch) alone, so a resumed run takes the batches the interrupted one would have."""
+    seed = t.config.optim.seed
+    order: list[int] = []
+    for step in range(t.step, t.total):
+        epoch, index = divmod(step, t.steps_per_epoch)
+        if step == t.step or index == 0:
+            t.train.epoch = epoch  # mirroring differs per epoch, reproducibly
+            order = torch.randperm(
+                len(t.train), generator=torch.Generator().manual_seed(seed * 100_003 + epoch)
+            ).tolist()
+        first = index * t.windows_per_step
+        yield epoch, order[first : first + t.windows_per_step][t.rank :: t.world]
+
+
+def train_step(t: Training, windows: list[int], epoch: int) -> dict:
+    """One optimiser step on these training windows; returns the row metrics.jsonl logs."""
+    batch = {k: v.to(t.device) for k, v in collate([t.train[i] for i in windows]).items()}
+    # bf16 on CUDA; fp32 on CPU
+    autocast = (
+        torch.autocast("cuda", dtype=torch.bfloat16)
+        if t.device.type == "cuda"
+        else torch.autocast("cpu", enabled=False)
+    )
+    with autocast:
+        rot, root = t.wrapped(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"])
+    loss, terms = refiner_loss(rot, root, batch, t.config.loss, t.data.parents)
+    t.optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    grad_norm = torch.nn.utils.clip_grad_norm_(t.model.parameters(), t.config.optim.grad_clip)
+    t.optimizer.step()
+    t.scheduler.step()
+    t.step += 1
     return {
-        "run": str(run),
-        "steps": step,
-        "total_steps": total,
-        "train_windows": len(train),
-        "val_windows": len(val),
-        "train_clips": len(split["train"]),
-        "val_clips": len(split["val"]),
-        "test_clips": len(split["test"]),
-        "skipped_short_clips": len(train.skipped_short),
-        "parameters": parameter_count(model),
+        "step": t.step,
+        "epoch": epoch,
+        "loss": loss.item(),
+        **{k: v.item() for k, v in terms.items()},
+        "lr": t.optimizer.param_groups[0]["lr"],
+        "grad_norm": float(grad_norm),
+    }
+
+
+def due(t: Training, every: int) -> bool:
+    """Whether a thing done every ``every`` steps is due now (always at the last step)."""
+    return t.step % every == 0 or t.step == t.total
+
+
+@torch.no_grad()
+def validate(t: Training) -> dict:
+    """Loss terms and root-aligned MPJPE (mm) of the refined and of the raw noisy stream, over the
+    validation windows."""
+    t.model.eval()
+    sums, count = {name: 0.0 for name in (*TERMS, "loss", "mpjpe_mm", "raw_mpjpe_mm")}, 0
+    size = t.config.optim.batch_size
+    for start in range(0, len(t.val), size):
+        batch = collate([t.val[i] for i in range(start, min(start + size, len(t.val)))])
+        batch = {k: v.to(t.device) for k, v in batch.items()}
+        rot, root = t.model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"])
+        total, terms = refiner_loss(rot, root, batch, t.config.loss, t.data.parents)
+        sums["mpjpe_mm"] += window_mpjpe(rot, root, batch, t.data.fps) * len(rot)
+        sums["raw_mpjpe_mm"] += window_mpjpe(batch["noisy_rot6d"], batch["noisy_root"], batch, t.data.fps) * len(rot)
+        for name, value in terms.items():
+            sums[name] += value.item() * len(rot)
+        sums["loss"] += total.item() * len(rot)
+        count += len(rot)
+    t.model.train()
+    return {k: v / max(count, 1) for k, v in sums.items()}
+
+
+def window_mpjpe(rot6d: torch.Tensor, root: torch.Tensor, batch: dict, fps: float) -> float:
+    """MPJPE (mm) of windows (B, T, J, 6) and (B, T, 3) against the batch's clean windows, by
+    :func:`datagen.metrics.clip_metrics` (the error ``trainer eval`` and ``datagen shards report`` give)."""
+    from datagen.metrics import clip_metrics
+    from datagen.rotations import rot6d_to_quat_wxyz
+
+    as_numpy = lambda x: x.detach().double().cpu().numpy()
+    return clip_metrics(
+        rot6d_to_quat_wxyz(as_numpy(rot6d)),
+        as_numpy(root),
+        rot6d_to_quat_wxyz(as_numpy(batch["clean_rot6d"])),
+        as_numpy(batch["clean_root"]),
+        as_numpy(batch["rest_offsets"]),
+        fps,
+        ("mpjpe_mm",),
+    )["mpjpe_mm"]
+
+
+def summary(t: Training, samples: int, seconds: float) -> dict:
+    return {
+        "run": str(t.run),
+        "steps": t.step,
+        "total_steps": t.total,
+        "train_windows": len(t.train),
+        "val_windows": len(t.val),
+        "train_clips": len(t.split["train"]),
+        "val_clips": len(t.split["val"]),
+        "test_clips": len(t.split["test"]),
+        "skipped_short_clips": len(t.train.skipped_short),
+        "parameters": parameter_count(t.model),
         "samples_per_s": samples / seconds if seconds > 0 and samples else None,
         "seconds": seconds,
-        "warmup_steps": warmup,
-        "bad_shards_skipped": data.bad_shards,
+        "warmup_steps": t.warmup,
+        "bad_shards_skipped": t.data.bad_shards,
     }
