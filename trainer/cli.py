@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from trainer import __version__
+from trainer.config import PRESETS
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -28,6 +30,19 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate_cli.add_ablate_parser(sub)
     refine_cli.add_parser(sub)
     return parser
+
+
+def add_recipe_arguments(parser: argparse.ArgumentParser, default_preset: str) -> None:
+    """``--preset`` and ``--config``: the recipe of the commands that train (fit, ablate)."""
+    parser.add_argument(
+        "--preset",
+        choices=tuple(PRESETS),
+        default=default_preset,
+        help=f"model size and recipe (default {default_preset}; tiny for tests and CPU demos)",
+    )
+    parser.add_argument(
+        "--config", type=Path, metavar="FILE.toml", help="overrides of the preset ([model] [data] [optim] [loss])"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,6 +9,8 @@ import json
 import sys
 from pathlib import Path
 
+from trainer.cli import add_recipe_arguments
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -114,8 +116,7 @@ def add_ablate_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--shards", nargs="+", required=True, metavar="DIR")
     p.add_argument("--out", type=Path, required=True, metavar="OUT")
-    p.add_argument("--preset", choices=("tiny", "small", "scaled"), default="tiny")
-    p.add_argument("--config", type=Path, metavar="FILE.toml")
+    add_recipe_arguments(p, default_preset="tiny")
     p.add_argument("--max-steps", type=int, default=300, metavar="N", help="steps per run (default 300)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run_ablate)

@@ -26,7 +26,6 @@ import numpy as np
 
 from datagen.kinematics import forward_kinematics
 from datagen.metrics import CLIP_METRICS, POSED_ON, clip_metrics
-from datagen.rotations import rot6d_to_quat_wxyz
 
 OVER_SMOOTHING_RATIO = 0.85
 METHODS = ("raw", "one_euro", "savitzky_golay", "gaussian", "smoothnet", "refiner")
@@ -88,7 +87,6 @@ def evaluate_run(
     from trainer.config import TrainConfig
     from trainer.evaluate.filters import FILTERS, filter_motion
     from trainer.evaluate.smoothnet import WINDOW, train_smoothnet
-    from trainer.model import RefinerNetwork
     from trainer.refine.refiner import Refiner, refine_windows
     from trainer.train.dataset import WindowDataset, load_shards
 
@@ -123,9 +121,8 @@ def evaluate_run(
             f"from; for heldout, shards of subjects and performers it never trained on"
         )
     val = [by_id[i] for i in state["split"]["val"] if i in by_id]
-    model = RefinerNetwork(config.model, num_joints=len(data.parents))
-    model.load_state_dict(state["model"])
-    streaming = Refiner(model, config.data.window, data.fps, causal=True) if config.model.causal else None
+    refiner = Refiner.from_state(state)
+    streaming = refiner if refiner.causal else None  # a causal model streams
     fps = data.fps
     say(f"tuning {len(FILTERS)} filters on {len(val)} validation clips")
     tuning = tune_filters(val, fps)
@@ -145,13 +142,15 @@ def evaluate_run(
                 clip.noisy_q, clip.noisy_root, spec, tuning[spec.name]["best"], fps
             )
         if smoothnet is not None:
-            r6, rt = refine_windows(smoothnet, clip.noisy_q, clip.noisy_root, clip.confidence, WINDOW)
-            outputs["smoothnet"][clip.clip_id] = (rot6d_to_quat_wxyz(r6), rt)
+            outputs["smoothnet"][clip.clip_id] = refine_windows(
+                smoothnet, clip.noisy_q, clip.noisy_root, clip.confidence, WINDOW
+            )
         if streaming is not None:  # a causal model is scored as it is used online: each frame from its past only
             outputs["refiner"][clip.clip_id] = streaming.stream().run(clip.noisy_q, clip.noisy_root, clip.confidence)
         else:
-            r6, rt = refine_windows(model, clip.noisy_q, clip.noisy_root, clip.confidence, config.data.window)
-            outputs["refiner"][clip.clip_id] = (rot6d_to_quat_wxyz(r6), rt)
+            outputs["refiner"][clip.clip_id] = refine_windows(
+                refiner.network, clip.noisy_q, clip.noisy_root, clip.confidence, config.data.window
+            )
 
     per_clip = {
         m: {cid: scored_against_clean(q, r, by_id[cid], fps) for cid, (q, r) in outs.items()}

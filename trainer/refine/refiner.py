@@ -66,7 +66,9 @@ def refine_windows(
     overlap: float = DEFAULT_OVERLAP,
     batch_size: int = 16,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """noisy (T, J, 4) quat_wxyz, (T, 3), confidence (T, J) -> refined (T, J, 6) 6D and (T, 3), input frame."""
+    """noisy (T, J, 4) quat_wxyz, (T, 3), confidence (T, J) -> refined (T, J, 4) quat_wxyz and (T, 3), input frame.
+
+    The windows' 6D outputs are cross-faded, then made rotations (Gram-Schmidt) once."""
     if not 0 <= overlap < 1:
         raise ValueError(f"overlap {overlap}: allowed 0 (no overlap) up to below 1")
     model.eval()
@@ -90,7 +92,7 @@ def refine_windows(
             out_root[s : s + w] += taper[:, None] * rt
             weight[s : s + w] += taper
     weight = np.maximum(weight, 1e-9)
-    return out_rot / weight[:, None, None], out_root / weight[:, None]
+    return rot6d_to_quat_wxyz(out_rot / weight[:, None, None]), out_root / weight[:, None]
 
 
 class CheckpointError(ValueError):
@@ -107,10 +109,16 @@ class Refiner:
     def load(cls, checkpoint: str | Path, device: str = "cpu") -> Refiner:
         """A run folder (its latest checkpoint) or a checkpoint file; refuses other schemas and skeletons."""
         from trainer.checkpoint import load_checkpoint
+
+        return cls.from_state(load_checkpoint(checkpoint), device)
+
+    @classmethod
+    def from_state(cls, state: dict, device: str = "cpu") -> Refiner:
+        """The refiner of a loaded checkpoint (``trainer.checkpoint.load_checkpoint``); refuses other
+        skeletons, and configs or weights this code's model does not take."""
         from trainer.config import ConfigError, TrainConfig
         from trainer.model import RefinerNetwork
 
-        state = load_checkpoint(checkpoint)
         path = state["path"]
         skeleton = state["skeleton"] if isinstance(state["skeleton"], dict) else {"name": state["skeleton"]}
         if skeleton.get("name") != SKELETON_NAME or tuple(skeleton.get("parents", PARENTS)) != PARENTS:
@@ -157,8 +165,7 @@ class Refiner:
         if causal:
             out_q, out_root = self.stream().run(q, root, conf)
         else:
-            r6, out_root = refine_windows(self.network, q, root, conf.astype(np.float32), self.window, overlap)
-            out_q = rot6d_to_quat_wxyz(r6)
+            out_q, out_root = refine_windows(self.network, q, root, conf.astype(np.float32), self.window, overlap)
         if resample:  # back onto the input's own frames
             out_q, out_root = interpolate_motion(out_q, out_root, np.interp(np.arange(T), inner, np.arange(len(inner))))
         return out_q, out_root

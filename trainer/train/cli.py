@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from trainer.cli import add_recipe_arguments
 from trainer.config import BAD_SHARDS
 
 
@@ -19,15 +20,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--shards", nargs="+", required=True, metavar="DIR", help="shard files or folders of *.h5")
     p.add_argument("--out", type=Path, required=True, metavar="RUN", help="the run folder to write")
-    p.add_argument(
-        "--preset",
-        choices=("tiny", "small", "scaled"),
-        default="small",
-        help="model size and recipe (default small; tiny for tests and CPU demos)",
-    )
-    p.add_argument(
-        "--config", type=Path, metavar="FILE.toml", help="overrides of the preset ([model] [data] [optim] [loss])"
-    )
+    add_recipe_arguments(p, default_preset="small")
     p.add_argument(
         "--max-steps", type=int, metavar="N", help="stop after N steps; 0 writes the untrained (identity) model"
     )
