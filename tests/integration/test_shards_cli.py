@@ -5,10 +5,10 @@ import sys
 import h5py
 import numpy as np
 import pytest
-from tests.fixtures.shards import full_clip
 
 from datagen.cli import main
 from datagen.shards import write_shard
+from tests.fixtures.shards import full_clip
 
 
 def datagen(*argv: str) -> subprocess.CompletedProcess:
