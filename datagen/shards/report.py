@@ -38,8 +38,8 @@ def raw_clip_metrics(clip, fps: float) -> dict:
 def pairs_report(paths: list) -> dict:
     """{"estimators": {name: {"categories": {category: metrics + clips + frames}, "all": ...}},
     "posed_on", "stream_clips_skipped", "comparison"}."""
+    from datagen.shards.pair_errors import error_statistics
     from datagen.shards.reader import ShardReader
-    from datagen.simulate.noise_model import error_statistics
 
     rows: dict[str, list[tuple[str, int, dict]]] = defaultdict(list)
     clips_by_estimator: dict[str, list] = defaultdict(list)

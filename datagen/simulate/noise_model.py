@@ -37,14 +37,14 @@ import numpy as np
 from scipy.ndimage import uniform_filter1d
 
 from datagen.mirror import mirror_local_quat_wxyz
-from datagen.rotations import axis_angle_to_quat_wxyz, quat_wxyz_conjugate, quat_wxyz_multiply, quat_wxyz_to_axis_angle
+from datagen.rotations import axis_angle_to_quat_wxyz, quat_wxyz_multiply
+from datagen.shards.pair_errors import CHANNELS, lagged_products, pair_errors
 from datagen.skeleton import JOINT_NAMES, NUM_JOINTS
 
 NOISE_MODEL_FORMAT = "mocap-refinery/estimator-noise"
 NOISE_MODEL_VERSION = 1
 MAX_LAG = 30
 AR_ORDER = 5
-CHANNELS = NUM_JOINTS * 3 + 3  # joint rotation axes, then the root translation axes
 LOW_CONFIDENCE = 0.5
 MAX_ROTATION_ERROR = 0.9 * np.pi
 OCCLUSION_RAMP_FRAMES = 5  # the extra error of an occluded joint fades in and out over this many frames
@@ -147,29 +147,11 @@ def _check_fields(path: Path, fields: dict) -> None:
         raise ValueError(f"{path}: field 'clip_categories' must list one category per calibration clip ({n})")
 
 
-def pair_errors(clean_q: np.ndarray, clean_root: np.ndarray, noisy_q: np.ndarray, noisy_root: np.ndarray) -> np.ndarray:
-    """(T, CHANNELS) error channels of a pair: local rotation errors (axis-angle) then root translation."""
-    rel = quat_wxyz_multiply(quat_wxyz_conjugate(clean_q.astype(np.float64)), noisy_q.astype(np.float64))
-    rotation = quat_wxyz_to_axis_angle(rel).reshape(len(clean_q), -1)
-    return np.concatenate([rotation, (noisy_root - clean_root).astype(np.float64)], axis=1)
-
-
 def _runs(mask: np.ndarray) -> list[int]:
     """Lengths of the runs of True in a (T,) bool array."""
     padded = np.concatenate([[False], mask, [False]])
     edges = np.flatnonzero(np.diff(padded.astype(int)))
     return list(edges[1::2] - edges[::2])
-
-
-def _autocorrelation(x: np.ndarray, max_lag: int) -> tuple[np.ndarray, np.ndarray]:
-    """Sums of lagged products (max_lag + 1, C) and their counts of a (T, C) zero-mean series."""
-    T = len(x)
-    sums = np.zeros((max_lag + 1, x.shape[1]))
-    counts = np.zeros(max_lag + 1)
-    for lag in range(min(max_lag, T - 1) + 1):
-        sums[lag] = np.sum(x[lag:] * x[: T - lag], axis=0)
-        counts[lag] = T - lag
-    return sums, counts
 
 
 def swapped_frames(clean_positions: np.ndarray, noisy_positions: np.ndarray) -> np.ndarray:
@@ -278,7 +260,7 @@ def fit_noise_model(clips: list, fps: float) -> NoiseModel:
     covariance = stacked.T @ stacked / max(len(stacked) - len(normalised), 1)
     sums, counts = np.zeros((MAX_LAG + 1, CHANNELS)), np.zeros(MAX_LAG + 1)
     for x in normalised:
-        s, n = _autocorrelation(x, MAX_LAG)
+        s, n = lagged_products(x, MAX_LAG)
         sums += s
         counts += n
     # The residual's own autocorrelation, as measured (mean and drift removed per clip): the
@@ -446,47 +428,3 @@ def sample_noisy(
         confidence[dropped] = 0.0
     norm = np.linalg.norm(noisy_q, axis=-1, keepdims=True)
     return (noisy_q / norm).astype(np.float32), noisy_root.astype(np.float32), confidence.astype(np.float32)
-
-
-def error_statistics(clips: list, lags: int = 5) -> dict:
-    """The statistics a simulator must reproduce, from paired clips.
-
-    Returns per-joint ``mean_deg`` (mean geodesic rotation error), ``spread_deg`` (RMS over
-    the axes of the axis-angle error's spread around each clip's mean, pooled) as (24,)
-    lists, ``root_spread_m`` (3,), and ``autocorrelation`` (lags 1..``lags``) of the
-    within-clip rotation error, averaged over joints and axes.
-    """
-    pairs = [c for c in clips if c.clean is not None]
-    if not pairs:
-        raise ValueError("error statistics need paired clips")
-    angles, within, counts = [], [], 0
-    sums = np.zeros((lags + 1, CHANNELS))
-    lag_counts = np.zeros(lags + 1)
-    for clip in pairs:
-        e = pair_errors(
-            clip.clean.rotations_quat_wxyz,
-            clip.clean.root_translation,
-            clip.noisy.rotations_quat_wxyz,
-            clip.noisy.root_translation,
-        )
-        rotation = e[:, : NUM_JOINTS * 3].reshape(len(e), NUM_JOINTS, 3)
-        angles.append(np.linalg.norm(rotation, axis=-1))
-        centred = e - e.mean(axis=0)
-        within.append(centred)
-        s, n = _autocorrelation(centred, lags)
-        sums += s
-        lag_counts += n
-        counts += len(e)
-    angles = np.concatenate(angles)
-    within = np.concatenate(within)
-    acf = sums / np.maximum(lag_counts[:, None], 1)
-    acf = acf[:, : NUM_JOINTS * 3] / np.maximum(acf[:1, : NUM_JOINTS * 3], 1e-18)
-    spread = np.sqrt(np.mean(within[:, : NUM_JOINTS * 3].reshape(-1, NUM_JOINTS, 3) ** 2, axis=(0, 2)))
-    return {
-        "clips": len(pairs),
-        "frames": counts,
-        "mean_deg": np.degrees(angles.mean(axis=0)).tolist(),
-        "spread_deg": np.degrees(spread).tolist(),
-        "root_spread_m": within[:, NUM_JOINTS * 3 :].std(axis=0).tolist(),
-        "autocorrelation": acf[1:].mean(axis=1).tolist(),
-    }

@@ -305,8 +305,8 @@ def test_video_arguments_are_checked(tmp_path):
 
 
 def test_calibrate_then_simulate_reproduces_the_real_error_statistics(shards, tmp_path):
+    from datagen.shards.pair_errors import error_statistics
     from datagen.shards.reader import read_shard
-    from datagen.simulate.noise_model import error_statistics
 
     folder, _ = shards
     noise = tmp_path / "noise.json"
