@@ -1,5 +1,3 @@
-import time
-
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -260,9 +258,7 @@ def test_motion_quality_of_a_clean_standing_clip_and_a_sunken_one():
     num_frames = 5000
     q = identity_quats(num_frames)
     root = np.tile([0.0, 0.0, 0.95], (num_frames, 1))
-    start = time.perf_counter()
-    quality = motion_quality(q, root, canonical_rest_offsets(), fps=30)
-    elapsed = time.perf_counter() - start
+    quality = motion_quality(q, root, canonical_rest_offsets(), fps=30)  # its speed: benchmarks/procedural.py
     assert quality == {
         "foot_skating_mm_per_frame": 0.0,
         "floor_penetration_mm": 0.0,
@@ -270,7 +266,6 @@ def test_motion_quality_of_a_clean_standing_clip_and_a_sunken_one():
         "joint_limit_violation_fraction": 0.0,
         "joint_limit_max_violation_degrees": 0.0,
     }
-    assert elapsed < 1.0, f"motion_quality took {elapsed:.2f} s for {num_frames} frames"
 
     # 5 cm lower: the toes (rest z = 0.025) sink 25 mm; hyperextended knees violate by 35 degrees.
     q[:, JOINT_INDEX["left_knee"]] = axis_angle_to_quat_wxyz(np.radians([-40.0, 0, 0]))
