@@ -1,8 +1,12 @@
 """mocap-refinery's data factory: motion, bodies, rendering, estimation, paired shards.
 
-Importing this package (and its skeleton, rotation, kinematics and shard modules) loads
-neither Blender, MediaPipe nor Ray; those live behind ``datagen.render``,
-``datagen.estimate`` and the farm executors and are imported only where used.
+Core modules at the top (``skeleton``, ``rotations``, ``kinematics``, ``mirror``, ``yaw``,
+``joint_limits``, ``metrics``, ``srgb``, ``atomic_file``, ``version``) are pure numpy and
+import no stage; one subpackage per stage follows, in the order data flows: ``motion``,
+``scene``, ``render``, ``farm``, ``estimate``, ``simulate``, ``shards``. Importing this
+package, its core or its shards loads neither Blender, MediaPipe nor Ray: those are
+imported by ``datagen.render``, ``datagen.estimate`` and ``datagen.farm`` alone, where used
+(import-linter contracts in pyproject.toml). Conventions: docs/conventions.md.
 """
 
 from datagen.version import package_version

@@ -3,7 +3,8 @@
 Local rotations are parent-relative unit quaternions in (w, x, y, z) order. A joint's
 global rotation is its parent's global rotation times its local rotation, and its
 position is the parent's position plus the parent's global rotation applied to the
-joint's rest offset. The root's position is the root translation.
+joint's rest offset. The root's position is the root translation. Frames, rest offsets
+and the root translation: docs/conventions.md.
 """
 
 from __future__ import annotations

@@ -6,7 +6,8 @@ functions take any leading batch dimensions and return the input's float dtype
 (float32 stays float32). Matrices act on column vectors: ``v_world = R @ v_local``.
 
 The 6D representation (Zhou et al. 2019) is the first two *columns* of the rotation
-matrix, concatenated: ``[R00, R10, R20, R01, R11, R21]``.
+matrix, concatenated: ``[R00, R10, R20, R01, R11, R21]``. The conventions, written out:
+docs/conventions.md (Rotations).
 """
 
 from __future__ import annotations

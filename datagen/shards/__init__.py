@@ -1,4 +1,9 @@
-"""Paired-motion shards (schema v1): the contract between datagen and the trainer."""
+"""The shard stage: paired-motion HDF5 shards (schema v1), the contract between datagen and the
+trainer. It owns the schema (:mod:`~datagen.shards.schema`), atomic writing, reading and
+validation, what a shard holds, and the raw estimator's error on pairs
+(:mod:`~datagen.shards.report`, :mod:`~datagen.shards.pair_errors`); it imports no other
+stage. Behind ``datagen shards``. The contract is written out in docs/conventions.md.
+"""
 
 from datagen.shards.reader import ShardReader, read_shard
 from datagen.shards.schema import (

@@ -7,7 +7,7 @@
 - :mod:`skinning`: weights over the smpl24 joints and linear blend skinning.
 - :mod:`regions` / :mod:`appearance`: material regions, skin tones, hair and clothes.
 - :mod:`mesh`: :class:`BodyMesh` and :func:`build_body_mesh`, tying it together.
-- :mod:`preview`: PNG previews.
+- :mod:`mesh_preview`: quick-look PNGs of a mesh.
 """
 
 from datagen.scene.body.appearance import Appearance, sample_appearance, shirt_pattern_mask

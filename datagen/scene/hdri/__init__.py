@@ -3,7 +3,7 @@
 Modules: ``equirect`` (the map layout, solid angles, luminance, rotation), ``color``,
 ``noise``, ``outdoor`` and ``room`` (the pieces), ``procedural`` (the eight kinds),
 ``image_files`` (EXR out, any HDR in), ``bank`` (build/load + manifest), ``lighting``
-(per-clip choice) and ``contact_sheet`` (a PNG preview). No bpy anywhere.
+(per-clip choice) and ``bank_contact_sheet`` (a PNG preview). No bpy anywhere.
 
 Build the bank with ``python -m datagen.scene.hdri [--folder hdri_bank] [--sheet sheet.png]``.
 """
