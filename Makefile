@@ -88,7 +88,7 @@ setup: $(STAMP)  ## create .venv and install the package with every extra (EXTRA
 lint: $(STAMP)  ## ruff check, ruff format --check and the import-linter layering contracts (pyproject.toml)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
-	$(VENV)/bin/lint-imports
+	$(VENV)/bin/lint-imports --no-logo
 
 test: $(STAMP) lint  ## lint, then every test tier: unit, integration, e2e (sets up first when needed)
 	@$(PY) -m pytest $(PYTEST_ARGS); rc=$$?; \

@@ -52,7 +52,11 @@ def lint_imports(tree: Path) -> subprocess.CompletedProcess:
 
 def bpy_contract_name(tree: Path) -> str:
     config = tomllib.loads((tree / "pyproject.toml").read_text())
-    names = [c["name"] for c in config["tool"]["importlinter"]["contracts"] if "bpy" in c.get("forbidden_modules", [])]
+    names = [  # the contract that covers the trainer (others keep named modules Blender-free)
+        c["name"]
+        for c in config["tool"]["importlinter"]["contracts"]
+        if "bpy" in c.get("forbidden_modules", []) and "trainer" in c.get("source_modules", [])
+    ]
     assert len(names) == 1, names
     return names[0]
 
