@@ -36,6 +36,7 @@ def demo(tmp_path_factory):
     return venv, out, first.stdout
 
 
+@pytest.mark.slow
 def test_the_demo_ends_with_the_headline_and_where_things_are(demo):
     _, out, stdout = demo
     assert re.search(r"MPJPE +raw +[\d.]+ -> refined +[\d.]+ mm \([\d.]+x raw", stdout), stdout[-2000:]
@@ -43,6 +44,7 @@ def test_the_demo_ends_with_the_headline_and_where_things_are(demo):
     assert f"report: {out}/report/report.html" in stdout and f"refined BVH + USD: {out}/refined/" in stdout
 
 
+@pytest.mark.slow
 def test_each_stage_wrote_output_that_validates(demo):
     from datagen.motion.bvh import read_bvh
     from datagen.shards.reader import read_shard
@@ -88,6 +90,7 @@ def test_each_stage_wrote_output_that_validates(demo):
     assert validation_errors(out / "refined" / "heldout-000000.usda") == []
 
 
+@pytest.mark.slow
 def test_a_second_demo_run_keeps_finished_work(demo):
     venv, out, _ = demo
     checkpoint = (out / "run" / "checkpoints" / "latest").read_text()

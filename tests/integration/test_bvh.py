@@ -221,6 +221,7 @@ def test_blender_reads_an_exported_clip_where_we_put_it(tmp_path):
 # The real CMU clips (from ../shared; skipped without it).
 
 
+@pytest.mark.slow
 @pytest.mark.needs_shared
 def test_every_cmu_clip_retargets_with_bone_directions_within_3_degrees(shared_dir):
     import csv

@@ -55,6 +55,7 @@ def shards(rendered):
     return rendered / "shards", json.loads(result.stdout)
 
 
+@pytest.mark.slow
 def test_mediapipe_finds_the_rendered_body_where_the_ground_truth_puts_it(shards):
     from datagen.estimate.blazepose import LANDMARK_INDEX
     from datagen.shards.reader import read_shard
@@ -74,6 +75,7 @@ def test_mediapipe_finds_the_rendered_body_where_the_ground_truth_puts_it(shards
             assert np.median(error) < 8.0, (clip.clip_id, name, np.median(error))  # pixels, of 256
 
 
+@pytest.mark.slow
 def test_the_fitted_pose_is_near_the_ground_truth(shards):
     """Measured on these renders: 57-97 mm root-aligned MPJPE, PA-MPJPE 18-71 mm."""
     from datagen.kinematics import forward_kinematics
@@ -97,6 +99,7 @@ def test_the_fitted_pose_is_near_the_ground_truth(shards):
         np.testing.assert_allclose(pixels, clip.ground_truth_2d, atol=0.05)
 
 
+@pytest.mark.slow
 def test_estimated_shards_pass_the_checker_and_the_manifest_lists_every_task(shards):
     folder, _ = shards
     check = subprocess.run(
@@ -111,6 +114,7 @@ def test_estimated_shards_pass_the_checker_and_the_manifest_lists_every_task(sha
     assert list((folder / ".pending").iterdir()) == []
 
 
+@pytest.mark.slow
 def test_a_rerun_adds_new_shards_for_new_tasks_only(rendered, shards, tmp_path):
     folder, _ = shards
     out = tmp_path / "out"
@@ -133,6 +137,7 @@ def test_a_rerun_adds_new_shards_for_new_tasks_only(rendered, shards, tmp_path):
     assert manifest["shards"]["shard-000001.h5"] == ["tiny-job-000002"]
 
 
+@pytest.mark.slow
 @pytest.mark.reliability
 def test_a_corrupt_or_missing_frame_fails_its_task_alone(rendered, tmp_path):
     """One task with a truncated EXR, one with a frame deleted, one intact: the intact one is
@@ -159,6 +164,7 @@ def test_a_corrupt_or_missing_frame_fails_its_task_alone(rendered, tmp_path):
     assert again["already_estimated"] == 1 and set(again["failed"]) == set(summary["failed"])  # retried, still broken
 
 
+@pytest.mark.slow
 def test_a_killed_run_resumes_from_its_pending_clips_and_unrecorded_shards(shards, tmp_path):
     """A run killed after writing a shard but before the manifest, or with estimated clips
     still pending, loses none of that work."""
@@ -188,6 +194,7 @@ def test_a_killed_run_resumes_from_its_pending_clips_and_unrecorded_shards(shard
     assert json.loads((shards_dir / "manifest.json").read_text())["shards"]["shard-000001.h5"] == ["tiny-job-000007"]
 
 
+@pytest.mark.slow
 def test_undetected_frames_stay_in_the_pair_with_no_confidence(rendered):
     from datagen.estimate.mediapipe_pose import MediaPipePose
     from datagen.estimate.rendered_pair import pair_from_track, to_uint8
@@ -233,6 +240,7 @@ def _video_of_task(task, folder, mp4=False):
     return path
 
 
+@pytest.mark.slow
 def test_video_footage_gives_the_stream_the_render_path_gives(rendered, shards, tmp_path):
     """PNG frames of a render (lossless) reproduce the EXR path's stream; an mp4 of them comes close."""
     from datagen.kinematics import forward_kinematics
@@ -282,6 +290,7 @@ def test_video_footage_gives_the_stream_the_render_path_gives(rendered, shards, 
     assert header.fps == 25.0 and clip.num_frames == reference.num_frames
 
 
+@pytest.mark.slow
 def test_known_gravity_and_one_clip_per_shard(rendered, tmp_path):
     from datagen.shards.reader import read_shard
 
@@ -292,6 +301,7 @@ def test_known_gravity_and_one_clip_per_shard(rendered, tmp_path):
     assert all(c.gravity_mode == "known" for f in files for c in read_shard(f)[1])
 
 
+@pytest.mark.slow
 def test_video_arguments_are_checked(tmp_path):
     result = estimate("--video", tmp_path / "none.mp4", "--out", tmp_path / "x.h5")
     assert result.returncode == 2 and "no such video file" in result.stderr
@@ -304,6 +314,7 @@ def test_video_arguments_are_checked(tmp_path):
     assert result.returncode == 2 and "one of them" in result.stderr
 
 
+@pytest.mark.slow
 def test_calibrate_then_simulate_reproduces_the_real_error_statistics(shards, tmp_path):
     from datagen.shards.pair_errors import error_statistics
     from datagen.shards.reader import read_shard
@@ -381,6 +392,7 @@ def test_simulate_without_a_noise_file_uses_the_default_model(tmp_path):
     assert again["new_shards"] == [] and len(again["kept_shards"]) == 1
 
 
+@pytest.mark.slow
 def test_make_refine_takes_footage_to_bvh_and_usd(rendered, tmp_path):
     """`make refine VIDEO=... CKPT=...`: the studio's one command, on an mp4 of a render."""
     from datagen.render.rendered_task import load_rendered_task

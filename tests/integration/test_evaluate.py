@@ -75,6 +75,7 @@ def test_the_over_smoothing_check_flags_damped_motion_only():
     assert len(over_smoothing(speeds_clean, speeds_same)["fastest"]) == 2
 
 
+@pytest.mark.slow
 def test_the_smoothnet_baseline_starts_as_the_identity_and_learns(tmp_path):
     from datagen.shards.example import example_clip
     from datagen.shards.writer import ShardWriter
@@ -118,6 +119,7 @@ def tiny_run(tmp_path_factory):
     return folder
 
 
+@pytest.mark.slow
 def test_eval_writes_complete_metrics_and_a_report(tiny_run, capsys):
     out = tiny_run / "report"
     result = subprocess.run(
@@ -187,6 +189,7 @@ def test_eval_writes_complete_metrics_and_a_report(tiny_run, capsys):
     assert by_method["gaussian"] < by_method["raw"]  # the wide filter damps limb speed; the noisy stream does not
 
 
+@pytest.mark.slow
 def test_eval_on_held_out_subjects_and_performers(tiny_run):
     from dataclasses import replace
 
@@ -233,6 +236,7 @@ def test_eval_on_held_out_subjects_and_performers(tiny_run):
     assert metrics["split"] == "heldout" and sorted(metrics["clips"]) == ["held-0", "held-1"]
 
 
+@pytest.mark.slow
 def test_ablate_retrains_without_each_loss_term(tiny_run, tmp_path):
     result = subprocess.run(
         [

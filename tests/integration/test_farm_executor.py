@@ -16,6 +16,8 @@ import pytest
 from datagen.farm.job import job_for_preset, job_toml
 from datagen.farm.sources import JobMotion
 
+pytestmark = pytest.mark.slow  # every test here renders, trains or runs the demo
+
 VENV_BIN = Path(sys.executable).parent
 
 

@@ -73,6 +73,7 @@ def test_the_trainer_refuses_a_damaged_shard_naming_it(damaged, fault):
     assert str(bad[fault]) in str(err.value) and "refusing to train on it" in str(err.value)
 
 
+@pytest.mark.slow
 def test_skip_leaves_the_bad_shards_out_whole_with_a_warning(damaged):
     _, good, bad = damaged
     warnings = []

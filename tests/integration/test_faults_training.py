@@ -58,6 +58,7 @@ def weights(path: Path) -> dict:
     return torch.load(path, map_location="cpu", weights_only=False)["model"]
 
 
+@pytest.mark.slow
 def test_a_sigkilled_run_resumes_to_the_uninterrupted_result(shard_dir, tmp_path):
     config = tmp_path / "c.toml"
     config.write_text(CONFIG)
@@ -104,6 +105,7 @@ def test_a_sigkilled_run_resumes_to_the_uninterrupted_result(shard_dir, tmp_path
     assert steps == list(range(1, 121))  # every step logged once: the rows past the checkpoint were redone, not doubled
 
 
+@pytest.mark.slow
 def test_a_corrupted_latest_checkpoint_falls_back_to_the_previous_one(shard_dir, tmp_path):
     config = tmp_path / "c.toml"
     config.write_text(CONFIG)
@@ -170,6 +172,7 @@ def test_a_full_disk_under_shard_writing_keeps_the_previous_shard(tmp_path):
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.slow
 @can_mount
 def test_a_full_disk_under_checkpoint_writing_keeps_the_previous_checkpoint(shard_dir, tmp_path):
     disk = tmp_path / "disk"

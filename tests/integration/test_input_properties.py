@@ -264,6 +264,7 @@ special = st.sampled_from([np.nan, np.inf, 0.0, 1e30])
     poison=st.none() | special,
     container=st.sampled_from(["npz", "pkl", "pkl-tracks"]),
 )
+@pytest.mark.slow
 def test_any_estimator_file_loads_or_gives_an_input_error_naming_the_file(tmp_path_factory, fields, poison, container):
     from trainer.refine.motion_input import InputError, load_input
 
@@ -381,6 +382,7 @@ def test_arbitrary_bytes_under_any_suffix_give_an_input_error(tmp_path_factory, 
     assert str(path) in str(err.value)
 
 
+@pytest.mark.slow
 @pytest.mark.reliability
 def test_the_bad_input_survey_finds_no_unclear_error_and_no_silent_garbage():
     """benchmarks/bad_inputs.py, small: damaged copies of a valid file for every entry point that

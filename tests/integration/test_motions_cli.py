@@ -118,6 +118,7 @@ def test_import_of_the_cmu_folder_uses_its_index(shared_dir, tmp_path):
     assert entries["cmu-02_01"]["quality"]["bone_direction_error_deg"] < 3.0
 
 
+@pytest.mark.slow
 def test_generate_fills_every_category_reproducibly(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     for lib in (a, b):

@@ -9,6 +9,8 @@ import pytest
 
 from datagen.scene.body import build_body_mesh, sample_appearance, sample_body_shape, skin_vertices
 
+pytestmark = pytest.mark.slow  # every test here renders, trains or runs the demo
+
 
 def run(*argv, timeout=600):
     result = subprocess.run([sys.executable, *argv], capture_output=True, text=True, timeout=timeout)

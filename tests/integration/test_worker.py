@@ -10,6 +10,8 @@ import pytest
 from datagen.farm.job import job_for_preset, job_toml, load_job
 from datagen.render.worker import RECORD_PREFIX
 
+pytestmark = pytest.mark.slow  # every test here renders, trains or runs the demo
+
 
 def run_worker(job_file, *extra):
     result = subprocess.run(

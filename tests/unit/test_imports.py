@@ -4,6 +4,8 @@ MediaPipe or Ray, and the trainer works with the datagen extra not installed at 
 import subprocess
 import sys
 
+import pytest
+
 from tests.fixtures import REPO_ROOT
 
 HEAVY = ("bpy", "mediapipe", "ray")
@@ -60,6 +62,7 @@ print(sorted(m for m in BLOCKED if m in sys.modules))
     assert result.stdout.strip() == "[]"
 
 
+@pytest.mark.slow
 def test_console_scripts_and_module_entry_points_run():
     bindir = __import__("pathlib").Path(sys.executable).parent
     for argv in (

@@ -72,6 +72,7 @@ def test_the_untrained_model_is_the_identity_and_max_steps_0_writes_it(shard_dir
     assert set(state["split"]) == {"train", "val", "test"}
 
 
+@pytest.mark.slow
 def test_training_overfits_a_few_windows(shard_dir, tmp_path):
     from trainer.train.fit import fit
 
@@ -283,6 +284,7 @@ def test_fine_tuning_from_a_checkpoint_with_new_loss_weights(shard_dir, tmp_path
     os.geteuid() != 0 or not shutil.which("unshare"),
     reason="the DDP test runs gloo in a loopback-only network namespace (needs root and unshare)",
 )
+@pytest.mark.slow
 def test_a_two_process_gloo_ddp_run_trains(shard_dir, tmp_path):
     torchrun = Path(sys.executable).parent / "torchrun"
     script = (
