@@ -1,9 +1,9 @@
-"""The import-linter contracts in pyproject.toml catch a layering break, on a copy of the tree.
+"""`make lint` and its import-linter contracts catch a layering break, on a copy of the tree.
 
-The tracked files are copied into a temporary folder and `lint-imports` (the last step of
-`make lint`) runs there, with the copy first on the import path: the package is installed
-editable from the real tree, so without that the copy's edits would go unseen. The real tree
-is never modified.
+The tracked files are copied into a temporary folder and `make lint` (ruff check, ruff format
+--check, lint-imports) runs there with this venv, the copy first on the import path: the
+package is installed editable from the real tree, so without that the copy's edits would go
+unseen. The real tree is never modified.
 """
 
 import os
@@ -92,15 +92,40 @@ def test_contracts_kept_on_the_unmodified_tree(copy_root):
     assert "0 broken" in result.stdout
 
 
+def make_lint(tree: Path) -> subprocess.CompletedProcess:
+    """`make lint` in tree with this venv, the copy first on sys.path; never re-runs setup there."""
+    venv = Path(sys.prefix)
+    env = dict(os.environ, PYTHONPATH=str(tree), COLUMNS="200", NO_COLOR="1", TERM="dumb")
+    stamp = venv / ".installed-all"
+    command = ["make", "--no-print-directory", "lint", f"VENV={venv}", "-o", str(stamp)]
+    return subprocess.run(command, cwd=tree, env=env, capture_output=True, text=True, timeout=300)
+
+
 def test_bpy_in_the_trainer_breaks_the_bpy_contract(copy_root, tmp_path):
+    """An import ruff has nothing against (used, inside a function), so make lint fails on the layering alone."""
+    if shutil.which("make") is None:
+        pytest.skip("no make")
     broken = tracked_copy(tmp_path / "broken")
     model = broken / "trainer" / "model.py"
-    model.write_text(model.read_text() + "\n\nimport bpy  # deliberate: the trainer must never import Blender\n")
+    model.write_text(
+        model.read_text()
+        + "\n\ndef _blender_scene():  # deliberate: the trainer must never import Blender\n"
+        + "    import bpy\n\n    return bpy.context.scene\n"
+    )
 
-    result = lint_imports(broken)
+    result = make_lint(broken)
     out = result.stdout + result.stderr
     assert result.returncode != 0, out
+    assert "All checks passed!" in out and "would be reformatted" not in out  # ruff had no objection
     assert f"{bpy_contract_name(broken)} BROKEN" in out
     # the copy's module, not the real tree's (which has no such import), was analysed
     assert re.search(r"trainer\.model -> bpy \(l\.\d+\)", out), out
     assert (ROOT / "trainer" / "model.py").read_text() != model.read_text()
+
+
+def test_make_lint_passes_on_the_unmodified_tree(copy_root):
+    if shutil.which("make") is None:
+        pytest.skip("no make")
+    result = make_lint(copy_root)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "0 broken" in result.stdout
