@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 
+from tests.fixtures.shards import write_example_shard
 from trainer.evaluate.evaluation import METHODS, OVER_SMOOTHING_RATIO, mean_joint_speed, over_smoothing
 from trainer.evaluate.filters import FILTERS, gaussian, one_euro, savitzky_golay
 
@@ -77,8 +78,6 @@ def test_the_over_smoothing_check_flags_damped_motion_only():
 
 @pytest.mark.slow
 def test_the_smoothnet_baseline_starts_as_the_identity_and_learns(tmp_path):
-    from datagen.shards.example import example_clip
-    from datagen.shards.writer import ShardWriter
     from trainer.evaluate.smoothnet import WINDOW, SmoothNetBaseline, train_smoothnet
     from trainer.train.dataset import WindowDataset, load_shards
 
@@ -86,9 +85,7 @@ def test_the_smoothnet_baseline_starts_as_the_identity_and_learns(tmp_path):
     x, conf, root = torch.randn(2, WINDOW, 24, 6), torch.rand(2, WINDOW, 24), torch.randn(2, WINDOW, 3)
     a, b = model(x, conf, root)
     assert torch.equal(a, x) and torch.equal(b, root)
-    with ShardWriter(tmp_path / "s.h5", fps=30.0) as writer:
-        for i in range(4):
-            writer.add_clip(example_clip(i, num_frames=96, seed=4))
+    write_example_shard(tmp_path / "s.h5", 4, num_frames=96, seed=4)
     data = load_shards([tmp_path / "s.h5"])
     windows = WindowDataset(data, [c.clip_id for c in data.clips], WINDOW, WINDOW // 2)
     trained = train_smoothnet(windows, data.parents, steps=200, batch_size=8)
@@ -106,41 +103,26 @@ def test_the_smoothnet_baseline_starts_as_the_identity_and_learns(tmp_path):
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
-    from datagen.shards.example import example_clip
-    from datagen.shards.writer import ShardWriter
     from trainer.config import PRESETS
     from trainer.train.fit import fit
 
     folder = tmp_path_factory.mktemp("eval")
-    with ShardWriter(folder / "shards" / "s.h5", fps=30.0) as writer:
-        for i in range(16):
-            writer.add_clip(example_clip(i, num_frames=72, seed=5))
+    write_example_shard(folder / "shards" / "s.h5", 16, num_frames=72, seed=5)
     fit([folder / "shards"], folder / "run", PRESETS["tiny"], max_steps=20)
     return folder
+
+
+def trainer_eval(tiny_run, out, *options: str, more_shards=()) -> subprocess.CompletedProcess:
+    """`trainer eval --json` of the tiny run on its shards (and ``more_shards``) into ``out``."""
+    shards = [str(tiny_run / "shards"), *map(str, more_shards)]
+    command = [sys.executable, "-m", "trainer", "eval", str(tiny_run / "run"), "--shards", *shards, "--out", str(out)]
+    return subprocess.run([*command, *options, "--json"], capture_output=True, text=True, timeout=600)
 
 
 @pytest.mark.slow
 def test_eval_writes_complete_metrics_and_a_report(tiny_run, capsys):
     out = tiny_run / "report"
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "trainer",
-            "eval",
-            str(tiny_run / "run"),
-            "--shards",
-            str(tiny_run / "shards"),
-            "--out",
-            str(out),
-            "--smoothnet-steps",
-            "10",
-            "--json",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    result = trainer_eval(tiny_run, out, "--smoothnet-steps", "10")
     assert result.returncode == 0, result.stderr[-3000:]
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["methods"] == list(METHODS) and metrics["split"] == "test"
@@ -209,28 +191,7 @@ def test_eval_on_held_out_subjects_and_performers(tiny_run):
             )
         writer.add_clip(replace(example_clip(50, num_frames=72, seed=6), clip_id="held-seen"))
     out = tiny_run / "held-report"
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "trainer",
-            "eval",
-            str(tiny_run / "run"),
-            "--shards",
-            str(tiny_run / "shards"),
-            str(held),
-            "--out",
-            str(out),
-            "--split",
-            "heldout",
-            "--smoothnet-steps",
-            "5",
-            "--json",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    result = trainer_eval(tiny_run, out, "--split", "heldout", "--smoothnet-steps", "5", more_shards=[held])
     assert result.returncode == 0, result.stderr[-3000:]
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["split"] == "heldout" and sorted(metrics["clips"]) == ["held-0", "held-1"]

@@ -14,17 +14,14 @@ from pathlib import Path
 import h5py
 import pytest
 
-from datagen.shards.example import example_clip
-from datagen.shards.writer import ShardWriter
+from tests.fixtures.shards import write_example_shard
 from trainer.train.dataset import load_shards
 
 pytestmark = pytest.mark.reliability
 
 
 def write(path: Path, clips: int, first: int = 0) -> Path:
-    with ShardWriter(path, fps=30.0) as writer:
-        for i in range(first, first + clips):
-            writer.add_clip(example_clip(i, num_frames=60, seed=4))
+    write_example_shard(path, clips, num_frames=60, seed=4, first=first)
     return path
 
 

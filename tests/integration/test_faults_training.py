@@ -16,8 +16,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from datagen.shards.example import example_clip
-from datagen.shards.writer import ShardWriter
+from tests.fixtures.shards import write_example_shard
 
 pytestmark = pytest.mark.reliability
 CONFIG = "[optim]\ncheckpoint_every = 5\nlog_every = 1\nval_every = 1000\nwarmup_steps = 2\n"
@@ -30,9 +29,7 @@ can_mount = pytest.mark.skipif(
 @pytest.fixture(scope="module")
 def shard_dir(tmp_path_factory):
     folder = tmp_path_factory.mktemp("shards")
-    with ShardWriter(folder / "shard-000000.h5", fps=30.0) as writer:
-        for i in range(8):
-            writer.add_clip(example_clip(i, num_frames=40, seed=2))
+    write_example_shard(folder / "shard-000000.h5", 8, num_frames=40, seed=2)
     return folder
 
 

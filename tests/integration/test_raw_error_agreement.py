@@ -10,6 +10,7 @@ from datagen.cli import main as datagen_main
 from datagen.metrics import POSED_ON
 from datagen.shards.example import example_clip
 from datagen.shards.writer import ShardWriter
+from tests.fixtures.shards import write_example_shard
 from trainer.cli import main as trainer_main
 from trainer.config import PRESETS
 from trainer.train.fit import fit
@@ -19,9 +20,7 @@ from trainer.train.fit import fit
 def run_and_new_shard(tmp_path_factory):
     """An untrained run, and a shard of subjects and performers it never saw (all its clips are `heldout`)."""
     folder = tmp_path_factory.mktemp("agreement")
-    with ShardWriter(folder / "train" / "s.h5", fps=30.0) as writer:
-        for i in range(12):
-            writer.add_clip(example_clip(i, num_frames=40, seed=8))
+    write_example_shard(folder / "train" / "s.h5", 12, num_frames=40, seed=8)
     fit([folder / "train"], folder / "run", PRESETS["tiny"], max_steps=0)
     with ShardWriter(folder / "new" / "n.h5", fps=30.0) as writer:
         for i in range(3):  # example bodies are 0.9-1.1x the canonical one: the body choice shows

@@ -17,6 +17,7 @@ from datagen.rotations import quat_wxyz_to_matrix
 from datagen.shards import ShardWriter, read_shard
 from datagen.shards.example import example_clip
 from datagen.skeleton import JOINT_INDEX, JOINT_NAMES, canonical_rest_offsets
+from tests.fixtures.shards import write_example_shard
 from trainer.checkpoint import save_checkpoint
 from trainer.cli import main as trainer_main
 from trainer.config import PRESETS
@@ -470,9 +471,7 @@ def test_a_causal_run_streams_from_the_cli_and_is_scored_as_it_streams(tmp_path,
     from trainer.train.fit import fit
 
     shards = tmp_path / "shards"
-    with ShardWriter(shards / "s.h5", fps=30.0) as writer:
-        for i in range(12):
-            writer.add_clip(example_clip(i, num_frames=48, seed=8))
+    write_example_shard(shards / "s.h5", 12, num_frames=48, seed=8)
     tiny = PRESETS["tiny"]
     fit([shards], tmp_path / "run", replace(tiny, model=replace(tiny.model, causal=True)), max_steps=5)
     out = tmp_path / "streamed.npz"

@@ -15,6 +15,7 @@ import torch
 
 from datagen.shards.example import example_clip
 from datagen.shards.writer import ShardWriter
+from tests.fixtures.shards import write_example_shard
 from trainer.config import PRESETS, ConfigError, load_config
 from trainer.model import RefinerNetwork
 from trainer.train.dataset import WindowDataset, load_shards
@@ -25,9 +26,7 @@ from trainer.train.split import SplitError, split_clips
 @pytest.fixture(scope="module")
 def shard_dir(tmp_path_factory):
     folder = tmp_path_factory.mktemp("shards")
-    with ShardWriter(folder / "shard-000000.h5", fps=30.0) as writer:
-        for i in range(12):
-            writer.add_clip(example_clip(i, num_frames=48, seed=1))
+    write_example_shard(folder / "shard-000000.h5", 12, num_frames=48, seed=1)
     return folder
 
 
