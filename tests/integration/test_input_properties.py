@@ -109,6 +109,16 @@ def _assert_parsed_job(job: JobSpec, text: str) -> None:
     assert parse_job(job_toml(job), "rewritten.toml") == job
 
 
+def parsed_or_refused(parse, error: type[Exception], name: str, at_start: bool = False):
+    """What ``parse()`` returns, or None when it raised the project's ``error`` naming ``name``
+    (first, with ``at_start``); any other exception fails the test. Callers check the result."""
+    try:
+        return parse()
+    except error as exc:
+        assert str(exc).startswith(name) if at_start else name in str(exc), exc
+        return None
+
+
 @SETTINGS
 @given(line=st.integers(0, 200), data=st.data())
 def test_any_field_value_in_a_job_file_parses_or_gives_a_job_error_naming_the_file(line, data):
@@ -121,23 +131,17 @@ def test_any_field_value_in_a_job_file_parses_or_gives_a_job_error_naming_the_fi
     value = data.draw(_values_like(default) if data.draw(st.booleans(), label="own kind") else toml_scalars)
     lines[i] = f"{key} = {_toml_value(value)}\n"
     text = "".join(lines)
-    try:
-        job = parse_job(text, "job.toml")
-    except JobError as exc:
-        assert str(exc).startswith("job.toml")
-        return
-    _assert_parsed_job(job, text)
+    job = parsed_or_refused(lambda: parse_job(text, "job.toml"), JobError, "job.toml", at_start=True)
+    if job is not None:
+        _assert_parsed_job(job, text)
 
 
 @SETTINGS
 @given(text=st.text(max_size=400))
 def test_arbitrary_text_as_a_job_file_parses_or_gives_a_job_error(text):
-    try:
-        job = parse_job(text, "job.toml")
-    except JobError as exc:
-        assert "job.toml" in str(exc)
-        return
-    _assert_parsed_job(job, text)
+    job = parsed_or_refused(lambda: parse_job(text, "job.toml"), JobError, "job.toml")
+    if job is not None:
+        _assert_parsed_job(job, text)
 
 
 def test_the_job_checks_see_a_changed_field_and_an_out_of_range_one():
@@ -202,10 +206,8 @@ VALID_MOTION = parse_bvh(VALID_BVH, "take.bvh")
 @given(data=st.data())
 def test_a_damaged_bvh_parses_or_names_the_file_and_line(data):
     text = _mutate(VALID_BVH, data)
-    try:
-        motion = parse_bvh(text, "take.bvh")
-    except BvhError as exc:
-        assert str(exc).startswith("take.bvh")
+    motion = parsed_or_refused(lambda: parse_bvh(text, "take.bvh"), BvhError, "take.bvh", at_start=True)
+    if motion is None:
         return
     _assert_parsed_bvh(motion, text)
     if text == VALID_BVH:  # an empty slice deleted or duplicated: the file is unchanged
@@ -216,12 +218,9 @@ def test_a_damaged_bvh_parses_or_names_the_file_and_line(data):
 @SETTINGS
 @given(text=st.text(max_size=300))
 def test_arbitrary_text_as_bvh_parses_or_gives_a_bvh_error(text):
-    try:
-        motion = parse_bvh(text, "take.bvh")
-    except BvhError as exc:
-        assert str(exc).startswith("take.bvh")
-        return
-    _assert_parsed_bvh(motion, text)
+    motion = parsed_or_refused(lambda: parse_bvh(text, "take.bvh"), BvhError, "take.bvh", at_start=True)
+    if motion is not None:
+        _assert_parsed_bvh(motion, text)
 
 
 def test_the_valid_bvh_passes_the_checks_and_a_wrong_frame_count_fails_them():
@@ -279,12 +278,9 @@ def test_any_estimator_file_loads_or_gives_an_input_error_naming_the_file(tmp_pa
     else:
         path = folder / "clip.pkl"
         path.write_bytes(pickle.dumps(fields if container == "pkl" else {0: fields}))
-    try:
-        clips = load_input(path)
-    except InputError as exc:
-        assert str(path) in str(exc)
-        return
-    _assert_loaded_clips(clips, fields)
+    clips = parsed_or_refused(lambda: load_input(path), InputError, str(path))
+    if clips is not None:
+        _assert_loaded_clips(clips, fields)
 
 
 def _assert_loaded_clips(clips, fields: dict) -> None:
@@ -359,10 +355,8 @@ def test_an_estimator_file_of_each_layout_loads_to_valid_clips_or_names_the_file
         np.savez(path, **fields)
     else:
         path.write_bytes(pickle.dumps(fields if container == "pkl" else {"track": fields}))
-    try:
-        clips = load_input(path)
-    except InputError as exc:
-        assert str(path) in str(exc)
+    clips = parsed_or_refused(lambda: load_input(path), InputError, str(path))
+    if clips is None:
         return
     _assert_loaded_clips(clips, fields)
     assert {c.layout for c in clips} == {layout}
