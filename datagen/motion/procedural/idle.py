@@ -25,7 +25,7 @@ from datagen.motion.procedural.standing import (
     relaxed_upper_body,
     stepping_tracks,
     weight_shift_for_steps,
-)  # fmt: skip
+)
 from datagen.motion.procedural.support import support_pelvis
 from datagen.motion.procedural.upper_body import UpperBody
 
