@@ -60,7 +60,7 @@ DEMO_CONFIG ?= configs/cpu-tiny.toml
 
 help:  ## list the targets and their variables
 	@echo "mocap-refinery targets:"
-	@grep -E '^[a-z]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([a-z]+):.*## /  make \1\t/' | expand -t 20
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([a-z-]+):.*## /  make \1\t/' | expand -t 20
 	@echo
 	@echo "variables: PYTHON=$(PYTHON) VENV=$(VENV) EXTRAS=$(EXTRAS) (datagen|train|test|all)"
 	@echo "           TORCH_VERSION=$(TORCH_VERSION) PYTEST_ARGS='$(PYTEST_ARGS)' DEMO_DIR=$(DEMO_DIR) LIB=$(LIB)"
