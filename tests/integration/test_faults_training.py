@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 import torch
 
+from tests.fixtures.commands import trainer_fit_command
 from tests.fixtures.shards import write_example_shard
 
 pytestmark = pytest.mark.reliability
@@ -34,21 +35,7 @@ def shard_dir(tmp_path_factory):
 
 
 def fit_command(shard_dir: Path, run: Path, config: Path, *extra: str) -> list[str]:
-    return [
-        sys.executable,
-        "-m",
-        "trainer",
-        "fit",
-        "--shards",
-        str(shard_dir),
-        "--out",
-        str(run),
-        "--preset",
-        "tiny",
-        "--config",
-        str(config),
-        *extra,
-    ]
+    return trainer_fit_command(shard_dir, run, "--config", str(config), *extra)
 
 
 def weights(path: Path) -> dict:

@@ -15,6 +15,7 @@ import torch
 
 from datagen.shards.example import example_clip
 from datagen.shards.writer import ShardWriter
+from tests.fixtures.commands import trainer_fit_command
 from tests.fixtures.shards import write_example_shard
 from trainer.config import PRESETS, ConfigError, load_config
 from trainer.model import RefinerNetwork
@@ -40,26 +41,8 @@ def test_the_untrained_model_is_the_identity_and_max_steps_0_writes_it(shard_dir
     x, conf, root = torch.randn(2, 16, 24, 6), torch.rand(2, 16, 24), torch.randn(2, 16, 3)
     rot, out_root = model(x, conf, root)
     assert torch.equal(rot, x) and torch.equal(out_root, root)
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "trainer",
-            "fit",
-            "--shards",
-            str(shard_dir),
-            "--out",
-            str(tmp_path / "run"),
-            "--preset",
-            "tiny",
-            "--max-steps",
-            "0",
-            "--json",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    command = trainer_fit_command(shard_dir, tmp_path / "run", "--max-steps", "0", "--json")
+    result = subprocess.run(command, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-2000:]
     from trainer.checkpoint import load_checkpoint
 
