@@ -205,4 +205,4 @@ bench: $(STAMP)  ## run every benchmark in benchmarks/ and write benchmarks/resu
 	$(PY) benchmarks/run_all.py --out benchmarks/results.json
 
 clean:  ## remove build outputs (keeps .venv)
-	rm -rf build .pytest_cache .hypothesis
+	rm -rf build .pytest_cache .hypothesis .ruff_cache .import_linter_cache .grimp_cache
