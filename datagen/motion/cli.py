@@ -10,7 +10,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from datagen.shards.schema import CATEGORIES
+from datagen.categories import CATEGORIES
 
 LIBRARY_CATEGORIES = tuple(c for c in CATEGORIES if c != "unknown")
 

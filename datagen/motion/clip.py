@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from datagen.shards.schema import CATEGORIES
+from datagen.categories import CATEGORIES
 from datagen.skeleton import NUM_JOINTS
 
 

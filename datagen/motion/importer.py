@@ -18,12 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
+from datagen.categories import CATEGORIES
 from datagen.motion.bvh import read_bvh
 from datagen.motion.bvh_mapping import BvhMapping, detect_mapping
 from datagen.motion.categorize import infer_category
 from datagen.motion.clip import MotionClip
 from datagen.motion.retarget import RetargetError, retarget_bvh
-from datagen.shards.schema import CATEGORIES
 
 INDEX_FILE = "index.tsv"
 

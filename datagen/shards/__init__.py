@@ -5,9 +5,9 @@ validation, what a shard holds, and the raw estimator's error on pairs
 stage. Behind ``datagen shards``. The contract is written out in docs/conventions.md.
 """
 
+from datagen.categories import CATEGORIES
 from datagen.shards.reader import ShardReader, read_shard
 from datagen.shards.schema import (
-    CATEGORIES,
     GRAVITY_MODES,
     SCHEMA_NAME,
     SCHEMA_VERSION,

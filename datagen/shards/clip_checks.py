@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from datagen.categories import CATEGORIES
 from datagen.rotations import UNIT_NORM_TOLERANCE, quat_norm_error
 from datagen.shards.schema import (
-    CATEGORIES,
     CLIP_ID_PATTERN,
     GRAVITY_MODES,
     KIND_PAIRS,

@@ -43,7 +43,6 @@ KIND_PAIRS = "pairs"
 KIND_STREAM = "stream"
 KINDS = (KIND_PAIRS, KIND_STREAM)
 
-CATEGORIES = ("idle", "locomotion", "dynamic", "edge-case", "unknown")
 # level: a level camera was assumed; known: calibrated gravity; none: the noisy stream
 # did not come through a camera (simulated or analytic noise).
 GRAVITY_MODES = ("level", "known", "none")
