@@ -21,11 +21,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from datagen.farm.executor import job_folder
 from datagen.farm.job import job_for_preset, job_toml, load_job
 from datagen.farm.local_executor import run_local
 from datagen.farm.sources import JobMotion, job_hdri_bank
-from datagen.farm.tasks import expand_tasks
+from datagen.farm.tasks import expand_tasks, job_folder
 
 
 def run_job(work: Path, name: str, preset: str, bank: Path, clips: int, frames: int, **render) -> dict:

@@ -20,8 +20,7 @@ from typing import Protocol
 
 from datagen.atomic_file import write_text_atomic
 from datagen.farm.job import JobSpec
-from datagen.farm.tasks import RenderTask
-from datagen.render.rendered_task import DONE_NAME
+from datagen.farm.tasks import RenderTask, job_folder, task_folder, task_is_done
 
 # A worker loads Blender and the job before its first task; that does not count
 # against the per-task timeout, but a worker that never gets ready is given up on.
@@ -59,14 +58,6 @@ class RunReport:
     records: list[dict] = field(default_factory=list)  # every finished task's record, in order
 
 
-def job_folder(job: JobSpec) -> Path:
-    return Path(job.output_root) / job.name
-
-
-def task_is_done(job: JobSpec, task: RenderTask) -> bool:
-    return (job_folder(job) / task.task_id / DONE_NAME).is_file()
-
-
 def _comparable(resolved: dict) -> dict:
     """A resolved job without what may change between runs of the same job: the executor, the
     spelling of paths, and the number of clips (task i depends on (seed, i) alone, so a job grows)."""
@@ -84,7 +75,7 @@ def check_done_tasks_match(job: JobSpec, tasks: list[RenderTask]) -> None:
     skipping it would mix two jobs' outputs under one name."""
     want = _comparable(job.resolved())
     for task in tasks:
-        info = job_folder(job) / task.task_id / "task.json"
+        info = task_folder(job, task) / "task.json"
         if not task_is_done(job, task) or not info.is_file():
             continue
         have = _comparable(json.loads(info.read_text())["job"])
@@ -223,7 +214,7 @@ def job_status(job: JobSpec, tasks: list[RenderTask]) -> dict:
         failures = json.loads((folder / "failures.json").read_text())
     done, render_s, frames = [], 0.0, 0
     for t in tasks:
-        info = folder / t.task_id / "task.json"
+        info = task_folder(job, t) / "task.json"
         if task_is_done(job, t) and info.is_file():
             done.append(t.task_id)
             render_s += json.loads(info.read_text())["timings"]["total_s"]

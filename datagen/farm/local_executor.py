@@ -15,9 +15,9 @@ import sys
 import threading
 from pathlib import Path
 
-from datagen.farm.executor import RunReport, job_folder, run_tasks
+from datagen.farm.executor import RunReport, run_tasks
 from datagen.farm.job import JobSpec
-from datagen.farm.tasks import RenderTask
+from datagen.farm.tasks import RenderTask, job_folder
 
 RECORD_PREFIX = "@task "  # datagen.render.worker's task lines (it cannot be imported here: bpy)
 

@@ -12,12 +12,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 
 from datagen.farm.job import JobSpec
 from datagen.motion.clip import MotionClip
 from datagen.motion.library import LibraryEntry
+from datagen.render.rendered_task import DONE_NAME
 
 
 @dataclass(frozen=True)
@@ -35,6 +37,21 @@ class RenderTask:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+def job_folder(job: JobSpec) -> Path:
+    """Where a job's tasks are rendered: ``<output_root>/<job name>/``."""
+    return Path(job.output_root) / job.name
+
+
+def task_folder(job: JobSpec, task: RenderTask) -> Path:
+    """A finished task's folder: ``<output_root>/<job name>/<task_id>/``."""
+    return job_folder(job) / task.task_id
+
+
+def task_is_done(job: JobSpec, task: RenderTask) -> bool:
+    """True once the task's folder holds ``done.json``, written last."""
+    return (task_folder(job, task) / DONE_NAME).is_file()
 
 
 def task_seed(job_seed: int, index: int) -> int:

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from datagen.farm.job import JobSpec
-from datagen.farm.tasks import RenderTask
+from datagen.farm.tasks import RenderTask, task_folder
 from datagen.kinematics import forward_kinematics
 from datagen.motion.clip import MotionClip
 from datagen.motion.subject_motion import motion_on_subject
@@ -42,11 +42,6 @@ def subject_body(subject_id: int) -> tuple[Appearance, BodyMesh]:
     return appearance, build_body_mesh(shape, appearance)
 
 
-def task_dir(job: JobSpec, task: RenderTask) -> Path:
-    """The finished task's folder: ``<output_root>/<job name>/<task_id>/``."""
-    return Path(job.output_root) / job.name / task.task_id
-
-
 @dataclass(frozen=True)
 class TaskPaths:
     """Where a task's outputs go. Work happens in ``partial``, renamed to ``final`` when complete."""
@@ -56,7 +51,7 @@ class TaskPaths:
 
     @classmethod
     def of(cls, job: JobSpec, task: RenderTask) -> TaskPaths:
-        final = task_dir(job, task)
+        final = task_folder(job, task)
         return cls(final, final.with_name(f".{task.task_id}.partial"))
 
     @property

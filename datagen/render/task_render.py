@@ -36,24 +36,20 @@ import numpy as np
 
 from datagen.atomic_file import write_text_atomic
 from datagen.farm.job import JobSpec
-from datagen.farm.tasks import RenderTask
+from datagen.farm.tasks import RenderTask, task_is_done
 from datagen.motion.clip import MotionClip
 from datagen.render.blender_camera import add_camera
-from datagen.render.rendered_task import DONE_NAME, TASK_FORMAT, TASK_FORMAT_VERSION, display_srgb, read_pass
+from datagen.render.rendered_task import TASK_FORMAT, TASK_FORMAT_VERSION, display_srgb, read_pass
 from datagen.render.rig import build_subject, keyframe_motion
 from datagen.render.scene_builder import add_ground, apply_render_preset, reset_scene, set_world_hdri
 from datagen.render.task_contact_sheet import sheet_frames, write_task_contact_sheet
-from datagen.render.task_plan import TaskPaths, TaskRenderPlan, plan_task_render, task_dir
+from datagen.render.task_plan import TaskPaths, TaskRenderPlan, plan_task_render
 from datagen.scene.hdri.image_files import read_hdri
 from datagen.version import code_version
 
 # A joint counts as visible when it is in the frame and at most this far behind the
 # surface the depth pass sees at its pixel (joints sit inside the body).
 VISIBILITY_DEPTH_TOLERANCE_M = 0.12
-
-
-def is_done(job: JobSpec, task: RenderTask) -> bool:
-    return (task_dir(job, task) / DONE_NAME).is_file()
 
 
 def joint_visibility(pixels: np.ndarray, depths: np.ndarray, depth_map: np.ndarray) -> np.ndarray:
@@ -69,7 +65,7 @@ def joint_visibility(pixels: np.ndarray, depths: np.ndarray, depth_map: np.ndarr
 def render_task(task: RenderTask, job: JobSpec, clip: MotionClip, bank: list) -> Path:
     """Render ``task`` (skipped when already done); returns its output folder."""
     paths = TaskPaths.of(job, task)
-    if paths.done_marker.is_file():
+    if task_is_done(job, task):
         return paths.final
     start_partial_folder(paths)
     timings: dict[str, float] = {}

@@ -21,7 +21,7 @@ import traceback
 
 from datagen.farm.job import JobSpec, load_job
 from datagen.farm.sources import JobMotion, job_hdri_bank
-from datagen.farm.tasks import expand_tasks
+from datagen.farm.tasks import expand_tasks, task_is_done
 
 # Blender prints its own log to stdout too; task records are the lines with this prefix.
 RECORD_PREFIX = "@task "
@@ -48,7 +48,7 @@ class TaskRunner:
 
     def run(self, index: int) -> dict:
         """The task's record; never raises for a failing task (one must not stop the others)."""
-        from datagen.render.task_render import is_done, render_task
+        from datagen.render.task_render import render_task
 
         start = time.perf_counter()
         if not 0 <= index < len(self.tasks):
@@ -61,7 +61,7 @@ class TaskRunner:
             }
         task = self.tasks[index]
         record = {"task_id": task.task_id, "index": index}
-        if is_done(self.job, task):
+        if task_is_done(self.job, task):
             record["status"] = "skipped"
         else:
             try:

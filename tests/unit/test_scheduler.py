@@ -19,9 +19,9 @@ from types import SimpleNamespace
 import pytest
 
 from datagen.farm import executor
-from datagen.farm.executor import STARTUP_TIMEOUT_S, WorkerStartError, job_folder, job_status, run_tasks
+from datagen.farm.executor import STARTUP_TIMEOUT_S, WorkerStartError, job_status, run_tasks
 from datagen.farm.job import JobSpec
-from datagen.farm.tasks import RenderTask
+from datagen.farm.tasks import RenderTask, job_folder
 from datagen.render.rendered_task import DONE_NAME
 from tests.fixtures.farm import farm_job, farm_tasks, write_finished_task
 

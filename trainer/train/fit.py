@@ -26,6 +26,8 @@ from typing import TYPE_CHECKING, TextIO
 import torch
 
 from datagen.atomic_file import write_text_atomic
+from datagen.metrics import clip_metrics
+from datagen.rotations import rot6d_to_quat_wxyz
 from datagen.version import code_version
 from trainer.checkpoint import load_checkpoint, load_resumable, save_checkpoint
 from trainer.config import TrainConfig
@@ -403,9 +405,6 @@ def validate(t: Training) -> dict:
 def window_mpjpe(rot6d: torch.Tensor, root: torch.Tensor, batch: dict, fps: float) -> float:
     """MPJPE (mm) of windows (B, T, J, 6) and (B, T, 3) against the batch's clean windows, by
     :func:`datagen.metrics.clip_metrics` (the error ``trainer eval`` and ``datagen shards report`` give)."""
-    from datagen.metrics import clip_metrics
-    from datagen.rotations import rot6d_to_quat_wxyz
-
     as_numpy = lambda x: x.detach().double().cpu().numpy()
     return clip_metrics(
         rot6d_to_quat_wxyz(as_numpy(rot6d)),
