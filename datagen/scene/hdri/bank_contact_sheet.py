@@ -3,8 +3,9 @@
 Thumbnails are box-filtered in linear light with OpenImageIO, exposed per map (its
 log-average luminance to mid-grey, so dark and bright maps are both legible; the label
 gives the real mean luminance), compressed with extended Reinhard on luminance and
-encoded to sRGB. Labels use OpenImageIO's text rendering and its bundled font; if that
-fails (no font), the sheet is written without labels and ``labelled`` says so.
+encoded to sRGB. Labels (id, kind, mean luminance; photographic maps in amber, user maps
+in blue) use OpenImageIO's text rendering and its bundled font; if that fails (no font),
+the sheet is written without labels and ``labelled`` says so.
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ from datagen.srgb import linear_to_srgb
 PAD = 6  # pixels between and around the cells
 LABEL_HEIGHT = 18
 BACKGROUND = (0.12, 0.12, 0.12)
+# Label colour by source, so photographic and user maps stand out from generated ones.
+LABEL_COLOURS = {"procedural": (0.95, 0.95, 0.95), "photographic": (1.0, 0.85, 0.35), "user": (0.55, 0.85, 1.0)}
 
 
 @dataclass(frozen=True)
@@ -96,10 +99,13 @@ def write_contact_sheet(
         thumb = _thumbnail(entry, thumb_width)
         sheet.set_pixels(oiio.ROI(x, x + thumb_width, y, y + thumb_width // 2, 0, 1, 0, 3), thumb.astype(np.float32))
         if labelled:
-            text = f"{entry.id} {entry.kind}  L={entry.mean_luminance:.3g}"
+            # Photographic ids name the map ("photo:city"): the kind would only repeat it.
+            kind = "" if entry.source == "photographic" else f" {entry.kind}"
+            text = f"{entry.id}{kind}  L={entry.mean_luminance:.3g}"
             ok = oiio.ImageBufAlgo.render_text(
-                sheet, x + 2, y + thumb_width // 2 + LABEL_HEIGHT - 5, text, fontsize=12, textcolor=(0.95, 0.95, 0.95)
-            )
+                sheet, x + 2, y + thumb_width // 2 + LABEL_HEIGHT - 5, text, fontsize=12,
+                textcolor=LABEL_COLOURS.get(entry.source, LABEL_COLOURS["procedural"]),
+            )  # fmt: skip
             if not ok:
                 labelled = False
                 warnings.warn(
