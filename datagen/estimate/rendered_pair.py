@@ -1,8 +1,15 @@
 """One rendered task -> one paired clip: the estimator on its frames, the fit, the clean motion.
 
 Both motions are expressed in the clip's ground frame (``datagen.estimate.ground_frame``);
-the stored camera extrinsics map that frame to the camera, so projecting the clean
-joints with them gives the task's ``joints_2d``.
+the stored camera extrinsics map that frame to the camera, frame by frame, so projecting
+frame t's clean joints with frame t's extrinsics gives the task's ``joints_2d[t]``.
+
+A handheld camera turns a little during the clip. The ground frame is that of frame 0's
+camera, fixed to the world: the clean motion stays the true motion, and the shard's
+camera record keeps every frame's pose (T, 4, 4). The estimate is built as a real user's
+would be, from the images alone with one camera-to-ground transform for the whole clip
+(``gravity = "known"``: frame 0's calibration), so the camera's drift shows up in it as
+motion of the body: an error the refiner learns to remove, as it must on real footage.
 """
 
 from __future__ import annotations
@@ -62,6 +69,7 @@ def pair_from_track(
         raise ValueError(
             f"{task.folder}: the estimator returned {track.num_frames} frames for {len(gt['rotations_quat_wxyz'])}"
         )
+    # Frame 0's camera: the ground frame and the one calibration a real user would have.
     world_to_camera = gt["extrinsics_world_to_camera"][0].astype(np.float64)
     fit, filled, _ = fit_track(track, gt["intrinsics"], gravity, world_to_camera)
     canonical = canonical_rest_offsets()
@@ -86,7 +94,7 @@ def pair_from_track(
         noisy=Motion(fit.rotations_quat_wxyz.astype(np.float32), fit.root_translation.astype(np.float32)),
         noisy_confidence=confidence.astype(np.float32),
         clean=clean,
-        camera=Camera(gt["intrinsics"].astype(np.float64), camera_from_ground, *info["image_size"]),
+        camera=Camera(gt["intrinsics"].astype(np.float64), camera_from_ground, *task.image_size),
         landmarks=filled.as_array(),
         ground_truth_2d=gt["joints_2d"].astype(np.float32),
         ground_truth_2d_visibility=gt["visibility"].astype(np.float32),
@@ -100,6 +108,12 @@ def estimate_rendered_task(task: RenderedTask, estimator: PoseEstimator, gravity
     """
     start = time.perf_counter()
     frames = [to_uint8(task.display_frame(t)) for t in range(len(task.frame_paths))]
+    width, height = task.image_size
+    for path, frame in zip(task.frame_paths, frames):
+        if frame.shape[:2] != (height, width):  # the intrinsics and the ground truth are in this size's pixels
+            raise ValueError(
+                f"{path}: {frame.shape[1]}x{frame.shape[0]} pixels; task.json image_size says {width}x{height}"
+            )
     read_s = time.perf_counter() - start
     start = time.perf_counter()
     track = estimator.track(frames, task.ground_truth["intrinsics"])

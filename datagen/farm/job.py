@@ -41,10 +41,20 @@ class SubjectSettings:
 
 @dataclass(frozen=True)
 class CameraSettings:
-    distance_m: tuple[float, float] = (3.0, 8.0)
-    height_m: tuple[float, float] = (0.5, 2.2)
-    focal_length_mm: tuple[float, float] = (24.0, 85.0)
+    """How a clip's camera is drawn (``datagen.scene.camera.sample_camera_track``).
+
+    The defaults give one fixed camera per clip with the whole body in view
+    (``partly_out = 0``, ``handheld = 0``).
+    """
+
+    distance_m: tuple[float, float] = (1.0, 40.0)  # bounds: the distance follows from lens and person size
+    height_m: tuple[float, float] = (0.3, 2.5)
+    focal_length_mm: tuple[float, float] = (18.0, 85.0)  # full-frame equivalent by horizontal field of view
     sensor_width_mm: float = 36.0
+    person_height: tuple[float, float] = (0.3, 0.95)  # of the frame height, drawn per clip
+    partly_out: float = 0.0  # chance a clip has its feet or hands leave the frame
+    handheld: float = 0.0  # chance a clip's camera drifts slowly, as held by hand
+    handheld_deg: float = 1.0  # the drift's largest tilt and pan, degrees (roll: half)
 
 
 @dataclass(frozen=True)
@@ -53,14 +63,35 @@ class LightingSettings:
     intensity: tuple[float, float] = (0.6, 1.6)  # log-uniform multiplier per clip
 
 
+ImageSize = tuple[int, int]
+
+
 @dataclass(frozen=True)
 class RenderSettings:
     preset: str = "tiny"
     engine: str = "CYCLES"
-    resolution: tuple[int, int] = (128, 128)
+    # (width, height), or several sizes of which each clip draws one, uniformly
+    resolution: ImageSize | tuple[ImageSize, ...] = (128, 128)
     samples: int = 4
     denoise: bool = False
     passes: tuple[str, ...] = RENDER_PASSES
+
+    def __post_init__(self) -> None:
+        # One form per meaning: a single size is a pair, a list of one size is that size.
+        sizes = image_sizes(self.resolution)
+        object.__setattr__(self, "resolution", sizes[0] if len(sizes) == 1 else sizes)
+
+    @property
+    def image_sizes(self) -> tuple[ImageSize, ...]:
+        """The (width, height) sizes a clip's image is drawn from."""
+        return image_sizes(self.resolution)
+
+
+def image_sizes(resolution) -> tuple[ImageSize, ...]:
+    """``[render] resolution`` as a tuple of (width, height): one pair, or a list of pairs."""
+    if len(resolution) and all(isinstance(v, int) for v in resolution):
+        return (tuple(resolution),)
+    return tuple(tuple(size) for size in resolution)
 
 
 @dataclass(frozen=True)
@@ -143,13 +174,36 @@ def _coerce(path: str, where: str, value, default):
     raise TypeError(where)
 
 
+RESOLUTION_ALLOWED = (
+    "[width, height], 16 to 8192 each, or a list of different such sizes of which each clip "
+    "draws one (e.g. [[384, 216], [320, 240], [256, 256]])"
+)
+MAX_IMAGE_SIZES = 16
+
+
+def _coerce_resolution(path: str, where: str, value):
+    """``[render] resolution``: one [width, height] or a list of them."""
+    is_int = lambda v: isinstance(v, int) and not isinstance(v, bool)  # noqa: E731
+    is_size = lambda v: isinstance(v, list) and len(v) == 2 and all(map(is_int, v))  # noqa: E731
+    if is_size(value):
+        return tuple(value)
+    ok = isinstance(value, list) and 1 <= len(value) <= MAX_IMAGE_SIZES and all(map(is_size, value))
+    _check(path, where, ok, value, f"{RESOLUTION_ALLOWED}, at most {MAX_IMAGE_SIZES} sizes")
+    return tuple(tuple(v) for v in value)
+
+
 def _table(path: str, name: str, cls, data: dict):
     known = {f.name: f for f in fields(cls)}
     unknown = sorted(set(data) - set(known))
     if unknown:
         raise JobError(f"{path}: unknown field [{name}] {unknown[0]}; allowed: {', '.join(known)}")
     defaults = cls()
-    values = {k: _coerce(path, f"[{name}] {k}", v, getattr(defaults, k)) for k, v in data.items()}
+    values = {
+        k: _coerce_resolution(path, f"[{name}] {k}", v)
+        if (name, k) == ("render", "resolution")
+        else _coerce(path, f"[{name}] {k}", v, getattr(defaults, k))
+        for k, v in data.items()
+    }
     return cls(**values)
 
 
@@ -187,14 +241,32 @@ def _validate(path: str, job: JobSpec) -> None:
             f"[low, high] with {lo_min} <= low <= high <= {hi_max}",
         )
     _check(path, "[camera] sensor_width_mm", 1.0 <= c.sensor_width_mm <= 100.0, c.sensor_width_mm, "1 to 100")
+    lo, hi = c.person_height
+    _check(
+        path,
+        "[camera] person_height",
+        0.05 <= lo <= hi <= 0.96,
+        [lo, hi],
+        "[low, high] fractions of the frame height with 0.05 <= low <= high <= 0.96",
+    )
+    for name in ("partly_out", "handheld"):
+        _check(path, f"[camera] {name}", 0.0 <= getattr(c, name) <= 1.0, getattr(c, name), "0 to 1 (a probability)")
+    _check(path, "[camera] handheld_deg", 0.0 <= c.handheld_deg <= 10.0, c.handheld_deg, "0 to 10 degrees")
     lo, hi = light.intensity
     _check(
         path, "[lighting] intensity", 0.01 <= lo <= hi <= 100.0, [lo, hi], "[low, high] with 0.01 <= low <= high <= 100"
     )
     _check(path, "[render] preset", r.preset in PRESETS, r.preset, ", ".join(PRESETS))
     _check(path, "[render] engine", r.engine in ENGINES, r.engine, ", ".join(ENGINES))
-    w, h = r.resolution
-    _check(path, "[render] resolution", 16 <= w <= 8192 and 16 <= h <= 8192, [w, h], "[width, height], 16 to 8192 each")
+    sizes = r.image_sizes
+    shown = [list(size) for size in sizes] if len(sizes) > 1 else list(sizes[0])
+    _check(
+        path,
+        "[render] resolution",
+        all(16 <= w <= 8192 and 16 <= h <= 8192 for w, h in sizes) and len(set(sizes)) == len(sizes),
+        shown,
+        RESOLUTION_ALLOWED,
+    )
     _check(path, "[render] samples", 1 <= r.samples <= 4096, r.samples, "1 to 4096")
     bad = [p for p in r.passes if p not in RENDER_PASSES]
     _check(
@@ -259,6 +331,18 @@ def load_job(path: str | os.PathLike) -> JobSpec:
     return parse_job(text, str(path))
 
 
+# The camera per preset. tiny and preview (tests, smoke runs, a quick look) keep one fixed
+# camera and the whole body in view, at least half the frame tall so a 128 px render still
+# shows a body; demo and production film like real footage: some clips handheld, some
+# with the feet or hands out of the frame, the person 30-95 % of the frame height.
+PRESET_CAMERAS = {
+    "tiny": CameraSettings(person_height=(0.5, 0.9)),
+    "preview": CameraSettings(person_height=(0.5, 0.9)),
+    "demo": CameraSettings(partly_out=0.15, handheld=0.3),
+    "production": CameraSettings(partly_out=0.15, handheld=0.3),
+}
+
+
 def job_for_preset(preset: str, output_root: str = "build/renders") -> JobSpec:
     """The job ``datagen render init --preset`` writes."""
     if preset not in PRESETS:
@@ -266,16 +350,18 @@ def job_for_preset(preset: str, output_root: str = "build/renders") -> JobSpec:
     p = PRESETS[preset]
     sizes = {"tiny": (2, 4, 2), "demo": (8, 48, 4), "production": (1000, 240, 200), "preview": (4, 8, 4)}
     clips, frames, subjects = sizes.get(preset, (2, 4, 2))
+    resolution = p.resolutions or p.resolution
     engine_passes = RENDER_PASSES if p.engine == "CYCLES" else tuple(x for x in RENDER_PASSES if x != "object_index")
     return JobSpec(
         name=f"{preset}-job",
         output_root=output_root,
         motion=MotionSettings(clips=clips, clip_frames=frames),
         subjects=SubjectSettings(count=subjects),
+        camera=PRESET_CAMERAS.get(preset, CameraSettings()),
         render=RenderSettings(
             preset=preset,
             engine=p.engine,
-            resolution=p.resolution,
+            resolution=resolution,
             samples=p.samples,
             denoise=p.denoise,
             passes=engine_passes,
@@ -306,15 +392,22 @@ _COMMENTS = {
     "motion.procedural_seed": 'seed of the generated library (library = "procedural")',
     "subjects.count": "distinct bodies (shape and clothes from the subject id)",
     "subjects.first_id": "subject ids used: first_id .. first_id + count - 1",
-    "camera.distance_m": "horizontal distance to the subject, metres [low, high]",
+    "camera.distance_m": "bounds on the horizontal distance to the subject, metres [low, high] "
+    "(the distance follows from the lens and the person's size)",
     "camera.height_m": "camera height above the floor, metres [low, high]",
-    "camera.focal_length_mm": "lens, mm (drawn log-uniform) [low, high]",
-    "camera.sensor_width_mm": "sensor width, mm (horizontal fit)",
+    "camera.focal_length_mm": "lens, mm, full-frame equivalent by horizontal field of view "
+    "(the image width spans sensor_width_mm), drawn log-uniform [low, high]",
+    "camera.sensor_width_mm": "sensor width, mm (horizontal fit; 36 = full frame)",
+    "camera.person_height": "the person's image height, of the frame height, drawn per clip [low, high]",
+    "camera.partly_out": "chance a clip has its feet or hands leave the frame (0 = whole body always in view)",
+    "camera.handheld": "chance a clip's camera drifts slowly as if held by hand (0 = one fixed camera)",
+    "camera.handheld_deg": "the handheld drift's largest tilt and pan, degrees (roll: half of it)",
     "lighting.hdri_bank": "HDRI bank folder (built on first use when missing)",
     "lighting.intensity": "per-clip light intensity multiplier, log-uniform [low, high]",
     "render.preset": "tiny | demo | production | preview (the fields below override it)",
     "render.engine": "CYCLES | BLENDER_EEVEE | BLENDER_WORKBENCH",
-    "render.resolution": "[width, height] pixels",
+    "render.resolution": "[width, height] pixels, or a list of sizes, one drawn per clip "
+    "(e.g. [[384, 216], [320, 240], [256, 256]])",
     "render.samples": "samples per pixel",
     "render.denoise": "OpenImageDenoise on the Combined pass",
     "render.passes": "multilayer EXR passes: combined, depth, normal, vector, object_index (Cycles)",

@@ -2,7 +2,9 @@
 
 A task folder holds ``frames/frame_NNNN.exr`` (multilayer EXR, one subimage per pass,
 channels named ``ViewLayer.<Pass>.<Channel>``), ``ground_truth.npz``, ``task.json`` and,
-once complete, ``done.json``. The estimator stage and the contact sheets read it
+once complete, ``done.json``. Each task has its own image size (``task.json``
+``image_size``, [width, height]) and a world-to-camera matrix per frame
+(``extrinsics_world_to_camera`` (T, 4, 4)): a handheld camera's frames differ. The estimator stage and the contact sheets read it
 through this module.
 """
 
@@ -87,6 +89,12 @@ class RenderedTask:
     @property
     def task_id(self) -> str:
         return self.info["task"]["task_id"]
+
+    @property
+    def image_size(self) -> tuple[int, int]:
+        """(width, height) of this task's frames: drawn per task, so jobs mix sizes."""
+        width, height = self.info["image_size"]
+        return int(width), int(height)
 
     @property
     def frame_paths(self) -> list[Path]:

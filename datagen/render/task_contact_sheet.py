@@ -1,7 +1,10 @@
 """A contact sheet per rendered clip: a few frames with the ground-truth skeleton drawn on.
 
 Frames are evenly spaced over the clip, shown as the viewer sees them (the task's view
-transform), enlarged to at least ``MIN_CELL_HEIGHT`` pixels so tiny renders stay legible.
+transform), enlarged to at least ``MIN_CELL_HEIGHT`` pixels so tiny renders stay legible;
+cells keep the render's aspect ratio (16:9, 4:3, square). Each cell's skeleton is drawn
+clipped to the cell, so joints out of the frame (a partly-out clip's feet or hands) do
+not spill into the next one.
 Bones are yellow, visible joints green and joints the depth pass marks hidden red, so an
 operator sees at a glance whether the body, the camera and the ground truth agree.
 """
@@ -56,17 +59,20 @@ def write_task_contact_sheet(
     for k, (image, number) in enumerate(zip(frames_srgb, frame_numbers)):
         x0, y0 = PAD + k * (cw + PAD), LABEL_HEIGHT
         big = np.repeat(np.repeat(image[..., :3], zoom, axis=0), zoom, axis=1).astype(np.float32)
-        sheet.set_pixels(oiio.ROI(x0, x0 + cw, y0, y0 + ch, 0, 1, 0, 3), big)
-        pts = joints_2d[k] * zoom + (x0, y0)
+        cell = oiio.ImageBuf(oiio.ImageSpec(cw, ch, 3, oiio.FLOAT))  # drawing is clipped to its bounds
+        cell.set_pixels(oiio.ROI(0, cw, 0, ch, 0, 1, 0, 3), big)
+        # Far off-frame points are pulled in (still outside the cell) so pixel coordinates stay small ints.
+        pts = np.clip(np.nan_to_num(joints_2d[k] * zoom, nan=-10.0), -4 * max(cw, ch), 5 * max(cw, ch))
         for j, p in enumerate(PARENTS):
             if p >= 0:
                 oiio.ImageBufAlgo.render_line(
-                    sheet, int(pts[p, 0]), int(pts[p, 1]), int(pts[j, 0]), int(pts[j, 1]), BONE, skip_first_point=False
+                    cell, int(pts[p, 0]), int(pts[p, 1]), int(pts[j, 0]), int(pts[j, 1]), BONE, skip_first_point=False
                 )
         for (u, v), seen in zip(pts, visibility[k]):
             oiio.ImageBufAlgo.render_box(
-                sheet, int(u) - 2, int(v) - 2, int(u) + 2, int(v) + 2, VISIBLE if seen else HIDDEN, fill=True
+                cell, int(u) - 2, int(v) - 2, int(u) + 2, int(v) + 2, VISIBLE if seen else HIDDEN, fill=True
             )
+        oiio.ImageBufAlgo.paste(sheet, x0, y0, 0, 0, cell)
         if labels:
             text = f"frame {number + 1}" + (f"  {title}" if k == 0 and title else "")
             if not oiio.ImageBufAlgo.render_text(

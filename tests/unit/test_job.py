@@ -6,7 +6,7 @@ import sys
 import pytest
 
 from datagen.farm.job import JobError, JobSpec, job_for_preset, job_toml, load_job, parse_job
-from datagen.scene.render_preset import PRESETS
+from datagen.scene.render_preset import PRESETS, RenderPreset
 
 
 @pytest.mark.parametrize("preset", list(PRESETS))
@@ -15,7 +15,42 @@ def test_each_preset_writes_a_commented_file_that_reads_back_identically(preset)
     text = job_toml(job)
     assert text.count("\n# ") > 20  # every field has its comment
     assert parse_job(text) == job
-    assert job.render.resolution == PRESETS[preset].resolution and job.output_root == "out/renders"
+    assert job.render.image_sizes == (PRESETS[preset].resolutions or (PRESETS[preset].resolution,))
+    assert job.output_root == "out/renders"
+
+
+def test_corpus_presets_mix_aspect_ratios_and_film_like_footage_while_test_presets_stay_fixed():
+    for preset in ("demo", "production"):
+        job = job_for_preset(preset)
+        ratios = sorted(round(w / h, 3) for w, h in job.render.image_sizes)
+        assert ratios == [1.0, 1.333, 1.778], preset
+        square = PRESETS[preset].resolution[0] * PRESETS[preset].resolution[1]
+        assert all(square <= w * h <= 1.3 * square for w, h in job.render.image_sizes)  # about its pixel budget
+        assert job.camera.partly_out > 0 and job.camera.handheld > 0 and job.camera.person_height == (0.3, 0.95)
+    assert job_for_preset("demo").render.resolution == ((384, 216), (320, 240), (256, 256))
+    for preset in ("tiny", "preview"):
+        job = job_for_preset(preset)
+        assert len(job.render.image_sizes) == 1 and job.camera.partly_out == 0 and job.camera.handheld == 0
+    assert JobSpec().camera.partly_out == 0 and JobSpec().camera.handheld == 0  # the default: one fixed camera
+    with pytest.raises(ValueError, match="resolution"):
+        RenderPreset("bad", resolutions=((8, 8),))
+
+
+def test_resolution_takes_one_size_or_a_list_and_writes_either_back():
+    one = parse_job("[render]\nresolution = [320, 240]\n")
+    assert one.render.resolution == (320, 240) and one.render.image_sizes == ((320, 240),)
+    many = parse_job("[render]\nresolution = [[384, 216], [320, 240], [256, 256]]\n")
+    assert many.render.image_sizes == ((384, 216), (320, 240), (256, 256))
+    assert "resolution = [[384, 216], [320, 240], [256, 256]]" in job_toml(many)
+    assert parse_job(job_toml(many)) == many and parse_job(job_toml(one)) == one
+    assert parse_job("[render]\nresolution = [[256, 256]]\n") == parse_job("[render]\nresolution = [256, 256]\n")
+
+
+def test_a_job_file_from_before_the_camera_fields_still_loads():
+    old = "[camera]\ndistance_m = [3.0, 8.0]\nheight_m = [0.5, 2.2]\nfocal_length_mm = [24.0, 85.0]\n"
+    job = parse_job(old + '[render]\npreset = "tiny"\nresolution = [128, 128]\n')
+    assert job.camera.distance_m == (3.0, 8.0) and job.render.image_sizes == ((128, 128),)
+    assert job.camera.partly_out == 0 and job.camera.handheld == 0  # one fixed camera, the whole body
 
 
 def test_empty_file_gives_the_defaults_and_resolved_is_plain_data():
@@ -42,6 +77,26 @@ BAD = {
         "[render]\nresolution = [8, 128]\n",
         "[render] resolution = [8, 128]: allowed [width, height], 16 to 8192",
     ),
+    "resolution_list": (
+        "[render]\nresolution = [[384, 216], [8, 8]]\n",
+        "[render] resolution = [[384, 216], [8, 8]]: allowed [width, height], 16 to 8192 each, or a list",
+    ),
+    "resolution_shape": (
+        "[render]\nresolution = [[384, 216, 3]]\n",
+        "[render] resolution = [[384, 216, 3]]: allowed [width, height], 16 to 8192 each, or a list",
+    ),
+    "resolution_repeat": (
+        "[render]\nresolution = [[256, 256], [256, 256]]\n",
+        "[render] resolution = [[256, 256], [256, 256]]: allowed [width, height], 16 to 8192 each, or a list of "
+        "different such sizes",
+    ),
+    "person_height": (
+        "[camera]\nperson_height = [0.3, 1.2]\n",
+        "[camera] person_height = [0.3, 1.2]: allowed [low, high] fractions of the frame height",
+    ),
+    "partly_out": ("[camera]\npartly_out = 1.5\n", "[camera] partly_out = 1.5: allowed 0 to 1 (a probability)"),
+    "handheld": ("[camera]\nhandheld = -0.1\n", "[camera] handheld = -0.1: allowed 0 to 1 (a probability)"),
+    "handheld_deg": ("[camera]\nhandheld_deg = 20\n", "[camera] handheld_deg = 20.0: allowed 0 to 10 degrees"),
     "library": (
         '[motion]\nlibrary = "/nonexistent/lib"\n',
         "[motion] library = '/nonexistent/lib': allowed \"procedural\" or a motion library",
