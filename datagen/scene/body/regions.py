@@ -358,8 +358,9 @@ def point_regions(
     elif appearance.shirt == "tshirt":
         shirt |= body & is_group("upper_arm") & (_along(points, lm.shoulder, lm.elbow) < appearance.sleeve_length)
     elif appearance.shirt == "long_sleeve":
-        cuff = _along(points, lm.elbow, lm.wrist) < 0.97  # the cuff ends just short of the wrist
-        shirt |= body & (is_group("upper_arm") | (is_group("forearm") & cuff))
+        # The cuff is where Anny's hand segment starts, at the wrist (wrist-bone triangles
+        # outside that segment are the forearm's end).
+        shirt |= body & is_group("upper_arm", "forearm", "hand")
     else:
         raise ValueError(f"unknown shirt cut {appearance.shirt!r}")
     out[shirt] = REGION_INDEX["shirt"]
