@@ -490,13 +490,6 @@ def to_shard_camera(camera: PinholeCamera | CameraTrack, num_frames: int | None 
     )
 
 
-def sample_camera(rng: np.random.Generator, ranges: CameraRanges, subject_positions: np.ndarray) -> PinholeCamera:
-    """One fixed camera for a whole clip: ``sample_camera_track(...).camera`` without handheld drift."""
-    if ranges.handheld_probability > 0:
-        raise ValueError("sample_camera gives a fixed camera: use sample_camera_track for handheld_probability > 0")
-    return sample_camera_track(rng, ranges, subject_positions).camera
-
-
 # --- sampling -----------------------------------------------------------------------
 
 
@@ -857,3 +850,10 @@ def sample_camera_track(
         f"sample_camera: no camera within {ranges} keeps this clip in view (bounding box "
         f"{extent[0]:.2f} x {extent[1]:.2f} x {extent[2]:.2f} m) at azimuth {np.degrees(azimuth):.1f} deg"
     )
+
+
+def sample_camera(rng: np.random.Generator, ranges: CameraRanges, subject_positions: np.ndarray) -> PinholeCamera:
+    """One fixed camera for a whole clip: ``sample_camera_track(...).camera`` without handheld drift."""
+    if ranges.handheld_probability > 0:
+        raise ValueError("sample_camera gives a fixed camera: use sample_camera_track for handheld_probability > 0")
+    return sample_camera_track(rng, ranges, subject_positions).camera
