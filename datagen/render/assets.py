@@ -14,9 +14,11 @@ import sys
 import time
 from pathlib import Path
 
-from datagen.scene.body import Appearance, build_body_mesh, sample_body_shape
+from datagen.scene.body.appearance import Appearance
+from datagen.scene.body.phenotype import Phenotype
+from datagen.scene.body.subject import build_subject_body
 
-TEMPLATE_SUBJECT = 0  # the template's body; renders build each subject's own
+TEMPLATE_SUBJECT = "Anny's default phenotype"  # the template's body; renders build each subject's own
 TEMPLATE_NAME = "subject_template.blend"
 USD_NAME = "subject_template.usdc"
 
@@ -31,11 +33,9 @@ def build_rig_assets(out_dir: str | os.PathLike) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    shape = sample_body_shape(TEMPLATE_SUBJECT)
-    appearance = Appearance.default()
-    mesh = build_body_mesh(shape, appearance)
+    body = build_subject_body(Phenotype.default(), Appearance.default())
     scene = reset_scene()
-    build_subject(scene, mesh, appearance, name="subject")
+    build_subject(scene, body, name="subject")
     blend = out / TEMPLATE_NAME
     tmp_blend = out / f".{TEMPLATE_NAME}.{os.getpid()}.tmp.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(tmp_blend), copy=True, compress=True)
@@ -54,8 +54,9 @@ def build_rig_assets(out_dir: str | os.PathLike) -> dict:
         "blend": str(blend),
         "usd": str(usd),
         "subject": TEMPLATE_SUBJECT,
-        "vertices": mesh.num_vertices,
-        "faces": int(len(mesh.faces)),
+        "vertices": int(len(body.rig.rest.vertices)),
+        "faces": int(len(body.rig.rest.faces)),
+        "bones": body.rig.rest.num_bones,
         "seconds": round(time.perf_counter() - start, 2),
     }
     (out / "assets.json").write_text(json.dumps(info, indent=1) + "\n")

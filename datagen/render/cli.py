@@ -14,14 +14,25 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
         "assets",
         help="build the HDRI bank and the Blender rig template (what `make assets` runs)",
         description=(
-            "Write OUT/hdri_bank (30 procedural equirectangular EXR environments, manifest.json, "
-            "contact_sheet.png) and OUT/blender_assets (subject_template.blend and its USD export). "
-            "Environments already built are kept. Default OUT: the repository root."
+            "Write OUT/hdri_bank (30 equirectangular EXR environments: 22 procedural and Blender's 8 "
+            "photographic CC0 maps; manifest.json, "
+            "contact_sheet.png) and OUT/blender_assets (subject_template.blend, Anny's default body "
+            "rigged and textured, and its USD export). Building the template runs Anny once, which "
+            "compiles its Warp kernels into ~/.cache/warp the first time on a machine (about two "
+            "minutes on two cores). Environments already built are kept. Default OUT: the repository root."
         ),
     )
     assets.add_argument("--out", type=Path, default=REPO_ROOT, metavar="DIR")
     assets.add_argument("--hdri-count", type=int, default=30, help="environments in the bank (default 30)")
     assets.add_argument("--hdri-width", type=int, default=512, help="equirectangular width in pixels (default 512)")
+    assets.add_argument(
+        "--hdri-photographic",
+        type=int,
+        default=None,
+        metavar="N",
+        help="how many of the environments are Blender's photographic maps, 0-8 (default: 8 of 30, "
+        "in proportion to --hdri-count)",
+    )
     assets.add_argument("--seed", type=int, default=0, help="bank seed (default 0)")
     assets.add_argument("--json", action="store_true", help="print what was built as JSON")
     assets.set_defaults(func=run_assets)
@@ -50,7 +61,9 @@ def run_assets(args: argparse.Namespace) -> int:
     from datagen.scene.hdri import build_bank, write_contact_sheet
 
     bank_dir = args.out / "hdri_bank"
-    manifest = build_bank(bank_dir, count=args.hdri_count, seed=args.seed, width=args.hdri_width)
+    manifest = build_bank(
+        bank_dir, count=args.hdri_count, seed=args.seed, width=args.hdri_width, photographic=args.hdri_photographic
+    )
     sheet = write_contact_sheet(bank_dir, bank_dir / "contact_sheet.png")
     # Blender in its own process: a clean scene, and bpy never loaded into this one.
     proc = subprocess.run(

@@ -16,7 +16,7 @@ import numpy as np
 from datagen.kinematics import forward_kinematics
 from datagen.motion.clip import MotionClip
 from datagen.motion.procedural import generate_clip
-from datagen.scene.body import build_body_mesh, sample_appearance, sample_body_shape
+from datagen.scene.body.subject import subject_body
 from datagen.scene.camera import CameraRanges, PinholeCamera, sample_camera
 from datagen.scene.hdri.bank import HdriEntry
 from datagen.scene.render_preset import RenderPreset
@@ -54,21 +54,20 @@ def render_preview(
 
     start = time.perf_counter()
     rng = np.random.default_rng([seed, subject_id])
-    shape = sample_body_shape(subject_id)
-    appearance = sample_appearance(subject_id, shape)
-    mesh = build_body_mesh(shape, appearance)
-    clip, frame = preview_pose(mesh.offsets, seed, kind)
+    body = subject_body(subject_id)
+    clip, frame = preview_pose(body.offsets, seed, kind)
     q, root = clip.rotations_quat_wxyz[frame : frame + 1], clip.root_translation[frame : frame + 1]
-    joints = forward_kinematics(q, mesh.offsets, root).positions  # (1, J, 3)
+    fk = forward_kinematics(q, body.offsets, root)
+    joints = fk.positions  # (1, J, 3)
     w, h = preset.resolution
-    camera = sample_camera(rng, CameraRanges(image_width=w, image_height=h), joints)
+    camera = sample_camera(rng, CameraRanges(image_width=w, image_height=h, head_top_m=body.head_top_m), joints)
 
     scene = reset_scene()
     apply_render_preset(scene, preset)
-    arm, _ = build_subject(scene, mesh, appearance)
-    keyframe_motion(arm, q, root, mesh.joint_positions[0])
+    arm, _ = build_subject(scene, body)
+    keyframe_motion(arm, body, body.bone_rotations(fk.rotations, rng, clip.fps), root)
     scene.frame_set(1)
-    add_ground(scene, GroundLook.sample(rng))
+    add_ground(scene, GroundLook.sample(rng, hdri.source))
     rotation, intensity = rng.uniform(0, 2 * np.pi), float(np.exp(rng.uniform(np.log(0.6), np.log(1.6))))
     set_world_hdri(scene, str(hdri.path), rotation, intensity * 2.0**hdri.suggested_exposure_ev)
     add_camera(scene, camera)

@@ -1,59 +1,70 @@
-"""The subject in Blender: armature, skinned mesh and materials from a ``BodyMesh``.
+"""The subject in Blender from Anny: armature, skinned mesh, UVs and materials of a ``SubjectBody``.
 
-Bones carry smpl24 joint names; a bone's head is its joint's rest position. smpl24 local
-rotations are parent-relative in frames that are world-aligned at rest, while a Blender
-pose bone rotates in its own rest frame B (bone Y along the bone), so a local rotation
-L becomes ``B^T L B`` on the pose bone, and the root's translation is given in the root
-bone's frame relative to its rest position.
+The one adapter between Anny and Blender. Bones carry Anny's names and rest heads, the
+mesh is Anny's rest (A-pose) mesh with its UVs and skinning weights, so Blender's
+armature deformation is Anny's own linear blend skinning. A pose is given as each Anny
+bone's rotation from its rest frame in world axes (``SubjectBody.bone_rotations``); a
+Blender pose bone turns in its own rest frame M (bone Y along the bone), so a bone
+rotation R under a parent rotation P becomes ``M^T (P^T R) M`` on the pose bone, and the
+root's head moves by its pose location in the root bone's frame.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from datagen.rotations import matrix_to_quat_wxyz, quat_wxyz_to_matrix
-from datagen.scene.body.appearance import Appearance
-from datagen.scene.body.mesh import BodyMesh
-from datagen.skeleton import JOINT_NAMES, PARENTS
+from datagen.rotations import matrix_to_quat_wxyz
+from datagen.scene.body.regions import REGION_MATERIALS
+from datagen.scene.body.subject import SubjectBody
 
-# Where a bone's tail points: its main child, or (for leaves) along its parent's bone.
-_TAIL_CHILD = {
-    "pelvis": "spine1", "spine1": "spine2", "spine2": "spine3", "spine3": "neck", "neck": "head",
-    "left_hip": "left_knee", "left_knee": "left_ankle", "left_ankle": "left_foot",
-    "right_hip": "right_knee", "right_knee": "right_ankle", "right_ankle": "right_foot",
-    "left_collar": "left_shoulder", "left_shoulder": "left_elbow", "left_elbow": "left_wrist", "left_wrist": "left_hand",
-    "right_collar": "right_shoulder", "right_shoulder": "right_elbow", "right_elbow": "right_wrist",
-    "right_wrist": "right_hand",
-}  # fmt: skip
-_LEAF_TAIL = {
-    "head": (0.0, 0.0, 0.15),
-    "left_foot": (0.0, -0.06, 0.0),
-    "right_foot": (0.0, -0.06, 0.0),
-    "left_hand": (0.08, 0.0, 0.0),
-    "right_hand": (-0.08, 0.0, 0.0),
-}
+BONE_LENGTH_M = 0.04  # leaf bones and bones whose child starts at their head
 
 
-def bone_tails(joint_positions: np.ndarray) -> np.ndarray:
-    """(J, 3) tail position of each bone for (J, 3) rest joint positions."""
-    tails = np.empty_like(joint_positions)
-    index = {n: i for i, n in enumerate(JOINT_NAMES)}
-    for j, name in enumerate(JOINT_NAMES):
-        if name in _TAIL_CHILD:
-            tails[j] = joint_positions[index[_TAIL_CHILD[name]]]
+def bone_tails(heads: np.ndarray, parents: np.ndarray) -> np.ndarray:
+    """(B, 3) a tail per bone: towards its first child's head, or on along its parent's direction."""
+    tails = np.empty_like(heads)
+    children: dict[int, list[int]] = {}
+    for b, p in enumerate(parents):
+        if p >= 0:
+            children.setdefault(int(p), []).append(b)
+    for b in range(len(heads)):
+        ahead = [c for c in children.get(b, []) if np.linalg.norm(heads[c] - heads[b]) > 1e-3]
+        if ahead:
+            direction = heads[ahead[0]] - heads[b]
+        elif parents[b] >= 0 and np.linalg.norm(heads[b] - heads[parents[b]]) > 1e-3:
+            direction = heads[b] - heads[parents[b]]
         else:
-            tails[j] = joint_positions[j] + np.asarray(_LEAF_TAIL[name])
+            direction = np.array([0.0, 0.0, 1.0])
+        tails[b] = heads[b] + BONE_LENGTH_M * direction / np.linalg.norm(direction)
     return tails
 
 
-def _material(name: str, rgb, roughness: float, sheen: float = 0.0, subsurface: float = 0.0):
+def _texture_image(name: str, texture: np.ndarray):
+    """A Blender float image (scene-linear) holding ``texture`` (H, W, 3), packed into the file."""
+    import bpy
+
+    h, w = texture.shape[:2]
+    image = bpy.data.images.new(name, w, h, alpha=False, float_buffer=True)
+    rgba = np.ones((h, w, 4), dtype=np.float32)
+    rgba[..., :3] = texture[::-1]  # Blender's rows run bottom-up (v up)
+    image.pixels.foreach_set(rgba.ravel())
+    image.pack()
+    return image
+
+
+def _material(name: str, image, roughness: float, sheen: float, subsurface: float, fallback_rgb):
+    """A Principled BSDF whose base colour is the body texture through the mesh's UVs."""
     import bpy
 
     mat = bpy.data.materials.new(name)
-    mat.diffuse_color = (*rgb, 1.0)  # what Workbench and the viewport show
+    mat.diffuse_color = (*fallback_rgb, 1.0)  # what Workbench and the viewport show
     mat.use_nodes = True
-    bsdf = mat.node_tree.nodes["Principled BSDF"]
-    bsdf.inputs["Base Color"].default_value = (*rgb, 1.0)
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    bsdf = nodes["Principled BSDF"]
+    tex = nodes.new("ShaderNodeTexImage")
+    tex.image = image
+    tex.interpolation = "Linear"
+    links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
     bsdf.inputs["Roughness"].default_value = roughness
     if sheen:
         bsdf.inputs["Sheen Weight"].default_value = sheen
@@ -63,98 +74,65 @@ def _material(name: str, rgb, roughness: float, sheen: float = 0.0, subsurface: 
     return mat
 
 
-def _shirt_material(appearance: Appearance):
-    """Solid, horizontally striped or checked cloth, in object coordinates (moves with the body)."""
-    mat = _material("shirt", appearance.shirt_rgb, 0.8, sheen=0.3)
-    if appearance.shirt_pattern == "solid":
-        return mat
-    nodes, links = mat.node_tree.nodes, mat.node_tree.links
-    bsdf = nodes["Principled BSDF"]
-    coords = nodes.new("ShaderNodeTexCoord")
-    if appearance.shirt_pattern == "checks":
-        pattern = nodes.new("ShaderNodeTexChecker")
-        pattern.inputs["Scale"].default_value = 1.0 / appearance.shirt_pattern_scale_m
-        pattern.inputs["Color1"].default_value = (*appearance.shirt_rgb, 1.0)
-        pattern.inputs["Color2"].default_value = (*appearance.shirt_pattern_rgb, 1.0)
-        links.new(coords.outputs["Object"], pattern.inputs["Vector"])
-        links.new(pattern.outputs["Color"], bsdf.inputs["Base Color"])
-        return mat
-    # Stripes: fract(height / period) through a two-step ramp, a square wave in height.
-    xyz = nodes.new("ShaderNodeSeparateXYZ")
-    scaled = nodes.new("ShaderNodeMath")
-    scaled.operation = "MULTIPLY"
-    scaled.inputs[1].default_value = 1.0 / appearance.shirt_pattern_scale_m
-    fract = nodes.new("ShaderNodeMath")
-    fract.operation = "FRACT"
-    ramp = nodes.new("ShaderNodeValToRGB")
-    ramp.color_ramp.interpolation = "CONSTANT"
-    ramp.color_ramp.elements[0].color = (*appearance.shirt_rgb, 1.0)
-    ramp.color_ramp.elements[1].position = 0.5
-    ramp.color_ramp.elements[1].color = (*appearance.shirt_pattern_rgb, 1.0)
-    links.new(coords.outputs["Object"], xyz.inputs["Vector"])
-    links.new(xyz.outputs["Z"], scaled.inputs[0])
-    links.new(scaled.outputs["Value"], fract.inputs[0])
-    links.new(fract.outputs["Value"], ramp.inputs["Fac"])
-    links.new(ramp.outputs["Color"], bsdf.inputs["Base Color"])
-    return mat
+def _region_fallback_rgb(body: SubjectBody, region: int) -> tuple[float, float, float]:
+    """The texture's mean colour over a region's triangles (for engines that show flat colours)."""
+    rest = body.rig.rest
+    uv = rest.face_uvs[body.face_regions == region].mean(axis=1)
+    if not len(uv):
+        return (0.5, 0.5, 0.5)
+    h, w = body.texture.shape[:2]
+    rows = np.clip(((1.0 - uv[:, 1]) * h).astype(int), 0, h - 1)
+    cols = np.clip((uv[:, 0] * w).astype(int), 0, w - 1)
+    return tuple(float(c) for c in body.texture[rows, cols].mean(axis=0))
 
 
-def region_materials(appearance: Appearance) -> dict[str, object]:
-    """One material per mesh region."""
-    return {
-        "skin": _material("skin", appearance.skin_rgb, 0.5, subsurface=0.1),
-        "hair": _material("hair", appearance.hair_rgb, 0.45),
-        "eyes": _material("iris", appearance.eye_rgb, 0.15),
-        "eye_whites": _material("eye_white", appearance.eye_white_rgb, 0.15),
-        "lips": _material("lips", appearance.lip_rgb, 0.4, subsurface=0.1),
-        "shirt": _shirt_material(appearance),
-        "legwear": _material("legwear", appearance.legwear_rgb, 0.85, sheen=0.3),
-        "shoes": _material("shoes", appearance.shoes_rgb, 0.35),
-    }
-
-
-def build_subject(scene, mesh: BodyMesh, appearance: Appearance, name: str = "subject"):
+def build_subject(scene, body: SubjectBody, name: str = "subject"):
     """Armature + skinned mesh + materials in ``scene``. Returns (armature_obj, mesh_obj)."""
     import bpy
 
-    # -- armature in edit mode: bones from the rest joints -----------------------------
+    rest = body.rig.rest
     arm_data = bpy.data.armatures.new(f"{name}_armature")
     arm_obj = bpy.data.objects.new(f"{name}_armature", arm_data)
     scene.collection.objects.link(arm_obj)
     bpy.context.view_layer.objects.active = arm_obj
     bpy.ops.object.mode_set(mode="EDIT")
-    tails = bone_tails(mesh.joint_positions)
-    for j, joint in enumerate(JOINT_NAMES):
-        bone = arm_data.edit_bones.new(joint)
-        bone.head = mesh.joint_positions[j].tolist()
-        bone.tail = tails[j].tolist()
+    tails = bone_tails(rest.bone_heads, rest.bone_parents)
+    for b, bone_name in enumerate(rest.bone_names):
+        bone = arm_data.edit_bones.new(bone_name)
+        bone.head = rest.bone_heads[b].tolist()
+        bone.tail = tails[b].tolist()
         bone.roll = 0.0
-        if PARENTS[j] >= 0:
-            bone.parent = arm_data.edit_bones[JOINT_NAMES[PARENTS[j]]]
+        if rest.bone_parents[b] >= 0:
+            bone.parent = arm_data.edit_bones[rest.bone_names[rest.bone_parents[b]]]
             bone.use_connect = False
     bpy.ops.object.mode_set(mode="OBJECT")
     for pose_bone in arm_obj.pose.bones:
         pose_bone.rotation_mode = "QUATERNION"
 
-    # -- the skinned mesh ------------------------------------------------------------
     me = bpy.data.meshes.new(f"{name}_mesh")
-    me.from_pydata(mesh.vertices.tolist(), [], mesh.faces.tolist())
+    me.from_pydata(rest.vertices.tolist(), [], rest.faces.tolist())
     me.update()
-    materials = region_materials(appearance)
-    for region in mesh.region_names:
-        me.materials.append(materials[region])
-    me.polygons.foreach_set("material_index", mesh.face_regions.astype(np.int32))
-    me.polygons.foreach_set("use_smooth", np.ones(len(mesh.faces), dtype=bool))
+    uv_layer = me.uv_layers.new(name="UVMap")
+    uv_layer.data.foreach_set("uv", rest.face_uvs.astype(np.float32).ravel())  # loops follow face corner order
+    image = _texture_image(f"{name}_texture", body.texture)
+    for region, region_name in enumerate(body.region_names):
+        look = REGION_MATERIALS[region_name]
+        me.materials.append(
+            _material(
+                region_name, image, look.roughness, look.sheen, look.subsurface, _region_fallback_rgb(body, region)
+            )
+        )
+    me.polygons.foreach_set("material_index", body.face_regions.astype(np.int32))
+    me.polygons.foreach_set("use_smooth", np.ones(len(rest.faces), dtype=bool))
     mesh_obj = bpy.data.objects.new(f"{name}_mesh", me)
     scene.collection.objects.link(mesh_obj)
     mesh_obj.pass_index = 1  # Object Index pass: the subject's mask
     mesh_obj.parent = arm_obj
-    joints, weights = mesh.top_influences()
-    groups = [mesh_obj.vertex_groups.new(name=joint) for joint in JOINT_NAMES]
-    for j in range(len(JOINT_NAMES)):
-        rows, cols = np.nonzero((joints == j) & (weights > 0))
-        for w, idx in _weight_batches(weights[rows, cols], rows):
-            groups[j].add(idx, w, "REPLACE")
+    groups = [mesh_obj.vertex_groups.new(name=bone_name) for bone_name in rest.bone_names]
+    for b in range(rest.num_bones):
+        rows, cols = np.nonzero((rest.weight_bones == b) & (rest.weights > 0))
+        for w, idx in _weight_batches(rest.weights[rows, cols], rows):
+            groups[b].add(idx, w, "REPLACE")
     modifier = mesh_obj.modifiers.new("armature", "ARMATURE")
     modifier.object = arm_obj
     modifier.use_vertex_groups = True
@@ -162,39 +140,40 @@ def build_subject(scene, mesh: BodyMesh, appearance: Appearance, name: str = "su
 
 
 def _weight_batches(values: np.ndarray, rows: np.ndarray):
-    """Group vertices sharing a weight (rounded to 1e-4), since VertexGroup.add takes one weight."""
-    rounded = np.round(values, 4)
+    """Group vertices sharing a weight (rounded to 1e-5), since VertexGroup.add takes one weight."""
+    rounded = np.round(values, 5)
     for w in np.unique(rounded):
         yield float(w), rows[rounded == w].tolist()
 
 
-def bone_rest_rotations(arm_obj) -> np.ndarray:
-    """(J, 3, 3) each bone's rest orientation in armature space (bone Y along the bone)."""
-    return np.array([np.array(arm_obj.data.bones[n].matrix_local.to_3x3()) for n in JOINT_NAMES])
+def bone_rest_matrices(arm_obj, names) -> np.ndarray:
+    """(B, 3, 3) each named bone's rest orientation in armature space (bone Y along the bone)."""
+    return np.array([np.array(arm_obj.data.bones[name].matrix_local.to_3x3()) for name in names])
 
 
-def pose_quaternions(local_quat_wxyz: np.ndarray, bone_rest: np.ndarray) -> np.ndarray:
-    """(T, J, 4) smpl24 local rotations -> (T, J, 4) pose-bone quaternions (w, x, y, z): B^T L B."""
-    L = quat_wxyz_to_matrix(np.asarray(local_quat_wxyz, dtype=np.float64))  # (T, J, 3, 3)
-    B = bone_rest[None]
-    return matrix_to_quat_wxyz(np.swapaxes(B, -1, -2) @ L @ B)
+def pose_quaternions(bone_rotations: np.ndarray, parents: np.ndarray, bone_rest: np.ndarray) -> np.ndarray:
+    """(T, B, 4) pose-bone quaternions (w, x, y, z) for (T, B, 3, 3) world bone rotations: M^T (P^T R) M."""
+    R = np.asarray(bone_rotations, dtype=np.float64)
+    P = np.where((parents >= 0)[None, :, None, None], R[:, np.maximum(parents, 0)], np.eye(3))
+    local = np.swapaxes(P, -1, -2) @ R
+    return matrix_to_quat_wxyz(np.swapaxes(bone_rest, -1, -2)[None] @ local @ bone_rest[None])
 
 
-def keyframe_motion(
-    arm_obj, local_quat_wxyz: np.ndarray, root_translation: np.ndarray, rest_pelvis: np.ndarray, frame_start: int = 1
-) -> None:
-    """Keyframe every frame of a clip: (T, J, 4) local quat_wxyz, (T, 3) pelvis positions."""
-    bone_rest = bone_rest_rotations(arm_obj)
-    quats = pose_quaternions(local_quat_wxyz, bone_rest)
-    root_local = (np.asarray(root_translation, dtype=np.float64) - rest_pelvis) @ bone_rest[0]  # B^T (t - rest)
+def keyframe_motion(arm_obj, body: SubjectBody, bone_rotations: np.ndarray, root_head: np.ndarray, frame_start=1):
+    """Keyframe every frame of a clip: (T, B, 3, 3) Anny bone rotations, (T, 3) root head (= pelvis) positions."""
+    rest = body.rig.rest
+    names = rest.bone_names
+    bone_rest = bone_rest_matrices(arm_obj, names)
+    quats = pose_quaternions(bone_rotations, rest.bone_parents, bone_rest)
+    root_local = (np.asarray(root_head, dtype=np.float64) - rest.bone_heads[0]) @ bone_rest[0]  # M^T (t - rest)
     pose = arm_obj.pose.bones
     for t in range(quats.shape[0]):
         frame = frame_start + t
-        for j, joint in enumerate(JOINT_NAMES):
-            pose[joint].rotation_quaternion = quats[t, j].tolist()
-            pose[joint].keyframe_insert("rotation_quaternion", frame=frame)
-        pose["pelvis"].location = root_local[t].tolist()
-        pose["pelvis"].keyframe_insert("location", frame=frame)
+        for b, bone_name in enumerate(names):
+            pose[bone_name].rotation_quaternion = quats[t, b].tolist()
+            pose[bone_name].keyframe_insert("rotation_quaternion", frame=frame)
+        pose[names[0]].location = root_local[t].tolist()
+        pose[names[0]].keyframe_insert("location", frame=frame)
 
 
 def deformed_vertices(scene, mesh_obj, frame: int) -> np.ndarray:

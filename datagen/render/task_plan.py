@@ -12,8 +12,7 @@ Pure numpy: nothing here touches Blender, so a plan can be built and checked any
 
 from __future__ import annotations
 
-import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -24,22 +23,16 @@ from datagen.kinematics import forward_kinematics
 from datagen.motion.clip import MotionClip
 from datagen.motion.subject_motion import motion_on_subject
 from datagen.render.rendered_task import DONE_NAME
-from datagen.scene.body import Appearance, BodyMesh, build_body_mesh, sample_appearance, sample_body_shape
-from datagen.scene.camera import CameraRanges, PinholeCamera, point_depths, project_points, sample_camera
+from datagen.scene.body.subject import SubjectBody, subject_body
+from datagen.scene.camera import CameraRanges, CameraTrack, PinholeCamera, sample_camera_track
 from datagen.scene.floor import GroundLook
 from datagen.scene.hdri.bank import HdriEntry
 from datagen.scene.hdri.lighting import LightingSample, sample_lighting
 from datagen.scene.render_preset import RenderPreset
 
-SUBJECT_CACHE_SIZE = 8  # bodies a worker keeps (a job cycles through its subjects)
-
-
-@functools.lru_cache(maxsize=SUBJECT_CACHE_SIZE)
-def subject_body(subject_id: int) -> tuple[Appearance, BodyMesh]:
-    """(appearance, mesh) of a subject: deterministic from its id, a few seconds to build, so kept."""
-    shape = sample_body_shape(subject_id)
-    appearance = sample_appearance(subject_id, shape)
-    return appearance, build_body_mesh(shape, appearance)
+# Seed-sequence tag of the hands' draws: a stream of their own, so the camera, light and
+# floor draws from the task's seed stay what they were.
+HANDS_STREAM = 0x4A4D
 
 
 @dataclass(frozen=True)
@@ -96,19 +89,22 @@ class TaskRenderPlan:
 
     Arrays (read-only), T = task.num_frames, J = 24 smpl24 joints, on the subject's skeleton:
         rotations_quat_wxyz: (T, J, 4) local rotations; root_translation: (T, 3) pelvis, metres.
-        joints_3d: (T, J, 3) world joint positions; joints_2d: (T, J, 2) their pixels;
-        joint_depths: (T, J) their depth along the camera's view axis, metres.
+        bone_rotations: (T, B, 3, 3) the body's B Anny bones, turned from their rest frames
+            (world axes): the smpl24 pose plus the hands' finger poses.
+        joints_3d: (T, J, 3) world joint positions; joints_2d: (T, J, 2) their pixels and
+        joint_depths: (T, J) their depth along the view axis, metres, each frame through that
+        frame's camera pose (``camera_track``: fixed, or drifting when handheld).
     """
 
     job: JobSpec
     task: RenderTask
     paths: TaskPaths
-    appearance: Appearance
-    mesh: BodyMesh
+    body: SubjectBody
     rotations_quat_wxyz: np.ndarray
     root_translation: np.ndarray
+    bone_rotations: np.ndarray
     joints_3d: np.ndarray
-    camera: PinholeCamera
+    camera_track: CameraTrack  # the lens, the drawn image size and a pose per frame
     joints_2d: np.ndarray
     joint_depths: np.ndarray
     lighting: LightingSample
@@ -121,12 +117,24 @@ class TaskRenderPlan:
     clip_fps: float
 
     def __post_init__(self) -> None:
-        for name in ("rotations_quat_wxyz", "root_translation", "joints_3d", "joints_2d", "joint_depths"):
+        for name in (
+            "rotations_quat_wxyz",
+            "root_translation",
+            "bone_rotations",
+            "joints_3d",
+            "joints_2d",
+            "joint_depths",
+        ):
             getattr(self, name).setflags(write=False)
 
     @property
     def num_frames(self) -> int:
         return len(self.render_frames)
+
+    @property
+    def camera(self) -> PinholeCamera:
+        """The lens, the image size and frame 0's pose."""
+        return self.camera_track.camera
 
     @property
     def scene_fps(self) -> int:
@@ -138,60 +146,71 @@ class TaskRenderPlan:
         return {
             "rotations_quat_wxyz": self.rotations_quat_wxyz.astype(np.float32),
             "root_translation": self.root_translation.astype(np.float32),
-            "rest_offsets": self.mesh.offsets.astype(np.float32),
+            "rest_offsets": self.body.offsets.astype(np.float32),
             "joints_3d": self.joints_3d.astype(np.float32),
             "joints_2d": self.joints_2d.astype(np.float32),
             "visibility": visibility,
             "intrinsics": self.camera.intrinsics,
-            "extrinsics_world_to_camera": np.tile(self.camera.world_to_camera, (self.num_frames, 1, 1)),
+            "extrinsics_world_to_camera": np.array(self.camera_track.world_to_camera),
         }
 
 
 def camera_ranges(job: JobSpec) -> CameraRanges:
-    """The job's camera settings and image size as the camera sampler's ranges."""
+    """The job's camera settings and image sizes as the camera sampler's ranges."""
     c, r = job.camera, job.render
     return CameraRanges(
         distance_m=c.distance_m,
         height_m=c.height_m,
         focal_length_mm=c.focal_length_mm,
         sensor_width_mm=c.sensor_width_mm,
-        image_width=r.resolution[0],
-        image_height=r.resolution[1],
+        image_sizes=r.image_sizes,
+        person_height_fraction=c.person_height,
+        partly_out_probability=c.partly_out,
+        handheld_probability=c.handheld,
+        handheld_amplitude_rad=float(np.radians(c.handheld_deg)),
     )
 
 
 def plan_task_render(job: JobSpec, task: RenderTask, clip: MotionClip, bank: list[HdriEntry]) -> TaskRenderPlan:
     """Decide ``task``'s render: deterministic from the task (its seed, subject and clip window)."""
     rng = np.random.default_rng(task.seed)
-    appearance, mesh = subject_body(task.subject_id)
+    body = subject_body(task.subject_id)
     clip_frames = range(task.start_frame, task.start_frame + task.num_frames)
     window = slice(clip_frames.start, clip_frames.stop)
     q, root = motion_on_subject(
-        clip.rotations_quat_wxyz[window], clip.root_translation[window], clip.offsets, mesh.offsets, clip.fps
+        clip.rotations_quat_wxyz[window], clip.root_translation[window], clip.offsets, body.offsets, clip.fps
     )
-    joints = forward_kinematics(q, mesh.offsets, root).positions
+    fk = forward_kinematics(q, body.offsets, root)
+    joints = fk.positions
+    bones = body.bone_rotations(fk.rotations, np.random.default_rng([task.seed, HANDS_STREAM]), clip.fps)
     # The draws, in this order: camera, lighting, floor.
-    camera = sample_camera(rng, camera_ranges(job), joints)
+    ranges = replace(camera_ranges(job), head_top_m=body.head_top_m)  # this body's scalp
+    camera = sample_camera_track(rng, ranges, joints, clip.fps)
     lighting = sample_lighting(rng, bank, job.lighting.intensity)
-    ground = GroundLook.sample(rng)
+    ground = GroundLook.sample(rng, lighting.entry.source)  # a shadow catcher under a photographic map
     r = job.render
     return TaskRenderPlan(
         job=job,
         task=task,
         paths=TaskPaths.of(job, task),
-        appearance=appearance,
-        mesh=mesh,
+        body=body,
         rotations_quat_wxyz=q,
         root_translation=root,
+        bone_rotations=bones,
         joints_3d=joints,
-        camera=camera,
-        joints_2d=project_points(camera, joints),
-        joint_depths=point_depths(camera, joints),
+        camera_track=camera,
+        joints_2d=camera.project(joints),
+        joint_depths=camera.depths(joints),
         lighting=lighting,
         world_strength=lighting.intensity_multiplier * 2.0**lighting.entry.suggested_exposure_ev,
         ground=ground,
-        preset=RenderPreset(
-            r.preset, r.engine, tuple(r.resolution), r.samples, r.denoise, threads=job.executor.threads_per_worker
+        preset=RenderPreset(  # this clip's drawn image size
+            r.preset,
+            r.engine,
+            (camera.image_width, camera.image_height),
+            r.samples,
+            r.denoise,
+            threads=job.executor.threads_per_worker,
         ),
         passes=RenderPasses(
             normal="normal" in r.passes,

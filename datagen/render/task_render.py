@@ -14,10 +14,13 @@ Output, under ``<output_root>/<job name>/<task_id>/`` (format version 1)::
     ground_truth.npz            clean rotations_quat_wxyz (T, J, 4), root_translation (T, 3),
                                 rest_offsets (J, 3), joints_3d (T, J, 3), joints_2d (T, J, 2)
                                 pixels, visibility (T, J) in {0, 1}, intrinsics (3, 3),
-                                extrinsics_world_to_camera (T, 4, 4)
+                                extrinsics_world_to_camera (T, 4, 4), one per frame (a
+                                handheld camera's differ)
     contact_sheet.png           a few frames with the ground-truth skeleton drawn on
     task.json                   ids (task, clip, performer, subject, HDRI), category, seed,
-                                view transform, lighting, the resolved task and job, timings
+                                view transform, lighting, image_size (this task's drawn
+                                [width, height]), the camera's framing, the resolved task
+                                and job, timings
     done.json                   written last, atomically: the task is complete
 
 Work happens in ``.<task_id>.partial/``, renamed to ``<task_id>/`` before ``done.json``
@@ -97,13 +100,13 @@ def build_scene(plan: TaskRenderPlan):
     """The plan as a Blender scene, set to write every frame as multilayer EXR. Returns the scene."""
     scene = reset_scene()
     apply_render_preset(scene, plan.preset)
-    arm, _ = build_subject(scene, plan.mesh, plan.appearance)
-    keyframe_motion(arm, plan.rotations_quat_wxyz, plan.root_translation, plan.mesh.joint_positions[0])
+    arm, _ = build_subject(scene, plan.body)
+    keyframe_motion(arm, plan.body, plan.bone_rotations, plan.root_translation)
     add_ground(scene, plan.ground)
     entry = plan.lighting.entry
     read_hdri(entry.path)  # read whole and checked finite first: Blender may take a damaged file without a word
     set_world_hdri(scene, str(entry.path), plan.lighting.rotation_z_radians, plan.world_strength)
-    add_camera(scene, plan.camera)
+    add_camera(scene, plan.camera_track, first_frame=plan.render_frames[0])  # keyframed per frame when it drifts
     layer = scene.view_layers[0]
     layer.use_pass_z = True  # always: depth decides the ground-truth visibility
     layer.use_pass_normal = plan.passes.normal
@@ -168,13 +171,24 @@ def task_info(plan: TaskRenderPlan, frame_names: list[str], timings: dict[str, f
         "task": plan.task.to_dict(),
         "job": plan.job.resolved(),
         "subject_id": f"body:{plan.task.subject_id:04d}",
+        "phenotype": plan.body.phenotype.to_dict(),
+        "appearance": plan.body.appearance.to_dict(),
         "hdri_id": lighting.entry.id,
         "hdri_kind": lighting.entry.kind,
+        "hdri_source": lighting.entry.source,
+        "floor": plan.ground.kind,
         "hdri_rotation_z": lighting.rotation_z_radians,
         "hdri_intensity": lighting.intensity_multiplier,
         "view_transform": plan.preset.view_transform,
         "fps": plan.clip_fps,
         "frames": frame_names,
-        "image_size": list(plan.job.render.resolution),
+        "image_size": [plan.camera.image_width, plan.camera.image_height],  # this task's drawn size
+        "camera": {
+            "focal_length_mm": plan.camera.focal_length_mm,
+            "sensor_width_mm": plan.camera.sensor_width_mm,
+            "handheld": not plan.camera_track.is_fixed,
+            "out_of_frame": plan.camera_track.out_of_frame,
+            "person_height_fraction": plan.camera_track.person_height_fraction,
+        },
         "timings": timings,
     }

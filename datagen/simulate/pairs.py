@@ -59,7 +59,7 @@ class SimulateReport:
 def simulated_clip(index: int, seed: int, library_clips: list, model: NoiseModel, frames: int):
     """Clip ``index`` of a simulated set (a schema ``Clip``)."""
     from datagen.motion.subject_motion import motion_on_subject
-    from datagen.scene.body import rest_offsets, sample_body_shape
+    from datagen.scene.body.subject import subject_rest_offsets
     from datagen.shards.schema import Clip, Motion
     from datagen.skeleton import canonical_rest_offsets
 
@@ -71,7 +71,7 @@ def simulated_clip(index: int, seed: int, library_clips: list, model: NoiseModel
     length = min(frames, source.num_frames)
     start = int(rng.integers(0, source.num_frames - length + 1))
     subject = int(rng.integers(0, 10_000))
-    offsets = rest_offsets(sample_body_shape(subject))
+    offsets = subject_rest_offsets(subject)
     window = slice(start, start + length)
     q, root = motion_on_subject(
         source.rotations_quat_wxyz[window], source.root_translation[window], source.offsets, offsets, source.fps

@@ -7,7 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from datagen.scene.body import build_body_mesh, sample_appearance, sample_body_shape, skin_vertices
+from datagen.scene.body.anny_model import anny_skinned_vertices
+from datagen.scene.body.subject import subject_body
 
 pytestmark = pytest.mark.slow  # every test here renders, trains or runs the demo
 
@@ -18,16 +19,17 @@ def run(*argv, timeout=600):
     return result
 
 
-def test_blender_deforms_the_mesh_exactly_like_numpy_skinning(tmp_path):
+def test_blender_deforms_the_body_exactly_like_annys_own_skinning(tmp_path):
     run("-m", "datagen.render.skinning_check", "4", str(tmp_path / "skin.npz"), "--frames", "3")
     blender = np.load(tmp_path / "skin.npz")
-    shape = sample_body_shape(4)
-    mesh = build_body_mesh(shape, sample_appearance(4, shape))
-    ours = skin_vertices(mesh, blender["rotations_quat_wxyz"], blender["root_translation"], mesh.offsets)
-    assert ours.shape == blender["vertices"].shape
-    assert np.abs(ours - blender["vertices"]).max() < 1e-3  # metres
-    # The pose really moved the body away from the rest T-pose.
-    assert np.abs(blender["vertices"][0] - mesh.vertices).max() > 0.2
+    body = subject_body(4)
+    anny = anny_skinned_vertices(
+        body.phenotype.anny_kwargs(), blender["bone_rotations"], blender["root_head"], body.rig.rest
+    )
+    assert anny.shape == blender["vertices"].shape
+    assert np.abs(anny - blender["vertices"]).max() < 1e-3  # metres
+    # The pose really moved the body away from the rest A-pose.
+    assert np.abs(blender["vertices"][0] - body.rig.rest.vertices).max() > 0.2
 
 
 @pytest.fixture(scope="module")
@@ -49,11 +51,11 @@ def test_assets_build_a_bank_a_template_and_a_usd_skeleton(assets):
     meshes = [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)]
     assert len(skeletons) == 1
     joints = [str(j).rsplit("/", 1)[-1] for j in skeletons[0].GetJointsAttr().Get()]
-    assert len(joints) == 24 and "left_elbow" in joints and "pelvis" in joints
+    assert len(joints) == 104 and "upperarm01.L" in joints and "root" in joints  # Anny's rig
     (mesh,) = meshes
     binding = UsdSkel.BindingAPI(mesh)
     assert binding.GetSkeletonRel().GetTargets() == [skeletons[0].GetPrim().GetPath()]
-    assert binding.GetJointIndicesPrimvar().GetElementSize() == 4
+    assert binding.GetJointIndicesPrimvar().GetElementSize() >= 4
     assert len(UsdGeom.Mesh(mesh).GetPointsAttr().Get()) == summary["rig_vertices"]
 
 

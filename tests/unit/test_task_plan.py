@@ -50,7 +50,7 @@ def plan_of(tiny, index: int, job=None) -> TaskRenderPlan:
 
 def test_the_same_task_gives_the_same_plan(tiny):
     a, b = plan_of(tiny, 0), plan_of(tiny, 0)
-    for name in ("rotations_quat_wxyz", "root_translation", "joints_3d", "joints_2d", "joint_depths"):
+    for name in ("rotations_quat_wxyz", "root_translation", "bone_rotations", "joints_3d", "joints_2d", "joint_depths"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
     np.testing.assert_array_equal(a.camera.world_to_camera, b.camera.world_to_camera)
     np.testing.assert_array_equal(a.camera.intrinsics, b.camera.intrinsics)
@@ -61,8 +61,8 @@ def test_the_same_task_gives_the_same_plan(tiny):
 def test_different_tasks_get_different_subjects_cameras_and_lighting(tiny):
     first, second, third = (plan_of(tiny, i) for i in range(3))
     assert (first.task.subject_id, second.task.subject_id, third.task.subject_id) == (0, 1, 0)
-    assert np.abs(first.mesh.offsets - second.mesh.offsets).max() > 1e-3  # two bodies, two sizes
-    assert first.mesh is third.mesh  # a job cycles through its subjects: the body is built once
+    assert np.abs(first.body.offsets - second.body.offsets).max() > 1e-3  # two bodies, two sizes
+    assert first.body is third.body  # a job cycles through its subjects: the body is built once
     for other in (second, third):
         assert np.abs(first.camera.world_to_camera - other.camera.world_to_camera).max() > 1e-3
         assert first.lighting.rotation_z_radians != other.lighting.rotation_z_radians
@@ -113,7 +113,8 @@ def test_the_camera_is_inside_the_configured_ranges_and_frames_the_subject(tiny)
         # The camera aims at the centre of the box around every joint and the top of the head.
         head, neck = plan.joints_3d[:, JOINT_INDEX["head"]], plan.joints_3d[:, JOINT_INDEX["neck"]]
         up = (head - neck) / np.linalg.norm(head - neck, axis=-1, keepdims=True)
-        points = np.concatenate([plan.joints_3d, (head + 0.12 * up)[:, None]], axis=1).reshape(-1, 3)
+        top = head + plan.body.head_top_m * up  # the top of this body's scalp
+        points = np.concatenate([plan.joints_3d, top[:, None]], axis=1).reshape(-1, 3)
         target = 0.5 * (points.min(axis=0) + points.max(axis=0))
         to_target = target - centre
         along = to_target @ rotation[2]  # the optical axis (OpenCV z, forward)
@@ -149,7 +150,7 @@ def test_ground_truth_arrays_have_the_file_layout(tiny):
     assert list(arrays)[5] == "visibility"  # the file's order
     np.testing.assert_allclose(arrays["joints_2d"], project_points(plan.camera, plan.joints_3d), atol=1e-3)
     assert np.all(arrays["extrinsics_world_to_camera"] == plan.camera.world_to_camera)
-    np.testing.assert_array_equal(arrays["rest_offsets"], plan.mesh.offsets.astype(np.float32))
+    np.testing.assert_array_equal(arrays["rest_offsets"], plan.body.offsets.astype(np.float32))
 
 
 def test_lighting_and_passes_follow_the_job(tiny):

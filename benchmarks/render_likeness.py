@@ -1,0 +1,315 @@
+"""Renders old against new: what MediaPipe makes of them, what they cost, and how they compare
+with real footage.
+
+    .venv/bin/python benchmarks/render_likeness.py [--json] [--work build/bench-likeness]
+        [--old-ref 7f9aec2] [--frames 32] [--samples 8] [--skip-presets]
+
+The same 12 procedural clips (3 per category, among them jumping jacks, the nearest to a
+lateral raise, and a run) are rendered twice each (two cameras, two bodies) by each side:
+``old`` is the code at ``--old-ref`` (the SDF mannequin on a checker floor under
+procedural skies, square 256 px frames), checked out into a git worktree and run with
+this virtual environment; ``new`` is this checkout (Anny bodies, photographic and
+procedural worlds, real-footage framing). Each side runs its own ``datagen render run``
+and ``datagen estimate``; this checkout's metrics then read both sides' shards, so every
+number has one definition:
+
+- detection rate: frames where MediaPipe found a person;
+- all key joints visible: frames whose ground truth sees both shoulders, elbows, wrists,
+  hips, knees and ankles;
+- raw MPJPE, acceleration error, per-joint error (``datagen.metrics.clip_metrics``, posed
+  on the subject's body);
+- render seconds per frame (the tasks' own timings), and per preset on a short task;
+- likeness to real footage, on the two videos in ``../shared/footage`` and on the
+  renders of jumping jacks and the run: MediaPipe's per-landmark visibility
+  distribution and its 2D landmark jitter (mean |second difference| of the detected
+  landmarks, px/frame^2, over the person's box height).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+FOOTAGE = ROOT.parent / "shared" / "footage"
+KINDS = (
+    "idle_breathe", "idle_gesture", "idle_look_around",
+    "walk", "run", "sidestep",
+    "jumping_jacks", "punches", "jump_forward",
+    "crouch", "kneel", "fall_forward",
+)  # fmt: skip
+KEY_JOINTS = tuple(
+    f"{s}_{j}" for s in ("left", "right") for j in ("shoulder", "elbow", "wrist", "hip", "knee", "ankle")
+)
+KEY_LANDMARKS = tuple(
+    f"{s}_{j}" for s in ("left", "right") for j in ("shoulder", "elbow", "wrist", "hip", "knee", "ankle")
+)
+
+
+def run(argv: list, cwd: Path, code_root: Path, log: Path) -> dict:
+    """``python -m datagen ARGV --json`` with ``code_root`` first on the path; the JSON it prints."""
+    env = dict(os.environ, PYTHONPATH=str(code_root))
+    with open(log, "a") as f:
+        f.write(f"$ datagen {' '.join(map(str, argv))}\n")
+        result = subprocess.run(
+            [sys.executable, "-m", "datagen", *map(str, argv), "--json"],
+            cwd=cwd,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=f,
+            text=True,
+        )
+    if result.returncode != 0:
+        raise RuntimeError(f"datagen {' '.join(map(str, argv))} failed (see {log})")
+    return json.loads(result.stdout)
+
+
+def write_library(folder: Path, fps: float = 30.0) -> None:
+    """The 12 clips, one per kind, on the canonical skeleton."""
+    from datagen.motion.cli import _quality
+    from datagen.motion.library import MotionLibrary
+    from datagen.motion.procedural import generate_clip
+
+    library = MotionLibrary(folder, create=True)
+    if len(library.fingerprints()) == len(KINDS):
+        return
+    for i, kind in enumerate(KINDS):
+        clip = generate_clip(None, seed=19, index=i, kind=kind, fps=fps)
+        library.add(clip, f"likeness:{kind}", _quality(clip), save_index=False)
+    library.save()
+
+
+def job_text(code_root: Path, work: Path, library: Path, frames: int, samples: int, preset: str, clips: int) -> str:
+    """That side's own ``demo``-preset job file, resized for this benchmark."""
+    code = (
+        "import sys; from datagen.farm.job import job_for_preset, job_toml; "
+        f"sys.stdout.write(job_toml(job_for_preset({preset!r}, {str(work / 'renders')!r})))"
+    )
+    text = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=code_root,  # '' on sys.path is the working folder: that side's code
+        env=dict(os.environ, PYTHONPATH=str(code_root)),
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    lines = []
+    table = ""
+    for line in text.splitlines():
+        key = line.split("=")[0].strip()
+        if line.startswith("["):
+            table = line.strip("[] ")
+        if (table, key) == ("", "name"):
+            line = f'name = "likeness-{preset}"'
+        elif (table, key) == ("motion", "library"):
+            line = f'library = "{library}"'
+        elif (table, key) == ("motion", "clips"):
+            line = f"clips = {clips}"
+        elif (table, key) == ("motion", "clip_frames"):
+            line = f"clip_frames = {frames}"
+        elif (table, key) == ("subjects", "count"):
+            line = "count = 8"
+        elif (table, key) == ("lighting", "hdri_bank"):
+            line = f'hdri_bank = "{work / "hdri_bank"}"'
+        elif (table, key) == ("render", "samples") and samples:
+            line = f"samples = {samples}"
+        lines.append(line)
+    return "\n".join(lines) + "\n"
+
+
+def render_side(side: str, code_root: Path, work: Path, library: Path, args) -> dict:
+    work.mkdir(parents=True, exist_ok=True)
+    log = work / "log.txt"
+    job = work / "job.toml"
+    job.write_text(job_text(code_root, work, library, args.frames, args.samples, "demo", 2 * len(KINDS)))
+    start = time.perf_counter()
+    if not (work / "hdri_bank" / "manifest.json").is_file():
+        run(["assets", "--out", work], work, code_root, log)
+    run(["render", "run", job], work, code_root, log)
+    render_s = time.perf_counter() - start
+    if not (work / "shards" / "manifest.json").is_file():
+        run(["estimate", work / "renders", "--out", work / "shards"], work, code_root, log)
+    return {"side": side, "code": str(code_root), "wall_s": round(render_s, 1)}
+
+
+def landmark_stats(landmarks: np.ndarray) -> dict:
+    """MediaPipe's visibility and 2D jitter of one clip's (T, 33, 6) landmarks (u, v, x, y, z, visibility)."""
+    from datagen.estimate.blazepose import LANDMARK_INDEX
+
+    vis = landmarks[..., 5]
+    detected = vis.max(axis=1) > 0
+    key = [LANDMARK_INDEX[n] for n in KEY_LANDMARKS]
+    uv = landmarks[..., :2]
+    box_h = np.ptp(uv[detected][:, key, 1], axis=1) if detected.any() else np.array([np.nan])
+    run3 = detected[2:] & detected[1:-1] & detected[:-2]
+    accel = np.linalg.norm(uv[2:] - 2 * uv[1:-1] + uv[:-2], axis=-1)[run3][:, key]
+    return {
+        "frames": int(len(vis)),
+        "detected": int(detected.sum()),
+        "visibility": vis[detected][:, key].ravel().tolist(),
+        "jitter_per_box": float(np.mean(accel) / np.median(box_h)) if len(accel) else float("nan"),
+    }
+
+
+def summarise_side(work: Path) -> dict:
+    """This checkout's metrics over one side's shards and task folders."""
+    from datagen.kinematics import forward_kinematics
+    from datagen.metrics import clip_metrics
+    from datagen.shards.reader import read_shard
+    from datagen.shards.validator import find_shard_files
+    from datagen.skeleton import JOINT_INDEX, JOINT_NAMES
+
+    rows, per_joint, lands = [], [], {}
+    key = [JOINT_INDEX[j] for j in KEY_JOINTS]
+    for path in find_shard_files([work / "shards"]):
+        _, clips = read_shard(path)
+        for c in clips:
+            m = clip_metrics(
+                c.noisy.rotations_quat_wxyz, c.noisy.root_translation, c.clean.rotations_quat_wxyz,
+                c.clean.root_translation, c.rest_offsets, c.fps,
+            )  # fmt: skip
+            pred = forward_kinematics(c.noisy.rotations_quat_wxyz, c.rest_offsets, c.noisy.root_translation).positions
+            true = forward_kinematics(c.clean.rotations_quat_wxyz, c.rest_offsets, c.clean.root_translation).positions
+            per_joint.append(1000 * np.linalg.norm((pred - pred[:, :1]) - (true - true[:, :1]), axis=-1).mean(axis=0))
+            stats = landmark_stats(c.landmarks)
+            gt_vis = c.ground_truth_2d_visibility
+            kind = next((k for k in KINDS if c.clip_id.endswith(k) or f"-{k}" in c.clip_id), "?")
+            lands.setdefault(kind, []).append(stats)
+            rows.append(
+                {
+                    "clip": c.clip_id,
+                    "category": c.category,
+                    "frames": stats["frames"],
+                    "detected": stats["detected"],
+                    "all_key_visible": int((gt_vis[:, key] > 0.5).all(axis=1).sum()) if gt_vis is not None else None,
+                    **{k: m[k] for k in ("mpjpe_mm", "acceleration_error_mm", "pa_mpjpe_mm")},
+                }
+            )
+    timings = [
+        json.loads(p.read_text())["timings"]["render_s_per_frame"] for p in (work / "renders").glob("*/*/task.json")
+    ]
+    frames = sum(r["frames"] for r in rows)
+    out = {
+        "clips": len(rows),
+        "frames": frames,
+        "detection_rate": sum(r["detected"] for r in rows) / max(frames, 1),
+        "all_key_joints_visible": sum(r["all_key_visible"] or 0 for r in rows) / max(frames, 1),
+        "render_s_per_frame": float(np.median(timings)) if timings else None,
+        "categories": {},
+        "per_joint_mm": dict(zip(JOINT_NAMES, np.round(np.mean(per_joint, axis=0), 1).tolist())),
+        "likeness": {k: _pool(v) for k, v in lands.items() if k in ("jumping_jacks", "run")},
+    }
+    for category in ("idle", "locomotion", "dynamic", "edge-case", "all"):
+        sel = [r for r in rows if category in ("all", r["category"])]
+        w = np.array([r["frames"] for r in sel], dtype=float)
+        out["categories"][category] = {
+            k: float(np.nansum([r[k] * n for r, n in zip(sel, w)]) / w.sum())
+            for k in ("mpjpe_mm", "acceleration_error_mm", "pa_mpjpe_mm")
+        }
+    return out
+
+
+def _pool(stats: list[dict]) -> dict:
+    vis = np.concatenate([s["visibility"] for s in stats]) if stats else np.array([])
+    return {
+        "detection_rate": sum(s["detected"] for s in stats) / max(sum(s["frames"] for s in stats), 1),
+        "visibility_quartiles": np.round(np.percentile(vis, [10, 25, 50, 75, 90]), 3).tolist() if len(vis) else [],
+        "jitter_per_box": float(np.nanmean([s["jitter_per_box"] for s in stats])),
+    }
+
+
+def footage_stats(work: Path) -> dict:
+    """MediaPipe on the real videos (tracking mode, as on renders)."""
+    from datagen.estimate.mediapipe_pose import MediaPipePose
+    from datagen.estimate.video_stream import estimate_video
+    from datagen.shards.reader import read_shard
+
+    out = {}
+    for video in sorted(FOOTAGE.glob("*.mp4")):
+        shard = work / "footage" / f"{video.stem}.h5"
+        shard.parent.mkdir(parents=True, exist_ok=True)
+        if not shard.is_file():
+            estimate_video(video, shard, MediaPipePose())
+        _, clips = read_shard(shard)
+        out[video.stem] = _pool([landmark_stats(clips[0].landmarks)])
+    return out
+
+
+def preset_timings(code_root: Path, work: Path, library: Path, presets: tuple[str, ...]) -> dict:
+    """Render seconds per frame of one 4-frame task per preset."""
+    out = {}
+    for preset in presets:
+        folder = work / f"preset-{preset}"
+        folder.mkdir(parents=True, exist_ok=True)
+        if not (folder / "hdri_bank").exists():
+            (folder / "hdri_bank").symlink_to(work / "hdri_bank")
+        job = folder / "job.toml"
+        text = job_text(code_root, folder, library, 4, 0, preset, 1)
+        job.write_text(text)
+        run(["render", "run", job], folder, code_root, folder / "log.txt")
+        timings = [json.loads(p.read_text())["timings"] for p in (folder / "renders").glob("*/*/task.json")]
+        out[preset] = round(float(np.median([t["render_s_per_frame"] for t in timings])), 3)
+    return out
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--work", type=Path, default=ROOT / "build" / "bench-likeness")
+    parser.add_argument("--old-ref", default="7f9aec2", help="the commit rendered as 'old' (default 7f9aec2)")
+    parser.add_argument("--frames", type=int, default=32)
+    parser.add_argument("--samples", type=int, default=8, help="Cycles samples of both sides' demo jobs (0: preset's)")
+    parser.add_argument("--sides", default="old,new", help="which sides to render (default old,new)")
+    parser.add_argument("--skip-presets", action="store_true", help="no per-preset timing tasks")
+    args = parser.parse_args()
+
+    work = args.work.resolve()
+    work.mkdir(parents=True, exist_ok=True)
+    library = work / "library"
+    write_library(library)
+    old_root = work / "old-code"
+    if not old_root.exists():
+        subprocess.run(["git", "worktree", "add", "--detach", str(old_root), args.old_ref], cwd=ROOT, check=True)
+    roots = {"old": old_root, "new": ROOT}
+    result = {"benchmark": "render_likeness", "old_ref": args.old_ref, "sides": {}}
+    for side in args.sides.split(","):
+        info = render_side(side, roots[side], work / side, library, args)
+        info |= summarise_side(work / side)
+        if not args.skip_presets:
+            info["preset_s_per_frame"] = preset_timings(
+                roots[side], work / side, library, ("tiny", "demo", "production")
+            )
+        result["sides"][side] = info
+    if FOOTAGE.is_dir():
+        result["footage"] = footage_stats(work)
+    (work / "result.json").write_text(json.dumps(result, indent=1) + "\n")
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    for side, info in result["sides"].items():
+        print(
+            f"{side}: detection {info['detection_rate']:.3f}, all key joints visible {info['all_key_joints_visible']:.3f}, "
+            f"render {info['render_s_per_frame']} s/frame, presets {info.get('preset_s_per_frame')}"
+        )
+        for category, row in info["categories"].items():
+            print(f"  {category:<10} MPJPE {row['mpjpe_mm']:6.1f}  accel {row['acceleration_error_mm']:6.1f}")
+        for kind, like in info["likeness"].items():
+            print(
+                f"  {kind:<14} visibility p10-p90 {like['visibility_quartiles']} jitter/box {like['jitter_per_box']:.4f}"
+            )
+    for video, like in result.get("footage", {}).items():
+        print(
+            f"footage {video}: visibility p10-p90 {like['visibility_quartiles']} jitter/box {like['jitter_per_box']:.4f}"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
