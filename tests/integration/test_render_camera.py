@@ -70,3 +70,57 @@ def test_a_drifting_camera_at_16_9_puts_every_frames_joints_on_the_rendered_body
     info = json.loads((rendered / "task.json").read_text())
     assert info["image_size"] == [128, 72]
     assert (rendered / "contact_sheet.png").stat().st_size > 1000
+
+
+def test_the_estimate_stage_pairs_a_drifting_16_9_clip_through_each_frames_camera(tmp_path_factory):
+    """MediaPipe on a 320 x 180 handheld clip: found where the ground truth puts the body, and
+    the shard's per-frame camera projects the clean motion onto the frames' 2D ground truth."""
+    pytest.importorskip("mediapipe")
+    from datagen.estimate.blazepose import LANDMARK_INDEX
+    from datagen.kinematics import forward_kinematics
+    from datagen.scene.hdri import build_bank
+    from datagen.shards.reader import read_shard
+    from datagen.skeleton import JOINT_INDEX
+
+    root = tmp_path_factory.mktemp("estimate-camera")
+    build_bank(root / "bank", count=2, width=64)
+    text = job_toml(job_for_preset("tiny", str(root / "renders")))
+    for old, new in (
+        ("resolution = [128, 128]", "resolution = [320, 180]"),
+        ("samples = 8", "samples = 4"),
+        ("clips = 2", "clips = 1"),
+        ("clip_frames = 4", "clip_frames = 8"),
+        ("fps = 30.0", "fps = 4.0"),
+        ("handheld = 0.0", "handheld = 1.0"),
+        ("handheld_deg = 1.0", "handheld_deg = 4.0"),
+        ('hdri_bank = "hdri_bank"', f'hdri_bank = "{root / "bank"}"'),
+    ):
+        assert old in text, old
+        text = text.replace(old, new)
+    (root / "job.toml").write_text(text)
+    run = lambda *a: subprocess.run([sys.executable, "-m", "datagen", *a], capture_output=True, text=True, timeout=600)  # noqa: E731
+    result = run("render", "run", str(root / "job.toml"))
+    assert result.returncode == 0, result.stderr[-3000:]
+    result = run("estimate", str(root / "renders"), "--out", str(root / "shards"), "--json")
+    assert result.returncode == 0, result.stderr[-3000:]
+    summary = json.loads(result.stdout)
+    assert summary["estimated"] == 1 and summary["detected_frames"] >= 0.75 * summary["frames"]
+    check = run("shards", "check", str(root / "shards"))
+    assert check.returncode == 0, check.stdout + check.stderr
+    _, (clip,) = read_shard(root / "shards" / "shard-000000.h5")
+    assert (clip.camera.image_width, clip.camera.image_height) == (320, 180)
+    E, K = clip.camera.extrinsics_world_to_camera, clip.camera.intrinsics
+    assert E.shape == (8, 4, 4) and np.abs(E[-1] - E[0]).max() > 1e-3  # the drift reaches the shard
+    clean = forward_kinematics(clip.clean.rotations_quat_wxyz, clip.rest_offsets, clip.clean.root_translation)
+    cam = np.einsum("tij,tkj->tki", E[:, :3, :3], clean.positions) + E[:, None, :3, 3]
+    pixels = cam[..., :2] / cam[..., 2:] * [K[0, 0], K[1, 1]] + K[:2, 2]
+    np.testing.assert_allclose(pixels, clip.ground_truth_2d, atol=0.05)
+    errors = []
+    for name in ("left_knee", "right_knee", "left_elbow", "right_elbow", "left_hip", "right_hip"):
+        seen = (clip.ground_truth_2d_visibility[:, JOINT_INDEX[name]] > 0) & (clip.noisy_confidence[:, 0] > 0)
+        errors += list(
+            np.linalg.norm(
+                clip.landmarks[seen, LANDMARK_INDEX[name], :2] - clip.ground_truth_2d[seen, JOINT_INDEX[name]], axis=-1
+            )
+        )
+    assert len(errors) > 10 and np.median(errors) < 10.0, np.median(errors)  # pixels, of 320 x 180
