@@ -39,11 +39,16 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
 
     preview = subparsers.add_parser(
         "preview",
-        help="render one still of a subject in a pose under an HDRI",
-        description="Render a subject (body and clothes from its id) mid-walk under one bank environment.",
+        help="render one still of a subject in a pose under an HDRI (or a sheet of several)",
+        description=(
+            "Render a subject (body and clothes from its id) mid-walk under one bank environment. "
+            "Several subjects (--subject 0-11 or 0,4,7) make a sheet: one still per subject, the "
+            "environments (--hdri 3,photo:city or all) taken in turn, tiled --columns wide."
+        ),
     )
-    preview.add_argument("--subject", type=int, required=True, metavar="ID", help="body subject id (an integer)")
-    preview.add_argument("--hdri", required=True, metavar="ID", help="environment id, e.g. hdri:07 or 7")
+    preview.add_argument("--subject", required=True, metavar="IDS", help="body subject id(s): 42, 0-11 or 0,4,7")
+    preview.add_argument("--hdri", required=True, metavar="IDS", help="environment id(s), e.g. hdri:07, 7, a,b or all")
+    preview.add_argument("--columns", type=int, default=6, help="stills per row of a sheet (default 6)")
     preview.add_argument("--out", type=Path, required=True, metavar="PNG")
     preview.add_argument(
         "--preset", default="demo", help="render preset: tiny, demo, production, preview (default demo)"
@@ -89,20 +94,48 @@ def run_assets(args: argparse.Namespace) -> int:
 
 
 def run_preview(args: argparse.Namespace) -> int:
-    from datagen.render.preview import render_preview
+    from datagen.render.preview import render_preview, render_preview_sheet
     from datagen.scene.hdri.bank import load_bank
     from datagen.scene.render_preset import get_preset
 
     bank = load_bank(args.bank)
     if not bank:
         raise ValueError(f"{args.bank}: no environments; build the bank with `datagen assets` (make assets)")
-    wanted = args.hdri if ":" in args.hdri else f"hdri:{int(args.hdri):02d}" if args.hdri.isdigit() else args.hdri
-    entry = next((e for e in bank if e.id == wanted), None)
-    if entry is None:
-        raise ValueError(f"no environment {args.hdri!r} in {args.bank}; ids: {', '.join(e.id for e in bank)}")
-    result = render_preview(args.subject, entry, args.out, get_preset(args.preset), seed=args.seed, kind=args.kind)
+    subjects = _subject_ids(args.subject)
+    entries = bank if args.hdri == "all" else [_bank_entry(bank, wanted, args.bank) for wanted in args.hdri.split(",")]
+    if len(subjects) > 1:
+        sheet = render_preview_sheet(
+            subjects, entries, args.out, get_preset(args.preset), seed=args.seed, kind=args.kind, columns=args.columns
+        )
+        print(f"wrote {sheet}: subjects {args.subject} under {', '.join(e.id for e in entries)}")
+        return 0
+    entry = entries[0]
+    result = render_preview(subjects[0], entry, args.out, get_preset(args.preset), seed=args.seed, kind=args.kind)
     print(
         f"wrote {result.path}: subject {args.subject}, {entry.id} ({entry.kind}); "
         f"scene {result.build_s:.1f} s, render {result.render_s:.1f} s"
     )
     return 0
+
+
+def _subject_ids(text: str) -> list[int]:
+    """``"42"``, ``"0-11"`` or ``"0,4,7"`` -> subject ids."""
+    try:
+        ids = []
+        for part in text.split(","):
+            lo, _, hi = part.partition("-")
+            ids += list(range(int(lo), int(hi) + 1)) if hi else [int(lo)]
+    except ValueError:
+        raise ValueError(f"--subject {text!r}: allowed an id (42), a range (0-11) or a list (0,4,7)") from None
+    if not ids or min(ids) < 0:
+        raise ValueError(f"--subject {text!r}: ids are integers >= 0")
+    return ids
+
+
+def _bank_entry(bank: list, wanted: str, folder: Path):
+    """The bank entry named ``wanted`` (``hdri:07``, ``7`` or ``photo:city``)."""
+    key = f"hdri:{int(wanted):02d}" if wanted.isdigit() else wanted
+    entry = next((e for e in bank if e.id == key), None)
+    if entry is None:
+        raise ValueError(f"no environment {wanted!r} in {folder}; ids: {', '.join(e.id for e in bank)}")
+    return entry

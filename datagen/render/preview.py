@@ -38,9 +38,18 @@ def preview_pose(offsets: np.ndarray, seed: int, kind: str = "walk") -> tuple[Mo
 
 
 def render_preview(
-    subject_id: int, hdri: HdriEntry, out_png: str | Path, preset: RenderPreset, seed: int = 0, kind: str = "walk"
+    subject_id: int,
+    hdri: HdriEntry,
+    out_png: str | Path,
+    preset: RenderPreset,
+    seed: int = 0,
+    kind: str = "walk",
+    person_height: tuple[float, float] = (0.3, 0.95),
 ) -> PreviewResult:
-    """Render one still to ``out_png``; returns the camera and joints for checking."""
+    """Render one still to ``out_png``; returns the camera and joints for checking.
+
+    ``person_height``: the range the person's share of the image height is drawn from.
+    """
     from datagen.render.blender_camera import add_camera
     from datagen.render.rig import build_subject, keyframe_motion
     from datagen.render.scene_builder import (
@@ -60,7 +69,10 @@ def render_preview(
     fk = forward_kinematics(q, body.offsets, root)
     joints = fk.positions  # (1, J, 3)
     w, h = preset.resolution
-    camera = sample_camera(rng, CameraRanges(image_width=w, image_height=h, head_top_m=body.head_top_m), joints)
+    ranges = CameraRanges(
+        image_width=w, image_height=h, head_top_m=body.head_top_m, person_height_fraction=person_height
+    )
+    camera = sample_camera(rng, ranges, joints)
 
     scene = reset_scene()
     apply_render_preset(scene, preset)
@@ -76,3 +88,44 @@ def render_preview(
     render_still(scene, str(Path(out_png).resolve()))
     done = time.perf_counter()
     return PreviewResult(Path(out_png), camera, joints[0], built - start, done - built)
+
+
+def render_preview_sheet(
+    subject_ids: list[int],
+    hdris: list[HdriEntry],
+    out_png: str | Path,
+    preset: RenderPreset,
+    seed: int = 0,
+    kind: str = "walk",
+    columns: int = 6,
+) -> Path:
+    """One still per subject (environments taken in turn), tiled ``columns`` wide into ``out_png``.
+
+    The person fills 75-90% of each still's height, so bodies and clothes can be compared.
+    """
+    import tempfile
+
+    import OpenImageIO as oiio
+
+    from datagen.atomic_file import write_image_atomic
+
+    if not subject_ids or not hdris:
+        raise ValueError("a preview sheet needs at least one subject and one environment")
+    w, h = preset.resolution
+    rows = -(-len(subject_ids) // columns)
+    sheet = np.zeros((rows * h, min(columns, len(subject_ids)) * w, 3), dtype=np.float32)
+    with tempfile.TemporaryDirectory() as tmp:
+        for k, subject in enumerate(subject_ids):
+            still = Path(tmp) / f"{k}.png"
+            render_preview(
+                subject, hdris[k % len(hdris)], still, preset, seed=seed, kind=kind, person_height=(0.75, 0.9)
+            )
+            pixels = oiio.ImageBuf(str(still)).get_pixels(oiio.FLOAT)[..., :3]
+            r, c = divmod(k, columns)
+            sheet[r * h : (r + 1) * h, c * w : (c + 1) * w] = pixels
+    image = oiio.ImageBuf(oiio.ImageSpec(sheet.shape[1], sheet.shape[0], 3, oiio.FLOAT))
+    image.set_pixels(oiio.ROI(0, sheet.shape[1], 0, sheet.shape[0], 0, 1, 0, 3), sheet)
+    out_png = Path(out_png)
+    out_png.parent.mkdir(parents=True, exist_ok=True)
+    write_image_atomic(image, out_png, oiio.UINT8)
+    return out_png

@@ -51,7 +51,7 @@ def test_assets_build_a_bank_a_template_and_a_usd_skeleton(assets):
     meshes = [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)]
     assert len(skeletons) == 1
     joints = [str(j).rsplit("/", 1)[-1] for j in skeletons[0].GetJointsAttr().Get()]
-    assert len(joints) == 104 and "upperarm01.L" in joints and "root" in joints  # Anny's rig
+    assert len(joints) == 104 and "upperarm01_L" in joints and "root" in joints  # Anny's rig (USD names: . -> _)
     (mesh,) = meshes
     binding = UsdSkel.BindingAPI(mesh)
     assert binding.GetSkeletonRel().GetTargets() == [skeletons[0].GetPrim().GetPath()]
