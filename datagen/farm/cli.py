@@ -135,7 +135,7 @@ def run_check(args: argparse.Namespace) -> int:
     r = job.render
     print(
         f"{args.job}: valid: {job.motion.clips} clips x {job.motion.clip_frames} frames, {job.subjects.count} subjects, "
-        f"{r.engine} {r.resolution[0]}x{r.resolution[1]} {r.samples} spp, executor {job.executor.kind}"
+        f"{r.engine} {', '.join(f'{w}x{h}' for w, h in r.image_sizes)} {r.samples} spp, executor {job.executor.kind}"
     )
     return 0
 

@@ -101,7 +101,7 @@ def _assert_parsed_job(job: JobSpec, text: str) -> None:
     assert 5.0 <= c.focal_length_mm[0] <= c.focal_length_mm[1] <= 600.0 and 1.0 <= c.sensor_width_mm <= 100.0
     assert 0.01 <= light.intensity[0] <= light.intensity[1] <= 100.0
     assert r.preset in PRESETS and r.engine in ENGINES and 1 <= r.samples <= 4096
-    assert len(r.resolution) == 2 and all(16 <= v <= 8192 for v in r.resolution)
+    assert r.image_sizes and all(16 <= v <= 8192 for size in r.image_sizes for v in size)
     assert "combined" in r.passes and set(r.passes) <= set(RENDER_PASSES)
     assert "object_index" not in r.passes or r.engine == "CYCLES"
     assert e.kind in EXECUTORS and 1 <= e.workers <= 4096 and 0 <= e.threads_per_worker <= 1024
