@@ -148,10 +148,14 @@ demo: $(STAMP) assets  ## the closed loop, small: library, render, estimate, cal
 	@echo "renders + contact sheets: $(DEMO_DIR)/renders/   shards: $(DEMO_DIR)/shards/   run: $(DEMO_DIR)/run/"
 	@echo "HDRI bank: hdri_bank/ (contact_sheet.png)   rig: blender_assets/"
 
-assets: hdri_bank/manifest.json blender_assets/assets.json  ## build the HDRI bank and the Blender rig template (skips what exists)
+assets: hdri_bank/manifest.json blender_assets/assets.json  ## build the HDRI bank and the Blender rig template, compiling Anny's kernels once per machine (skips what is current)
 
-hdri_bank/manifest.json blender_assets/assets.json &: | $(STAMP)
+# Rebuilt when the code that makes them changes (an old mannequin template, a bank without
+# the photographic maps); the bank keeps every map that is already there and valid.
+ASSET_SOURCES := $(wildcard datagen/render/assets.py datagen/render/rig.py datagen/scene/body/*.py datagen/scene/hdri/*.py)
+hdri_bank/manifest.json blender_assets/assets.json &: $(ASSET_SOURCES) | $(STAMP)
 	$(PY) -m datagen assets --out .
+	@touch hdri_bank/manifest.json blender_assets/assets.json
 
 refine: $(STAMP)  ## your footage -> MediaPipe -> a refiner -> BVH + USD (VIDEO=clip.mp4|frames/ CKPT=run)
 	@test -n "$(VIDEO)" -a -n "$(CKPT)" || \
