@@ -169,22 +169,23 @@ def summarise_side(work: Path) -> dict:
     rows, per_joint, lands = [], [], {}
     key = [JOINT_INDEX[j] for j in KEY_JOINTS]
     for path in find_shard_files([work / "shards"]):
-        _, clips = read_shard(path)
+        header, clips = read_shard(path)
         for c in clips:
             m = clip_metrics(
                 c.noisy.rotations_quat_wxyz, c.noisy.root_translation, c.clean.rotations_quat_wxyz,
-                c.clean.root_translation, c.rest_offsets, c.fps,
+                c.clean.root_translation, c.rest_offsets, header.fps,
             )  # fmt: skip
             pred = forward_kinematics(c.noisy.rotations_quat_wxyz, c.rest_offsets, c.noisy.root_translation).positions
             true = forward_kinematics(c.clean.rotations_quat_wxyz, c.rest_offsets, c.clean.root_translation).positions
             per_joint.append(1000 * np.linalg.norm((pred - pred[:, :1]) - (true - true[:, :1]), axis=-1).mean(axis=0))
             stats = landmark_stats(c.landmarks)
             gt_vis = c.ground_truth_2d_visibility
-            kind = next((k for k in KINDS if c.clip_id.endswith(k) or f"-{k}" in c.clip_id), "?")
+            kind = c.motion_source.split(":")[-1]  # "procedural:run"
             lands.setdefault(kind, []).append(stats)
             rows.append(
                 {
                     "clip": c.clip_id,
+                    "kind": kind,
                     "category": c.category,
                     "frames": stats["frames"],
                     "detected": stats["detected"],
