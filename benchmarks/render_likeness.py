@@ -260,6 +260,40 @@ def preset_timings(code_root: Path, work: Path, library: Path, presets: tuple[st
     return out
 
 
+def random_frames_sheet(work: Path, out_png: Path, count: int = 30, seed: int = 0, cell: int = 192) -> Path:
+    """``count`` frames drawn at random from one side's renders (tasks taken in turn), each fitted into a
+    ``cell`` px square."""
+    import OpenImageIO as oiio
+
+    from datagen.atomic_file import write_image_atomic
+    from datagen.render.rendered_task import display_srgb, read_pass
+
+    rng = np.random.default_rng(seed)
+    tasks = [sorted(t.glob("frames/frame_*.exr")) for t in sorted((work / "renders").glob("*/*/")) if t.is_dir()]
+    tasks = [t for t in tasks if t]
+    # Tasks in turn (a random order), a random frame of each: as many tasks as the sheet can show.
+    order = rng.permutation(len(tasks))
+    frames = [tasks[order[k % len(tasks)]][int(rng.integers(len(tasks[order[k % len(tasks)]])))] for k in range(count)]
+    frames = list(dict.fromkeys(frames))
+    picks = range(len(frames))
+    columns = 6
+    rows = -(-len(picks) // columns)
+    sheet = np.full((rows * cell, columns * cell, 3), 0.1, dtype=np.float32)
+    for k, i in enumerate(picks):
+        image = display_srgb(read_pass(frames[i], "Combined")[..., :3], "Standard")
+        h, w = image.shape[:2]
+        step = max(h, w) / cell  # nearest-neighbour fit: what the estimator's input looks like
+        rows_i = np.minimum((np.arange(int(h / step)) * step).astype(int), h - 1)
+        cols_i = np.minimum((np.arange(int(w / step)) * step).astype(int), w - 1)
+        small = image[rows_i][:, cols_i]
+        r, c = divmod(k, columns)
+        y, x = r * cell + (cell - small.shape[0]) // 2, c * cell + (cell - small.shape[1]) // 2
+        sheet[y : y + small.shape[0], x : x + small.shape[1]] = small
+    buf = oiio.ImageBuf(oiio.ImageSpec(sheet.shape[1], sheet.shape[0], 3, oiio.FLOAT))
+    buf.set_pixels(oiio.ROI(0, sheet.shape[1], 0, sheet.shape[0], 0, 1, 0, 3), sheet)
+    return write_image_atomic(buf, out_png, oiio.UINT8)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--json", action="store_true")
@@ -283,6 +317,7 @@ def main() -> int:
     for side in args.sides.split(","):
         info = render_side(side, roots[side], work / side, library, args)
         info |= summarise_side(work / side)
+        info["random_frames"] = str(random_frames_sheet(work / side, work / side / "random_frames.png"))
         if not args.skip_presets:
             info["preset_s_per_frame"] = preset_timings(
                 roots[side], work / side, library, ("tiny", "demo", "production")

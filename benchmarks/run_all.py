@@ -22,6 +22,11 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 
+# Run on their own, not by `make bench`: render_likeness renders two versions of the code
+# (about an hour on 2 cores) and needs git history and ../shared/footage.
+BY_HAND = ("render_likeness",)
+
+
 def machine() -> dict:
     cpu = platform.processor()
     try:
@@ -82,7 +87,11 @@ def main(argv=None) -> int:
     )
     args = parser.parse_args(argv)
 
-    scripts = sorted(p for p in HERE.glob("*.py") if p.name != Path(__file__).name and not p.name.startswith("_"))
+    scripts = sorted(
+        p
+        for p in HERE.glob("*.py")
+        if p.name != Path(__file__).name and not p.name.startswith("_") and p.stem not in BY_HAND
+    )
     if args.only:
         unknown = set(args.only) - {p.stem for p in scripts}
         if unknown:

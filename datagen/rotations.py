@@ -204,6 +204,22 @@ def matrix_about_z(angle: np.ndarray) -> np.ndarray:
     )
 
 
+def swing_matrix(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) the smallest rotations taking directions u (..., 3) onto v (..., 3) (any lengths)."""
+    unit = lambda x: x / np.maximum(np.linalg.norm(x, axis=-1, keepdims=True), 1e-12)  # noqa: E731
+    u, v = unit(np.asarray(u, dtype=np.float64)), unit(np.asarray(v, dtype=np.float64))
+    w = 1.0 + np.sum(u * v, axis=-1, keepdims=True)
+    axis = np.cross(u, v)
+    # Opposite vectors: turn half way round any axis perpendicular to u.
+    opposite = w[..., 0] < 1e-8
+    if np.any(opposite):
+        helper = np.where(np.abs(u[..., :1]) < 0.9, [1.0, 0, 0], [0, 1.0, 0])
+        perp = unit(np.cross(u, helper))
+        axis = np.where(opposite[..., None], perp, axis)
+        w = np.where(opposite[..., None], 0.0, w)
+    return quat_wxyz_to_matrix(unit(np.concatenate([w, axis], axis=-1)))
+
+
 def quat_norm_error(quat_wxyz: np.ndarray) -> np.ndarray:
     """(..., 4) -> (...,) absolute deviation of each quaternion's norm from 1."""
     return np.abs(np.linalg.norm(np.asarray(quat_wxyz, dtype=np.float64), axis=-1) - 1.0)

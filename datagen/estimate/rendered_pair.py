@@ -8,7 +8,8 @@ A handheld camera turns a little during the clip. The ground frame is that of fr
 camera, fixed to the world: the clean motion stays the true motion, and the shard's
 camera record keeps every frame's pose (T, 4, 4). The estimate is built as a real user's
 would be, from the images alone with one camera-to-ground transform for the whole clip
-(``gravity = "known"``: frame 0's calibration), so the camera's drift shows up in it as
+(the clip's gravity mode: ``level``, the default, from the images; ``known``, frame 0's
+calibration), so the camera's drift shows up in it as
 motion of the body: an error the refiner learns to remove, as it must on real footage.
 """
 

@@ -39,7 +39,12 @@ from datagen.kinematics import forward_kinematics, global_to_local_rotations
 from datagen.motion.bvh import BvhMotion
 from datagen.motion.bvh_mapping import CORE_JOINTS, BvhMapping
 from datagen.motion.resample import resample_motion
-from datagen.rotations import axis_angle_to_matrix, matrix_about_z, matrix_to_quat_wxyz, quat_wxyz_to_matrix
+from datagen.rotations import (
+    axis_angle_to_matrix,
+    matrix_about_z,
+    matrix_to_quat_wxyz,
+    swing_matrix,
+)
 from datagen.skeleton import (
     JOINT_INDEX,
     JOINT_NAMES,
@@ -90,22 +95,6 @@ class RetargetResult:
 
 def _normalize(v: np.ndarray) -> np.ndarray:
     return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
-
-
-def swing_matrix(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) smallest rotations taking unit vectors u (..., 3) onto v (..., 3)."""
-    u, v = _normalize(u), _normalize(v)
-    w = 1.0 + np.sum(u * v, axis=-1, keepdims=True)
-    axis = np.cross(u, v)
-    # Opposite vectors: turn half way round any axis perpendicular to u.
-    opposite = w[..., 0] < 1e-8
-    if np.any(opposite):
-        helper = np.where(np.abs(u[..., :1]) < 0.9, [1.0, 0, 0], [0, 1.0, 0])
-        perp = _normalize(np.cross(u, helper))
-        axis = np.where(opposite[..., None], perp, axis)
-        w = np.where(opposite[..., None], 0.0, w)
-    q = _normalize(np.concatenate([w, axis], axis=-1))
-    return quat_wxyz_to_matrix(q)
 
 
 def _infer_scale(reference_positions: np.ndarray, resolved: dict[str, int | None]) -> float:

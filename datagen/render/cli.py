@@ -102,6 +102,8 @@ def run_preview(args: argparse.Namespace) -> int:
     if not bank:
         raise ValueError(f"{args.bank}: no environments; build the bank with `datagen assets` (make assets)")
     subjects = _subject_ids(args.subject)
+    if args.columns < 1:
+        raise ValueError(f"--columns {args.columns}: allowed 1 or more")
     entries = bank if args.hdri == "all" else [_bank_entry(bank, wanted, args.bank) for wanted in args.hdri.split(",")]
     if len(subjects) > 1:
         sheet = render_preview_sheet(
@@ -128,7 +130,7 @@ def _subject_ids(text: str) -> list[int]:
     except ValueError:
         raise ValueError(f"--subject {text!r}: allowed an id (42), a range (0-11) or a list (0,4,7)") from None
     if not ids or min(ids) < 0:
-        raise ValueError(f"--subject {text!r}: ids are integers >= 0")
+        raise ValueError(f"--subject {text!r}: allowed ids >= 0, ranges low-high with low <= high")
     return ids
 
 

@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from datagen.rotations import matrix_to_quat_wxyz
+from datagen.kinematics import global_to_local_rotations
+from datagen.rotations import make_quat_continuous, matrix_to_quat_wxyz
 from datagen.scene.body.regions import REGION_MATERIALS
 from datagen.scene.body.subject import SubjectBody
 
@@ -153,9 +154,7 @@ def bone_rest_matrices(arm_obj, names) -> np.ndarray:
 
 def pose_quaternions(bone_rotations: np.ndarray, parents: np.ndarray, bone_rest: np.ndarray) -> np.ndarray:
     """(T, B, 4) pose-bone quaternions (w, x, y, z) for (T, B, 3, 3) world bone rotations: M^T (P^T R) M."""
-    R = np.asarray(bone_rotations, dtype=np.float64)
-    P = np.where((parents >= 0)[None, :, None, None], R[:, np.maximum(parents, 0)], np.eye(3))
-    local = np.swapaxes(P, -1, -2) @ R
+    local = global_to_local_rotations(np.asarray(bone_rotations, dtype=np.float64), parents)
     return matrix_to_quat_wxyz(np.swapaxes(bone_rest, -1, -2)[None] @ local @ bone_rest[None])
 
 
@@ -164,7 +163,8 @@ def keyframe_motion(arm_obj, body: SubjectBody, bone_rotations: np.ndarray, root
     rest = body.rig.rest
     names = rest.bone_names
     bone_rest = bone_rest_matrices(arm_obj, names)
-    quats = pose_quaternions(bone_rotations, rest.bone_parents, bone_rest)
+    # Continuous signs along time: Blender interpolates keyed quaternions component by component.
+    quats = make_quat_continuous(pose_quaternions(bone_rotations, rest.bone_parents, bone_rest), axis=0)
     root_local = (np.asarray(root_head, dtype=np.float64) - rest.bone_heads[0]) @ bone_rest[0]  # M^T (t - rest)
     pose = arm_obj.pose.bones
     for t in range(quats.shape[0]):

@@ -30,9 +30,18 @@ from datagen.scene.hdri.bank import HdriEntry
 from datagen.scene.hdri.lighting import LightingSample, sample_lighting
 from datagen.scene.render_preset import RenderPreset
 
-# Seed-sequence tag of the hands' draws: a stream of their own, so the camera, light and
-# floor draws from the task's seed stay what they were.
+# Seed-sequence tags: each of a task's choices draws from a stream of its own seeded by
+# (task seed, tag), so a change to one (a camera setting, the number of a sampler's
+# attempts) never moves another.
+CAMERA_STREAM = 0xCA3
+LIGHTING_STREAM = 0x1167
+FLOOR_STREAM = 0xF100
 HANDS_STREAM = 0x4A4D
+
+
+def task_rng(task: RenderTask, stream: int) -> np.random.Generator:
+    """The Generator of one of a task's choices."""
+    return np.random.default_rng([task.seed, stream])
 
 
 @dataclass(frozen=True)
@@ -173,7 +182,6 @@ def camera_ranges(job: JobSpec) -> CameraRanges:
 
 def plan_task_render(job: JobSpec, task: RenderTask, clip: MotionClip, bank: list[HdriEntry]) -> TaskRenderPlan:
     """Decide ``task``'s render: deterministic from the task (its seed, subject and clip window)."""
-    rng = np.random.default_rng(task.seed)
     body = subject_body(task.subject_id)
     clip_frames = range(task.start_frame, task.start_frame + task.num_frames)
     window = slice(clip_frames.start, clip_frames.stop)
@@ -182,12 +190,12 @@ def plan_task_render(job: JobSpec, task: RenderTask, clip: MotionClip, bank: lis
     )
     fk = forward_kinematics(q, body.offsets, root)
     joints = fk.positions
-    bones = body.bone_rotations(fk.rotations, np.random.default_rng([task.seed, HANDS_STREAM]), clip.fps)
-    # The draws, in this order: camera, lighting, floor.
+    bones = body.bone_rotations(fk.rotations, task_rng(task, HANDS_STREAM), clip.fps)
     ranges = replace(camera_ranges(job), head_top_m=body.head_top_m)  # this body's scalp
-    camera = sample_camera_track(rng, ranges, joints, clip.fps)
-    lighting = sample_lighting(rng, bank, job.lighting.intensity)
-    ground = GroundLook.sample(rng, lighting.entry.source)  # a shadow catcher under a photographic map
+    camera = sample_camera_track(task_rng(task, CAMERA_STREAM), ranges, joints, clip.fps)
+    lighting = sample_lighting(task_rng(task, LIGHTING_STREAM), bank, job.lighting.intensity)
+    # A shadow catcher under a photographic map, a material floor otherwise.
+    ground = GroundLook.sample(task_rng(task, FLOOR_STREAM), lighting.entry.source)
     r = job.render
     return TaskRenderPlan(
         job=job,

@@ -47,6 +47,7 @@ from datagen.render.rig import build_subject, keyframe_motion
 from datagen.render.scene_builder import add_ground, apply_render_preset, reset_scene, set_world_hdri
 from datagen.render.task_contact_sheet import sheet_frames, write_task_contact_sheet
 from datagen.render.task_plan import TaskPaths, TaskRenderPlan, plan_task_render
+from datagen.scene.body.phenotype import body_subject_key
 from datagen.scene.hdri.image_files import read_hdri
 from datagen.version import code_version
 
@@ -170,7 +171,7 @@ def task_info(plan: TaskRenderPlan, frame_names: list[str], timings: dict[str, f
         "generator_version": code_version(),
         "task": plan.task.to_dict(),
         "job": plan.job.resolved(),
-        "subject_id": f"body:{plan.task.subject_id:04d}",
+        "subject_id": body_subject_key(plan.task.subject_id),
         "phenotype": plan.body.phenotype.to_dict(),
         "appearance": plan.body.appearance.to_dict(),
         "hdri_id": lighting.entry.id,

@@ -699,7 +699,8 @@ class _Framer:
             leads = {e: _edge_extent(uv, e) - max(_edge_extent(lo[:, self.core], e), _edge_extent(hi[:, self.core], e))
                      for e in ("left", "right", "top")}  # fmt: skip
             edge = max(leads, key=leads.get)
-            room = leads[edge] * f_px - self.ranges.margin_fraction * self.height - 1.0
+            across = self.height if edge == "top" else self.width  # the margin is a fraction of that side
+            room = leads[edge] * f_px - self.ranges.margin_fraction * across - 1.0
             want_px = min(want_px, room)
             if want_px < 1.0:
                 return None

@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from datagen.scene.body.phenotype import body_subject_key
+from datagen.scene.body.subject import REST_OFFSETS_CACHE_SIZE, subject_rest_offsets
 from datagen.simulate.noise_model import NoiseModel, sample_noisy
 
 DEFAULT_NOISE_MODEL = Path(__file__).with_name("default_noise.json")
@@ -49,6 +51,11 @@ def load_library_clips(library: str, fps: float) -> list:
     return out
 
 
+# Simulated clips are posed on these subjects' Anny bodies (ids 0..N-1): a pool the
+# rest-offset cache holds whole, so a set of any size builds each body once.
+SIMULATED_SUBJECTS = REST_OFFSETS_CACHE_SIZE
+
+
 @dataclass
 class SimulateReport:
     shards: list[str] = field(default_factory=list)
@@ -59,7 +66,6 @@ class SimulateReport:
 def simulated_clip(index: int, seed: int, library_clips: list, model: NoiseModel, frames: int):
     """Clip ``index`` of a simulated set (a schema ``Clip``)."""
     from datagen.motion.subject_motion import motion_on_subject
-    from datagen.scene.body.subject import subject_rest_offsets
     from datagen.shards.schema import Clip, Motion
     from datagen.skeleton import canonical_rest_offsets
 
@@ -70,7 +76,7 @@ def simulated_clip(index: int, seed: int, library_clips: list, model: NoiseModel
     source = usable[index % len(usable)]
     length = min(frames, source.num_frames)
     start = int(rng.integers(0, source.num_frames - length + 1))
-    subject = int(rng.integers(0, 10_000))
+    subject = int(rng.integers(0, SIMULATED_SUBJECTS))
     offsets = subject_rest_offsets(subject)
     window = slice(start, start + length)
     q, root = motion_on_subject(
@@ -86,7 +92,7 @@ def simulated_clip(index: int, seed: int, library_clips: list, model: NoiseModel
     noisy_q, noisy_root, confidence = sample_noisy(model, q, root, rng, like=int(order[turn % len(order)]))
     return Clip(
         clip_id=f"sim-{seed}-{index:06d}",
-        subject_id=f"body:{subject:04d}",
+        subject_id=body_subject_key(subject),
         performer_id=source.performer_id,
         category=source.category,
         motion_source=source.source,

@@ -15,7 +15,7 @@ from datagen.scene.body.phenotype import (
     parse_body_subject_key,
     sample_phenotype,
 )
-from datagen.skeleton import JOINT_INDEX, JOINT_NAMES, MIRROR_INDICES, PARENTS
+from datagen.skeleton import JOINT_INDEX, MIRROR_INDICES, PARENTS
 from tests.fixtures import random_quat_wxyz
 
 SUBJECTS = (0, 1, 2, 3)
@@ -90,11 +90,14 @@ def test_the_t_pose_has_straight_arms_palms_down_and_soles_on_the_floor(rigs):
         assert np.abs(np.diff(leg[:, :2], axis=0)).max() < 1e-9  # straight down
     vertices = skinned_vertices(rig.rest, rig.tpose, rig.rest.bone_heads[0])
     assert abs(vertices[:, 2].min()) < 1e-9
-    # Palm down: the knuckles are level with the wrist, the fingertips' bones above the palm's normal side.
-    names = rig.rest.bone_names
-    heads = rig.tpose_heads
-    knuckles = heads[[names.index(f"finger{k}-1.L") for k in (2, 3, 4, 5)]]
-    assert np.ptp(knuckles[:, 2]) < 0.02 and np.ptp(knuckles[:, 1]) > 0.03  # a flat row across the hand
+    # Palms down: a flat row of knuckles across the hand, the back of the hand facing up.
+    names, heads = rig.rest.bone_names, rig.tpose_heads
+    for s, sx in (("L", 1.0), ("R", -1.0)):
+        knuckles = heads[[names.index(f"finger{k}-1.{s}") for k in (2, 3, 4, 5)]]
+        assert np.ptp(knuckles[:, 2]) < 0.02 and np.ptp(knuckles[:, 1]) > 0.03
+        wrist = heads[names.index(f"wrist.{s}")]
+        back = sx * np.cross(knuckles[0] - wrist, knuckles[3] - wrist)  # index x little knuckle
+        assert back[2] > 0.9 * np.linalg.norm(back)
 
 
 def test_posed_smpl24_joints_are_exactly_the_posed_anny_points(rigs):
@@ -119,14 +122,32 @@ def test_numpy_skinning_is_annys_own(rigs):
     assert np.abs(ours[0] - rig.rest.vertices).max() > 0.2  # it really moved
 
 
-def test_every_anny_bone_has_an_owner_and_turns_with_it(rigs):
+def test_a_joint_moves_only_the_body_it_owns(rigs):
+    """Bending the left elbow moves the left forearm and hand, and nothing else."""
     _, rig = rigs[0]
     assert set(rig.rest.bone_names) <= set(OWNER)
-    globals_ = quat_wxyz_to_matrix(random_quat_wxyz(np.random.default_rng(1), (1, 24)))
-    bones = rig.bone_rotations(globals_)
-    for b, name in enumerate(rig.rest.bone_names):
-        j = JOINT_NAMES.index(OWNER[name])
-        np.testing.assert_allclose(bones[0, b], globals_[0, j] @ rig.tpose[b], atol=1e-12)
+    rest_globals = np.tile(np.eye(3), (1, 24, 1, 1))
+    bent = rest_globals.copy()
+    elbow = JOINT_INDEX["left_elbow"]
+    bent[0, [j for j in range(24) if j == elbow or _descends(j, elbow)]] = quat_wxyz_to_matrix(
+        np.array([np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)])  # 90 degrees about +Z
+    )
+    root = rig.rest.bone_heads[0]
+    before = skinned_vertices(rig.rest, rig.bone_rotations(rest_globals), root)[0]
+    after = skinned_vertices(rig.rest, rig.bone_rotations(bent), root)[0]
+    moved = np.linalg.norm(after - before, axis=1) > 1e-6
+    names = rig.rest.bone_names
+    owner_of = np.array([OWNER[names[b]] for b in rig.rest.weight_bones[:, 0]])  # each vertex's main bone
+    assert moved[np.isin(owner_of, ["left_wrist", "left_hand"])].all()
+    assert not moved[np.isin(owner_of, ["right_wrist", "right_hand", "head", "left_knee", "pelvis"])].any()
+
+
+def _descends(j: int, ancestor: int) -> bool:
+    while PARENTS[j] >= 0:
+        j = PARENTS[j]
+        if j == ancestor:
+            return True
+    return False
 
 
 def test_hand_poses_vary_smoothly_and_deterministically(rigs):

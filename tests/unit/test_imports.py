@@ -9,7 +9,7 @@ import pytest
 from tests.fixtures import REPO_ROOT
 
 HEAVY = ("bpy", "mediapipe", "ray")
-DATAGEN_EXTRA = ("bpy", "mediapipe", "ray", "OpenImageIO", "OpenEXR", "cv2", "jax")
+DATAGEN_EXTRA = ("bpy", "mediapipe", "ray", "OpenImageIO", "OpenEXR", "cv2", "jax", "anny", "warp")
 LIGHT_MODULES = (
     "datagen", "datagen.skeleton", "datagen.rotations", "datagen.kinematics", "datagen.mirror",
     "datagen.yaw", "datagen.shards", "datagen.cli", "datagen.shards.report", "datagen.estimate.landmark_fit",

@@ -168,6 +168,16 @@ def test_lighting_and_passes_follow_the_job(tiny):
     np.testing.assert_array_equal(other.camera.world_to_camera, plan.camera.world_to_camera)
 
 
+def test_each_choice_has_its_own_stream_so_camera_settings_leave_light_floor_and_hands_alone(tiny):
+    job = tiny[0]
+    plan = plan_of(tiny, 0)
+    camera = dataclasses.replace(job.camera, person_height=(0.4, 0.5), partly_out=1.0, focal_length_mm=(30.0, 40.0))
+    other = plan_of(tiny, 0, job=dataclasses.replace(job, camera=camera))
+    assert np.abs(other.camera.world_to_camera - plan.camera.world_to_camera).max() > 1e-3
+    assert other.lighting == plan.lighting and other.ground == plan.ground
+    np.testing.assert_array_equal(other.bone_rotations, plan.bone_rotations)
+
+
 def test_a_plan_is_frozen(tiny):
     plan = plan_of(tiny, 0)
     with pytest.raises(dataclasses.FrozenInstanceError):

@@ -1,6 +1,6 @@
 """The Anny parametric human (PyPI ``anny``, Apache-2.0, built on MakeHuman's CC0 assets).
 
-The only module that imports ``anny`` and ``torch``. Everything else of the body works on
+The only module that imports ``anny`` (and, to run it, ``torch``). Everything else of the body works on
 :class:`AnnyRest`, plain numpy arrays of one phenotype's rest body, and asks this module
 for Anny's own skinning only to check against it.
 
@@ -106,12 +106,15 @@ def anny_rest(phenotype: dict[str, float]) -> AnnyRest:
     orientations = out["rest_bone_poses"][0, :, :3, :3].numpy().astype(np.float64)
     offset = np.array([-heads[0, 0], -heads[0, 1], -vertices[:, 2].min()])
     uv = model.texture_coordinates.numpy().astype(np.float64)
-    return AnnyRest(
+    parents = np.asarray([int(p) for p in model.bone_parents], dtype=np.int64)
+    if parents[0] >= 0 or np.any(parents[1:] >= np.arange(1, len(parents))):
+        raise ValueError("Anny's bones are not in parent-first order (root first, each parent before its children)")
+    rest = AnnyRest(
         vertices=vertices + offset,
         faces=model.get_triangular_faces().numpy().astype(np.int64),
         face_uvs=uv[model.face_texture_coordinate_indices.numpy()],
         bone_names=tuple(model.bone_labels),
-        bone_parents=np.asarray([int(p) for p in model.bone_parents], dtype=np.int64),
+        bone_parents=parents,
         bone_heads=heads + offset,
         bone_orientations=orientations,
         weight_bones=model.vertex_bone_indices.numpy().astype(np.int64),
@@ -119,6 +122,10 @@ def anny_rest(phenotype: dict[str, float]) -> AnnyRest:
         face_parts=_face_parts(),
         offset=offset,
     )
+    for name in ("vertices", "faces", "face_uvs", "bone_parents", "bone_heads", "bone_orientations", "weight_bones"):
+        getattr(rest, name).setflags(write=False)
+    rest.weights.setflags(write=False)
+    return rest
 
 
 def anny_skinned_vertices(

@@ -22,6 +22,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from datagen.rotations import axis_angle_to_matrix, swing_matrix
 from datagen.scene.body.anny_model import AnnyRest
 from datagen.skeleton import JOINT_INDEX, JOINT_NAMES, rest_positions_to_offsets
 
@@ -64,23 +65,6 @@ OWNER = _owners()
 JOINT_POINTS = _joint_points()
 
 
-def _shortest_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(3, 3) the smallest rotation taking direction ``a`` to direction ``b``."""
-    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
-    axis, cos = np.cross(a, b), float(a @ b)
-    sin = float(np.linalg.norm(axis))
-    if sin < 1e-12:
-        return np.eye(3)
-    k = axis / sin
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + sin * K + (1 - cos) * K @ K
-
-
-def _about_x(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
-
-
 def posed_bone_heads(rest: AnnyRest, bone_rotations: np.ndarray, root_head: np.ndarray) -> np.ndarray:
     """(..., B, 3) posed bone heads: each head follows its parent's rotation about the parent's head.
 
@@ -89,7 +73,7 @@ def posed_bone_heads(rest: AnnyRest, bone_rotations: np.ndarray, root_head: np.n
         root_head: (..., 3) the root bone's head.
     """
     heads = np.empty(bone_rotations.shape[:-2] + (3,))
-    heads[..., 0, :] = root_head
+    heads[..., 0, :] = root_head  # every parent precedes its children (checked by anny_rest)
     for b in range(1, rest.num_bones):
         p = rest.bone_parents[b]
         heads[..., b, :] = heads[..., p, :] + bone_rotations[..., p, :, :] @ (rest.bone_heads[b] - rest.bone_heads[p])
@@ -107,6 +91,9 @@ class AnnyRig:
         tpose_heads: (B, 3) bone heads in the T-pose (soles on z = 0).
         joint_positions: (24, 3) smpl24 joints in the T-pose.
         offsets: (24, 3) the subject's smpl24 rest offsets (``offsets[0] == 0``).
+        stature_m: the T-pose's standing height, sole (z = 0) to the top of the scalp.
+
+    Every array is read-only: a rig is built once per subject and shared by its tasks.
     """
 
     rest: AnnyRest
@@ -115,6 +102,7 @@ class AnnyRig:
     tpose_heads: np.ndarray
     joint_positions: np.ndarray
     offsets: np.ndarray
+    stature_m: float
 
     def bone_rotations(self, joint_globals: np.ndarray, finger_curls: np.ndarray | None = None) -> np.ndarray:
         """(..., B, 3, 3) Anny bone rotations from (..., 24, 3, 3) smpl24 global rotations.
@@ -153,20 +141,20 @@ def tpose_rotations(rest: AnnyRest) -> np.ndarray:
     for side, s, sx in SIDES:
         out = np.array([sx, 0.0, 0.0])
         # Legs straight down; the foot keeps its A-pose orientation (flat on the floor).
-        thigh = _shortest_rotation(head[f"lowerleg01.{s}"] - head[f"upperleg01.{s}"], down)
-        shin = _shortest_rotation(thigh @ (head[f"foot.{s}"] - head[f"lowerleg01.{s}"]), down) @ thigh
+        thigh = swing_matrix(head[f"lowerleg01.{s}"] - head[f"upperleg01.{s}"], down)
+        shin = swing_matrix(thigh @ (head[f"foot.{s}"] - head[f"lowerleg01.{s}"]), down) @ thigh
         set_owned(f"{side}_hip", thigh)
         set_owned(f"{side}_knee", shin)
         # Arms straight out along +-X, the hand in line with the forearm, palm down.
-        upper = _shortest_rotation(head[f"lowerarm01.{s}"] - head[f"upperarm01.{s}"], out)
-        fore = _shortest_rotation(upper @ (head[f"wrist.{s}"] - head[f"lowerarm01.{s}"]), out) @ upper
+        upper = swing_matrix(head[f"lowerarm01.{s}"] - head[f"upperarm01.{s}"], out)
+        fore = swing_matrix(upper @ (head[f"wrist.{s}"] - head[f"lowerarm01.{s}"]), out) @ upper
         knuckles = np.mean([head[f"{f}-1.{s}"] for f in FINGERS[1:]], axis=0)
-        hand = _shortest_rotation(fore @ (knuckles - head[f"wrist.{s}"]), out) @ fore
+        hand = swing_matrix(fore @ (knuckles - head[f"wrist.{s}"]), out) @ fore
         # Back of the hand: index knuckle x little knuckle (times the side's sign) points up when palm down.
         back = sx * np.cross(
             hand @ (head[f"finger2-1.{s}"] - head[f"wrist.{s}"]), hand @ (head[f"finger5-1.{s}"] - head[f"wrist.{s}"])
         )
-        twist = _about_x(np.arctan2(back[1], back[2]))  # turns back's (y, z) onto +Z
+        twist = axis_angle_to_matrix(np.array([np.arctan2(back[1], back[2]), 0.0, 0.0]))  # back's (y, z) onto +Z
         set_owned(f"{side}_shoulder", upper)
         set_owned(f"{side}_elbow", twist @ fore)
         set_owned(f"{side}_wrist", twist @ hand)
@@ -198,9 +186,13 @@ def build_anny_rig(rest: AnnyRest) -> AnnyRig:
     owner = np.array([JOINT_INDEX[OWNER[n]] for n in rest.bone_names])
     C = tpose_rotations(rest)
     # Straightening the legs lowers the feet a few millimetres: lift the whole body back onto the floor.
-    lift = np.array([0.0, 0.0, -skinned_vertices(rest, C, rest.bone_heads[0])[:, 2].min()])
+    tpose_z = skinned_vertices(rest, C, rest.bone_heads[0])[:, 2]
+    lift = np.array([0.0, 0.0, -tpose_z.min()])
     rest = replace(rest, vertices=rest.vertices + lift, bone_heads=rest.bone_heads + lift, offset=rest.offset + lift)
     heads = posed_bone_heads(rest, C, rest.bone_heads[0])
-    rig = AnnyRig(rest, owner, C, heads, np.zeros((24, 3)), np.zeros((24, 3)))
+    rig = AnnyRig(rest, owner, C, heads, np.zeros((24, 3)), np.zeros((24, 3)), float(np.ptp(tpose_z)))
     joints = rig.joints_from_heads(heads)
-    return replace(rig, joint_positions=joints, offsets=rest_positions_to_offsets(joints))
+    rig = replace(rig, joint_positions=joints, offsets=rest_positions_to_offsets(joints))
+    for array in (rest.vertices, rest.bone_heads, rest.offset, owner, C, heads, rig.joint_positions, rig.offsets):
+        array.setflags(write=False)
+    return rig

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from datagen.rotations import axis_angle_to_matrix
 from datagen.scene.body.anny_rig import FINGERS, SIDES, AnnyRig
 
 # Flexion in degrees, (5 fingers, 3 joints), relative to Anny's rest hand.
@@ -31,6 +32,8 @@ def sample_hand_flexion(rng: np.random.Generator, num_frames: int, fps: float) -
     """(T, 2, 5, 3) flexion degrees of both hands (left, right) over a clip of ``num_frames``."""
     if num_frames < 1:
         raise ValueError(f"a clip has at least one frame, got {num_frames}")
+    if not 0 < fps <= 1000:
+        raise ValueError(f"fps {fps}: allowed above 0, up to 1000")
     names = list(HAND_POSES)
     p = np.array([POSE_WEIGHTS[n] for n in names])
     t = np.arange(num_frames) / fps
@@ -54,13 +57,6 @@ def sample_hand_flexion(rng: np.random.Generator, num_frames: int, fps: float) -
     return out
 
 
-def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotations by ``angle`` (...) radians about the unit ``axis`` (3,)."""
-    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    s, c = np.sin(angle)[..., None, None], np.cos(angle)[..., None, None]
-    return np.eye(3) + s * K + (1 - c) * (K @ K)
-
-
 def finger_curls(rig: AnnyRig, flexion: np.ndarray) -> np.ndarray:
     """(T, B, 3, 3) each Anny bone's finger curl (identity off the fingers) for (T, 2, 5, 3) flexion degrees.
 
@@ -77,5 +73,5 @@ def finger_curls(rig: AnnyRig, flexion: np.ndarray) -> np.ndarray:
             axis /= np.linalg.norm(axis)
             total = np.radians(np.cumsum(flexion[:, hand, f], axis=-1))  # (T, 3)
             for k in range(3):
-                curls[:, names.index(f"{finger}-{k + 1}.{s}")] = _axis_rotation(axis, total[:, k])
+                curls[:, names.index(f"{finger}-{k + 1}.{s}")] = axis_angle_to_matrix(axis * total[:, k, None])
     return curls

@@ -42,9 +42,10 @@ def body_subject_key(subject_id: int) -> str:
 
 def parse_body_subject_key(key: str) -> int:
     """``"body:0042"`` -> 42; raises ValueError on any other namespace."""
-    if not key.startswith(SUBJECT_KEY_PREFIX):
-        raise ValueError(f"not a synthetic body subject key (want 'body:NNNN'): {key!r}")
-    return _check_subject_id(int(key[len(SUBJECT_KEY_PREFIX) :]))
+    number = key[len(SUBJECT_KEY_PREFIX) :]
+    if not key.startswith(SUBJECT_KEY_PREFIX) or not number.isdigit():
+        raise ValueError(f"not a synthetic body subject key (want 'body:NNNN', NNNN digits): {key!r}")
+    return _check_subject_id(int(number))
 
 
 def subject_rng(subject_id: int, stream: int) -> np.random.Generator:
@@ -88,8 +89,9 @@ class Phenotype:
 
     @classmethod
     def default(cls) -> Phenotype:
-        """Anny's own default body (every value 0.5): a 1.63 m figure, for the rig template."""
-        return cls(0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 1.633, "teenager", False)
+        """Anny's own default body (every value 0.5, between its child and young-adult anchors):
+        a 1.63 m figure, for the rig template."""
+        return cls(0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 1.633, "anny-default", False)
 
 
 def _truncated_normal(rng: np.random.Generator, mean: float, sd: float, lo: float, hi: float) -> float:

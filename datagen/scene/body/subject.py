@@ -22,6 +22,7 @@ from datagen.scene.body.texture import paint_texture
 from datagen.skeleton import JOINT_INDEX
 
 SUBJECT_CACHE_SIZE = 8  # bodies a worker keeps (a job cycles through its subjects)
+REST_OFFSETS_CACHE_SIZE = 256  # skeletons kept (no mesh work: a few kB each)
 TEXTURE_SIZE = 1024
 
 
@@ -57,7 +58,7 @@ class SubjectBody:
     @property
     def head_top_m(self) -> float:
         """Height of the top of the scalp above the head joint in the T-pose, metres."""
-        return float(self.phenotype.stature_m - self.rig.joint_positions[JOINT_INDEX["head"], 2])
+        return float(self.rig.stature_m - self.rig.joint_positions[JOINT_INDEX["head"], 2])
 
     def bone_rotations(self, joint_globals: np.ndarray, rng: np.random.Generator, fps: float) -> np.ndarray:
         """(T, B, 3, 3) Anny bone rotations for (T, 24, 3, 3) smpl24 global rotations, hands drawn from ``rng``."""
@@ -70,6 +71,8 @@ def build_subject_body(phenotype: Phenotype, appearance: Appearance, texture_siz
     rig = build_anny_rig(anny_rest(phenotype.anny_kwargs()))
     regions = face_regions(rig.rest, appearance)
     texture = paint_texture(rig.rest, regions, appearance, size=texture_size)
+    for array in (regions, texture):
+        array.setflags(write=False)  # kept per subject and shared by its tasks
     return SubjectBody(phenotype.subject_id, phenotype, appearance, rig, regions, texture)
 
 
@@ -80,9 +83,7 @@ def subject_body(subject_id: int) -> SubjectBody:
     return build_subject_body(phenotype, sample_appearance(subject_id, phenotype))
 
 
-@functools.lru_cache(maxsize=256)
+@functools.lru_cache(maxsize=REST_OFFSETS_CACHE_SIZE)
 def subject_rest_offsets(subject_id: int) -> np.ndarray:
     """(24, 3) smpl24 rest offsets of subject ``subject_id`` (no clothes, no texture)."""
-    offsets = build_anny_rig(anny_rest(sample_phenotype(subject_id).anny_kwargs())).offsets
-    offsets.setflags(write=False)
-    return offsets
+    return build_anny_rig(anny_rest(sample_phenotype(subject_id).anny_kwargs())).offsets
