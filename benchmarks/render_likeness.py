@@ -45,12 +45,11 @@ KINDS = (
     "jumping_jacks", "punches", "jump_forward",
     "crouch", "kneel", "fall_forward",
 )  # fmt: skip
+# Both shoulders, elbows, wrists, hips, knees and ankles: smpl24 joints and BlazePose landmarks by the same names.
 KEY_JOINTS = tuple(
     f"{s}_{j}" for s in ("left", "right") for j in ("shoulder", "elbow", "wrist", "hip", "knee", "ankle")
 )
-KEY_LANDMARKS = tuple(
-    f"{s}_{j}" for s in ("left", "right") for j in ("shoulder", "elbow", "wrist", "hip", "knee", "ankle")
-)
+KEY_LANDMARKS = KEY_JOINTS
 
 
 def run(argv: list, cwd: Path, code_root: Path, log: Path) -> dict:
@@ -135,12 +134,21 @@ def render_side(side: str, code_root: Path, work: Path, library: Path, args) -> 
     run(["render", "run", job], work, code_root, log)
     render_s = time.perf_counter() - start
     if not (work / "shards" / "manifest.json").is_file():
-        run(["estimate", work / "renders", "--out", work / "shards"], work, code_root, log)
+        try:
+            run(["estimate", work / "renders", "--out", work / "shards"], work, code_root, log)
+        except RuntimeError:
+            # A clip MediaPipe never finds fails its task: a measured miss, counted as undetected frames.
+            if not (work / "shards" / "manifest.json").is_file():
+                raise
     return {"side": side, "code": str(code_root), "wall_s": round(render_s, 1)}
 
 
-def landmark_stats(landmarks: np.ndarray) -> dict:
-    """MediaPipe's visibility and 2D jitter of one clip's (T, 33, 6) landmarks (u, v, x, y, z, visibility)."""
+def landmark_stats(landmarks: np.ndarray, truth_2d: np.ndarray | None = None) -> dict:
+    """MediaPipe's visibility and 2D jitter of one clip's (T, 33, 6) landmarks (u, v, x, y, z, visibility).
+
+    With ``truth_2d`` (T, 24, 2), the rendered joints' true pixels, also the jitter of the
+    landmarks' error (landmark minus truth): the estimator's own shake, whatever the motion.
+    """
     from datagen.estimate.blazepose import LANDMARK_INDEX
 
     vis = landmarks[..., 5]
@@ -149,13 +157,20 @@ def landmark_stats(landmarks: np.ndarray) -> dict:
     uv = landmarks[..., :2]
     box_h = np.ptp(uv[detected][:, key, 1], axis=1) if detected.any() else np.array([np.nan])
     run3 = detected[2:] & detected[1:-1] & detected[:-2]
-    accel = np.linalg.norm(uv[2:] - 2 * uv[1:-1] + uv[:-2], axis=-1)[run3][:, key]
-    return {
+    second = lambda x: np.linalg.norm(x[2:] - 2 * x[1:-1] + x[:-2], axis=-1)[run3]  # noqa: E731
+    accel = second(uv[:, key])
+    out = {
         "frames": int(len(vis)),
         "detected": int(detected.sum()),
         "visibility": vis[detected][:, key].ravel().tolist(),
         "jitter_per_box": float(np.mean(accel) / np.median(box_h)) if len(accel) else float("nan"),
     }
+    if truth_2d is not None:
+        from datagen.skeleton import JOINT_INDEX
+
+        error = uv[:, key] - truth_2d[:, [JOINT_INDEX[n] for n in KEY_JOINTS]]
+        out["error_jitter_per_box"] = float(np.mean(second(error)) / np.median(box_h)) if run3.any() else float("nan")
+    return out
 
 
 def summarise_side(work: Path) -> dict:
@@ -178,7 +193,7 @@ def summarise_side(work: Path) -> dict:
             pred = forward_kinematics(c.noisy.rotations_quat_wxyz, c.rest_offsets, c.noisy.root_translation).positions
             true = forward_kinematics(c.clean.rotations_quat_wxyz, c.rest_offsets, c.clean.root_translation).positions
             per_joint.append(1000 * np.linalg.norm((pred - pred[:, :1]) - (true - true[:, :1]), axis=-1).mean(axis=0))
-            stats = landmark_stats(c.landmarks)
+            stats = landmark_stats(c.landmarks, c.ground_truth_2d)
             gt_vis = c.ground_truth_2d_visibility
             kind = c.motion_source.split(":")[-1]  # "procedural:run"
             lands.setdefault(kind, []).append(stats)
@@ -193,6 +208,26 @@ def summarise_side(work: Path) -> dict:
                     **{k: m[k] for k in ("mpjpe_mm", "acceleration_error_mm", "pa_mpjpe_mm")},
                 }
             )
+    # Tasks the estimator failed (no detection in any frame): every frame a miss.
+    manifest = json.loads((work / "shards" / "manifest.json").read_text())
+    for task_id in manifest.get("failed", {}):
+        folder = next((work / "renders").glob(f"*/{task_id}"))
+        gt = np.load(folder / "ground_truth.npz")
+        info = json.loads((folder / "task.json").read_text())
+        frames = len(gt["visibility"])
+        rows.append(
+            {
+                "clip": task_id,
+                "kind": info["task"]["clip_id"].rsplit("-", 1)[-1],
+                "category": info["task"]["category"],
+                "frames": frames,
+                "detected": 0,
+                "all_key_visible": int((gt["visibility"][:, key] > 0.5).all(axis=1).sum()),
+                "mpjpe_mm": float("nan"),
+                "acceleration_error_mm": float("nan"),
+                "pa_mpjpe_mm": float("nan"),
+            }
+        )
     timings = [
         json.loads(p.read_text())["timings"]["render_s_per_frame"] for p in (work / "renders").glob("*/*/task.json")
     ]
@@ -205,14 +240,19 @@ def summarise_side(work: Path) -> dict:
         "render_s_per_frame": float(np.median(timings)) if timings else None,
         "categories": {},
         "per_joint_mm": dict(zip(JOINT_NAMES, np.round(np.mean(per_joint, axis=0), 1).tolist())),
-        "likeness": {k: _pool(v) for k, v in lands.items() if k in ("jumping_jacks", "run")},
+        "likeness": {k: _pool(v) for k, v in sorted(lands.items())},
+        "likeness_all": _pool([x for v in lands.values() for x in v]),
     }
     for category in ("idle", "locomotion", "dynamic", "edge-case", "all"):
         sel = [r for r in rows if category in ("all", r["category"])]
-        w = np.array([r["frames"] for r in sel], dtype=float)
+        scored = [r for r in sel if np.isfinite(r["mpjpe_mm"])]  # errors over the estimated clips
+        w = np.array([r["frames"] for r in scored], dtype=float)
         out["categories"][category] = {
-            k: float(np.nansum([r[k] * n for r, n in zip(sel, w)]) / w.sum())
+            k: float(np.sum([r[k] * n for r, n in zip(scored, w)]) / w.sum())
             for k in ("mpjpe_mm", "acceleration_error_mm", "pa_mpjpe_mm")
+        } | {
+            "clips": len(sel),
+            "detection_rate": sum(r["detected"] for r in sel) / max(sum(r["frames"] for r in sel), 1),
         }
     return out
 
@@ -223,6 +263,11 @@ def _pool(stats: list[dict]) -> dict:
         "detection_rate": sum(s["detected"] for s in stats) / max(sum(s["frames"] for s in stats), 1),
         "visibility_quartiles": np.round(np.percentile(vis, [10, 25, 50, 75, 90]), 3).tolist() if len(vis) else [],
         "jitter_per_box": float(np.nanmean([s["jitter_per_box"] for s in stats])),
+        **(
+            {"error_jitter_per_box": float(np.nanmean([s["error_jitter_per_box"] for s in stats]))}
+            if stats and "error_jitter_per_box" in stats[0]
+            else {}
+        ),
     }
 
 

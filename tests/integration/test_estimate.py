@@ -149,7 +149,8 @@ def test_a_corrupt_or_missing_frame_fails_its_task_alone(rendered, tmp_path):
     info["task"]["task_id"] = "tiny-job-000002"
     (out / "tiny-job-000002" / "task.json").write_text(json.dumps(info))
     corrupt = out / "tiny-job-000000" / "frames" / "frame_0005.exr"
-    corrupt.write_bytes(corrupt.read_bytes()[: corrupt.stat().st_size // 2])
+    # Cut inside the first part (Combined, what the estimator reads): later passes are not read here.
+    corrupt.write_bytes(corrupt.read_bytes()[: corrupt.stat().st_size // 8])
     (out / "tiny-job-000001" / "frames" / "frame_0003.exr").unlink()
     result = estimate(tmp_path / "out", "--out", tmp_path / "shards")
     summary = json.loads(result.stdout)

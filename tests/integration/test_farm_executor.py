@@ -21,8 +21,8 @@ pytestmark = pytest.mark.slow  # every test here renders, trains or runs the dem
 VENV_BIN = Path(sys.executable).parent
 
 
-def write_job(folder: Path, bank: Path, **executor) -> Path:
-    text = job_toml(job_for_preset("tiny", str(folder / "out")))
+def write_job(folder: Path, bank: Path, seed: int = 0, **executor) -> Path:
+    text = job_toml(job_for_preset("tiny", str(folder / "out"))).replace("\nseed = 0\n", f"\nseed = {seed}\n", 1)
     text = text.replace("resolution = [128, 128]", "resolution = [64, 64]").replace("samples = 8", "samples = 1")
     text = text.replace('hdri_bank = "hdri_bank"', f'hdri_bank = "{bank}"')
     for key, value in executor.items():
@@ -122,26 +122,33 @@ def test_a_worker_killed_mid_frame_is_replaced_and_its_task_retried(bank, tmp_pa
 def test_a_task_that_always_fails_is_reported_and_the_others_finish(bank, tmp_path):
     from datagen.farm.job import load_job
     from datagen.farm.tasks import expand_tasks
+    from datagen.render.task_plan import LIGHTING_STREAM, task_rng
+    from datagen.scene.hdri.bank import load_bank
+    from datagen.scene.hdri.lighting import sample_lighting
 
     # Task 0 first renders fine and tells us its HDRI; then that file is corrupted in a copy of the bank.
+    # The job seed is the first whose two tasks are lit by different maps (the lighting draw alone).
     first = tmp_path / "first"
     first.mkdir()
-    job_file = write_job(first, bank)
-    job = load_job(job_file)
-    tasks, _ = expand_tasks(job, JobMotion(job).entries())
+    for seed in range(20):
+        job_file = write_job(first, bank, seed=seed)
+        job = load_job(job_file)
+        tasks, _ = expand_tasks(job, JobMotion(job).entries())
+        lit = [sample_lighting(task_rng(t, LIGHTING_STREAM), load_bank(bank), job.lighting.intensity) for t in tasks]
+        if lit[0].entry.id != lit[1].entry.id:
+            break
     assert render("run", job_file).returncode == 0
     used = [json.loads((f / "task.json").read_text())["hdri_id"] for f in task_folders(job_file)]
     assert used[0] != used[1], "the test needs the two tasks lit by different HDRIs"
     broken_bank = tmp_path / "bank"
     shutil.copytree(bank, broken_bank)
-    from datagen.scene.hdri.bank import load_bank
 
     bad = next(Path(e.path) for e in load_bank(broken_bank) if e.id == used[0])
     bad.write_bytes(b"not an image" * 10)
 
     second = tmp_path / "second"
     second.mkdir()
-    job_file = write_job(second, broken_bank, attempts=2)
+    job_file = write_job(second, broken_bank, seed=seed, attempts=2)
     result = render("run", "--json", job_file)
     assert result.returncode == 1
     summary = json.loads(result.stdout)
