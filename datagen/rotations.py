@@ -131,7 +131,7 @@ def make_quat_continuous(quat_wxyz: np.ndarray, axis: int = 0) -> np.ndarray:
     dots = np.sum(q[1:] * q[:-1], axis=-1)
     # A flip at step t flips every later frame too: cumulative parity of the flips.
     flips = np.cumsum(dots < 0, axis=0) % 2
-    sign = np.concatenate([np.ones_like(flips[:1]), 1 - 2 * flips], axis=0)
+    sign = np.concatenate([np.ones((1,) + q.shape[1:-1], dtype=flips.dtype), 1 - 2 * flips], axis=0)  # T = 1 too
     return np.moveaxis(q * sign[..., None].astype(q.dtype), 0, axis)
 
 

@@ -44,11 +44,12 @@ def render_preview(
     preset: RenderPreset,
     seed: int = 0,
     kind: str = "walk",
-    person_height: tuple[float, float] = (0.3, 0.95),
+    person_height: tuple[float, float] = (0.6, 0.9),
 ) -> PreviewResult:
     """Render one still to ``out_png``; returns the camera and joints for checking.
 
-    ``person_height``: the range the person's share of the image height is drawn from.
+    ``person_height``: the range the person's share of the image height is drawn from (a
+    still is for looking at the body: bigger than a clip's 0.3-0.95 by default).
     """
     from datagen.render.blender_camera import add_camera
     from datagen.render.rig import build_subject, keyframe_motion

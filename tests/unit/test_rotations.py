@@ -111,6 +111,12 @@ def test_make_quat_continuous_removes_sign_flips_along_time(rng):
     assert same_rotation(smooth, jumpy, 1e-12)
 
 
+def test_make_quat_continuous_keeps_a_one_frame_track(rng):
+    one = random_quat_wxyz(rng, (1, 7))
+    np.testing.assert_array_equal(make_quat_continuous(one, axis=0), one)
+    np.testing.assert_array_equal(make_quat_continuous(one[:, 0], axis=0), one[:, 0])
+
+
 def test_bad_shapes_raise_value_errors():
     with pytest.raises(ValueError, match="last dimension 4"):
         quat_wxyz_to_matrix(np.zeros((5, 3)))
