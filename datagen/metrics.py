@@ -180,6 +180,37 @@ def acceleration_error(pred: np.ndarray, target: np.ndarray, *, per_frame: bool 
     return _reduce(MM_PER_M * np.linalg.norm(diff, axis=-1).mean(axis=-1), per_frame)
 
 
+SWAP_LIMB_JOINTS = ("elbow", "wrist", "knee", "ankle")
+SWAP_MARGIN_M = 0.05  # the crossed assignment must fit better by this much: symmetric poses are not swaps
+
+
+def left_right_swap_rate(
+    pred: np.ndarray, target: np.ndarray, margin_m: float = SWAP_MARGIN_M, *, per_frame: bool = False
+) -> float | np.ndarray:
+    """Fraction of (frame, limb) where the prediction has the left and right limb swapped.
+
+    For each of the elbows, wrists, knees and ankles (pelvis-relative positions), a frame
+    counts a swap when pairing predicted left with true right and predicted right with
+    true left is closer, in summed distance, than the straight pairing by more than
+    ``margin_m``: the failure where the estimator takes a person's back for their front.
+
+    Args:
+        pred, target: (..., T, 24, 3) smpl24 joint positions, metres.
+        per_frame: return (..., T) fractions of the four limbs swapped per frame.
+    """
+    pred = _positions(pred, "pred", num_joints=NUM_JOINTS)
+    target = _positions(target, "target", num_joints=NUM_JOINTS)
+    _same_shape(pred, target, "pred", "target")
+    root = JOINT_INDEX["pelvis"]
+    pred, target = pred - pred[..., root : root + 1, :], target - target[..., root : root + 1, :]
+    left = [JOINT_INDEX[f"left_{j}"] for j in SWAP_LIMB_JOINTS]
+    right = [JOINT_INDEX[f"right_{j}"] for j in SWAP_LIMB_JOINTS]
+    distance = lambda a, b: np.linalg.norm(a - b, axis=-1)  # noqa: E731
+    straight = distance(pred[..., left, :], target[..., left, :]) + distance(pred[..., right, :], target[..., right, :])
+    crossed = distance(pred[..., left, :], target[..., right, :]) + distance(pred[..., right, :], target[..., left, :])
+    return _reduce((crossed + margin_m < straight).mean(axis=-1), per_frame)
+
+
 def jitter(pred: np.ndarray, fps: float, *, per_frame: bool = False) -> float | np.ndarray:
     """Mean jerk magnitude of the joints, **m/s^3**.
 

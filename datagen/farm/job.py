@@ -74,6 +74,7 @@ class RenderSettings:
     resolution: ImageSize | tuple[ImageSize, ...] = (128, 128)
     samples: int = 4
     denoise: bool = False
+    max_bounces: int = 4  # Cycles light bounces
     passes: tuple[str, ...] = RENDER_PASSES
 
     def __post_init__(self) -> None:
@@ -268,6 +269,7 @@ def _validate(path: str, job: JobSpec) -> None:
         RESOLUTION_ALLOWED,
     )
     _check(path, "[render] samples", 1 <= r.samples <= 4096, r.samples, "1 to 4096")
+    _check(path, "[render] max_bounces", 0 <= r.max_bounces <= 64, r.max_bounces, "0 to 64")
     bad = [p for p in r.passes if p not in RENDER_PASSES]
     _check(
         path,
@@ -364,6 +366,7 @@ def job_for_preset(preset: str, output_root: str = "build/renders") -> JobSpec:
             resolution=resolution,
             samples=p.samples,
             denoise=p.denoise,
+            max_bounces=p.max_bounces,
             passes=engine_passes,
         ),
     )
@@ -410,6 +413,7 @@ _COMMENTS = {
     "(e.g. [[384, 216], [320, 240], [256, 256]])",
     "render.samples": "samples per pixel",
     "render.denoise": "OpenImageDenoise on the Combined pass",
+    "render.max_bounces": "Cycles light bounces (0 = direct light only)",
     "render.passes": "multilayer EXR passes: combined, depth, normal, vector, object_index (Cycles)",
     "executor.kind": "local (worker processes on this machine) | ray",
     "executor.workers": "worker processes (local) or actors (ray)",

@@ -219,6 +219,7 @@ def plan_task_render(job: JobSpec, task: RenderTask, clip: MotionClip, bank: lis
             r.samples,
             r.denoise,
             threads=job.executor.threads_per_worker,
+            max_bounces=r.max_bounces,
         ),
         passes=RenderPasses(
             normal="normal" in r.passes,
