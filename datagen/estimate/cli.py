@@ -12,9 +12,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "estimate",
         help="run the pose estimator on rendered tasks and write paired shards",
         description="For every finished render task under OUTPUT_ROOT not yet estimated: run MediaPipe BlazePose "
-        "(tracking mode) on its frames, fit the landmarks to smpl24 rotations on the canonical body, "
-        "and pair them with the clean ground truth in schema v1 shards in SHARDS_DIR. A rerun adds new "
-        "shards for new tasks only; a killed run resumes.",
+        "(tracking mode, a fresh tracker each time) on its frames and on K-1 image-space variants of them "
+        "(flips, crops, blur, noise, colour, JPEG and H.264, dropped frames, occluders: the job's [estimate] "
+        "table), fit the landmarks to smpl24 rotations on the canonical body, and pair each with the clean "
+        "ground truth in schema v1 shards in SHARDS_DIR: K pairs per render. A rerun adds new shards for "
+        "new tasks only; a killed run resumes.",
     )
     p.add_argument(
         "output_root",
@@ -50,6 +52,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "known: use the calibrated camera rotation and height",
     )
     p.add_argument("--clips-per-shard", type=int, default=64, metavar="N", help="clips per shard (default 64)")
+    p.add_argument(
+        "--variants",
+        type=int,
+        metavar="K",
+        help="pairs per render: the estimate on the frames as rendered plus K-1 image-space variants "
+        "(default: each task's job, [estimate] variants; 1: no variants)",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
 
@@ -69,15 +78,23 @@ def run(args: argparse.Namespace) -> int:
 
     def start(count: int) -> None:
         nonlocal bar
-        bar = tqdm(total=count, desc="estimating", unit="clip", disable=None)
+        bar = tqdm(total=count, desc="estimating", unit="render", disable=None)
 
     def step(task_id: str, timing: dict) -> None:
         bar.update(1)
         if "frames" in timing:
-            bar.set_postfix_str(f"{task_id}: {timing['detected']}/{timing['frames']} frames detected")
+            pairs = len(timing["variants"])
+            bar.set_postfix_str(f"{task_id}: {pairs} pairs, {timing['detected']}/{timing['frames']} frames detected")
 
     report = run_estimate(
-        args.output_root, args.out, args.estimator, args.gravity, args.clips_per_shard, on_task=step, on_start=start
+        args.output_root,
+        args.out,
+        args.estimator,
+        args.gravity,
+        args.clips_per_shard,
+        on_task=step,
+        on_start=start,
+        variants=args.variants,
     )
     if bar is not None:
         bar.close()
@@ -85,8 +102,11 @@ def run(args: argparse.Namespace) -> int:
     detected = sum(t["detected"] for t in report.timings)
     estimate_s = sum(t["estimate_s"] for t in report.timings)
     fit_s = sum(t["fit_s"] for t in report.timings)
+    pairs = sum(len(t["variants"]) for t in report.timings)
+    vary_s = sum(t["vary_s"] for t in report.timings)
     summary = {
         "estimated": len(report.estimated),
+        "pairs": pairs,
         "already_estimated": report.already,
         "failed": report.failed,
         "new_shards": report.new_shards,
@@ -94,13 +114,14 @@ def run(args: argparse.Namespace) -> int:
         "detected_frames": detected,
         "estimator_frames_per_s": frames / estimate_s if estimate_s else None,
         "fit_frames_per_s": frames / fit_s if fit_s else None,
+        "variant_frames_per_s": frames / vary_s if vary_s else None,
         "shards_dir": str(args.out),
     }
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
         print(
-            f"{len(report.estimated)} clips estimated ({detected}/{frames} frames detected), "
+            f"{len(report.estimated)} renders estimated into {pairs} pairs ({detected}/{frames} frames detected), "
             f"{report.already} already in {args.out}, {len(report.failed)} failed; "
             f"new shards: {', '.join(report.new_shards) or 'none'}"
         )

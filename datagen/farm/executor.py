@@ -60,8 +60,9 @@ class RunReport:
 
 def _comparable(resolved: dict) -> dict:
     """A resolved job without what may change between runs of the same job: the executor, the
-    spelling of paths, and the number of clips (task i depends on (seed, i) alone, so a job grows)."""
-    out = {k: v for k, v in resolved.items() if k != "executor"}
+    estimate stage's settings (they change no render), the spelling of paths, and the number
+    of clips (task i depends on (seed, i) alone, so a job grows)."""
+    out = {k: v for k, v in resolved.items() if k not in ("executor", "estimate")}
     out["motion"] = {k: v for k, v in out["motion"].items() if k != "clips"}
     out["output_root"] = str(Path(out["output_root"]).resolve())
     out["lighting"] = {**out["lighting"], "hdri_bank": str(Path(out["lighting"]["hdri_bank"]).resolve())}

@@ -14,6 +14,7 @@ import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
+from datagen.estimate.image_variants import VARIANT_KINDS
 from datagen.scene.render_preset import ENGINES, PRESETS
 
 RENDER_PASSES = ("combined", "depth", "normal", "vector", "object_index")
@@ -96,6 +97,21 @@ def image_sizes(resolution) -> tuple[ImageSize, ...]:
 
 
 @dataclass(frozen=True)
+class EstimateSettings:
+    """How ``datagen estimate`` turns each rendered clip into pairs (``datagen.estimate.image_variants``).
+
+    Each render is estimated ``variants`` times from a fresh tracker: once on its frames as
+    rendered, then on ``variants - 1`` image-space variants, each of ``ops_per_variant``
+    kinds drawn from ``variant_kinds`` (weights ``variant_weights``, empty: equal).
+    """
+
+    variants: int = 4  # K: pairs per render, the unvaried estimate included
+    variant_kinds: tuple[str, ...] = VARIANT_KINDS
+    variant_weights: tuple[float, ...] = ()
+    ops_per_variant: int = 2
+
+
+@dataclass(frozen=True)
 class ExecutorSettings:
     kind: str = "local"
     workers: int = 1  # on 2 cores one worker with 2 threads beats two workers
@@ -115,6 +131,7 @@ class JobSpec:
     camera: CameraSettings = field(default_factory=CameraSettings)
     lighting: LightingSettings = field(default_factory=LightingSettings)
     render: RenderSettings = field(default_factory=RenderSettings)
+    estimate: EstimateSettings = field(default_factory=EstimateSettings)
     executor: ExecutorSettings = field(default_factory=ExecutorSettings)
 
     def resolved(self) -> dict:
@@ -140,6 +157,7 @@ TABLES = {
     "camera": CameraSettings,
     "lighting": LightingSettings,
     "render": RenderSettings,
+    "estimate": EstimateSettings,
     "executor": ExecutorSettings,
 }
 
@@ -171,7 +189,8 @@ def _coerce(path: str, where: str, value, default):
             value,
             f"a list like {list(default)}",
         )
-        return tuple(_coerce(path, where, v, default[0]) for v in value)
+        element = default[0] if default else 0.0  # an empty default is a list of numbers (weights)
+        return tuple(_coerce(path, where, v, element) for v in value)
     raise TypeError(where)
 
 
@@ -285,6 +304,7 @@ def _validate(path: str, job: JobSpec) -> None:
         list(r.passes),
         "object_index only with engine CYCLES (it is a Cycles pass)",
     )
+    check_estimate_settings(path, job.estimate)
     _check(path, "[executor] kind", e.kind in EXECUTORS, e.kind, ", ".join(EXECUTORS))
     _check(path, "[executor] workers", 1 <= e.workers <= 4096, e.workers, "1 to 4096")
     _check(
@@ -298,6 +318,47 @@ def _validate(path: str, job: JobSpec) -> None:
     _check(
         path, "[executor] task_timeout_s", 1.0 <= e.task_timeout_s <= 7 * 86400, e.task_timeout_s, "1 to 604800 seconds"
     )
+
+
+MAX_VARIANTS = 64
+
+
+def check_estimate_settings(path: str, settings: EstimateSettings) -> None:
+    """JobError naming the ``[estimate]`` field of ``path`` that is out of range."""
+    _check(
+        path, "[estimate] variants", 1 <= settings.variants <= MAX_VARIANTS, settings.variants, f"1 to {MAX_VARIANTS}"
+    )
+    kinds = settings.variant_kinds
+    _check(
+        path,
+        "[estimate] variant_kinds",
+        0 < len(kinds) == len(set(kinds)) and all(k in VARIANT_KINDS for k in kinds),
+        list(kinds),
+        f"a list of different kinds from {', '.join(VARIANT_KINDS)}",
+    )
+    weights = settings.variant_weights
+    _check(
+        path,
+        "[estimate] variant_weights",
+        not weights or (len(weights) == len(kinds) and min(weights) >= 0 and sum(weights) > 0),
+        list(weights),
+        f"empty (equal weights) or {len(kinds)} weights >= 0, one per variant kind, not all 0",
+    )
+    drawable = sum(1 for w in weights if w > 0) if weights else len(kinds)
+    _check(
+        path,
+        "[estimate] ops_per_variant",
+        1 <= settings.ops_per_variant <= drawable,
+        settings.ops_per_variant,
+        f"1 to {drawable} (the kinds that can be drawn)",
+    )
+
+
+def estimate_settings_from_dict(data: dict | None, path: str = "task.json [job] estimate") -> EstimateSettings:
+    """The ``[estimate]`` table a task recorded (defaults for a task rendered before the table existed)."""
+    settings = _table(path, "estimate", EstimateSettings, dict(data or {}))
+    check_estimate_settings(path, settings)
+    return settings
 
 
 def parse_job(text: str, path: str = "<job>") -> JobSpec:
@@ -345,6 +406,11 @@ PRESET_CAMERAS = {
 }
 
 
+# K, the pairs made from each render, per preset: above 1 everywhere, so every job's
+# estimate makes several pairs per clip; the small presets keep their tests' estimates short.
+PRESET_VARIANTS = {"tiny": 2, "preview": 2, "demo": 4, "production": 4}
+
+
 def job_for_preset(preset: str, output_root: str = "build/renders") -> JobSpec:
     """The job ``datagen render init --preset`` writes."""
     if preset not in PRESETS:
@@ -369,6 +435,7 @@ def job_for_preset(preset: str, output_root: str = "build/renders") -> JobSpec:
             max_bounces=p.max_bounces,
             passes=engine_passes,
         ),
+        estimate=EstimateSettings(variants=PRESET_VARIANTS.get(preset, EstimateSettings().variants)),
     )
 
 
@@ -415,6 +482,10 @@ _COMMENTS = {
     "render.denoise": "OpenImageDenoise on the Combined pass",
     "render.max_bounces": "Cycles light bounces (0 = direct light only)",
     "render.passes": "multilayer EXR passes: combined, depth, normal, vector, object_index (Cycles)",
+    "estimate.variants": "K: pairs made from each render, the unvaried estimate included (1 = no variants)",
+    "estimate.variant_kinds": "image-space variant kinds a variant draws from: " + ", ".join(VARIANT_KINDS),
+    "estimate.variant_weights": "their weights, one per kind (empty: equal)",
+    "estimate.ops_per_variant": "kinds combined in one variant (e.g. a crop, then H.264)",
     "executor.kind": "local (worker processes on this machine) | ray",
     "executor.workers": "worker processes (local) or actors (ray)",
     "executor.threads_per_worker": "render threads per worker; 0 = all cores",

@@ -16,6 +16,7 @@ from datagen.shards.schema import (
     CAMERA_INTRINSICS,
     CLIP_INT_ATTRS,
     CLIP_STR_ATTRS,
+    CLIP_VARIANT_ATTR,
     KIND_PAIRS,
     KINDS,
     MOTION_ROTATIONS,
@@ -203,9 +204,21 @@ def load_clip(group: h5py.Group, header: ShardHeader) -> tuple[Clip | None, list
         problems.append(f"attribute num_frames is {int(attrs['num_frames'])} but noisy has {noisy.num_frames} frames")
     if meta.get("clip_id", group.name.rsplit("/", 1)[-1]) != group.name.rsplit("/", 1)[-1]:
         problems.append(f"attribute clip_id {meta['clip_id']!r} differs from the group name")
+    variant = None
+    if CLIP_VARIANT_ATTR in attrs:
+        try:
+            variant = json.loads(str(attrs[CLIP_VARIANT_ATTR]))
+        except json.JSONDecodeError as exc:
+            problems.append(f"attribute {CLIP_VARIANT_ATTR} is not valid JSON ({exc})")
+        else:
+            if not isinstance(variant, dict):
+                problems.append(f"attribute {CLIP_VARIANT_ATTR} is {variant!r}, expected a JSON object")
+        if problems:
+            return None, problems
     clip = Clip(
         **meta,
         seed=int(attrs["seed"]),
+        variant=variant,
         rest_offsets=rest,
         canonical_offsets=canonical,
         noisy=noisy,

@@ -7,7 +7,9 @@ root-aligned MPJPE (mm), PA-MPJPE (mm), acceleration error (mm/frame^2) and foot
 ``trainer eval`` poses them, so its raw row is this report's (the report says so in its
 ``posed_on`` field and last line). With more than one estimator, their error statistics
 (per-joint rotation error mean and spread, and its autocorrelation at lags 1-5) are set
-side by side.
+side by side. Clips estimated on image-space variants are also summarised per variant kind
+(``variants``: ``none`` for the unvaried estimates; a clip whose variant combines several
+kinds counts under each).
 """
 
 from __future__ import annotations
@@ -35,13 +37,19 @@ def raw_clip_metrics(clip, fps: float) -> dict:
     )
 
 
+def variant_kinds(clip) -> tuple[str, ...]:
+    """The image-space variant kinds a clip's estimate ran on; ("none",) for the frames as rendered."""
+    kinds = tuple(op["kind"] for op in (clip.variant or {}).get("ops", []))
+    return kinds or ("none",)
+
+
 def pairs_report(paths: list) -> dict:
-    """{"estimators": {name: {"categories": {category: metrics + clips + frames}, "all": ...}},
-    "posed_on", "stream_clips_skipped", "comparison"}."""
+    """{"estimators": {name: {"categories": {category: metrics + clips + frames}, "all": ...,
+    "variants": {kind: ...}}}, "posed_on", "stream_clips_skipped", "comparison"}."""
     from datagen.shards.pair_errors import error_statistics
     from datagen.shards.reader import ShardReader
 
-    rows: dict[str, list[tuple[str, int, dict]]] = defaultdict(list)
+    rows: dict[str, list[tuple[str, int, dict, tuple[str, ...]]]] = defaultdict(list)
     clips_by_estimator: dict[str, list] = defaultdict(list)
     streams = 0
     for path in paths:
@@ -51,7 +59,8 @@ def pairs_report(paths: list) -> dict:
                 if clip.clean is None:
                     streams += 1
                     continue
-                rows[clip.estimator_name].append((clip.category, clip.num_frames, raw_clip_metrics(clip, fps)))
+                metrics = raw_clip_metrics(clip, fps)
+                rows[clip.estimator_name].append((clip.category, clip.num_frames, metrics, variant_kinds(clip)))
                 clips_by_estimator[clip.estimator_name].append(clip)
     if not rows:
         raise ValueError(
@@ -59,10 +68,10 @@ def pairs_report(paths: list) -> dict:
         )
 
     def summarise(entries):
-        frames = np.array([n for _, n, _ in entries], float)
+        frames = np.array([e[1] for e in entries], float)
         out = {"clips": len(entries), "frames": int(frames.sum())}
         for m in METRICS:
-            values = np.array([r[m] for _, _, r in entries])
+            values = np.array([e[2][m] for e in entries])
             ok = np.isfinite(values)
             out[m] = float(np.average(values[ok], weights=frames[ok])) if ok.any() else None
         return out
@@ -72,9 +81,14 @@ def pairs_report(paths: list) -> dict:
         by_category = defaultdict(list)
         for entry in entries:
             by_category[entry[0]].append(entry)
+        by_kind = defaultdict(list)
+        for entry in entries:
+            for kind in entry[3]:
+                by_kind[kind].append(entry)
         estimators[name] = {
             "categories": {c: summarise(e) for c, e in sorted(by_category.items())},
             "all": summarise(entries),
+            "variants": {k: summarise(e) for k, e in sorted(by_kind.items())},
             "statistics": error_statistics(clips_by_estimator[name]),
         }
     report = {"estimators": estimators, "posed_on": POSED_ON, "stream_clips_skipped": streams}
@@ -116,12 +130,21 @@ def format_report(report: dict) -> str:
     for name, est in report["estimators"].items():
         lines.append(f"{name}: {est['all']['clips']} clips, {est['all']['frames']} frames")
         lines.append(f"  {'category':<12} {'clips':>5} {'MPJPE':>7} {'PA-MPJPE':>9} {'accel':>7} {'skating':>8}")
+        fmt = lambda v: "   n/a" if v is None else f"{v:7.1f}"  # noqa: E731
         for category, row in [*est["categories"].items(), ("all", est["all"])]:
-            fmt = lambda v: "   n/a" if v is None else f"{v:7.1f}"  # noqa: E731
             lines.append(
                 f"  {category:<12} {row['clips']:>5} {fmt(row['mpjpe_mm'])} {fmt(row['pa_mpjpe_mm']):>9} "
                 f"{fmt(row['acceleration_error_mm'])} {fmt(row['foot_skating_mm_per_frame']):>8}"
             )
+        if set(est.get("variants", {})) - {"none"}:
+            lines.append(
+                f"  {'variant kind':<12} {'clips':>5} {'MPJPE':>7} {'PA-MPJPE':>9} {'accel':>7} {'skating':>8}"
+            )
+            for kind, row in est["variants"].items():
+                lines.append(
+                    f"  {kind:<12} {row['clips']:>5} {fmt(row['mpjpe_mm'])} {fmt(row['pa_mpjpe_mm']):>9} "
+                    f"{fmt(row['acceleration_error_mm'])} {fmt(row['foot_skating_mm_per_frame']):>8}"
+                )
         stats = est["statistics"]
         lines.append(
             f"  rotation error: mean {np.mean(stats['mean_deg']):.1f} deg over joints, spread "

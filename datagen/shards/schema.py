@@ -9,7 +9,9 @@ A shard is one HDF5 file (``*.h5``)::
     /skeleton/mirror_indices (J,) int32
     /clips/<clip_id>/      attrs: clip_id, subject_id, performer_id, category,
                                   motion_source, seed, estimator_name, estimator_version,
-                                  gravity_mode, hdri_id, num_frames
+                                  gravity_mode, hdri_id, num_frames,
+                                  variant (JSON, optional: the image-space variant the
+                                  estimate ran on, ``datagen.estimate.image_variants``)
         rest_offsets            (J, 3)    float32  the subject's body, metres
         canonical_offsets       (J, 3)    float32  the body the estimator fit used
         clean/rotations_quat_wxyz  (T, J, 4) float32  (pairs only)
@@ -64,6 +66,7 @@ CLIP_STR_ATTRS = (
     "estimator_name", "estimator_version", "gravity_mode", "hdri_id",
 )  # fmt: skip
 CLIP_INT_ATTRS = ("seed", "num_frames")
+CLIP_VARIANT_ATTR = "variant"  # JSON object; absent: the estimate ran on the rendered frames as they are
 
 MOTION_ROTATIONS = "rotations_quat_wxyz"
 MOTION_TRANSLATION = "root_translation"
@@ -125,6 +128,7 @@ class Clip:
     landmarks: np.ndarray | None = None  # (T, L, C)
     ground_truth_2d: np.ndarray | None = None  # (T, J, 2)
     ground_truth_2d_visibility: np.ndarray | None = None  # (T, J)
+    variant: dict | None = None  # the image-space variant's record (``ImageVariant.to_dict()``)
 
     @property
     def num_frames(self) -> int:

@@ -15,6 +15,7 @@ from datagen.shards.clip_checks import clip_problems
 from datagen.shards.schema import (
     CAMERA_EXTRINSICS,
     CAMERA_INTRINSICS,
+    CLIP_VARIANT_ATTR,
     COMPRESSIONS,
     KINDS,
     MOTION_ROTATIONS,
@@ -134,6 +135,8 @@ class ShardWriter:
             write_attr(g, attr, str(getattr(clip, attr)))
         write_attr(g, "seed", int(clip.seed))
         write_attr(g, "num_frames", clip.num_frames)
+        if clip.variant is not None:
+            write_attr(g, CLIP_VARIANT_ATTR, json.dumps(clip.variant, sort_keys=True))
         self._dataset(g, "rest_offsets", np.asarray(clip.rest_offsets, dtype=np.float32))
         self._dataset(g, "canonical_offsets", np.asarray(clip.canonical_offsets, dtype=np.float32))
         if clip.clean is not None:

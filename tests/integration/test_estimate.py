@@ -101,16 +101,27 @@ def test_the_fitted_pose_is_near_the_ground_truth(shards):
 
 @pytest.mark.slow
 def test_estimated_shards_pass_the_checker_and_the_manifest_lists_every_task(shards):
-    folder, _ = shards
+    from datagen.shards.reader import ShardReader
+
+    folder, summary = shards
+    files = sorted(folder.glob("shard-*.h5"))
     check = subprocess.run(
-        [sys.executable, "-m", "datagen", "shards", "check", str(folder / "shard-000000.h5")],
+        [sys.executable, "-m", "datagen", "shards", "check", *map(str, files)],
         capture_output=True,
         text=True,
         timeout=120,
     )
     assert check.returncode == 0, check.stdout + check.stderr
     manifest = json.loads((folder / "manifest.json").read_text())
-    assert manifest["shards"] == {"shard-000000.h5": ["tiny-job-000000", "tiny-job-000001"]}
+    assert sorted(manifest["shards"]) == [f.name for f in files]
+    assert {t for ids in manifest["shards"].values() for t in ids} == {"tiny-job-000000", "tiny-job-000001"}
+    # The tiny preset makes K = 2 pairs per render, each shard of one frame rate.
+    clip_ids = []
+    for path in files:
+        with ShardReader(path) as reader:
+            clip_ids += reader.clip_ids
+    assert summary["pairs"] == len(clip_ids) == 4
+    assert sorted(clip_ids) == ["tiny-job-000000", "tiny-job-000000:v1", "tiny-job-000001", "tiny-job-000001:v1"]
     assert list((folder / ".pending").iterdir()) == []
 
 
@@ -131,10 +142,10 @@ def test_a_rerun_adds_new_shards_for_new_tasks_only(rendered, shards, tmp_path):
     info["task"]["task_id"] = "tiny-job-000002"
     (task / "task.json").write_text(json.dumps(info))
     more = json.loads(estimate(out, "--out", shards_dir).stdout)
-    assert (more["estimated"], more["already_estimated"], more["new_shards"]) == (1, 2, ["shard-000001.h5"])
+    assert (more["estimated"], more["already_estimated"], more["pairs"]) == (1, 2, 2) and more["new_shards"]
     assert (shards_dir / "shard-000000.h5").stat().st_mtime_ns == first
     manifest = json.loads((shards_dir / "manifest.json").read_text())
-    assert manifest["shards"]["shard-000001.h5"] == ["tiny-job-000002"]
+    assert {t for s in more["new_shards"] for t in manifest["shards"][s]} == {"tiny-job-000002"}
 
 
 @pytest.mark.slow
@@ -174,14 +185,13 @@ def test_a_killed_run_resumes_from_its_pending_clips_and_unrecorded_shards(shard
     folder, _ = shards
     shards_dir = tmp_path / "shards"
     shutil.copytree(folder, shards_dir)
+    recorded = json.loads((shards_dir / "manifest.json").read_text())["shards"]
     Manifest().save(shards_dir)  # as if killed before the manifest was written
     empty_root = tmp_path / "empty"
     empty_root.mkdir()
     summary = json.loads(estimate(empty_root, "--out", shards_dir).stdout)
     assert summary["estimated"] == 0
-    assert json.loads((shards_dir / "manifest.json").read_text())["shards"] == {
-        "shard-000000.h5": ["tiny-job-000000", "tiny-job-000001"]
-    }
+    assert json.loads((shards_dir / "manifest.json").read_text())["shards"] == recorded  # task ids, not clip ids
     # A clip estimated into .pending/ by a killed run is gathered, not estimated again.
     from datagen.shards.reader import read_shard
     from datagen.shards.writer import ShardWriter
@@ -191,8 +201,11 @@ def test_a_killed_run_resumes_from_its_pending_clips_and_unrecorded_shards(shard
     with ShardWriter(shards_dir / ".pending" / "tiny-job-000007.h5", fps=header.fps) as writer:
         writer.add_clip(pending)
     summary = json.loads(estimate(empty_root, "--out", shards_dir).stdout)
-    assert summary["estimated"] == 0 and summary["new_shards"] == ["shard-000001.h5"]
-    assert json.loads((shards_dir / "manifest.json").read_text())["shards"]["shard-000001.h5"] == ["tiny-job-000007"]
+    assert summary["estimated"] == 0 and len(summary["new_shards"]) == 1
+    new = summary["new_shards"][0]
+    assert new not in recorded and json.loads((shards_dir / "manifest.json").read_text())["shards"][new] == [
+        "tiny-job-000007"
+    ]
 
 
 @pytest.mark.slow
@@ -211,6 +224,59 @@ def test_undetected_frames_stay_in_the_pair_with_no_confidence(rendered):
     assert clip.num_frames == clip.clean.num_frames == len(frames)
     assert np.all(clip.noisy_confidence[3:6] == 0) and clip.noisy_confidence[:3].min() > 0
     assert np.isfinite(clip.noisy.rotations_quat_wxyz).all()
+
+
+@pytest.mark.slow
+def test_each_variant_pairs_its_estimate_with_the_ground_truth_its_images_show(rendered, tmp_path):
+    """A flip, a dropped-frame and a crop variant of one render, each estimated from a fresh
+    tracker: the flipped pair's clean motion is exactly the mirror of the unvaried one's, the
+    dropped-frame pair's is the unvaried one's at the kept frames, every pair's stored camera
+    projects its clean joints onto its 2D ground truth, and the records round-trip through a shard."""
+    from datagen.estimate.image_variants import ImageVariant, VariantOp
+    from datagen.estimate.mediapipe_pose import MediaPipePose
+    from datagen.estimate.rendered_pair import estimate_rendered_task
+    from datagen.kinematics import forward_kinematics
+    from datagen.mirror import mirror_motion
+    from datagen.render.rendered_task import load_rendered_task
+    from datagen.shards.reader import read_shard
+    from datagen.shards.writer import ShardWriter
+
+    task = load_rendered_task(rendered / "out" / "tiny-job" / "tiny-job-000000")
+    w, h = task.image_size
+    crop = {"x0": 0.1 * w, "y0": 0.2 * h, "width": 0.7 * w, "height": 0.7 * h, "out_width": w, "out_height": h}
+    variants = [
+        ImageVariant(0),
+        ImageVariant(1, (VariantOp("flip", {}),)),
+        ImageVariant(2, (VariantOp("frame_drop", {"k": 2}),)),
+        ImageVariant(3, (VariantOp("crop", crop | {"pad": "edge", "aim": "bottom"}),)),
+    ]
+    clips, timing = estimate_rendered_task(task, MediaPipePose(), "level", variants)
+    plain, flipped, dropped, cropped = clips
+    assert [c.clip_id for c in clips] == ["tiny-job-000000", *(f"tiny-job-000000:v{k}" for k in (1, 2, 3))]
+    q, root, offsets = mirror_motion(plain.clean.rotations_quat_wxyz, plain.clean.root_translation, plain.rest_offsets)
+    np.testing.assert_array_equal(flipped.clean.rotations_quat_wxyz, q)
+    np.testing.assert_array_equal(flipped.clean.root_translation, root)
+    np.testing.assert_array_equal(flipped.rest_offsets, offsets)
+    assert [v["fps"] for v in timing["variants"]] == [30.0, 30.0, 15.0, 30.0]
+    assert dropped.num_frames == dropped.clean.num_frames == 12
+    np.testing.assert_array_equal(dropped.clean.rotations_quat_wxyz, plain.clean.rotations_quat_wxyz[::2])
+    np.testing.assert_array_equal(dropped.ground_truth_2d, plain.ground_truth_2d[::2])
+    assert not np.allclose(cropped.camera.intrinsics, plain.camera.intrinsics)
+    for clip in clips:
+        assert clip.noisy.num_frames == clip.clean.num_frames
+        positions = forward_kinematics(clip.clean.rotations_quat_wxyz, clip.rest_offsets, clip.clean.root_translation)
+        K, E = clip.camera.intrinsics, clip.camera.extrinsics_world_to_camera
+        cam = np.einsum("tij,tkj->tki", E[:, :3, :3], positions.positions) + E[:, None, :3, 3]
+        pixels = cam[..., :2] / cam[..., 2:] * [K[0, 0], K[1, 1]] + K[:2, 2]
+        np.testing.assert_allclose(pixels, clip.ground_truth_2d, atol=0.05, err_msg=clip.clip_id)
+    # The flipped images were estimated, not the mirrored estimate: its stream is its own.
+    assert not np.allclose(flipped.noisy.root_translation, plain.noisy.root_translation)
+    with ShardWriter(tmp_path / "v.h5", fps=30.0) as writer:
+        for clip in (plain, flipped, cropped):
+            writer.add_clip(clip)
+    _, back = read_shard(tmp_path / "v.h5")
+    for clip, variant in zip(back, (variants[0], variants[1], variants[3])):
+        assert ImageVariant.from_dict(json.loads(json.dumps(clip.variant))) == variant
 
 
 def test_bad_arguments_name_what_is_allowed(tmp_path):
@@ -295,10 +361,12 @@ def test_video_footage_gives_the_stream_the_render_path_gives(rendered, shards, 
 def test_known_gravity_and_one_clip_per_shard(rendered, tmp_path):
     from datagen.shards.reader import read_shard
 
-    result = estimate(rendered / "out", "--out", tmp_path / "known", "--gravity", "known", "--clips-per-shard", "1")
+    result = estimate(
+        rendered / "out", "--out", tmp_path / "known", "--gravity", "known", "--clips-per-shard", "1", "--variants", "1"
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     files = sorted((tmp_path / "known").glob("shard-*.h5"))
-    assert len(files) == 2
+    assert len(files) == 2 == json.loads(result.stdout)["pairs"]  # --variants 1: one pair per render
     assert all(c.gravity_mode == "known" for f in files for c in read_shard(f)[1])
 
 
