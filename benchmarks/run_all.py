@@ -24,7 +24,7 @@ HERE = Path(__file__).resolve().parent
 
 # Run on their own, not by `make bench`: render_likeness renders two versions of the code
 # (about an hour on 2 cores) and needs git history and ../shared/footage.
-BY_HAND = ("render_likeness",)
+BY_HAND = ("render_likeness", "render_presets", "pairs_throughput")
 
 
 def machine() -> dict:

@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from datagen.estimate.image_variants import VARIANT_KINDS
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
@@ -59,6 +61,22 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="pairs per render: the estimate on the frames as rendered plus K-1 image-space variants "
         "(default: each task's job, [estimate] variants; 1: no variants)",
     )
+    p.add_argument(
+        "--variant-kinds",
+        metavar="KIND,KIND",
+        help=f"kinds a variant draws from, comma-separated (default: the job's); {', '.join(VARIANT_KINDS)}",
+    )
+    p.add_argument(
+        "--ops-per-variant", type=int, metavar="N", help="kinds combined in one variant (default: the job's)"
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="MediaPipe worker processes (or Ray actors); 0: this process (default: one per core)",
+    )
+    p.add_argument("--executor", choices=("local", "ray"), default="local", help="local processes or a Ray cluster")
+    p.add_argument("--address", default="", metavar="ADDRESS", help="Ray cluster address (empty: start a local one)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
 
@@ -70,6 +88,12 @@ def run(args: argparse.Namespace) -> int:
         return run_video(args)
     if args.fov or args.focal_mm or args.sensor_mm or args.fps:
         raise ValueError("--fov, --focal-mm, --sensor-mm and --fps go with --video; renders record their camera")
+    kinds = tuple(k for k in args.variant_kinds.split(",") if k) if args.variant_kinds is not None else None
+    unknown = [k for k in kinds or () if k not in VARIANT_KINDS]
+    if unknown or kinds == ():
+        raise ValueError(
+            f"--variant-kinds {args.variant_kinds!r}: allowed a comma-separated list of {', '.join(VARIANT_KINDS)}"
+        )
     from tqdm import tqdm
 
     from datagen.estimate.estimate_run import run_estimate
@@ -95,42 +119,19 @@ def run(args: argparse.Namespace) -> int:
         on_task=step,
         on_start=start,
         variants=args.variants,
+        variant_kinds=kinds,
+        ops_per_variant=args.ops_per_variant,
+        workers=args.workers,
+        executor=args.executor,
+        address=args.address,
     )
     if bar is not None:
         bar.close()
-    frames = sum(t["frames"] for t in report.timings)
-    detected = sum(t["detected"] for t in report.timings)
-    estimate_s = sum(t["estimate_s"] for t in report.timings)
-    fit_s = sum(t["fit_s"] for t in report.timings)
-    pairs = sum(len(t["variants"]) for t in report.timings)
-    vary_s = sum(t["vary_s"] for t in report.timings)
-    summary = {
-        "estimated": len(report.estimated),
-        "pairs": pairs,
-        "already_estimated": report.already,
-        "failed": report.failed,
-        "new_shards": report.new_shards,
-        "frames": frames,
-        "detected_frames": detected,
-        "estimator_frames_per_s": frames / estimate_s if estimate_s else None,
-        "fit_frames_per_s": frames / fit_s if fit_s else None,
-        "variant_frames_per_s": frames / vary_s if vary_s else None,
-        "shards_dir": str(args.out),
-    }
+    summary = report.summary() | {"shards_dir": str(args.out)}
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
-        print(
-            f"{len(report.estimated)} renders estimated into {pairs} pairs ({detected}/{frames} frames detected), "
-            f"{report.already} already in {args.out}, {len(report.failed)} failed; "
-            f"new shards: {', '.join(report.new_shards) or 'none'}"
-        )
-        if estimate_s:
-            print(
-                f"estimator {summary['estimator_frames_per_s']:.1f} frames/s, fit {summary['fit_frames_per_s']:.0f} frames/s"
-            )
-        for task_id, why in report.failed.items():
-            print(f"  failed {task_id}: {why}")
+        print(report.describe(args.out))
     return 1 if report.failed else 0
 
 

@@ -21,12 +21,17 @@ rewritten.
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from datagen.atomic_file import write_text_atomic
 from datagen.render.rendered_task import DONE_NAME, TASK_FORMAT, load_rendered_task
+
+if TYPE_CHECKING:
+    from datagen.farm.job import EstimateSettings
 
 MANIFEST_NAME = "manifest.json"
 MANIFEST_FORMAT = "mocap-refinery/shard-manifest"
@@ -89,6 +94,42 @@ class EstimateReport:
     new_shards: list[str] = field(default_factory=list)
     timings: list[dict] = field(default_factory=list)
 
+    def summary(self) -> dict:
+        """JSON-ready: renders estimated, pairs and pair-frames made, detection, per-stage speed."""
+        total = lambda key: sum(t[key] for t in self.timings)  # noqa: E731
+        frames, estimate_s, fit_s, vary_s = total("frames"), total("estimate_s"), total("fit_s"), total("vary_s")
+        return {
+            "estimated": len(self.estimated),
+            "pairs": sum(len(t["variants"]) for t in self.timings),
+            "pair_frames": sum(v["frames"] for t in self.timings for v in t["variants"]),
+            "undetected_variants": sum(len(t.get("undetected_variants", ())) for t in self.timings),
+            "already_estimated": self.already,
+            "failed": self.failed,
+            "new_shards": self.new_shards,
+            "frames": frames,
+            "detected_frames": total("detected"),
+            "estimator_frames_per_s": frames / estimate_s if estimate_s else None,
+            "fit_frames_per_s": frames / fit_s if fit_s else None,
+            "variant_frames_per_s": frames / vary_s if vary_s else None,
+            "workers": sorted({t["worker"] for t in self.timings if "worker" in t}),
+        }
+
+    def describe(self, shards_dir) -> str:
+        """The summary in a few lines for people."""
+        s = self.summary()
+        lines = [
+            f"{s['estimated']} renders estimated into {s['pairs']} pairs ({s['detected_frames']}/{s['frames']} "
+            f"frames detected), {self.already} already in {shards_dir}, {len(self.failed)} failed; "
+            f"new shards: {', '.join(self.new_shards) or 'none'}"
+        ]
+        if s["estimator_frames_per_s"]:
+            lines.append(
+                f"estimator {s['estimator_frames_per_s']:.1f} frames/s, fit {s['fit_frames_per_s']:.0f} frames/s "
+                "(per worker)"
+            )
+        lines += [f"  failed {task_id}: {why}" for task_id, why in self.failed.items()]
+        return "\n".join(lines)
+
 
 def _shard_task_ids(path: Path) -> list[str]:
     """The render tasks whose pairs a shard holds."""
@@ -104,12 +145,14 @@ def _pending_task_id(path: Path) -> str:
     return path.stem.split("@", 1)[0]
 
 
-def _pending_groups(pending_dir: Path) -> dict[float, list[tuple[Path, int]]]:
-    """Pending files by frame rate: (path, number of clips) in name order."""
+def _pending_groups(pending_dir: Path, finished: set[str]) -> dict[float, list[tuple[Path, int]]]:
+    """Pending files of ``finished`` tasks by frame rate: (path, number of clips) in name order."""
     from datagen.shards.reader import ShardReader
 
     groups: dict[float, list[tuple[Path, int]]] = {}
     for path in sorted(pending_dir.glob("*.h5")):
+        if _pending_task_id(path) not in finished:
+            continue
         with ShardReader(path, check=False) as reader:
             groups.setdefault(reader.header.fps, []).append((path, reader.header.num_clips))
     return groups
@@ -142,10 +185,13 @@ def _gather(folder: Path, manifest: Manifest, pending: list[Path], settings: dic
     return name
 
 
-def _gather_ready(folder: Path, manifest: Manifest, settings: dict, clips_per_shard: int, final: bool) -> list[str]:
-    """Gather pending clips into shards of ``clips_per_shard`` (and, when ``final``, the rest)."""
+def _gather_ready(
+    folder: Path, manifest: Manifest, settings: dict, clips_per_shard: int, final: bool, finished: set[str]
+) -> list[str]:
+    """Gather the pending clips of ``finished`` tasks into shards of ``clips_per_shard`` (and,
+    when ``final``, the rest): never a file of a task a worker is still writing."""
     made = []
-    for group in _pending_groups(folder / ".pending").values():
+    for group in _pending_groups(folder / ".pending", finished).values():
         batch, count = [], 0
         for path, clips in group:
             batch.append(path)
@@ -174,6 +220,188 @@ def _write_pending(pending_dir: Path, task, clips: list) -> None:
                 writer.add_clip(clip)
 
 
+@dataclass(frozen=True)
+class EstimateRequest:
+    """What a worker needs to estimate one render: overrides of the task's ``[estimate]`` table."""
+
+    estimator_name: str = "mediapipe"
+    gravity: str = "level"
+    variants: int | None = None
+    variant_kinds: tuple[str, ...] | None = None
+    ops_per_variant: int | None = None
+
+    def settings_for(self, task) -> EstimateSettings:
+        """The task's recorded ``[estimate]`` table with this request's overrides."""
+        from datagen.farm.job import check_estimate_settings, estimate_settings_from_dict
+
+        where = f"{task.folder / 'task.json'} [job] estimate"
+        settings = estimate_settings_from_dict(task.info["job"].get("estimate"), where)
+        overrides = {
+            k: v for k in ("variants", "variant_kinds", "ops_per_variant") if (v := getattr(self, k)) is not None
+        }
+        if "variant_kinds" in overrides and "variant_weights" not in overrides:
+            overrides["variant_weights"] = ()  # the job's weights were for its own kinds
+        if overrides:
+            settings = replace(settings, **overrides)
+            check_estimate_settings("the command line", settings)
+        return settings
+
+
+_ESTIMATORS: dict[str, object] = {}  # one estimator per worker process, loaded on its first task
+
+
+def estimate_task_to_pending(task_folder: str, pending_dir: str, request: EstimateRequest) -> dict:
+    """Estimate one finished render into ``pending_dir``: what a worker process or actor runs.
+
+    Returns ``{"task_id", "timing"}``, or ``{"task_id", "failed": why}`` for a task that cannot
+    be paired (no detection, a missing or corrupt frame): recorded, the other tasks go on.
+    """
+    from datagen.estimate.mediapipe_pose import make_estimator
+    from datagen.estimate.rendered_pair import estimate_rendered_task, task_variants
+
+    folder = Path(task_folder)
+    try:
+        task = load_rendered_task(folder)
+        if request.estimator_name not in _ESTIMATORS:
+            _ESTIMATORS[request.estimator_name] = make_estimator(request.estimator_name)
+        estimator = _ESTIMATORS[request.estimator_name]
+        variants = task_variants(task, request.settings_for(task))
+        clips, timing = estimate_rendered_task(task, estimator, request.gravity, variants)
+        _write_pending(Path(pending_dir), task, [(c, v["fps"]) for c, v in zip(clips, timing["variants"])])
+    except (ValueError, OSError) as exc:
+        return {"task_id": folder.name, "failed": str(exc)}  # a task folder is named by its task id
+    return {"task_id": task.task_id, "timing": timing | {"worker": f"process {os.getpid()} on {os.uname().nodename}"}}
+
+
+class EstimateStage:
+    """The estimate stage over a shards folder: renders go in, K pairs each come out.
+
+    ``add`` hands a finished render to a worker (``workers`` MediaPipe processes on this
+    machine, or Ray actors with ``executor="ray"``; ``workers=0`` estimates in this process),
+    ``poll`` records what workers finished and gathers full shards, ``finish`` waits for
+    the rest and gathers what is left. ``datagen estimate`` adds every finished render of an
+    output root; ``datagen render run --estimate`` adds each render as it finishes, so the
+    estimate of task N runs while task N+1 renders.
+    """
+
+    def __init__(
+        self,
+        shards_dir: str | Path,
+        request: EstimateRequest = EstimateRequest(),
+        clips_per_shard: int = 64,
+        workers: int = 0,
+        executor: str = "local",
+        address: str = "",
+        on_task: Callable[[str, dict], None] | None = None,
+        description: dict | None = None,
+    ):
+        from datagen.estimate.ground_frame import GRAVITY_CHOICES
+        from datagen.estimate.mediapipe_pose import ESTIMATORS
+        from datagen.farm.job import MAX_VARIANTS
+
+        if request.gravity not in GRAVITY_CHOICES:
+            raise ValueError(f"--gravity {request.gravity!r}: allowed {', '.join(GRAVITY_CHOICES)}")
+        if request.estimator_name not in ESTIMATORS:
+            raise ValueError(f"--estimator {request.estimator_name!r}: allowed {', '.join(ESTIMATORS)}")
+        if not 1 <= clips_per_shard <= 100_000:
+            raise ValueError(f"--clips-per-shard {clips_per_shard}: allowed 1 to 100000")
+        if request.variants is not None and not 1 <= request.variants <= MAX_VARIANTS:
+            raise ValueError(f"--variants {request.variants}: allowed 1 to {MAX_VARIANTS}")
+        if not 0 <= workers <= 1024:
+            raise ValueError(f"--estimate-workers {workers}: allowed 0 (this process) to 1024")
+        if executor not in ("local", "ray"):
+            raise ValueError(f"estimate executor {executor!r}: allowed local, ray")
+        self.folder = Path(shards_dir)
+        self.request, self.clips_per_shard = request, clips_per_shard
+        self.workers, self.executor, self.address = workers, executor, address
+        self.on_task = on_task
+        self.settings = {"estimator": request.estimator_name, "gravity": request.gravity} | (description or {})
+        self.settings |= {k: v for k, v in asdict(request).items() if k not in ("estimator_name", "gravity") and v}
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.pending_dir = self.folder / ".pending"
+        self.pending_dir.mkdir(exist_ok=True)
+        self.manifest = Manifest.load(self.folder)
+        for path in sorted(self.folder.glob("shard-*.h5")):  # complete shards a killed run did not record
+            if path.name not in self.manifest.shards:
+                self.manifest.shards[path.name] = _shard_task_ids(path)
+                self.manifest.save(self.folder)
+        done_ids = self.manifest.tasks
+        self.finished: set[str] = set()  # tasks whose pending pairs are complete: these may be gathered
+        for path in self.pending_dir.glob("*.h5"):
+            task_id = _pending_task_id(path)
+            if task_id in done_ids and "@" not in path.stem:
+                path.unlink()  # gathered, the run killed before removing it (other-rate files wait to be gathered)
+            elif (self.pending_dir / f"{task_id}.h5").is_file() or task_id in done_ids:
+                self.finished.add(task_id)
+            else:
+                path.unlink()  # a task killed between its files: estimated again
+        self.report = EstimateReport()
+        self.submitted: set[str] = set()
+        self.pool = None
+
+    def is_done(self, task_id: str) -> bool:
+        return task_id in self.manifest.tasks or task_id in self.finished
+
+    def add(self, task_folder: str | Path) -> bool:
+        """Hand one finished render to a worker; False when it is already estimated (or handed)."""
+        task_folder = Path(task_folder)
+        task_id = json.loads((task_folder / "task.json").read_text())["task"]["task_id"]
+        if task_id in self.submitted or self.is_done(task_id):
+            self.report.already += task_id in self.manifest.tasks
+            return False
+        self.submitted.add(task_id)
+        if self.workers == 0:
+            self._record(estimate_task_to_pending(str(task_folder), str(self.pending_dir), self.request))
+            return True
+        if self.pool is None:
+            from datagen.farm.estimate_pool import make_estimate_pool
+
+            self.pool = make_estimate_pool(self.executor, self.workers, self.address)
+        self.pool.submit(str(task_folder), str(self.pending_dir), self.request)
+        return True
+
+    def poll(self, timeout_s: float = 0.0) -> None:
+        """Record the workers' finished tasks (waiting up to ``timeout_s`` for one) and gather full shards."""
+        if self.pool is not None:
+            for outcome in self.pool.finished(timeout_s):
+                self._record(outcome)
+
+    @property
+    def outstanding(self) -> int:
+        return self.pool.outstanding if self.pool is not None else 0
+
+    def _record(self, outcome: dict) -> None:
+        task_id = outcome["task_id"]
+        if "failed" in outcome:
+            self.manifest.failed[task_id] = outcome["failed"]
+            self.report.failed[task_id] = outcome["failed"]
+            self.manifest.save(self.folder)
+        else:
+            self.manifest.failed.pop(task_id, None)
+            self.finished.add(task_id)
+            self.report.estimated.append(task_id)
+            self.report.timings.append(outcome["timing"])
+        if self.on_task:
+            self.on_task(task_id, outcome.get("timing", {"failed": outcome.get("failed")}))
+        self.report.new_shards += self._gather(final=False)
+
+    def _gather(self, final: bool) -> list[str]:
+        return _gather_ready(self.folder, self.manifest, self.settings, self.clips_per_shard, final, self.finished)
+
+    def finish(self) -> EstimateReport:
+        """Wait for every task handed out, gather the rest into shards, stop the workers."""
+        try:
+            while self.outstanding:
+                self.poll(timeout_s=1.0)
+        finally:
+            if self.pool is not None:
+                self.pool.close()
+                self.pool = None
+        self.report.new_shards += self._gather(final=True)
+        self.manifest.save(self.folder)
+        return self.report
+
+
 def run_estimate(
     output_root: str | Path,
     shards_dir: str | Path,
@@ -183,79 +411,42 @@ def run_estimate(
     on_task: Callable[[str, dict], None] | None = None,
     on_start: Callable[[int], None] | None = None,
     variants: int | None = None,
+    variant_kinds: tuple[str, ...] | None = None,
+    ops_per_variant: int | None = None,
+    workers: int | None = None,
+    executor: str = "local",
+    address: str = "",
 ) -> EstimateReport:
     """Estimate every finished task under ``output_root`` not yet in ``shards_dir``'s manifest.
 
-    ``variants``: K pairs per render, overriding each task's job (``[estimate] variants``).
+    ``variants``, ``variant_kinds``, ``ops_per_variant`` override each task's job (its
+    ``[estimate]`` table); ``workers`` MediaPipe processes (0: this process; None: one per
+    core, this process when there is one render or one core) or Ray actors.
     """
-    from datagen.estimate.ground_frame import GRAVITY_CHOICES
-    from datagen.estimate.mediapipe_pose import ESTIMATORS, make_estimator
-    from datagen.estimate.rendered_pair import estimate_rendered_task, task_variants
-    from datagen.farm.job import MAX_VARIANTS, estimate_settings_from_dict
-
-    if gravity not in GRAVITY_CHOICES:
-        raise ValueError(f"--gravity {gravity!r}: allowed {', '.join(GRAVITY_CHOICES)}")
-    if estimator_name not in ESTIMATORS:
-        raise ValueError(f"--estimator {estimator_name!r}: allowed {', '.join(ESTIMATORS)}")
-    if not 1 <= clips_per_shard <= 100_000:
-        raise ValueError(f"--clips-per-shard {clips_per_shard}: allowed 1 to 100000")
-    if variants is not None and not 1 <= variants <= MAX_VARIANTS:
-        raise ValueError(f"--variants {variants}: allowed 1 to {MAX_VARIANTS}")
+    request = EstimateRequest(estimator_name, gravity, variants, variant_kinds, ops_per_variant)
     tasks = find_rendered_tasks(output_root)
-    folder = Path(shards_dir)
-    folder.mkdir(parents=True, exist_ok=True)
-    pending_dir = folder / ".pending"
-    pending_dir.mkdir(exist_ok=True)
-    manifest = Manifest.load(folder)
-    for path in sorted(folder.glob("shard-*.h5")):  # complete shards a killed run did not record
-        if path.name not in manifest.shards:
-            manifest.shards[path.name] = _shard_task_ids(path)
-            manifest.save(folder)
-    done_ids = manifest.tasks
-    for path in pending_dir.glob("*.h5"):
-        if _pending_task_id(path) in done_ids and not path.stem.count("@"):
-            path.unlink()  # gathered, the run killed before removing it (other-rate files wait to be gathered)
-    report = EstimateReport()
-    todo = []
-    for task_folder in tasks:
-        task_id = json.loads((task_folder / "task.json").read_text())["task"]["task_id"]
-        if task_id in done_ids or (pending_dir / f"{task_id}.h5").is_file():
-            report.already += task_id in done_ids
-        else:
-            todo.append(task_folder)
+    if workers is None:
+        workers = min(os.cpu_count() or 1, len(tasks))
+        workers = 0 if workers <= 1 and executor == "local" else workers
+    stage = EstimateStage(
+        shards_dir,
+        request,
+        clips_per_shard,
+        workers,
+        executor,
+        address,
+        on_task,
+        {"output_root": str(Path(output_root).resolve())},
+    )
+    ids = [json.loads((t / "task.json").read_text())["task"]["task_id"] for t in tasks]
+    todo = [t for t, task_id in zip(tasks, ids) if not stage.is_done(task_id)]
+    stage.report.already = sum(task_id in stage.manifest.tasks for task_id in ids)
     if on_start:
         on_start(len(todo))
-    settings = {
-        "estimator": estimator_name,
-        "gravity": gravity,
-        "output_root": str(Path(output_root).resolve()),
-        "variants": variants,
-    }
-    estimator = make_estimator(estimator_name) if todo else None
-    for task_folder in todo:
-        try:
-            task = load_rendered_task(task_folder)
-            task_settings = estimate_settings_from_dict(
-                task.info["job"].get("estimate"), f"{task_folder / 'task.json'} [job] estimate"
-            )
-            if variants is not None:
-                task_settings = replace(task_settings, variants=variants)
-            clips, timing = estimate_rendered_task(task, estimator, gravity, task_variants(task, task_settings))
-        except (ValueError, OSError) as exc:  # no detection, a missing or corrupt frame: recorded, the rest go on
-            task_id = task_folder.name  # a task folder is named by its task id
-            manifest.failed[task_id] = str(exc)
-            report.failed[task_id] = str(exc)
-            manifest.save(folder)
-            if on_task:
-                on_task(task_id, {"failed": str(exc)})
-            continue
-        _write_pending(pending_dir, task, [(c, v["fps"]) for c, v in zip(clips, timing["variants"])])
-        manifest.failed.pop(task.task_id, None)
-        report.estimated.append(task.task_id)
-        report.timings.append(timing)
-        if on_task:
-            on_task(task.task_id, timing)
-        report.new_shards += _gather_ready(folder, manifest, settings, clips_per_shard, final=False)
-    report.new_shards += _gather_ready(folder, manifest, settings, clips_per_shard, final=True)
-    manifest.save(folder)
+    try:
+        for task_folder in todo:
+            stage.add(task_folder)
+            stage.poll()
+    finally:
+        report = stage.finish()
     return report

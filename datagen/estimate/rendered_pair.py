@@ -188,14 +188,16 @@ def estimate_rendered_task(
 
     Returns the clips, one per variant, and timings: ``read_s`` (EXR to sRGB), ``vary_s``,
     ``estimate_s``, ``fit_s`` (summed over variants), ``frames`` (estimated, over variants),
-    ``detected``, and per variant ``variants`` (label, frames, detected, fps).
+    ``detected``, per pair made ``variants`` (label, frames, detected, fps), and the labels of
+    ``undetected_variants``: variants in which the estimator found nobody make no pair.
+    A ValueError when no variant has a detection.
     """
     start = time.perf_counter()
     frames = read_display_frames(task)
     read_s = time.perf_counter() - start
     gt = task.ground_truth
     timing = {"read_s": read_s, "vary_s": 0.0, "estimate_s": 0.0, "fit_s": 0.0, "frames": 0, "detected": 0}
-    timing["variants"] = []
+    timing["variants"], timing["undetected_variants"] = [], []
     clips = []
     for variant in variants or (None,):
         start = time.perf_counter()
@@ -208,13 +210,18 @@ def estimate_rendered_task(
         start = time.perf_counter()
         track = estimator.track(varied.frames if varied else frames, varied.intrinsics if varied else gt["intrinsics"])
         timing["estimate_s"] += time.perf_counter() - start
-        start = time.perf_counter()
-        clips.append(pair_from_track(task, track, estimator.name, estimator.version, gravity, variant, varied))
-        timing["fit_s"] += time.perf_counter() - start
+        label = variant.label if variant is not None else "none"
+        fps = varied.fps if varied else float(task.info["fps"])
         detected = int(track.detected.sum())
         timing["frames"] += track.num_frames
         timing["detected"] += detected
-        label = variant.label if variant is not None else "none"
-        fps = varied.fps if varied else float(task.info["fps"])
+        if not detected:  # this variant hid the person from the estimator: no pair from it, the others stand
+            timing["undetected_variants"].append(label)
+            continue
+        start = time.perf_counter()
+        clips.append(pair_from_track(task, track, estimator.name, estimator.version, gravity, variant, varied))
+        timing["fit_s"] += time.perf_counter() - start
         timing["variants"].append({"label": label, "frames": track.num_frames, "detected": detected, "fps": fps})
+    if not clips:
+        raise ValueError(f"{task.folder}: no detection in any of the {len(frames)} frames, in any of its variants")
     return clips, timing

@@ -71,6 +71,22 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "empty starts a local Ray instance)",
     )
     run.add_argument("--workers", type=int, metavar="N", help="override [executor] workers")
+    pairs = run.add_argument_group("estimate while rendering")
+    pairs.add_argument(
+        "--estimate",
+        type=Path,
+        metavar="SHARDS_DIR",
+        help="estimate each render as it finishes (and those already done) into paired shards here, "
+        "as `datagen estimate` would: the estimate of one task runs while the next renders",
+    )
+    pairs.add_argument(
+        "--estimate-workers",
+        type=int,
+        default=1,
+        metavar="N",
+        help="MediaPipe processes (Ray actors with --executor ray) beside the renderers (default 1)",
+    )
+    pairs.add_argument("--variants", type=int, metavar="K", help="pairs per render (default: [estimate] variants)")
     run.add_argument("--json", action="store_true", help="print the summary as JSON")
     run.set_defaults(func=run_run)
 
@@ -161,6 +177,7 @@ def run_run(args: argparse.Namespace) -> int:
     from datagen.farm.job import JobError
     from datagen.farm.json_stdout import stdout_reserved_for_json
     from datagen.farm.sources import job_hdri_bank
+    from datagen.farm.tasks import task_folder
 
     job, tasks = _job_and_tasks(args.job)
     e = job.executor
@@ -175,17 +192,28 @@ def run_run(args: argparse.Namespace) -> int:
     job = replace(job, executor=executor)
     with stdout_reserved_for_json() if args.json else contextlib.nullcontext(sys.stdout) as json_out:
         job_hdri_bank(job)  # built once here, not raced by the workers
+        stage = _estimate_stage(args, job, tasks) if args.estimate else None
         bar = tqdm(total=len(tasks), desc=f"rendering {job.name}", unit="task", disable=None)
         bar.update(0)
-        if executor.kind == "ray":
-            from datagen.farm.ray_executor import run_ray
 
-            report = run_ray(job, tasks, executor.address, on_record=lambda r: bar.update(1))
-        else:
-            from datagen.farm.local_executor import run_local
+        def finished(record: dict) -> None:
+            bar.update(1)
+            if stage is not None and record.get("status") in ("done", "skipped"):
+                stage.add(task_folder(job, tasks[record["index"]]))
+                stage.poll()
 
-            report = run_local(args.job, job, tasks, on_record=lambda r: bar.update(1))
-        bar.close()
+        try:
+            if executor.kind == "ray":
+                from datagen.farm.ray_executor import run_ray
+
+                report = run_ray(job, tasks, executor.address, on_record=finished)
+            else:
+                from datagen.farm.local_executor import run_local
+
+                report = run_local(args.job, job, tasks, on_record=finished)
+        finally:
+            bar.close()
+            estimated = stage.finish() if stage is not None else None
         summary = {
             "job": job.name,
             "executor": executor.kind,
@@ -195,6 +223,8 @@ def run_run(args: argparse.Namespace) -> int:
             "retried": report.retried,
             "seconds": round(report.seconds, 1),
         }
+        if estimated is not None:
+            summary["estimate"] = estimated.summary() | {"shards_dir": str(args.estimate)}
         if args.json:
             print(json.dumps(summary, indent=2), file=json_out)
     if not args.json:
@@ -206,7 +236,28 @@ def run_run(args: argparse.Namespace) -> int:
             print(f"  retried {task_id} ({len(errors)}x) after: {errors[-1]}")
         for task_id, error in report.failed.items():
             print(f"  failed {task_id}: {error}")
-    return 1 if report.failed else 0
+        if estimated is not None:
+            print(estimated.describe(args.estimate))
+    return 1 if report.failed or (estimated is not None and estimated.failed) else 0
+
+
+def _estimate_stage(args: argparse.Namespace, job, tasks):
+    """The estimate stage beside the renderers, handed the tasks already rendered first."""
+    from datagen.estimate.estimate_run import EstimateRequest, EstimateStage
+    from datagen.farm.tasks import task_folder, task_is_done
+
+    stage = EstimateStage(
+        args.estimate,
+        EstimateRequest(variants=args.variants),
+        workers=args.estimate_workers,
+        executor=job.executor.kind,
+        address=job.executor.address,
+        description={"render_job": str(args.job)},
+    )
+    for task in tasks:
+        if task_is_done(job, task):
+            stage.add(task_folder(job, task))
+    return stage
 
 
 def run_status(args: argparse.Namespace) -> int:

@@ -279,6 +279,42 @@ def test_each_variant_pairs_its_estimate_with_the_ground_truth_its_images_show(r
         assert ImageVariant.from_dict(json.loads(json.dumps(clip.variant))) == variant
 
 
+@pytest.mark.slow
+def test_estimating_beside_the_renderers_or_in_this_process_makes_the_same_pairs(rendered, shards, tmp_path):
+    """``render run --estimate`` hands the job's finished renders to two MediaPipe worker
+    processes; ``estimate --workers 0`` runs in this process; the default uses one process
+    per core: all three make the same pairs, bit for bit."""
+    from datagen.shards.reader import read_shard
+    from datagen.shards.validator import find_shard_files
+
+    result = subprocess.run(
+        [sys.executable, "-m", "datagen", "render", "run", str(rendered / "job.toml"), "--json"]
+        + ["--estimate", str(tmp_path / "beside"), "--estimate-workers", "2"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    beside = json.loads(result.stdout)
+    assert (beside["done"], beside["skipped"]) == (0, 2)
+    assert (beside["estimate"]["estimated"], beside["estimate"]["pairs"]) == (2, 4)
+    assert beside["estimate"]["workers"] and all(w.startswith("process ") for w in beside["estimate"]["workers"])
+    here = estimate(rendered / "out", "--out", tmp_path / "here", "--workers", "0")
+    assert here.returncode == 0, here.stderr[-2000:]
+    assert len(json.loads(here.stdout)["workers"]) == 1  # this process alone
+
+    def pairs(folder):
+        return {c.clip_id: c for path in find_shard_files([folder]) for c in read_shard(path)[1]}
+
+    reference = pairs(shards[0])
+    for folder in (tmp_path / "beside", tmp_path / "here"):
+        made = pairs(folder)
+        assert sorted(made) == sorted(reference)
+        for clip_id, clip in made.items():
+            np.testing.assert_array_equal(clip.noisy.rotations_quat_wxyz, reference[clip_id].noisy.rotations_quat_wxyz)
+            np.testing.assert_array_equal(clip.clean.root_translation, reference[clip_id].clean.root_translation)
+
+
 def test_bad_arguments_name_what_is_allowed(tmp_path):
     result = estimate(tmp_path / "missing", "--out", tmp_path / "s")
     assert result.returncode == 2 and "no such folder" in result.stderr
