@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import os
+import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -93,6 +94,7 @@ class EstimateReport:
     failed: dict[str, str] = field(default_factory=dict)
     new_shards: list[str] = field(default_factory=list)
     timings: list[dict] = field(default_factory=list)
+    wall_s: float = 0.0  # from the stage's start to its finish (with rendering, the whole run)
 
     def summary(self) -> dict:
         """JSON-ready: renders estimated, pairs and pair-frames made, detection, per-stage speed."""
@@ -112,7 +114,13 @@ class EstimateReport:
             "fit_frames_per_s": frames / fit_s if fit_s else None,
             "variant_frames_per_s": frames / vary_s if vary_s else None,
             "workers": sorted({t["worker"] for t in self.timings if "worker" in t}),
+            "wall_s": round(self.wall_s, 1),
+            "pairs_per_hour": self._per_hour(sum(len(t["variants"]) for t in self.timings)),
+            "pair_frames_per_hour": self._per_hour(sum(v["frames"] for t in self.timings for v in t["variants"])),
         }
+
+    def _per_hour(self, count: int) -> float | None:
+        return round(3600.0 * count / self.wall_s, 1) if self.wall_s > 0 else None
 
     def describe(self, shards_dir) -> str:
         """The summary in a few lines for people."""
@@ -126,6 +134,11 @@ class EstimateReport:
             lines.append(
                 f"estimator {s['estimator_frames_per_s']:.1f} frames/s, fit {s['fit_frames_per_s']:.0f} frames/s "
                 "(per worker)"
+            )
+        if s["pair_frames_per_hour"]:
+            lines.append(
+                f"{s['pair_frames']} pair-frames in {s['wall_s']:.0f} s: {s['pairs_per_hour']:.0f} pairs, "
+                f"{s['pair_frames_per_hour']:.0f} pair-frames per hour"
             )
         lines += [f"  failed {task_id}: {why}" for task_id, why in self.failed.items()]
         return "\n".join(lines)
@@ -336,6 +349,7 @@ class EstimateStage:
             else:
                 path.unlink()  # a task killed between its files: estimated again
         self.report = EstimateReport()
+        self.started = time.perf_counter()
         self.submitted: set[str] = set()
         self.pool = None
 
@@ -399,6 +413,7 @@ class EstimateStage:
                 self.pool = None
         self.report.new_shards += self._gather(final=True)
         self.manifest.save(self.folder)
+        self.report.wall_s = time.perf_counter() - self.started
         return self.report
 
 

@@ -71,6 +71,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "empty starts a local Ray instance)",
     )
     run.add_argument("--workers", type=int, metavar="N", help="override [executor] workers")
+    run.add_argument(
+        "--max-tasks",
+        type=int,
+        metavar="N",
+        help="render only the job's first N tasks: a prefix of the full job (task i depends on "
+        "the job's seed and i alone), to be grown by a later run without redoing these",
+    )
     pairs = run.add_argument_group("estimate while rendering")
     pairs.add_argument(
         "--estimate",
@@ -180,6 +187,10 @@ def run_run(args: argparse.Namespace) -> int:
     from datagen.farm.tasks import task_folder
 
     job, tasks = _job_and_tasks(args.job)
+    if args.max_tasks is not None:
+        if args.max_tasks < 1:
+            raise JobError(f"--max-tasks {args.max_tasks}: allowed 1 or more")
+        tasks = tasks[: args.max_tasks]
     e = job.executor
     executor = replace(
         e,

@@ -18,6 +18,7 @@ from datagen.estimate.image_variants import VARIANT_KINDS
 from datagen.scene.render_preset import ENGINES, PRESETS
 
 RENDER_PASSES = ("combined", "depth", "normal", "vector", "object_index")
+MOTION_ORDERS = ("sorted", "balanced")
 EXECUTORS = ("local", "ray")
 
 
@@ -32,6 +33,9 @@ class MotionSettings:
     clip_frames: int = 4  # frames per rendered clip (a window of the library clip)
     fps: float = 30.0
     procedural_seed: int = 0  # seeds the generated library when library = "procedural"
+    # sorted: task i renders clip i (mod the clips), in clip-id order; balanced: the
+    # categories take turns, so each gets an equal share of the tasks whatever the library holds
+    order: str = "sorted"
 
 
 @dataclass(frozen=True)
@@ -62,6 +66,7 @@ class CameraSettings:
 class LightingSettings:
     hdri_bank: str = "hdri_bank"  # folder; built on first use when missing
     intensity: tuple[float, float] = (0.6, 1.6)  # log-uniform multiplier per clip
+    environments: tuple[str, ...] = ()  # the bank's environments a clip draws from (hdri ids); empty: all
 
 
 ImageSize = tuple[int, int]
@@ -167,6 +172,10 @@ def _check(path: str, where: str, ok: bool, value, allowed: str) -> None:
         raise JobError(f"{path}: {where} = {value!r}: allowed {allowed}")
 
 
+# The element type of list fields whose default is an empty list.
+EMPTY_LIST_ELEMENTS = {"[lighting] environments": "", "[estimate] variant_weights": 0.0}
+
+
 def _coerce(path: str, where: str, value, default):
     """``value`` from TOML in the type of the field's ``default``."""
     if isinstance(default, bool):
@@ -189,7 +198,7 @@ def _coerce(path: str, where: str, value, default):
             value,
             f"a list like {list(default)}",
         )
-        element = default[0] if default else 0.0  # an empty default is a list of numbers (weights)
+        element = default[0] if default else EMPTY_LIST_ELEMENTS[where]
         return tuple(_coerce(path, where, v, element) for v in value)
     raise TypeError(where)
 
@@ -240,6 +249,7 @@ def _validate(path: str, job: JobSpec) -> None:
     _check(path, "[motion] clips", 1 <= m.clips <= 1_000_000, m.clips, "1 to 1000000")
     _check(path, "[motion] clip_frames", 1 <= m.clip_frames <= 100_000, m.clip_frames, "1 to 100000")
     _check(path, "[motion] fps", 1.0 <= m.fps <= 240.0, m.fps, "1 to 240")
+    _check(path, "[motion] order", m.order in MOTION_ORDERS, m.order, ", ".join(MOTION_ORDERS))
     if m.library != "procedural":
         lib = Path(m.library)
         _check(
@@ -272,6 +282,13 @@ def _validate(path: str, job: JobSpec) -> None:
     for name in ("partly_out", "handheld"):
         _check(path, f"[camera] {name}", 0.0 <= getattr(c, name) <= 1.0, getattr(c, name), "0 to 1 (a probability)")
     _check(path, "[camera] handheld_deg", 0.0 <= c.handheld_deg <= 10.0, c.handheld_deg, "0 to 10 degrees")
+    _check(
+        path,
+        "[lighting] environments",
+        len(set(light.environments)) == len(light.environments) and all(light.environments),
+        list(light.environments),
+        'empty (every environment of the bank) or different hdri ids of the bank, e.g. ["hdri:00", "photo:city"]',
+    )
     lo, hi = light.intensity
     _check(
         path, "[lighting] intensity", 0.01 <= lo <= hi <= 100.0, [lo, hi], "[low, high] with 0.01 <= low <= high <= 100"
@@ -460,6 +477,8 @@ _COMMENTS = {
     "motion.clip_frames": "frames per rendered clip",
     "motion.fps": "frame rate of the rendered clips",
     "motion.procedural_seed": 'seed of the generated library (library = "procedural")',
+    "motion.order": "sorted: task i renders library clip i (cycling, clip-id order); "
+    "balanced: the categories take turns (an equal share of tasks each)",
     "subjects.count": "distinct bodies (shape and clothes from the subject id)",
     "subjects.first_id": "subject ids used: first_id .. first_id + count - 1",
     "camera.distance_m": "bounds on the horizontal distance to the subject, metres [low, high] "
@@ -474,6 +493,7 @@ _COMMENTS = {
     "camera.handheld_deg": "the handheld drift's largest tilt and pan, degrees (roll: half of it)",
     "lighting.hdri_bank": "HDRI bank folder (built on first use when missing)",
     "lighting.intensity": "per-clip light intensity multiplier, log-uniform [low, high]",
+    "lighting.environments": "hdri ids a clip draws its environment from (empty: every one in the bank)",
     "render.preset": "tiny | demo | production | preview (the fields below override it)",
     "render.engine": "CYCLES | BLENDER_EEVEE | BLENDER_WORKBENCH",
     "render.resolution": "[width, height] pixels, or a list of sizes, one drawn per clip "

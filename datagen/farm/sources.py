@@ -42,7 +42,8 @@ class JobMotion:
 
 
 def job_hdri_bank(job: JobSpec) -> list:
-    """The job's HDRI bank entries, building the procedural bank first when the folder has none."""
+    """The job's HDRI bank entries (its ``[lighting] environments``, or all), building the
+    procedural bank first when the folder has none."""
     from datagen.scene.hdri import build_bank
     from datagen.scene.hdri.bank import load_bank
 
@@ -50,4 +51,14 @@ def job_hdri_bank(job: JobSpec) -> list:
     if not bank:
         build_bank(job.lighting.hdri_bank)
         bank = load_bank(job.lighting.hdri_bank)
-    return bank
+    wanted = job.lighting.environments
+    if not wanted:
+        return bank
+    ids = [entry.id for entry in bank]
+    missing = [w for w in wanted if w not in ids]
+    if missing:
+        raise ValueError(
+            f"[lighting] environments: {missing[0]!r} is not in the bank at {job.lighting.hdri_bank}; "
+            f"its environments: {', '.join(ids)}"
+        )
+    return [entry for entry in bank if entry.id in wanted]

@@ -72,9 +72,17 @@ def expand_tasks(job: JobSpec, clips: Sequence[MotionClip | LibraryEntry]) -> tu
             f"no library clip has the {frames} frames a task needs ([motion] clip_frames); "
             f"{len(clips)} clips, the longest has {max((c.num_frames for c in clips), default=0)}"
         )
+    by_category: dict[str, list] = {}
+    for c in usable:
+        by_category.setdefault(c.category, []).append(c)
+    categories = sorted(by_category)
     tasks = []
     for i in range(job.motion.clips):
-        clip = usable[i % len(usable)]
+        if job.motion.order == "balanced":  # category i mod n, then that category's clips in turn
+            pool = by_category[categories[i % len(categories)]]
+            clip = pool[(i // len(categories)) % len(pool)]
+        else:
+            clip = usable[i % len(usable)]
         seed = task_seed(job.seed, i)
         start = int(np.random.default_rng(seed).integers(0, clip.num_frames - frames + 1))
         tasks.append(

@@ -222,7 +222,8 @@ set +e
 wait $run
 echo $? > {tmp_path / "run1.rc"}
 set -e
-"{python}" -m datagen render run --executor ray --address 127.0.0.1:6399 --json {job_file} > {tmp_path / "run2.json"}
+"{python}" -m datagen render run --executor ray --address 127.0.0.1:6399 --json {job_file} \
+    --estimate {tmp_path / "shards"} --variants 1 > {tmp_path / "run2.json"} || true
 """
     try:
         result = subprocess.run(
@@ -241,6 +242,15 @@ set -e
     (errors,) = first["retried"].values()  # the one task its actor died under, rendered again
     assert "the worker died while rendering it; Ray actor: " in errors[0]
     assert (second["done"], second["skipped"]) == (0, 2)
+    # The second run estimated the two renders on a Ray actor (a pair each, or a recorded failure).
+    estimated = second["estimate"]
+    assert estimated["estimated"] >= 1 and estimated["estimated"] + len(estimated["failed"]) == 2, estimated
+    assert estimated["workers"] and all(w.startswith("ray actor ") for w in estimated["workers"]), estimated
+    manifest = json.loads((tmp_path / "shards" / "manifest.json").read_text())
+    assert {t for ids in manifest["shards"].values() for t in ids} | set(manifest["failed"]) == {
+        "tiny-job-000000",
+        "tiny-job-000001",
+    }
     out = tmp_path / "out" / "tiny-job"
     assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []  # the killed try's partial is gone
     for folder in task_folders(job_file):

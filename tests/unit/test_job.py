@@ -1,5 +1,6 @@
 """Render job files: written commented and valid, read back, and every bad field named."""
 
+import re
 import subprocess
 import sys
 
@@ -159,3 +160,44 @@ def test_render_init_and_check_commands(tmp_path):
     )
     missing = run("init", "--library", str(tmp_path / "nolib"), str(tmp_path / "lib.toml"))
     assert missing.returncode == 2 and "nolib" in missing.stderr and not (tmp_path / "lib.toml").exists()
+
+
+def test_motion_order_environments_and_estimate_tables_are_checked():
+    from datagen.farm.job import JobError, parse_job
+
+    job = parse_job(
+        '[motion]\norder = "balanced"\n[lighting]\nenvironments = ["hdri:00", "photo:city"]\n'
+        '[estimate]\nvariants = 8\nvariant_kinds = ["flip", "h264"]\nvariant_weights = [1, 3]\nops_per_variant = 2\n'
+    )
+    assert job.motion.order == "balanced" and job.lighting.environments == ("hdri:00", "photo:city")
+    assert (job.estimate.variants, job.estimate.variant_weights) == (8, (1.0, 3.0))
+    for text, where in (
+        ('[motion]\norder = "random"', "[motion] order = 'random': allowed sorted, balanced"),
+        ('[lighting]\nenvironments = ["a", "a"]', "[lighting] environments"),
+        ("[estimate]\nvariants = 0", "[estimate] variants = 0: allowed 1 to 64"),
+        (
+            '[estimate]\nvariant_kinds = ["blur"]',
+            "[estimate] variant_kinds = ['blur']: allowed a list of different kinds",
+        ),
+        (
+            "[estimate]\nvariant_weights = [1.0]",
+            "[estimate] variant_weights = [1.0]: allowed empty (equal weights) or 11",
+        ),
+        ('[estimate]\nvariant_kinds = ["flip"]\nops_per_variant = 2', "[estimate] ops_per_variant = 2: allowed 1 to 1"),
+    ):
+        with pytest.raises(JobError, match=re.escape(where)):
+            parse_job(text, "j.toml")
+
+
+def test_a_job_draws_only_from_its_environments(tmp_path):
+    from datagen.farm.job import JobSpec, LightingSettings
+    from datagen.farm.sources import job_hdri_bank
+    from datagen.scene.hdri import build_bank
+
+    build_bank(tmp_path / "bank", count=4, width=32)
+    every = job_hdri_bank(JobSpec(lighting=LightingSettings(hdri_bank=str(tmp_path / "bank"))))
+    chosen = (every[1].id, every[3].id)
+    some = job_hdri_bank(JobSpec(lighting=LightingSettings(hdri_bank=str(tmp_path / "bank"), environments=chosen)))
+    assert tuple(e.id for e in some) == chosen
+    with pytest.raises(ValueError, match=r"'hdri:99' is not in the bank at .*; its environments: "):
+        job_hdri_bank(JobSpec(lighting=LightingSettings(hdri_bank=str(tmp_path / "bank"), environments=("hdri:99",))))

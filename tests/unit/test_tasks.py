@@ -52,3 +52,23 @@ def test_clips_too_short_are_skipped_and_named(clips):
     assert skipped and all(t.clip_id not in skipped for t in tasks)
     with pytest.raises(ValueError, match="no library clip has the 100000 frames"):
         expand_tasks(dataclasses.replace(job(), motion=MotionSettings(clips=2, clip_frames=100_000)), clips)
+
+
+def test_balanced_order_gives_each_category_an_equal_share_whatever_the_library_holds(clips):
+    from collections import Counter
+
+    lopsided = [c for c in clips if c.category != "idle"] + [c for c in clips if c.category == "idle"][:1]
+    spec = dataclasses.replace(
+        job(clips=12, frames=24), motion=MotionSettings(clips=12, clip_frames=24, order="balanced")
+    )
+    tasks, _ = expand_tasks(spec, lopsided)
+    categories = sorted({c.category for c in lopsided})
+    counts = Counter(t.category for t in tasks)
+    assert set(counts) == set(categories) and len(set(counts.values())) == 1, counts
+    # Within a category its clips take turns; the sorted order would repeat the library's mix.
+    for category in categories:
+        pool = sorted(c.clip_id for c in lopsided if c.category == category)
+        used = [t.clip_id for t in tasks if t.category == category]
+        assert used == [pool[k % len(pool)] for k in range(len(used))]
+    sorted_tasks, _ = expand_tasks(job(clips=12, frames=24), lopsided)
+    assert Counter(t.category for t in sorted_tasks) != counts or len(categories) == 1
