@@ -54,8 +54,24 @@ DEMO_SIM ?= 120
 DEMO_STEPS ?= 600
 DEMO_CONFIG ?= configs/cpu-tiny.toml
 
+# make corpus: the training corpus (configs/corpus/*.toml), rendered and estimated at once.
+CORPUS ?= build/corpus
+CORPUS_JOBS ?= configs/corpus
+# empty: every task of each job; N: each job's first N tasks (a prefix a later run grows)
+CORPUS_TASKS ?=
+CORPUS_PROCEDURAL ?= 160
+# the CMU clips (empty: procedural motion only); subject 2 is the held-out set's
+CMU ?= $(wildcard ../shared/motions/cmu)
+ESTIMATE_WORKERS ?= 1
+# make heldout: the fixed evaluation set, its shards committed in data/heldout/.
+HELDOUT ?= data/heldout
+HELDOUT_JOB ?= configs/heldout/heldout.toml
+HELDOUT_WORK ?= build/heldout
+HELDOUT_CMU := 02_01 02_02 02_03 02_04 02_05 02_06 02_07 02_10
+
 .DEFAULT_GOAL := help
-.PHONY: help setup lint test test-fast demo bench clean assets refine datagen estimate calibrate simulate train eval all
+.PHONY: help setup lint test test-fast demo bench clean assets refine datagen estimate calibrate simulate train eval all \
+	corpus heldout
 .NOTPARALLEL:
 
 help:  ## list the targets and their variables
@@ -72,6 +88,9 @@ help:  ## list the targets and their variables
 	@echo "           SHARDS=$(SHARDS) NOISE=$(NOISE) SIM_CLIPS=$(SIM_CLIPS) SIM_LIB=$(SIM_LIB) SIM_FRAMES=$(SIM_FRAMES) SIM=$(SIM)"
 	@echo "           PRESET=$(PRESET) CONFIG=$(CONFIG) STEPS=$(STEPS) RUN=$(RUN) TRAIN_SHARDS='$(TRAIN_SHARDS)'"
 	@echo "           EVAL_SHARDS='$(EVAL_SHARDS)' SPLIT=$(SPLIT) SMOOTHNET_STEPS=$(SMOOTHNET_STEPS) REPORT=$(REPORT)"
+	@echo "  corpus and held-out set: CORPUS=$(CORPUS) CORPUS_JOBS=$(CORPUS_JOBS) CORPUS_TASKS=$(CORPUS_TASKS) (empty: all)"
+	@echo "           CORPUS_PROCEDURAL=$(CORPUS_PROCEDURAL) CMU=$(CMU) ESTIMATE_WORKERS=$(ESTIMATE_WORKERS)"
+	@echo "           HELDOUT=$(HELDOUT) HELDOUT_JOB=$(HELDOUT_JOB) HELDOUT_WORK=$(HELDOUT_WORK)"
 
 $(STAMP): pyproject.toml $(CONSTRAINTS)
 	@test -n "$(PYTHON)" || { echo "make setup: no python3.11 or python3 on PATH" >&2; exit 1; }
@@ -156,6 +175,33 @@ ASSET_SOURCES := $(wildcard datagen/render/assets.py datagen/render/rig.py datag
 hdri_bank/manifest.json blender_assets/assets.json &: $(ASSET_SOURCES) | $(STAMP)
 	$(PY) -m datagen assets --out .
 	@touch hdri_bank/manifest.json blender_assets/assets.json
+
+corpus: $(STAMP) assets  ## the training corpus: every job of CORPUS_JOBS rendered and estimated into CORPUS/shards, K pairs per render, resumable (CORPUS_TASKS=N: a prefix)
+	$(PY) -m datagen motions generate --out $(CORPUS)/procedural-library --count $(CORPUS_PROCEDURAL) --seed 1400
+	$(if $(CMU),$(PY) -m datagen motions import $(filter-out %/02_%.bvh,$(wildcard $(CMU)/*.bvh)) --out $(CORPUS)/cmu-library,@echo "make corpus: no CMU clips (CMU= empty or ../shared/motions/cmu absent): procedural motion only")
+	@set -e; for job in $(sort $(wildcard $(CORPUS_JOBS)/*.toml)); do \
+		lib=$$($(PY) -c "import sys, tomllib; print(tomllib.load(open(sys.argv[1], 'rb'))['motion']['library'])" $$job); \
+		if [ "$$lib" != procedural ] && [ ! -f "$$lib/library.json" ]; then echo "== $$job: skipped (no motion library $$lib)"; continue; fi; \
+		echo "== $$job"; \
+		$(PY) -m datagen render run $$job --estimate $(CORPUS)/shards --estimate-workers $(ESTIMATE_WORKERS) \
+			$(if $(CORPUS_TASKS),--max-tasks $(CORPUS_TASKS)) $(RUN_ARGS); \
+	done
+	$(PY) -m datagen shards report $(CORPUS)/shards
+
+heldout: $(STAMP) assets  ## the fixed held-out set (HELDOUT_JOB): library, render, K pairs per render, shards into HELDOUT with its job file and code version
+	@test -n "$(CMU)" || { echo "make heldout: needs the CMU clips (CMU=../shared/motions/cmu, subject 2): the committed $(HELDOUT)/ was made with them; evaluate on it as it is" >&2; exit 2; }
+	$(PY) -m datagen motions import $(foreach c,$(HELDOUT_CMU),$(CMU)/$(c).bvh) --out $(HELDOUT_WORK)/library
+	$(PY) -m datagen motions generate --out $(HELDOUT_WORK)/library --category idle --count 5 --seed 9001
+	$(PY) -m datagen motions generate --out $(HELDOUT_WORK)/library --category locomotion --count 3 --seed 9002
+	$(PY) -m datagen motions generate --out $(HELDOUT_WORK)/library --category dynamic --count 3 --seed 9003
+	$(PY) -m datagen motions generate --out $(HELDOUT_WORK)/library --category edge-case --count 5 --seed 9004
+	$(PY) -m datagen render run $(HELDOUT_JOB) --estimate $(HELDOUT_WORK)/shards --estimate-workers $(ESTIMATE_WORKERS) $(RUN_ARGS)
+	mkdir -p $(HELDOUT)
+	rm -f $(HELDOUT)/shard-*.h5
+	cp $(HELDOUT_WORK)/shards/shard-*.h5 $(HELDOUT_WORK)/shards/manifest.json $(HELDOUT)/
+	cp $(HELDOUT_JOB) $(HELDOUT)/job.toml
+	$(PY) -c "from datagen.version import code_version; print(code_version())" > $(HELDOUT)/code_version.txt
+	$(PY) -m datagen shards report $(HELDOUT) | tee $(HELDOUT)/report.txt
 
 refine: $(STAMP)  ## your footage -> MediaPipe -> a refiner -> BVH + USD (VIDEO=clip.mp4|frames/ CKPT=run)
 	@test -n "$(VIDEO)" -a -n "$(CKPT)" || \

@@ -249,7 +249,8 @@ def run_run(args: argparse.Namespace) -> int:
             print(f"  failed {task_id}: {error}")
         if estimated is not None:
             print(estimated.describe(args.estimate))
-    return 1 if report.failed or (estimated is not None and estimated.failed) else 0
+    # A render the estimator cannot pair (nobody detected) is recorded in the shards' manifest, not an error of the run.
+    return 1 if report.failed else 0
 
 
 def _estimate_stage(args: argparse.Namespace, job, tasks):

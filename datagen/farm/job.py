@@ -419,13 +419,14 @@ PRESET_CAMERAS = {
     "tiny": CameraSettings(person_height=(0.5, 0.9)),
     "preview": CameraSettings(person_height=(0.5, 0.9)),
     "demo": CameraSettings(partly_out=0.15, handheld=0.3),
+    "corpus": CameraSettings(partly_out=0.15, handheld=0.3),
     "production": CameraSettings(partly_out=0.15, handheld=0.3),
 }
 
 
 # K, the pairs made from each render, per preset: above 1 everywhere, so every job's
 # estimate makes several pairs per clip; the small presets keep their tests' estimates short.
-PRESET_VARIANTS = {"tiny": 2, "preview": 2, "demo": 4, "production": 4}
+PRESET_VARIANTS = {"tiny": 2, "preview": 2, "demo": 4, "corpus": 8, "production": 4}
 
 
 def job_for_preset(preset: str, output_root: str = "build/renders") -> JobSpec:
@@ -433,7 +434,13 @@ def job_for_preset(preset: str, output_root: str = "build/renders") -> JobSpec:
     if preset not in PRESETS:
         raise JobError(f"--preset {preset!r}: allowed {', '.join(PRESETS)}")
     p = PRESETS[preset]
-    sizes = {"tiny": (2, 4, 2), "demo": (8, 48, 4), "production": (1000, 240, 200), "preview": (4, 8, 4)}
+    sizes = {
+        "tiny": (2, 4, 2),
+        "demo": (8, 48, 4),
+        "corpus": (240, 32, 120),
+        "production": (1000, 240, 200),
+        "preview": (4, 8, 4),
+    }
     clips, frames, subjects = sizes.get(preset, (2, 4, 2))
     resolution = p.resolutions or p.resolution
     engine_passes = RENDER_PASSES if p.engine == "CYCLES" else tuple(x for x in RENDER_PASSES if x != "object_index")
@@ -494,7 +501,7 @@ _COMMENTS = {
     "lighting.hdri_bank": "HDRI bank folder (built on first use when missing)",
     "lighting.intensity": "per-clip light intensity multiplier, log-uniform [low, high]",
     "lighting.environments": "hdri ids a clip draws its environment from (empty: every one in the bank)",
-    "render.preset": "tiny | demo | production | preview (the fields below override it)",
+    "render.preset": "tiny | demo | corpus | production | preview (the fields below override it)",
     "render.engine": "CYCLES | BLENDER_EEVEE | BLENDER_WORKBENCH",
     "render.resolution": "[width, height] pixels, or a list of sizes, one drawn per clip "
     "(e.g. [[384, 216], [320, 240], [256, 256]])",

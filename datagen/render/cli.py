@@ -51,7 +51,7 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
     preview.add_argument("--columns", type=int, default=6, help="stills per row of a sheet (default 6)")
     preview.add_argument("--out", type=Path, required=True, metavar="PNG")
     preview.add_argument(
-        "--preset", default="demo", help="render preset: tiny, demo, production, preview (default demo)"
+        "--preset", default="demo", help="render preset: tiny, demo, corpus, production, preview (default demo)"
     )
     preview.add_argument("--kind", default="walk", help="procedural motion kind to take the pose from (default walk)")
     preview.add_argument("--seed", type=int, default=0, help="camera, floor and lighting seed (default 0)")

@@ -56,6 +56,17 @@ PRESETS: dict[str, RenderPreset] = {
         max_bounces=6,
         resolutions=((768, 432), (640, 480), (512, 512)),
     ),
+    # the training corpus: the cheapest preset whose MediaPipe error statistics stay within
+    # 10% of production's on the same clips (benchmarks/render_presets.py)
+    "corpus": RenderPreset(
+        "corpus",
+        "CYCLES",
+        (192, 192),
+        samples=8,
+        denoise=True,
+        max_bounces=2,
+        resolutions=((288, 162), (240, 180), (192, 192)),
+    ),
     # eyeballing scenes fast: Workbench (material colours, studio light, no HDRI
     # lighting) through Mesa's software GL; EEVEE there costs ~60 s/frame in shader builds
     "preview": RenderPreset("preview", "BLENDER_WORKBENCH", (256, 256), samples=1),
