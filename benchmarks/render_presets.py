@@ -42,15 +42,20 @@ RESULT = ROOT / "benchmarks" / "render_presets.json"
 STATS = ("mpjpe_mm", "acceleration_error_mm", "per_joint_mm", "detection_rate", "swap_rate")
 
 DEMO_SIZES = ((384, 216), (320, 240), (256, 256))
-# Each candidate's [render] table: engine, sizes (same aspects in the same order), samples, denoise, bounces.
+SMALL_SIZES = ((288, 162), (240, 180), (192, 192))
+# Each candidate's [render] table: engine, sizes (same aspects in the same order), samples,
+# denoise (False, or OpenImageDenoise's quality), bounces.
 CANDIDATES = {
-    "production": ("CYCLES", ((768, 432), (640, 480), (512, 512)), 32, True, 6),
-    "demo": ("CYCLES", DEMO_SIZES, 16, True, 4),
-    "demo-8spp-2b": ("CYCLES", DEMO_SIZES, 8, True, 2),
-    "demo-4spp-1b": ("CYCLES", DEMO_SIZES, 4, True, 1),
+    "production": ("CYCLES", ((768, 432), (640, 480), (512, 512)), 32, "high", 6),
+    "demo": ("CYCLES", DEMO_SIZES, 16, "high", 4),
+    "demo-8spp-2b": ("CYCLES", DEMO_SIZES, 8, "high", 2),
+    "demo-4spp-1b": ("CYCLES", DEMO_SIZES, 4, "high", 1),
     "demo-4spp-noisy": ("CYCLES", DEMO_SIZES, 4, False, 2),
-    "small-8spp-2b": ("CYCLES", ((288, 162), (240, 180), (192, 192)), 8, True, 2),
+    "small-8spp-2b": ("CYCLES", SMALL_SIZES, 8, "high", 2),
     "workbench": ("BLENDER_WORKBENCH", DEMO_SIZES, 8, False, 0),
+    "demo-16spp-fastdn": ("CYCLES", DEMO_SIZES, 16, "fast", 2),
+    "demo-32spp-noisy": ("CYCLES", DEMO_SIZES, 32, False, 2),
+    "small-16spp-2b": ("CYCLES", SMALL_SIZES, 16, "high", 2),
 }
 
 
@@ -82,7 +87,8 @@ def candidate_job(name: str, work: Path, library: Path, frames: int, hdri_bank: 
             engine=engine,
             resolution=sizes,
             samples=samples,
-            denoise=denoise,
+            denoise=bool(denoise),
+            denoise_quality=denoise or "high",
             max_bounces=bounces,
             passes=passes,
         ),
@@ -195,6 +201,8 @@ def main() -> int:
     parser.add_argument("--candidates", default=",".join(CANDIDATES), help="comma-separated, production among them")
     parser.add_argument("--tolerance", type=float, default=0.10)
     parser.add_argument("--render-only", action="store_true", help="render every candidate, estimate later")
+    parser.add_argument("--no-render", action="store_true", help="estimate and compare what is rendered so far")
+    parser.add_argument("--clips", type=int, default=len(KINDS), help=f"clips per candidate (default {len(KINDS)})")
     parser.add_argument("--round-clips", type=int, default=3, help="clips per candidate per round (default 3)")
     args = parser.parse_args()
     names = args.candidates.split(",")
@@ -210,15 +218,16 @@ def main() -> int:
         run(["assets", "--out", work], work, ROOT, work / "log.txt")
     names = ["production", *(n for n in names if n != "production")]
     # In rounds of a few clips per candidate, so every candidate renders under the same load.
-    for clips in range(args.round_clips, len(KINDS) + args.round_clips, args.round_clips):
+    for clips in range(args.round_clips, args.clips + args.round_clips, args.round_clips) if not args.no_render else ():
         for name in names:
-            render_candidate(name, work, library, args.frames, min(clips, len(KINDS)))
-            print(f"{name}: {min(clips, len(KINDS))} of {len(KINDS)} clips rendered", file=sys.stderr)
+            render_candidate(name, work, library, args.frames, min(clips, args.clips))
+            print(f"{name}: {min(clips, args.clips)} of {args.clips} clips rendered", file=sys.stderr)
     if args.render_only:
         return 0
     measured = {name: estimate_candidate(name, work) for name in names}
     reference = measured["production"]
-    clips = sorted(reference["clips"])
+    # The clips every candidate rendered (all of them, unless the rounds were cut short).
+    clips = sorted(set.intersection(*(set(m["clips"]) for m in measured.values())))
     ref = pooled(reference["clips"], clips)
     table = {}
     for name, m in measured.items():
@@ -244,7 +253,7 @@ def main() -> int:
     }
     text = json.dumps(result, indent=1) + "\n"
     (work / "result.json").write_text(text)
-    if set(names) == set(CANDIDATES):
+    if set(names) == set(CANDIDATES) and args.clips == len(KINDS) and not args.no_render:
         RESULT.write_text(text)
     if args.json:
         print(text)

@@ -22,8 +22,10 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 
-# Run on their own, not by `make bench`: render_likeness renders two versions of the code
-# (about an hour on 2 cores) and needs git history and ../shared/footage.
+# Run on their own, not by `make bench`: each renders for an hour or more on 2 cores
+# (render_likeness two versions of the code, and needs git history and ../shared/footage;
+# render_presets seven presets of the same clips; pairs_throughput two presets and eleven
+# variant kinds).
 BY_HAND = ("render_likeness", "render_presets", "pairs_throughput")
 
 

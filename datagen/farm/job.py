@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 from datagen.estimate.image_variants import VARIANT_KINDS
-from datagen.scene.render_preset import ENGINES, PRESETS
+from datagen.scene.render_preset import DENOISE_QUALITIES, ENGINES, PRESETS
 
 RENDER_PASSES = ("combined", "depth", "normal", "vector", "object_index")
 MOTION_ORDERS = ("sorted", "balanced")
@@ -80,6 +80,7 @@ class RenderSettings:
     resolution: ImageSize | tuple[ImageSize, ...] = (128, 128)
     samples: int = 4
     denoise: bool = False
+    denoise_quality: str = "high"  # high | balanced | fast
     max_bounces: int = 4  # Cycles light bounces
     passes: tuple[str, ...] = RENDER_PASSES
 
@@ -306,6 +307,13 @@ def _validate(path: str, job: JobSpec) -> None:
     )
     _check(path, "[render] samples", 1 <= r.samples <= 4096, r.samples, "1 to 4096")
     _check(path, "[render] max_bounces", 0 <= r.max_bounces <= 64, r.max_bounces, "0 to 64")
+    _check(
+        path,
+        "[render] denoise_quality",
+        r.denoise_quality in DENOISE_QUALITIES,
+        r.denoise_quality,
+        ", ".join(DENOISE_QUALITIES),
+    )
     bad = [p for p in r.passes if p not in RENDER_PASSES]
     _check(
         path,
@@ -457,6 +465,7 @@ def job_for_preset(preset: str, output_root: str = "build/renders") -> JobSpec:
             samples=p.samples,
             denoise=p.denoise,
             max_bounces=p.max_bounces,
+            denoise_quality=p.denoise_quality,
             passes=engine_passes,
         ),
         estimate=EstimateSettings(variants=PRESET_VARIANTS.get(preset, EstimateSettings().variants)),
@@ -508,6 +517,7 @@ _COMMENTS = {
     "render.samples": "samples per pixel",
     "render.denoise": "OpenImageDenoise on the Combined pass",
     "render.max_bounces": "Cycles light bounces (0 = direct light only)",
+    "render.denoise_quality": "OpenImageDenoise quality: high | balanced | fast",
     "render.passes": "multilayer EXR passes: combined, depth, normal, vector, object_index (Cycles)",
     "estimate.variants": "K: pairs made from each render, the unvaried estimate included (1 = no variants)",
     "estimate.variant_kinds": "image-space variant kinds a variant draws from: " + ", ".join(VARIANT_KINDS),

@@ -281,6 +281,8 @@ def apply_render_preset(scene, preset: RenderPreset) -> None:
         cycles.samples = preset.samples
         cycles.use_adaptive_sampling = False
         cycles.use_denoising = preset.denoise
+        cycles.denoising_quality = preset.denoise_quality.upper()
+        cycles.denoising_prefilter = "FAST" if preset.denoise_quality == "fast" else "ACCURATE"
         cycles.max_bounces = preset.max_bounces
         cycles.seed = 0
     elif preset.engine == "BLENDER_EEVEE":

@@ -220,6 +220,7 @@ def plan_task_render(job: JobSpec, task: RenderTask, clip: MotionClip, bank: lis
             r.denoise,
             threads=job.executor.threads_per_worker,
             max_bounces=r.max_bounces,
+            denoise_quality=r.denoise_quality,
         ),
         passes=RenderPasses(
             normal="normal" in r.passes,

@@ -13,6 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 ENGINES = ("CYCLES", "BLENDER_EEVEE", "BLENDER_WORKBENCH")
+# OpenImageDenoise's quality (Cycles' denoising_quality; fast also prefilters its guides fast)
+DENOISE_QUALITIES = ("high", "balanced", "fast")
 
 
 @dataclass(frozen=True)
@@ -29,6 +31,7 @@ class RenderPreset:
     view_transform: str = "Standard"  # plain sRGB display, what the estimator reads back
     max_bounces: int = 4
     resolutions: tuple[tuple[int, int], ...] = ()
+    denoise_quality: str = "high"
 
     def __post_init__(self) -> None:
         if self.engine not in ENGINES:
@@ -38,6 +41,8 @@ class RenderPreset:
                 raise ValueError(f"resolution {(w, h)}, allowed: 16-8192 pixels per side")
         if not 1 <= self.samples <= 4096:
             raise ValueError(f"samples {self.samples}, allowed: 1-4096")
+        if self.denoise_quality not in DENOISE_QUALITIES:
+            raise ValueError(f"denoise quality {self.denoise_quality!r}, allowed: {', '.join(DENOISE_QUALITIES)}")
 
 
 PRESETS: dict[str, RenderPreset] = {
