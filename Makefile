@@ -67,7 +67,7 @@ ESTIMATE_WORKERS ?= 1
 HELDOUT ?= data/heldout
 HELDOUT_JOB ?= configs/heldout/heldout.toml
 HELDOUT_WORK ?= build/heldout
-HELDOUT_CMU := 02_01 02_02 02_03 02_04 02_05 02_06 02_07 02_10
+HELDOUT_CMU := 02_01 02_02 02_04 02_05 02_06 02_07 02_10
 
 .DEFAULT_GOAL := help
 .PHONY: help setup lint test test-fast demo bench clean assets refine datagen estimate calibrate simulate train eval all \
@@ -192,7 +192,7 @@ heldout: $(STAMP) assets  ## the fixed held-out set (HELDOUT_JOB): library, rend
 	@test -n "$(CMU)" || { echo "make heldout: needs the CMU clips (CMU=../shared/motions/cmu, subject 2): the committed $(HELDOUT)/ was made with them; evaluate on it as it is" >&2; exit 2; }
 	$(PY) -m datagen motions import $(foreach c,$(HELDOUT_CMU),$(CMU)/$(c).bvh) --out $(HELDOUT_WORK)/library
 	$(PY) -m datagen motions generate --out $(HELDOUT_WORK)/library --category idle --count 5 --seed 9001
-	$(PY) -m datagen motions generate --out $(HELDOUT_WORK)/library --category locomotion --count 3 --seed 9002
+	$(PY) -m datagen motions generate --out $(HELDOUT_WORK)/library --category locomotion --count 4 --seed 9002
 	$(PY) -m datagen motions generate --out $(HELDOUT_WORK)/library --category dynamic --count 3 --seed 9003
 	$(PY) -m datagen motions generate --out $(HELDOUT_WORK)/library --category edge-case --count 5 --seed 9004
 	$(PY) -m datagen render run $(HELDOUT_JOB) --estimate $(HELDOUT_WORK)/shards --estimate-workers $(ESTIMATE_WORKERS) $(RUN_ARGS)
