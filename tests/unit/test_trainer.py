@@ -318,3 +318,17 @@ def test_the_output_low_pass_is_the_gaussian_baseline_and_trains_through(tmp_pat
     bad.write_text("[model]\ncausal = true\noutput_sigma = 2.0\n")
     with pytest.raises(ConfigError, match=r"\[model\] output_sigma = 2.0: allowed 0 with \[model\] causal = true"):
         load_config("tiny", bad)
+
+
+def test_shards_at_another_frame_rate_are_left_out_and_said(tmp_path):
+    """Dropped-frame variants sit in shards of their own rate: the load keeps the rate most
+    clips have and names what it left out; another skeleton is still refused."""
+    write_example_shard(tmp_path / "shard-000000.h5", 5, num_frames=40, seed=1)
+    write_example_shard(tmp_path / "shard-000001.h5", 2, num_frames=20, seed=2, first=5, fps=15.0)
+    said = []
+    data = load_shards([tmp_path], warn=said.append)
+    assert data.fps == 30.0 and len(data.clips) == 5 and data.other_rates == {15.0: 2}
+    assert data.shards == [str(tmp_path / "shard-000000.h5")]
+    assert said == ["training at 30 fps (the rate most clips have): leaving out 2 at 15 fps"]
+    write_example_shard(tmp_path / "shard-000002.h5", 6, num_frames=20, seed=3, first=7, fps=15.0)
+    assert load_shards([tmp_path]).fps == 15.0  # now most clips are at 15 fps

@@ -55,6 +55,7 @@ class LoadedShards:
     streams_skipped: int = 0
     shards: list[str] = field(default_factory=list)
     bad_shards: dict[str, str] = field(default_factory=dict)  # skipped file -> why
+    other_rates: dict[float, int] = field(default_factory=dict)  # fps -> clips left out at that rate
 
 
 def load_shards(
@@ -65,7 +66,10 @@ def load_shards(
     A shard that fails its checks (cut off, a flipped byte, a newer schema) stops the load
     with ``bad_shards="refuse"`` (ValueError naming it) or, with ``"skip"``, is left out
     whole, each one said through ``warn`` and listed in ``LoadedShards.bad_shards``: a
-    shard is read completely before any of its clips is kept, so none of a bad one is used."""
+    shard is read completely before any of its clips is kept, so none of a bad one is used.
+    The clips are those of the frame rate most clips have (``LoadedShards.fps``); shards at
+    another rate (dropped-frame image variants) are left out, said through ``warn`` and
+    counted in ``LoadedShards.other_rates``."""
     from datagen.shards.reader import ShardReader
     from datagen.shards.schema import ShardError
     from datagen.shards.validator import find_shard_files
@@ -76,11 +80,11 @@ def load_shards(
         files = find_shard_files(paths)
     except ShardError as exc:  # e.g. a folder with no shards: the trainer's own error, one line
         raise ValueError(str(exc)) from None
-    clips, fps, header0, streams, bad = [], None, None, 0, {}
+    read, streams, bad = [], 0, {}
     for path in files:
         try:
             with ShardReader(path) as reader:
-                header, shard_clips = reader.header, list(reader)
+                read.append((path, reader.header, list(reader)))
         except ShardError as exc:
             if bad_shards == "refuse":
                 raise ValueError(
@@ -91,14 +95,26 @@ def load_shards(
             bad[str(path)] = str(exc)
             if warn:
                 warn(f"skipping {path}: {exc}")
-            continue
-        if header0 is None:
-            header0, fps = header, header.fps
-        elif header.skeleton != header0.skeleton or abs(header.fps - fps) > 1e-6:
+    header0 = read[0][1] if read else None
+    for path, header, _ in read:
+        if header.skeleton != header0.skeleton:
             raise ValueError(
-                f"{path}: skeleton {header.skeleton} at {header.fps} fps; the other shards are "
-                f"{header0.skeleton} at {fps} fps: train on one skeleton and frame rate"
+                f"{path}: skeleton {header.skeleton}; the other shards are {header0.skeleton}: train on one skeleton"
             )
+    # One frame rate: the one most clips have. Dropped-frame variants (15 or 10 fps pairs of
+    # 30 fps renders) sit in shards of their own rate and are left out, said through warn.
+    by_rate: dict[float, int] = {}
+    for _, header, shard_clips in read:
+        by_rate[header.fps] = by_rate.get(header.fps, 0) + len(shard_clips)
+    fps = max(by_rate, key=lambda r: (by_rate[r], r)) if by_rate else None
+    other_rates = {rate: n for rate, n in by_rate.items() if rate != fps}
+    if other_rates and warn:
+        left = ", ".join(f"{n} at {rate:g} fps" for rate, n in sorted(other_rates.items()))
+        warn(f"training at {fps:g} fps (the rate most clips have): leaving out {left}")
+    clips = []
+    for _, header, shard_clips in read:
+        if header.fps != fps:
+            continue
         for clip in shard_clips:
             if clip.clean is None:
                 streams += 1
@@ -135,8 +151,9 @@ def load_shards(
         tuple(header0.parents),
         tuple(header0.mirror_indices),
         streams,
-        [str(f) for f in files if str(f) not in bad],
+        [str(path) for path, header, _ in read if header.fps == fps],
         bad,
+        other_rates,
     )
 
 
