@@ -89,12 +89,14 @@ def check_done_tasks_match(job: JobSpec, tasks: list[RenderTask]) -> None:
 
 
 def _differences(have: dict, want: dict):
-    """(``[table] field`` or field, old value, new value) for every field that differs."""
+    """(``[table] field`` or field, old value, new value) for every field that differs. A field
+    the old record lacks (a task rendered before the field existed) had the field's default."""
+    defaults = json.loads(json.dumps(JobSpec().resolved()))
     for key, value in want.items():
         if isinstance(value, dict):
-            old = have.get(key, {})
+            old = {**defaults.get(key, {}), **have.get(key, {})}
             yield from ((f"[{key}] {k}", old.get(k), v) for k, v in value.items() if old.get(k) != v)
-        elif have.get(key) != value:
+        elif have.get(key, defaults.get(key)) != value:
             yield key, have.get(key), value
 
 

@@ -3,6 +3,7 @@
 import re
 import subprocess
 import sys
+from dataclasses import replace
 
 import pytest
 
@@ -201,3 +202,24 @@ def test_a_job_draws_only_from_its_environments(tmp_path):
     assert tuple(e.id for e in some) == chosen
     with pytest.raises(ValueError, match=r"'hdri:99' is not in the bank at .*; its environments: "):
         job_hdri_bank(JobSpec(lighting=LightingSettings(hdri_bank=str(tmp_path / "bank"), environments=("hdri:99",))))
+
+
+def test_a_task_rendered_before_a_job_field_existed_matches_the_fields_default(tmp_path):
+    """Upgrading keeps a job's finished renders: a field its tasks' records lack had its default."""
+    import json
+
+    from datagen.farm.executor import check_done_tasks_match
+    from datagen.farm.tasks import RenderTask, task_folder
+
+    job = replace(job_for_preset("tiny", str(tmp_path)), name="j")
+    task = RenderTask("j-000000", 0, 1, "c", "idle", "p", "s", 0, 4, 0)
+    folder = task_folder(job, task)
+    folder.mkdir(parents=True)
+    (folder / "done.json").write_text("{}")
+    old = job.resolved()
+    del old["motion"]["order"], old["render"]["denoise_quality"], old["lighting"]["environments"]
+    (folder / "task.json").write_text(json.dumps({"job": old}))
+    check_done_tasks_match(job, [task])  # the defaults: the same job
+    balanced = replace(job, motion=replace(job.motion, order="balanced"))
+    with pytest.raises(ValueError, match=r"\[motion\] order differs: 'sorted' then, 'balanced' now"):
+        check_done_tasks_match(balanced, [task])
