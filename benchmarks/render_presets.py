@@ -43,10 +43,11 @@ STATS = ("mpjpe_mm", "acceleration_error_mm", "per_joint_mm", "detection_rate", 
 
 DEMO_SIZES = ((384, 216), (320, 240), (256, 256))
 SMALL_SIZES = ((288, 162), (240, 180), (192, 192))
+PRODUCTION_SIZES = ((768, 432), (640, 480), (512, 512))
 # Each candidate's [render] table: engine, sizes (same aspects in the same order), samples,
 # denoise (False, or OpenImageDenoise's quality), bounces.
 CANDIDATES = {
-    "production": ("CYCLES", ((768, 432), (640, 480), (512, 512)), 32, "high", 6),
+    "production": ("CYCLES", PRODUCTION_SIZES, 32, "high", 6),
     "demo": ("CYCLES", DEMO_SIZES, 16, "high", 4),
     "demo-8spp-2b": ("CYCLES", DEMO_SIZES, 8, "high", 2),
     "demo-4spp-1b": ("CYCLES", DEMO_SIZES, 4, "high", 1),
@@ -56,6 +57,8 @@ CANDIDATES = {
     "demo-16spp-fastdn": ("CYCLES", DEMO_SIZES, 16, "fast", 2),
     "demo-32spp-noisy": ("CYCLES", DEMO_SIZES, 32, False, 2),
     "small-16spp-2b": ("CYCLES", SMALL_SIZES, 16, "high", 2),
+    "prodres-8spp-fastdn": ("CYCLES", PRODUCTION_SIZES, 8, "fast", 2),
+    "prodres-16spp-noisy": ("CYCLES", PRODUCTION_SIZES, 16, False, 2),
 }
 
 
