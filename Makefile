@@ -40,7 +40,8 @@ PRESET ?= tiny
 CONFIG ?=
 STEPS ?=
 RUN ?= $(WORK)/run
-TRAIN_SHARDS ?= $(SHARDS) $(if $(filter-out 0,$(SIM_CLIPS)),$(SIM))
+# SIM joins when simulate made shards there (none when the simulator is faithful in no category)
+TRAIN_SHARDS ?= $(SHARDS) $(if $(filter-out 0,$(SIM_CLIPS)),$(if $(wildcard $(SIM)/*.h5),$(SIM)))
 EVAL_SHARDS ?= $(TRAIN_SHARDS)
 SPLIT ?= test
 SMOOTHNET_STEPS ?=
@@ -140,7 +141,7 @@ demo: $(STAMP) assets  ## the closed loop, small: library, render, estimate, cal
 	@$(MAKE) --no-print-directory estimate WORK=$(DEMO_DIR)
 	$(PY) -m datagen shards report $(DEMO_DIR)/shards
 	@echo
-	@echo "== calibrate + simulate: the estimator's noise model, then $(DEMO_SIM) simulated pairs from the library"
+	@echo "== calibrate + simulate: the estimator's noise model, checked per category on the rendered clips, then up to $(DEMO_SIM) simulated pairs from the library in the categories where it is faithful"
 	@$(MAKE) --no-print-directory simulate WORK=$(DEMO_DIR) SIM_CLIPS=$(DEMO_SIM) SIM_LIB=$(DEMO_DIR)/library SIM_FRAMES=64
 	@echo
 	@echo "== held-out: $(DEMO_HELDOUT_CLIPS) clips of other subjects and performers, rendered and estimated"
@@ -153,7 +154,7 @@ demo: $(STAMP) assets  ## the closed loop, small: library, render, estimate, cal
 	@echo
 	@echo "== eval: the refiner against raw, filters and a SmoothNet-style baseline on the held-out clips"
 	@$(MAKE) --no-print-directory eval WORK=$(DEMO_DIR) SIM_CLIPS=$(DEMO_SIM) SPLIT=heldout \
-		EVAL_SHARDS="$(DEMO_DIR)/shards $(DEMO_DIR)/sim $(DEMO_DIR)/heldout-shards"
+		EVAL_SHARDS="$(DEMO_DIR)/shards $$(ls $(DEMO_DIR)/sim/*.h5 > /dev/null 2>&1 && echo $(DEMO_DIR)/sim) $(DEMO_DIR)/heldout-shards"
 	@echo
 	@echo "== refine: one held-out clip -> BVH and USD"
 	@clip=$$($(PY) -c "import json; print(json.load(open('$(DEMO_DIR)/report/metrics.json'))['clips'][0])"); \
@@ -230,9 +231,15 @@ $(NOISE): $(SHARDS)/manifest.json
 $(SHARDS)/manifest.json:
 	@echo "make: no shards in $(SHARDS) (no manifest.json): make estimate SHARDS=$(SHARDS) first" >&2; exit 2
 
-simulate: $(if $(filter-out 0,$(SIM_CLIPS)),calibrate)  ## SIM_CLIPS pairs from SIM_LIB with NOISE into SIM (shards already made are kept)
+# The simulator is used only for the categories where it is faithful: SHARDS' own clips are simulated
+# (WORK/sim-like), `shards report` compares the two per category (WORK/simulator_check.json), and
+# the SIM_CLIPS pairs are drawn from SIM_LIB's clips of the faithful categories (none: no pairs).
+simulate: $(if $(filter-out 0,$(SIM_CLIPS)),calibrate)  ## SIM_CLIPS pairs from SIM_LIB with NOISE into SIM, of the categories where simulating SHARDS' clips matches them within 10% (shards already made are kept)
+	$(if $(filter-out 0,$(SIM_CLIPS)),$(PY) -m datagen simulate --like $(SHARDS) --noise $(NOISE) --out $(WORK)/sim-like)
+	$(if $(filter-out 0,$(SIM_CLIPS)),set -o pipefail; $(PY) -m datagen shards report $(SHARDS) $(WORK)/sim-like \
+		--out $(WORK)/simulator_check.json | grep -E '^    |per category .faithful:')
 	$(if $(filter-out 0,$(SIM_CLIPS)),$(PY) -m datagen simulate $(SIM_LIB) --noise $(NOISE) --out $(SIM) \
-		--clips $(SIM_CLIPS) --frames $(SIM_FRAMES),@echo "make simulate: SIM_CLIPS=0: no simulated pairs")
+		--clips $(SIM_CLIPS) --frames $(SIM_FRAMES) --faithful-only $(WORK)/simulator_check.json,@echo "make simulate: SIM_CLIPS=0: no simulated pairs")
 
 train: $(STAMP)  ## train a PRESET refiner (CONFIG=file.toml STEPS=N) on TRAIN_SHARDS into RUN; a stopped run resumes
 	$(if $(wildcard $(RUN)/checkpoints/latest),@echo "make train: $(RUN) holds a run: resuming it with its own config (PRESET, CONFIG and STEPS apply to a new RUN)")

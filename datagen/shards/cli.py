@@ -46,10 +46,23 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="noisy-vs-clean error per estimator and category (the raw estimator's row)",
         description="MPJPE, PA-MPJPE, acceleration error and foot skating of the noisy stream against the clean "
         "motion, per estimator and category. Given real and simulated shards together, compares their "
-        "error statistics (per-joint rotation error mean and spread, autocorrelation at lags 1-5).",
+        "error statistics (per-joint rotation error mean and spread, autocorrelation at lags 1-5) and, per "
+        "category, each metric's ratio simulated / real: a category is faithful when every ratio is within "
+        "the tolerance of 1 (`faithful_categories` in the JSON, read by `datagen simulate --faithful-only`). "
+        "Compare real shards with `datagen simulate --like` shards of them: the same clips.",
     )
     report.add_argument("paths", nargs="+", metavar="PATH", help="shard files, or directories searched for *.h5")
     report.add_argument("--json", action="store_true", help="print JSON")
+    report.add_argument(
+        "--tolerance",
+        type=float,
+        metavar="FRACTION",
+        help="a category is faithful when every ratio is within this of 1 (default "
+        "datagen.shards.report.SIMULATOR_TOLERANCE, 0.1: 10%%)",
+    )
+    report.add_argument(
+        "--out", metavar="REPORT.json", help="also write the JSON report to this file (whole or not at all)"
+    )
     report.set_defaults(func=run_report)
 
     example = sub.add_parser(
@@ -112,11 +125,17 @@ def run_check(args: argparse.Namespace) -> int:
 
 
 def run_report(args: argparse.Namespace) -> int:
-    from datagen.shards.report import format_report, pairs_report
+    from datagen.shards.report import SIMULATOR_TOLERANCE, format_report, pairs_report
     from datagen.shards.validator import find_shard_files
 
-    report = pairs_report(find_shard_files(args.paths))
-    print(json.dumps(report, indent=2) if args.json else format_report(report))
+    tolerance = SIMULATOR_TOLERANCE if args.tolerance is None else args.tolerance
+    report = pairs_report(find_shard_files(args.paths), tolerance=tolerance)
+    text = json.dumps(report, indent=2)
+    if args.out:
+        from datagen.atomic_file import write_text_atomic
+
+        write_text_atomic(args.out, text + "\n")
+    print(text if args.json else format_report(report))
     return 0
 
 

@@ -68,18 +68,25 @@ def test_each_stage_wrote_output_that_validates(demo):
             ).stdout
         )
         assert status["done"] == tasks and status["failed"] == 0, status
-    for shards, clips in (("shards", 2), ("sim", 16), ("heldout-shards", 1)):
+    # K = 2 pairs per tiny render (a variant the estimator finds nobody in makes none); simulated
+    # pairs only in the categories where simulating the rendered clips matched them within 10%.
+    check_report = json.loads((out / "simulator_check.json").read_text())
+    (comparison,) = check_report["comparison"].values()
+    sim_clips = (16,) if comparison["faithful_categories"] else (0,)
+    for shards, clips in (("shards", (3, 4)), ("sim", sim_clips), ("heldout-shards", (1, 2))):
         files = sorted((out / shards).glob("*.h5"))
-        check = subprocess.run(
-            [python, "-m", "datagen", "shards", "check", *map(str, files)], capture_output=True, text=True
-        )
-        assert check.returncode == 0, check.stdout + check.stderr
-        assert sum(len(read_shard(f)[1]) for f in files) == clips, shards
+        if files:
+            check = subprocess.run(
+                [python, "-m", "datagen", "shards", "check", *map(str, files)], capture_output=True, text=True
+            )
+            assert check.returncode == 0, check.stdout + check.stderr
+        assert sum(len(read_shard(f)[1]) for f in files) in clips, shards
     assert NoiseModel.load(out / "noise.json").fps == 30.0
     state = load_checkpoint(out / "run")
     assert state["step"] == 20 and state["config"]["model"]["output_sigma"] == 3.0
     metrics = json.loads((out / "report" / "metrics.json").read_text())
-    assert metrics["split"] == "heldout" and metrics["clips"] == ["heldout-000000"]
+    assert metrics["split"] == "heldout" and metrics["clips"][0] == "heldout-000000"
+    assert set(metrics["clips"]) <= {"heldout-000000", "heldout-000000:v1"}
     assert set(metrics["methods"]) == {"raw", "one_euro", "savitzky_golay", "gaussian", "smoothnet", "refiner"}
     assert all(np.isfinite(metrics["metrics"][m]["all"]["mpjpe_mm"]) for m in metrics["methods"])
     html = (out / "report" / "report.html").read_text()
@@ -101,8 +108,11 @@ def test_a_second_demo_run_keeps_finished_work(demo):
     assert re.search(r"0 rendered, 2 already done", again.stdout) and re.search(
         r"0 rendered, 1 already done", again.stdout
     )
-    assert re.search(r"0 clips estimated.*2 already in", again.stdout)
-    assert "16 simulated clips in" in again.stdout and "0 shards written, 1 kept" in again.stdout
+    assert re.search(r"0 renders estimated into 0 pairs.*2 already in", again.stdout)
+    if list((out / "sim").glob("*.h5")):
+        assert "16 simulated clips in" in again.stdout and "0 shards written, 1 kept" in again.stdout
+    else:
+        assert "no simulated clips: " in again.stdout
     assert "is newer than" in again.stdout and "kept" in again.stdout
     assert (out / "run" / "checkpoints" / "latest").read_text() == checkpoint
     assert (out / "report" / "metrics.json").stat().st_mtime == report_time
@@ -143,7 +153,9 @@ def test_make_all_runs_the_stages_in_order_with_the_variables(tmp_path):
         "trainer fit",
         "trainer eval",
     ]
-    assert f"--shards {tmp_path}/shards {tmp_path}/sim --out {tmp_path}/run" in plan.stdout
+    # Nothing simulated yet in a dry run: SIM joins the training shards once it holds some.
+    assert re.search(rf"--shards {tmp_path}/shards +--out {tmp_path}/run", plan.stdout)
+    assert f"--faithful-only {tmp_path}/simulator_check.json" in plan.stdout
     assert "--preset small" in plan.stdout and "--max-steps 7" in plan.stdout
     no_sim = subprocess.run(
         ["make", "-n", "-C", str(REPO), "simulate", f"VENV={venv}", f"WORK={tmp_path}"],

@@ -2,6 +2,7 @@
 near the ground truth, and ``datagen estimate`` writes valid shards, resumably."""
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -433,8 +434,10 @@ def test_calibrate_then_simulate_reproduces_the_real_error_statistics(shards, tm
         timeout=300,
     )
     assert result.returncode == 0, result.stderr[-2000:]
-    assert json.loads(result.stdout)["clips"] == 2
-    _, real = read_shard(folder / "shard-000000.h5")
+    # The pairs at the rendered 30 fps (dropped-frame variants, at a fraction of it, are left out).
+    real = [c for path in sorted(folder.glob("*.h5")) for c in read_shard(path)[1] if read_shard(path)[0].fps == 30.0]
+    calibrated = json.loads(result.stdout)
+    assert calibrated["fps"] == 30.0 and calibrated["clips"] == len(real) >= 2
     result = subprocess.run(
         [
             sys.executable,
@@ -478,6 +481,32 @@ def test_calibrate_then_simulate_reproduces_the_real_error_statistics(shards, tm
     assert report.returncode == 0, report.stderr[-2000:]
     comparison = json.loads(report.stdout)["comparison"]["simulated:mediapipe-blazepose-full"]
     assert comparison["reference"] == "mediapipe-blazepose-full" and comparison["joints_compared"] >= 15
+    # The same clips simulated (--like), compared per category: one simulated pair per real one.
+    like = subprocess.run(
+        [sys.executable, "-m", "datagen", "simulate", "--like", str(folder), "--noise", str(noise)]
+        + ["--out", str(tmp_path / "like"), "--json"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert like.returncode == 0 and json.loads(like.stdout)["clips"] == len(real), like.stderr[-2000:]
+    report = subprocess.run(
+        [sys.executable, "-m", "datagen", "shards", "report", str(folder), str(tmp_path / "like")]
+        + ["--out", str(tmp_path / "check.json")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert report.returncode == 0, report.stderr[-2000:]
+    per_category = json.loads((tmp_path / "check.json").read_text())["comparison"]["simulated:mediapipe-blazepose-full"]
+    assert set(per_category["categories"]) == {c.category for c in real}
+    for category, row in per_category["categories"].items():
+        assert row["clips"] == row["reference_clips"] == sum(c.category == category for c in real)
+        ratios = [r for r in row["ratios"].values() if r is not None]
+        assert row["ratios"]["mpjpe_mm"] is not None and row["faithful"] == all(abs(r - 1) <= 0.1 for r in ratios)
+        verdict = "faithful" if row["faithful"] else "not faithful"
+        assert re.search(rf"^    {re.escape(category)} .*MPJPE +[\d.]+ .*  {verdict}$", report.stdout, re.M)
+    assert per_category["faithful_categories"] == [c for c, r in per_category["categories"].items() if r["faithful"]]
 
 
 def test_simulate_without_a_noise_file_uses_the_default_model(tmp_path):
