@@ -57,6 +57,8 @@ CANDIDATES = {
     "demo-16spp-fastdn": ("CYCLES", DEMO_SIZES, 16, "fast", 2),
     "demo-32spp-noisy": ("CYCLES", DEMO_SIZES, 32, False, 2),
     "small-16spp-2b": ("CYCLES", SMALL_SIZES, 16, "high", 2),
+    "demo-8spp-2b-fastdn": ("CYCLES", DEMO_SIZES, 8, "fast", 2),
+    "demo-8spp-1b-fastdn": ("CYCLES", DEMO_SIZES, 8, "fast", 1),
     "prodres-8spp-fastdn": ("CYCLES", PRODUCTION_SIZES, 8, "fast", 2),
     "prodres-16spp-noisy": ("CYCLES", PRODUCTION_SIZES, 16, False, 2),
 }
