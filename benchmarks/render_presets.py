@@ -21,7 +21,7 @@ A candidate is *faithful* when each statistic is within ``--tolerance`` (relativ
 production's; for the swap rate, whose values are a few percent, within the tolerance or
 one percentage point, whichever is larger. Its cost is the tasks' own render seconds per
 frame (Blender's, without start-up) over production's, measured in this run. Results:
-``<work>/result.json`` and ``benchmarks/render_presets.json``.
+``<work>/result.json`` (and, with ``--save``, ``benchmarks/render_presets.json``).
 
 EEVEE is not a candidate: through Mesa's software GL here it costs ~60 s a frame in
 shader builds, more than ``production``.
@@ -207,6 +207,7 @@ def main() -> int:
     parser.add_argument("--tolerance", type=float, default=0.10)
     parser.add_argument("--render-only", action="store_true", help="render every candidate, estimate later")
     parser.add_argument("--no-render", action="store_true", help="estimate and compare what is rendered so far")
+    parser.add_argument("--save", action="store_true", help=f"also write {RESULT.relative_to(ROOT)}")
     parser.add_argument("--clips", type=int, default=len(KINDS), help=f"clips per candidate (default {len(KINDS)})")
     parser.add_argument("--round-clips", type=int, default=3, help="clips per candidate per round (default 3)")
     args = parser.parse_args()
@@ -258,7 +259,7 @@ def main() -> int:
     }
     text = json.dumps(result, indent=1) + "\n"
     (work / "result.json").write_text(text)
-    if set(names) == set(CANDIDATES) and args.clips == len(KINDS) and not args.no_render:
+    if args.save:
         RESULT.write_text(text)
     if args.json:
         print(text)

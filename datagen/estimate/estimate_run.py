@@ -95,6 +95,7 @@ class EstimateReport:
     new_shards: list[str] = field(default_factory=list)
     timings: list[dict] = field(default_factory=list)
     wall_s: float = 0.0  # from the stage's start to its finish (with rendering, the whole run)
+    workers: set[str] = field(default_factory=set)  # where the tasks ran
 
     def summary(self) -> dict:
         """JSON-ready: renders estimated, pairs and pair-frames made, detection, per-stage speed."""
@@ -113,7 +114,7 @@ class EstimateReport:
             "estimator_frames_per_s": frames / estimate_s if estimate_s else None,
             "fit_frames_per_s": frames / fit_s if fit_s else None,
             "variant_frames_per_s": frames / vary_s if vary_s else None,
-            "workers": sorted({t["worker"] for t in self.timings if "worker" in t}),
+            "workers": sorted(self.workers),
             "wall_s": round(self.wall_s, 1),
             "pairs_per_hour": self._per_hour(sum(len(t["variants"]) for t in self.timings)),
             "pair_frames_per_hour": self._per_hour(sum(v["frames"] for t in self.timings for v in t["variants"])),
@@ -273,6 +274,7 @@ def estimate_task_to_pending(task_folder: str, pending_dir: str, request: Estima
     from datagen.estimate.rendered_pair import estimate_rendered_task, task_variants
 
     folder = Path(task_folder)
+    worker = f"process {os.getpid()} on {os.uname().nodename}"
     try:
         task = load_rendered_task(folder)
         if request.estimator_name not in _ESTIMATORS:
@@ -281,9 +283,9 @@ def estimate_task_to_pending(task_folder: str, pending_dir: str, request: Estima
         variants = task_variants(task, request.settings_for(task))
         clips, timing = estimate_rendered_task(task, estimator, request.gravity, variants)
         _write_pending(Path(pending_dir), task, [(c, v["fps"]) for c, v in zip(clips, timing["variants"])])
-    except (ValueError, OSError) as exc:
-        return {"task_id": folder.name, "failed": str(exc)}  # a task folder is named by its task id
-    return {"task_id": task.task_id, "timing": timing | {"worker": f"process {os.getpid()} on {os.uname().nodename}"}}
+    except (ValueError, OSError) as exc:  # a task folder is named by its task id
+        return {"task_id": folder.name, "failed": str(exc), "worker": worker}
+    return {"task_id": task.task_id, "timing": timing, "worker": worker}
 
 
 class EstimateStage:
@@ -386,6 +388,8 @@ class EstimateStage:
 
     def _record(self, outcome: dict) -> None:
         task_id = outcome["task_id"]
+        if "worker" in outcome:
+            self.report.workers.add(outcome["worker"])
         if "failed" in outcome:
             self.manifest.failed[task_id] = outcome["failed"]
             self.report.failed[task_id] = outcome["failed"]

@@ -64,8 +64,7 @@ class EstimateActor:
         import ray
 
         outcome = _estimate(task_folder, pending_dir, request)
-        if "timing" in outcome:
-            outcome["timing"]["worker"] = f"ray actor {ray.get_runtime_context().get_actor_id()[:12]}"
+        outcome["worker"] = f"ray actor {ray.get_runtime_context().get_actor_id()[:12]}"
         return outcome
 
 

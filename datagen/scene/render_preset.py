@@ -61,16 +61,18 @@ PRESETS: dict[str, RenderPreset] = {
         max_bounces=6,
         resolutions=((768, 432), (640, 480), (512, 512)),
     ),
-    # the training corpus: the cheapest preset whose MediaPipe error statistics stay within
-    # 10% of production's on the same clips (benchmarks/render_presets.py)
+    # the training corpus: the cheapest preset whose MediaPipe error statistics stayed within
+    # 10% of production's on the same clips (benchmarks/render_presets.py: 0.08x its cost,
+    # half of demo's); the demo's sizes, 8 samples, one light bounce, fast denoising
     "corpus": RenderPreset(
         "corpus",
         "CYCLES",
-        (192, 192),
+        (256, 256),
         samples=8,
         denoise=True,
-        max_bounces=2,
-        resolutions=((288, 162), (240, 180), (192, 192)),
+        max_bounces=1,
+        resolutions=((384, 216), (320, 240), (256, 256)),
+        denoise_quality="fast",
     ),
     # eyeballing scenes fast: Workbench (material colours, studio light, no HDRI
     # lighting) through Mesa's software GL; EEVEE there costs ~60 s/frame in shader builds
