@@ -64,7 +64,9 @@ CANDIDATES = {
 }
 
 
-def candidate_job(name: str, work: Path, library: Path, frames: int, hdri_bank: Path, clips: int = len(KINDS)) -> str:
+def candidate_job(
+    name: str, work: Path, library: Path, frames: int, hdri_bank: Path, clips: int = len(KINDS), order: str = "balanced"
+) -> str:
     """The ``demo`` job with this candidate's [render] table: the same tasks for every candidate."""
     from dataclasses import replace
 
@@ -84,7 +86,7 @@ def candidate_job(name: str, work: Path, library: Path, frames: int, hdri_bank: 
     job = replace(
         job,
         name="presets",  # one name: the same task ids (and seeds) in every candidate
-        motion=MotionSettings(library=str(library), clips=clips, clip_frames=frames),
+        motion=MotionSettings(library=str(library), clips=clips, clip_frames=frames, order=order),
         subjects=SubjectSettings(count=8),
         lighting=LightingSettings(hdri_bank=str(hdri_bank)),
         render=RenderSettings(
@@ -122,6 +124,7 @@ def clip_stats(shards: Path, renders: Path) -> dict[str, dict]:
             true = forward_kinematics(c.clean.rotations_quat_wxyz, c.rest_offsets, c.clean.root_translation).positions
             per_joint = 1000 * np.linalg.norm((pred - pred[:, :1]) - (true - true[:, :1]), axis=-1).mean(axis=0)
             out[c.clip_id] = {
+                "category": c.category,
                 "frames": c.num_frames,
                 "detected": int((c.noisy_confidence.max(axis=1) > 0).sum()),
                 "mpjpe_mm": m["mpjpe_mm"],
@@ -170,12 +173,12 @@ def is_faithful(dev: dict, tolerance: float) -> bool:
     )
 
 
-def render_candidate(name: str, work: Path, library: Path, frames: int, clips: int) -> None:
+def render_candidate(name: str, work: Path, library: Path, frames: int, clips: int, order: str) -> None:
     """Render the candidate's first ``clips`` tasks (a job grows: finished tasks are kept)."""
     folder = work / name
     folder.mkdir(parents=True, exist_ok=True)
     job = folder / "job.toml"
-    job.write_text(candidate_job(name, folder, library, frames, work / "hdri_bank", clips))
+    job.write_text(candidate_job(name, folder, library, frames, work / "hdri_bank", clips, order))
     run(["render", "run", job], folder, ROOT, folder / "log.txt")
 
 
@@ -207,6 +210,13 @@ def main() -> int:
     parser.add_argument("--tolerance", type=float, default=0.10)
     parser.add_argument("--render-only", action="store_true", help="render every candidate, estimate later")
     parser.add_argument("--no-render", action="store_true", help="estimate and compare what is rendered so far")
+    parser.add_argument(
+        "--order",
+        choices=("balanced", "sorted"),
+        default="balanced",
+        help="balanced: every prefix of the clips mixes the categories (default); sorted: the library's "
+        "order (3 idle, 3 locomotion, 3 dynamic, 3 edge-case), how benchmarks/render_presets.json was made",
+    )
     parser.add_argument("--save", action="store_true", help=f"also write {RESULT.relative_to(ROOT)}")
     parser.add_argument("--clips", type=int, default=len(KINDS), help=f"clips per candidate (default {len(KINDS)})")
     parser.add_argument("--round-clips", type=int, default=3, help="clips per candidate per round (default 3)")
@@ -226,7 +236,7 @@ def main() -> int:
     # In rounds of a few clips per candidate, so every candidate renders under the same load.
     for clips in range(args.round_clips, args.clips + args.round_clips, args.round_clips) if not args.no_render else ():
         for name in names:
-            render_candidate(name, work, library, args.frames, min(clips, args.clips))
+            render_candidate(name, work, library, args.frames, min(clips, args.clips), args.order)
             print(f"{name}: {min(clips, args.clips)} of {args.clips} clips rendered", file=sys.stderr)
     if args.render_only:
         return 0
@@ -252,6 +262,7 @@ def main() -> int:
     result = {
         "benchmark": "render_presets",
         "clips": len(clips),
+        "categories": sorted({reference["clips"][c].get("category", "?") for c in clips}),
         "frames_per_clip": args.frames,
         "tolerance": args.tolerance,
         "cheapest_faithful": cheapest,
