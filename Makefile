@@ -133,9 +133,9 @@ demo: $(STAMP) assets  ## the closed loop, small: library, render, estimate, cal
 	@echo "== scene: one Cycles still of a sampled subject mid-walk under a bank HDRI"
 	$(PY) -m datagen preview --subject 42 --hdri 7 --out $(DEMO_DIR)/preview.png
 	@echo
-	@echo "== render farm: $(DEMO_CLIPS) clips x $(DEMO_FRAMES) frames of the library at 256 px on the local executor"
+	@echo "== render farm: $(DEMO_CLIPS) clips x $(DEMO_FRAMES) frames of the library at 256 px on the local executor, a body each"
 	@$(MAKE) --no-print-directory datagen WORK=$(DEMO_DIR) JOB_PRESET=tiny \
-		JOB_ARGS="--library $(DEMO_DIR)/library --clips $(DEMO_CLIPS) --frames $(DEMO_FRAMES) --resolution 256 256"
+		JOB_ARGS="--library $(DEMO_DIR)/library --clips $(DEMO_CLIPS) --subjects $(DEMO_CLIPS) --frames $(DEMO_FRAMES) --resolution 256 256"
 	@echo
 	@echo "== estimate: MediaPipe on the renders, fitted and paired; the raw estimator's error"
 	@$(MAKE) --no-print-directory estimate WORK=$(DEMO_DIR)

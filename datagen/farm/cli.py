@@ -45,6 +45,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         metavar="S",
         help="seed of the procedural library: another seed gives other performers (a held-out set)",
     )
+    init.add_argument("--subjects", type=int, metavar="N", help="distinct bodies (overrides the preset's)")
     init.add_argument(
         "--first-subject",
         type=int,
@@ -135,7 +136,9 @@ def run_init(args: argparse.Namespace) -> int:
             procedural_seed=job.motion.procedural_seed if args.motion_seed is None else args.motion_seed,
         ),
         subjects=replace(
-            job.subjects, first_id=job.subjects.first_id if args.first_subject is None else args.first_subject
+            job.subjects,
+            count=args.subjects or job.subjects.count,
+            first_id=job.subjects.first_id if args.first_subject is None else args.first_subject,
         ),
         render=replace(
             job.render,

@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-CI_SIZE = ["DEMO_CLIPS=2", "DEMO_FRAMES=32", "DEMO_HELDOUT_CLIPS=1", "DEMO_SIM=16", "DEMO_STEPS=20"]
+# 3 clips, a body each: the split's train, validation and test need 3 subject groups when the
+# simulator, faithful in no category, adds none.
+CI_SIZE = ["DEMO_CLIPS=3", "DEMO_FRAMES=32", "DEMO_HELDOUT_CLIPS=1", "DEMO_SIM=16", "DEMO_STEPS=20"]
 
 
 def make_demo(venv: Path, demo: Path) -> subprocess.CompletedProcess:
@@ -58,7 +60,7 @@ def test_each_stage_wrote_output_that_validates(demo):
     assert len(library["clips"]) == 8
     assert read_bvh(next((out / "exports").glob("*.bvh"))).num_frames > 0
     assert (out / "preview.png").stat().st_size > 1000
-    for job, tasks in (("job.toml", 2), ("heldout.toml", 1)):
+    for job, tasks in (("job.toml", 3), ("heldout.toml", 1)):
         status = json.loads(
             subprocess.run(
                 [python, "-m", "datagen", "render", "status", str(out / job), "--json"],
@@ -73,7 +75,7 @@ def test_each_stage_wrote_output_that_validates(demo):
     check_report = json.loads((out / "simulator_check.json").read_text())
     (comparison,) = check_report["comparison"].values()
     sim_clips = (16,) if comparison["faithful_categories"] else (0,)
-    for shards, clips in (("shards", (3, 4)), ("sim", sim_clips), ("heldout-shards", (1, 2))):
+    for shards, clips in (("shards", (5, 6)), ("sim", sim_clips), ("heldout-shards", (1, 2))):
         files = sorted((out / shards).glob("*.h5"))
         if files:
             check = subprocess.run(
@@ -105,10 +107,10 @@ def test_a_second_demo_run_keeps_finished_work(demo):
     report_time = (out / "report" / "metrics.json").stat().st_mtime
     again = make_demo(venv, out)
     assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
-    assert re.search(r"0 rendered, 2 already done", again.stdout) and re.search(
+    assert re.search(r"0 rendered, 3 already done", again.stdout) and re.search(
         r"0 rendered, 1 already done", again.stdout
     )
-    assert re.search(r"0 renders estimated into 0 pairs.*2 already in", again.stdout)
+    assert re.search(r"0 renders estimated into 0 pairs.*3 already in", again.stdout)
     if list((out / "sim").glob("*.h5")):
         assert "16 simulated clips in" in again.stdout and "0 shards written, 1 kept" in again.stdout
     else:
