@@ -47,7 +47,9 @@ def _values_like(default) -> st.SearchStrategy:
         return st.one_of(st.integers(-2, 300), st.floats(-2.0, 2e6), st.just(float("nan")))
     if isinstance(default, str):
         return st.one_of(st.text(max_size=12), st.sampled_from([*PRESETS, *ENGINES, *EXECUTORS, "procedural"]))
-    if default and isinstance(default[0], str):
+    if not default:  # an empty list by default: hdri ids ([lighting] environments) or weights
+        return st.one_of(st.lists(st.text(max_size=8), max_size=3), st.lists(st.floats(-1.0, 5.0), max_size=11))
+    if isinstance(default[0], str):
         return st.lists(st.sampled_from(RENDER_PASSES), min_size=1, max_size=5, unique=True)
     if isinstance(default[0], int):
         return st.lists(st.integers(8, 600), min_size=2, max_size=2)
