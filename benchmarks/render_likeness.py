@@ -173,10 +173,25 @@ def landmark_stats(landmarks: np.ndarray, truth_2d: np.ndarray | None = None) ->
     return out
 
 
-def summarise_side(work: Path) -> dict:
-    """This checkout's metrics over one side's shards and task folders."""
+def raw_clip_errors(clip, fps: float) -> tuple[dict, np.ndarray, np.ndarray, np.ndarray]:
+    """A pair's raw error: ``clip_metrics``, the (T, 24, 3) estimated and true positions on the
+    subject's body, and the (24,) per-joint pelvis-relative error in mm."""
     from datagen.kinematics import forward_kinematics
     from datagen.metrics import clip_metrics
+
+    noisy, clean = clip.noisy, clip.clean
+    m = clip_metrics(
+        noisy.rotations_quat_wxyz, noisy.root_translation, clean.rotations_quat_wxyz, clean.root_translation,
+        clip.rest_offsets, fps,
+    )  # fmt: skip
+    pred = forward_kinematics(noisy.rotations_quat_wxyz, clip.rest_offsets, noisy.root_translation).positions
+    true = forward_kinematics(clean.rotations_quat_wxyz, clip.rest_offsets, clean.root_translation).positions
+    per_joint = 1000 * np.linalg.norm((pred - pred[:, :1]) - (true - true[:, :1]), axis=-1).mean(axis=0)
+    return m, pred, true, per_joint
+
+
+def summarise_side(work: Path) -> dict:
+    """This checkout's metrics over one side's shards and task folders."""
     from datagen.shards.reader import read_shard
     from datagen.shards.validator import find_shard_files
     from datagen.skeleton import JOINT_INDEX, JOINT_NAMES
@@ -186,13 +201,8 @@ def summarise_side(work: Path) -> dict:
     for path in find_shard_files([work / "shards"]):
         header, clips = read_shard(path)
         for c in clips:
-            m = clip_metrics(
-                c.noisy.rotations_quat_wxyz, c.noisy.root_translation, c.clean.rotations_quat_wxyz,
-                c.clean.root_translation, c.rest_offsets, header.fps,
-            )  # fmt: skip
-            pred = forward_kinematics(c.noisy.rotations_quat_wxyz, c.rest_offsets, c.noisy.root_translation).positions
-            true = forward_kinematics(c.clean.rotations_quat_wxyz, c.rest_offsets, c.clean.root_translation).positions
-            per_joint.append(1000 * np.linalg.norm((pred - pred[:, :1]) - (true - true[:, :1]), axis=-1).mean(axis=0))
+            m, _, _, joint_mm = raw_clip_errors(c, header.fps)
+            per_joint.append(joint_mm)
             stats = landmark_stats(c.landmarks, c.ground_truth_2d)
             gt_vis = c.ground_truth_2d_visibility
             kind = c.motion_source.split(":")[-1]  # "procedural:run"

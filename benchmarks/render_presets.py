@@ -35,7 +35,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from render_likeness import KEY_JOINTS, KINDS, run, write_library
+from render_likeness import KEY_JOINTS, KINDS, raw_clip_errors, run, write_library
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULT = ROOT / "benchmarks" / "render_presets.json"
@@ -105,8 +105,7 @@ def candidate_job(
 
 def clip_stats(shards: Path, renders: Path) -> dict[str, dict]:
     """Per task id: frames, detected frames, MPJPE, acceleration error, per-joint error, swap rate."""
-    from datagen.kinematics import forward_kinematics
-    from datagen.metrics import clip_metrics, left_right_swap_rate
+    from datagen.metrics import left_right_swap_rate
     from datagen.shards.reader import read_shard
     from datagen.shards.validator import find_shard_files
     from datagen.skeleton import JOINT_INDEX
@@ -116,13 +115,7 @@ def clip_stats(shards: Path, renders: Path) -> dict[str, dict]:
     for path in find_shard_files([shards]):
         header, clips = read_shard(path)
         for c in clips:
-            m = clip_metrics(
-                c.noisy.rotations_quat_wxyz, c.noisy.root_translation, c.clean.rotations_quat_wxyz,
-                c.clean.root_translation, c.rest_offsets, header.fps,
-            )  # fmt: skip
-            pred = forward_kinematics(c.noisy.rotations_quat_wxyz, c.rest_offsets, c.noisy.root_translation).positions
-            true = forward_kinematics(c.clean.rotations_quat_wxyz, c.rest_offsets, c.clean.root_translation).positions
-            per_joint = 1000 * np.linalg.norm((pred - pred[:, :1]) - (true - true[:, :1]), axis=-1).mean(axis=0)
+            m, pred, true, per_joint = raw_clip_errors(c, header.fps)
             out[c.clip_id] = {
                 "category": c.category,
                 "frames": c.num_frames,
