@@ -435,7 +435,7 @@ def test_calibrate_then_simulate_reproduces_the_real_error_statistics(shards, tm
     )
     assert result.returncode == 0, result.stderr[-2000:]
     # The pairs at the rendered 30 fps (dropped-frame variants, at a fraction of it, are left out).
-    real = [c for path in sorted(folder.glob("*.h5")) for c in read_shard(path)[1] if read_shard(path)[0].fps == 30.0]
+    real = [c for header, clips in map(read_shard, sorted(folder.glob("*.h5"))) if header.fps == 30.0 for c in clips]
     calibrated = json.loads(result.stdout)
     assert calibrated["fps"] == 30.0 and calibrated["clips"] == len(real) >= 2
     result = subprocess.run(
