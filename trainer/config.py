@@ -33,6 +33,7 @@ class ModelConfig:
     output_sigma: float = (
         0.0  # frames; > 0 low-passes the refined stream inside the network (Gaussian), trained through
     )
+    contact_head: bool = True  # a per-foot, per-frame contact logit from the feet's tokens (foot lock uses it)
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,7 @@ class LossConfig:
     position: float = 1.0  # L1 on FK joint positions, metres
     velocity: float = 1.0  # L1 on joint velocity, metres per frame
     acceleration: float = 1.0  # L1 on joint acceleration, metres per frame^2
+    contact: float = 0.05  # binary cross-entropy of the contact head against the clean motion's foot contacts
 
 
 @dataclass(frozen=True)

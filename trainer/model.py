@@ -8,6 +8,9 @@ position in the window. A pre-norm encoder attends over all T*(J+1) tokens at on
 earlier frames, for online refinement over a sliding history). Two heads output a 6D
 delta per joint and a translation delta per frame, added to the noisy input; both are
 zero-initialised, so the untrained model returns its input exactly. With
+``contact_head`` a third head reads each foot's token (``*_foot``) and gives a logit per
+foot and frame that the foot is planted (trained on the clean motion's contacts; the
+refiner's foot lock pins the feet it calls planted). With
 ``output_sigma`` > 0 the refined stream then passes a fixed Gaussian low-pass over time
 (the same kernel and edge handling as the Gaussian baseline), inside the network so
 training learns residuals that survive it: the heads correct pose, the low-pass keeps
@@ -20,6 +23,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from datagen.metrics import FOOT_JOINTS
 from trainer.config import ModelConfig
 
 
@@ -59,6 +63,10 @@ class RefinerNetwork(nn.Module):
         for head in (self.rotation_head, self.root_head):  # the untrained model is the identity
             nn.init.zeros_(head.weight)
             nn.init.zeros_(head.bias)
+        self.contact_head = nn.Linear(d, 1) if config.contact_head else None
+        if self.contact_head is not None:  # the untrained model calls no foot planted, so locks nothing
+            nn.init.zeros_(self.contact_head.weight)
+            nn.init.constant_(self.contact_head.bias, -4.0)
         # Not saved: the taps follow from the config, so checkpoints keep their keys.
         taps = gaussian_taps(config.output_sigma) if config.output_sigma > 0 else torch.ones(1)
         self.register_buffer("low_pass_taps", taps, persistent=False)
@@ -71,9 +79,10 @@ class RefinerNetwork(nn.Module):
         return frame[None, :] <= frame[:, None]
 
     def forward(
-        self, noisy_rot6d: torch.Tensor, confidence: torch.Tensor, noisy_root: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """(B, T, J, 6), (B, T, J), (B, T, 3) -> refined (B, T, J, 6) and (B, T, 3)."""
+        self, noisy_rot6d: torch.Tensor, confidence: torch.Tensor, noisy_root: torch.Tensor, with_contacts: bool = False
+    ):
+        """(B, T, J, 6), (B, T, J), (B, T, 3) -> refined (B, T, J, 6) and (B, T, 3); with ``with_contacts``
+        also the (B, T, 2) contact logits [left, right] (None without a contact head)."""
         B, T, J, _ = noisy_rot6d.shape
         if T > self.config.max_frames:
             raise ValueError(f"window of {T} frames: this model's time embedding covers {self.config.max_frames}")
@@ -88,10 +97,13 @@ class RefinerNetwork(nn.Module):
             x = layer(x, mask)
         x = self.norm(x).view(B, T, J + 1, -1)
         rot6d, root = noisy_rot6d + self.rotation_head(x[:, :, :J]), noisy_root + self.root_head(x[:, :, J])
-        if self.config.output_sigma <= 0:
+        if self.config.output_sigma > 0:
+            smoothed = low_pass_over_time(torch.cat([rot6d.reshape(B, T, J * 6), root], -1), self.low_pass_taps)
+            rot6d, root = smoothed[..., : J * 6].reshape(B, T, J, 6), smoothed[..., J * 6 :]
+        if not with_contacts:
             return rot6d, root
-        smoothed = low_pass_over_time(torch.cat([rot6d.reshape(B, T, J * 6), root], -1), self.low_pass_taps)
-        return smoothed[..., : J * 6].reshape(B, T, J, 6), smoothed[..., J * 6 :]
+        contacts = None if self.contact_head is None else self.contact_head(x[:, :, list(FOOT_JOINTS)])[..., 0]
+        return rot6d, root, contacts
 
 
 def gaussian_taps(sigma: float) -> torch.Tensor:

@@ -158,7 +158,9 @@ def test_eval_writes_complete_metrics_and_a_report(tiny_run, capsys):
 
     assert trainer_main(["headline", str(out), "--json"]) == 0
     head = json.loads(capsys.readouterr().out)
-    raw, refined = metrics["metrics"]["raw"]["all"], metrics["metrics"]["refiner"]["all"]
+    # The headline's refined row is what `trainer refine` gives by default: foot lock on.
+    assert metrics["refine_default"] == "refiner_foot_lock" and head["refined"] == "refiner_foot_lock"
+    raw, refined = metrics["metrics"]["raw"]["all"], metrics["metrics"]["refiner_foot_lock"]["all"]
     assert (
         head["metrics"]["mpjpe_mm"]["raw"] == raw["mpjpe_mm"]
         and head["metrics"]["mpjpe_mm"]["refiner"] == refined["mpjpe_mm"]
@@ -166,6 +168,10 @@ def test_eval_writes_complete_metrics_and_a_report(tiny_run, capsys):
     assert head["metrics"]["acceleration_error_mm"]["ratio"] == pytest.approx(
         refined["acceleration_error_mm"] / raw["acceleration_error_mm"]
     )
+    contact = metrics["contact_head"]
+    assert set(contact) >= {"all", "locomotion"} and 0 <= contact["all"]["accuracy"] <= 1
+    assert contact["all"]["foot_frames"] == 2 * metrics["metrics"]["raw"]["all"]["frames"]
+    assert 0 < contact["all"]["planted_share"] < 1  # the example walk plants and lifts its feet
     by_method = summary["over_smoothing"]["speed_ratio_by_method"]
     assert set(by_method) == set(METHODS) and by_method["refiner"] == summary["over_smoothing"]["speed_ratio"]
     assert by_method["gaussian"] < by_method["raw"]  # the wide filter damps limb speed; the noisy stream does not

@@ -156,6 +156,32 @@ def seam_jump(root: np.ndarray, seams: list[int]) -> float:
     return float(max(acc[s - 2 : s + 1].max() for s in seams))
 
 
+def test_foot_lock_is_on_by_default_and_no_foot_lock_leaves_the_networks_output(pairs_shard, tmp_path, capsys):
+    """An identity network whose contact head calls both feet planted on every frame: by default the
+    feet are pinned (the legs change, nothing else does); --no-foot-lock returns the input exactly."""
+    network = RefinerNetwork(PRESETS["tiny"].model)
+    with torch.no_grad():
+        network.contact_head.bias.fill_(4.0)
+    run = save_network(tmp_path / "planted", network, PRESETS["tiny"])
+    outputs = {}
+    for name, options in (("locked", []), ("unlocked", ["--no-foot-lock"])):
+        out = tmp_path / f"{name}.npz"
+        assert trainer_main(["refine", str(run), str(pairs_shard), "--out", str(out), "--json", *options]) == 0
+        assert json.loads(capsys.readouterr().out)["clips"][0]["foot_lock"] is (name == "locked")
+        outputs[name] = load_input(out, "amass")[0]
+    clip = load_input(pairs_shard)[0]
+    np.testing.assert_allclose(outputs["unlocked"].rotations_quat_wxyz, clip.rotations_quat_wxyz, atol=1e-6)
+    locked = outputs["locked"].rotations_quat_wxyz
+    legs = [JOINT_INDEX[f"{side}_{part}"] for side in ("left", "right") for part in ("hip", "knee", "ankle")]
+    others = [j for j in range(len(JOINT_NAMES)) if j not in legs]
+    np.testing.assert_allclose(
+        np.abs(np.sum(locked[:, others] * clip.rotations_quat_wxyz[:, others], -1)), 1, atol=1e-6
+    )
+    toe = JOINT_INDEX["left_foot"]
+    travel = lambda q: np.ptp(positions(q, clip.root_translation, clip.offsets)[:, toe, :2], axis=0).max()  # noqa: E731
+    assert travel(locked) < 0.5 * travel(clip.rotations_quat_wxyz)  # pinned as far as the leg reaches
+
+
 def test_long_clips_are_refined_without_seams():
     config = replace(PRESETS["tiny"], data=replace(PRESETS["tiny"].data, window=32))
     refiner = Refiner(perturbed(config.model), window=32, fps=30.0, causal=False)

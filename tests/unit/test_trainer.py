@@ -41,6 +41,8 @@ def test_the_untrained_model_is_the_identity_and_max_steps_0_writes_it(shard_dir
     x, conf, root = torch.randn(2, 16, 24, 6), torch.rand(2, 16, 24), torch.randn(2, 16, 3)
     rot, out_root = model(x, conf, root)
     assert torch.equal(rot, x) and torch.equal(out_root, root)
+    contacts = model(x, conf, root, True)[2]  # and calls no foot planted, so foot lock leaves it alone
+    assert contacts.shape == (2, 16, 2) and bool((torch.sigmoid(contacts) < 0.05).all())
     command = trainer_fit_command(shard_dir, tmp_path / "run", "--max-steps", "0", "--json")
     result = subprocess.run(command, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-2000:]
@@ -65,10 +67,12 @@ def test_training_overfits_a_few_windows(shard_dir, tmp_path):
     losses = [r["loss"] for r in rows if "split" not in r]
     assert np.mean(losses[-10:]) < 0.5 * np.mean(losses[:5]), (losses[:5], losses[-10:])
     assert all(
-        set(r) >= {"step", "loss", "rotation", "root", "position", "velocity", "acceleration", "lr"}
+        set(r) >= {"step", "loss", "rotation", "root", "position", "velocity", "acceleration", "contact", "lr"}
         for r in rows
         if "split" not in r
     )
+    contact = [r["contact"] for r in rows if "split" not in r]  # the contact head learns the planted feet too
+    assert np.mean(contact[-10:]) < 0.75 * np.mean(contact[:5]), (contact[:5], contact[-10:])
     # What `tensorboard --logdir RUN/tensorboard` shows: every logged step of the loss and its terms.
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
@@ -145,6 +149,23 @@ def test_mirrored_windows_are_valid_motion(shard_dir):
             expected = mirror_vectors(fk(a))[:, list(MIRROR_INDICES)]
             np.testing.assert_allclose(fk(b), expected, atol=1e-4)
         np.testing.assert_array_equal(b["confidence"].numpy(), a["confidence"].numpy()[:, list(MIRROR_INDICES)])
+        np.testing.assert_array_equal(b["clean_contact"].numpy(), a["clean_contact"].numpy()[:, ::-1])
+
+
+def test_windows_carry_the_clean_motions_foot_contacts(shard_dir):
+    from datagen.kinematics import forward_kinematics
+    from datagen.metrics import foot_contacts
+
+    data = load_shards([shard_dir])
+    dataset = WindowDataset(data, [c.clip_id for c in data.clips], window=16, stride=8)
+    planted = []
+    for i, (k, start) in enumerate(dataset.index):
+        clip = dataset.clips[k]
+        truth = foot_contacts(forward_kinematics(clip.clean_q, clip.rest_offsets, clip.clean_root).positions, data.fps)
+        window = dataset[i]["clean_contact"].numpy()
+        np.testing.assert_array_equal(window, truth[start : start + 16].astype(np.float32))
+        planted.append(window.mean())
+    assert 0 < np.mean(planted) < 1  # the example walk plants and lifts its feet
 
 
 def test_fk_loss_gradients_are_finite(shard_dir):

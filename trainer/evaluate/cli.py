@@ -59,7 +59,7 @@ def run_headline(args: argparse.Namespace) -> int:
         return 0
     print(
         f"headline ({summary['split']} split: {summary['clips']} clips, {summary['frames']} frames; "
-        f"refiner at step {summary['step']}):"
+        f"refiner at step {summary['step']}{', foot lock on' if summary['refined'] == 'refiner_foot_lock' else ''}):"
     )
     for key, name, unit in HEADLINE_METRICS:
         row = summary["metrics"][key]
@@ -86,16 +86,23 @@ def run(args: argparse.Namespace) -> int:
     table = {m: result["metrics"][m]["all"] for m in result["methods"]}
     if args.json:
         summary = {"out": str(args.out), "posed_on": result["posed_on"], "all": table}
+        summary["contact_head"] = result["contact_head"]
         print(json.dumps(summary | {"over_smoothing": result["over_smoothing"]}, indent=2))
         return 0
     print(
-        f"{'method':<15} {'MPJPE':>7} {'PA':>7} {'accel':>7} {'skating':>8}   ({len(result['clips'])} {args.split} "
+        f"{'method':<18} {'MPJPE':>7} {'PA':>7} {'accel':>7} {'skating':>8}   ({len(result['clips'])} {args.split} "
         f"clips; posed on: {result['posed_on']})"
     )
     for method, m in table.items():
         print(
-            f"{method:<15} {m['mpjpe_mm']:7.1f} {m['pa_mpjpe_mm']:7.1f} {m['acceleration_error_mm']:7.2f} "
+            f"{method:<18} {m['mpjpe_mm']:7.1f} {m['pa_mpjpe_mm']:7.1f} {m['acceleration_error_mm']:7.2f} "
             f"{m['foot_skating_mm_per_frame']:8.2f}"
+        )
+    contact = (result.get("contact_head") or {}).get("all")
+    if contact:
+        print(
+            f"contact head: {contact['accuracy']:.1%} of {contact['foot_frames']} foot-frames called right "
+            f"(precision {contact['precision'] or 0:.1%}, recall {contact['recall'] or 0:.1%})"
         )
     flag = result["over_smoothing"]
     print(

@@ -5,7 +5,10 @@ training; ``heldout``: clips the run never split whose subject and performer it 
 trained on, e.g. a render job with new subject ids and motion): ``raw`` (the estimator's stream), ``one_euro``, ``savitzky_golay`` and
 ``gaussian`` (each filter's parameters tuned on the validation split by MPJPE, the
 tuning recorded), ``smoothnet`` (the SmoothNet-style temporal MLP trained on the run's
-training split for as many steps as the run) and ``refiner``. Each clip's metrics are
+training split for as many steps as the run), ``refiner`` (the network's output) and,
+for a model with a contact head, ``refiner_foot_lock`` (its planted feet pinned, what
+``trainer refine`` gives by default); the contact head's calls are scored against the
+clean motion's contacts (``contact_head`` in metrics.json: accuracy, precision, recall). Each clip's metrics are
 :func:`datagen.metrics.clip_metrics`, the function ``datagen shards report`` and the
 training loop's validation call: every method's motion posed on the subject's own body
 (its rest offsets), as the loss does, so the numbers compare rotations and trajectories,
@@ -25,10 +28,11 @@ from pathlib import Path
 import numpy as np
 
 from datagen.kinematics import forward_kinematics
-from datagen.metrics import CLIP_METRICS, POSED_ON, clip_metrics
+from datagen.metrics import CLIP_METRICS, POSED_ON, clip_metrics, foot_contacts
 
 OVER_SMOOTHING_RATIO = 0.85
-METHODS = ("raw", "one_euro", "savitzky_golay", "gaussian", "smoothnet", "refiner")
+METHODS = ("raw", "one_euro", "savitzky_golay", "gaussian", "smoothnet", "refiner", "refiner_foot_lock")
+REFINER_METHODS = ("refiner", "refiner_foot_lock")  # the refiner's own rows; the others are what it must beat
 
 
 def scored_against_clean(q: np.ndarray, root: np.ndarray, clip, fps: float, names=CLIP_METRICS) -> dict:
@@ -54,6 +58,29 @@ def over_smoothing(clean_speeds: list[float], refined_speeds: list[float]) -> di
         "threshold": OVER_SMOOTHING_RATIO,
         "flagged": ratio < OVER_SMOOTHING_RATIO,
     }
+
+
+def contact_scores(predicted: dict[str, np.ndarray], clips: dict, fps: float) -> dict:
+    """The contact head's (T, 2) calls per clip against the clean motion's contacts: accuracy,
+    precision and recall over every (frame, foot), over all clips and per category."""
+    groups = defaultdict(list)
+    for clip_id, calls in predicted.items():
+        clip = clips[clip_id]
+        truth = foot_contacts(forward_kinematics(clip.clean_q, clip.rest_offsets, clip.clean_root).positions, fps)
+        groups[clip.category].append((calls, truth))
+        groups["all"].append((calls, truth))
+    scores = {}
+    for group, pairs in groups.items():
+        calls = np.concatenate([c.ravel() for c, _ in pairs])
+        truth = np.concatenate([t.ravel() for _, t in pairs])
+        scores[group] = {
+            "accuracy": float(np.mean(calls == truth)),
+            "precision": float(np.mean(truth[calls])) if calls.any() else None,
+            "recall": float(np.mean(calls[truth])) if truth.any() else None,
+            "planted_share": float(np.mean(truth)),
+            "foot_frames": int(calls.size),
+        }
+    return scores
 
 
 def tune_filters(clips, fps: float) -> dict:
@@ -87,6 +114,7 @@ def evaluate_run(
     from trainer.config import TrainConfig
     from trainer.evaluate.filters import FILTERS, filter_motion
     from trainer.evaluate.smoothnet import WINDOW, train_smoothnet
+    from trainer.refine.foot_lock import foot_lock
     from trainer.refine.refiner import Refiner, refine_windows
     from trainer.train.dataset import WindowDataset, load_shards
 
@@ -134,6 +162,7 @@ def evaluate_run(
     )
 
     outputs: dict[str, dict[str, tuple]] = defaultdict(dict)
+    predicted: dict[str, np.ndarray] = {}  # clip -> (T, 2) contacts the contact head calls
     for clip in clips:
         say(f"evaluating {clip.clip_id}")
         outputs["raw"][clip.clip_id] = (clip.noisy_q, clip.noisy_root)
@@ -148,9 +177,16 @@ def evaluate_run(
         if streaming is not None:  # a causal model is scored as it is used online: each frame from its past only
             outputs["refiner"][clip.clip_id] = streaming.stream().run(clip.noisy_q, clip.noisy_root, clip.confidence)
         else:
-            outputs["refiner"][clip.clip_id] = refine_windows(
-                refiner.network, clip.noisy_q, clip.noisy_root, clip.confidence, config.data.window
+            q, root, probability = refine_windows(
+                refiner.network, clip.noisy_q, clip.noisy_root, clip.confidence, config.data.window, with_contacts=True
             )
+            outputs["refiner"][clip.clip_id] = (q, root)
+            if probability is not None:
+                predicted[clip.clip_id] = probability > 0.5
+                outputs["refiner_foot_lock"][clip.clip_id] = (
+                    foot_lock(q, root, clip.rest_offsets, predicted[clip.clip_id]),
+                    root,
+                )
 
     per_clip = {
         m: {cid: scored_against_clean(q, r, by_id[cid], fps) for cid, (q, r) in outs.items()}
@@ -187,6 +223,8 @@ def evaluate_run(
         "filter_tuning": tuning,
         "smoothnet_steps": steps if smoothnet else 0,
         "refiner_mode": "causal stream" if streaming is not None else "windows",
+        "refine_default": "refiner_foot_lock" if "refiner_foot_lock" in table else "refiner",
+        "contact_head": contact_scores(predicted, {c.clip_id: c for c in clips}, fps) if predicted else None,
         "over_smoothing": {
             "fastest_clips": [clips[k].clip_id for k in smoothing["fastest"]],
             **{k: v for k, v in smoothing.items() if k != "fastest"},

@@ -14,16 +14,20 @@ HEADLINE_METRICS = (
 
 
 def headline(result: dict) -> dict:
-    """Raw, refined, their ratio and the best baseline, for each headline metric over all clips."""
+    """Raw, refined (what ``trainer refine`` gives by default: with foot lock where the model has a
+    contact head), their ratio and the best baseline, for each headline metric over all clips."""
+    from trainer.evaluate.evaluation import REFINER_METHODS
+
     table = {m: result["metrics"][m]["all"] for m in result["methods"]}
-    baselines = [m for m in table if m not in ("raw", "refiner")]
+    refined = result.get("refine_default", "refiner")
+    baselines = [m for m in table if m != "raw" and m not in REFINER_METHODS]
     rows = {}
     for key, _, _ in HEADLINE_METRICS:
         best = min(baselines, key=lambda m: table[m][key]) if baselines else None
         rows[key] = {
             "raw": table["raw"][key],
-            "refiner": table["refiner"][key],
-            "ratio": table["refiner"][key] / max(table["raw"][key], 1e-12),
+            "refiner": table[refined][key],
+            "ratio": table[refined][key] / max(table["raw"][key], 1e-12),
             "best_baseline": best,
             "best_baseline_value": table[best][key] if best else None,
         }
@@ -33,6 +37,7 @@ def headline(result: dict) -> dict:
         "clips": first["clips"],
         "frames": first["frames"],
         "step": result["step"],
+        "refined": refined,
         "metrics": rows,
     }
 

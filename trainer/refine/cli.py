@@ -49,6 +49,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--clip", nargs="+", metavar="ID", help="refine only these clips of INPUT (default: all)")
     p.add_argument("--causal", action="store_true", help="stream frame by frame from past frames only (a causal run)")
+    p.add_argument(
+        "--no-foot-lock",
+        dest="foot_lock",
+        action="store_false",
+        help="leave planted feet as the network refines them (default: feet the contact head calls planted are "
+        "pinned by two-bone IK on the input's body; models without a contact head and --causal never lock)",
+    )
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.set_defaults(func=run)
 
@@ -82,8 +89,15 @@ def run(args: argparse.Namespace) -> int:
     results, rows = [], []
     for clip in tqdm(clips, desc="refining", unit="clip", disable=len(clips) < 2, file=sys.stderr):
         start = time.perf_counter()
-        q, root = refiner.refine(
-            clip.rotations_quat_wxyz, clip.root_translation, clip.fps, clip.confidence, args.overlap, causal=args.causal
+        q, root, contacts = refiner.refine_with_contacts(
+            clip.rotations_quat_wxyz,
+            clip.root_translation,
+            clip.fps,
+            clip.confidence,
+            args.overlap,
+            causal=args.causal,
+            foot_lock=args.foot_lock,
+            offsets=clip.offsets,
         )
         seconds = time.perf_counter() - start
         results.append((q, root))
@@ -94,6 +108,8 @@ def run(args: argparse.Namespace) -> int:
                 "fps": clip.fps,
                 "seconds": seconds,
                 "frames_per_s": clip.num_frames / max(seconds, 1e-9),
+                "foot_lock": bool(args.foot_lock and contacts is not None),
+                "planted_share": None if contacts is None else float(contacts.mean()),
             }
         )
     if fmt == "h5":
@@ -101,7 +117,13 @@ def run(args: argparse.Namespace) -> int:
             paths[0],
             clips,
             results,
-            {"checkpoint": refiner.path, "input": str(args.input), "overlap": args.overlap, "causal": args.causal},
+            {
+                "checkpoint": refiner.path,
+                "input": str(args.input),
+                "overlap": args.overlap,
+                "causal": args.causal,
+                "foot_lock": args.foot_lock,
+            },
         )
     else:
         for path, clip, (q, root) in zip(paths, clips, results):

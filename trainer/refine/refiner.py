@@ -9,12 +9,15 @@ Whole clips are cut into windows of the model's training length, overlapping by
 weights), so the output sits where the input was and seams do not jump. Input at
 another frame rate is resampled to the training rate and the output back to the
 input's frames. A ``causal`` model streams: :meth:`Refiner.stream` refines each new
-frame from a bounded history of past frames only, at a fixed cost per frame.
+frame from a bounded history of past frames only, at a fixed cost per frame. A model
+with a contact head also says which foot is planted on each frame, and whole-clip
+refinement pins those feet in place (foot lock, on by default).
 """
 
 from __future__ import annotations
 
 from collections import deque
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +25,8 @@ import torch
 
 from datagen.motion.resample import interpolate_motion
 from datagen.rotations import quat_wxyz_to_matrix, quat_wxyz_to_rot6d, rot6d_to_quat_wxyz
-from datagen.skeleton import NUM_JOINTS, PARENTS, SKELETON_NAME
+from datagen.skeleton import NUM_JOINTS, PARENTS, SKELETON_NAME, canonical_rest_offsets
+from trainer.refine.foot_lock import foot_lock as lock_feet
 from trainer.refine.motion_input import check_motion
 from trainer.train.dataset import canonical_shift, canonical_turn, turned_stream
 
@@ -65,10 +69,13 @@ def refine_windows(
     window: int,
     overlap: float = DEFAULT_OVERLAP,
     batch_size: int = 16,
-) -> tuple[np.ndarray, np.ndarray]:
-    """noisy (T, J, 4) quat_wxyz, (T, 3), confidence (T, J) -> refined (T, J, 4) quat_wxyz and (T, 3), input frame.
+    with_contacts: bool = False,
+):
+    """noisy (T, J, 4) quat_wxyz, (T, 3), confidence (T, J) -> refined (T, J, 4) quat_wxyz and (T, 3), input frame;
+    with ``with_contacts`` also the (T, 2) probability that each foot is planted (None: no contact head).
 
-    The windows' 6D outputs are cross-faded, then made rotations (Gram-Schmidt) once."""
+    The windows' 6D outputs (and contact probabilities) are cross-faded, then made rotations
+    (Gram-Schmidt) once."""
     if not 0 <= overlap < 1:
         raise ValueError(f"overlap {overlap}: allowed 0 (no overlap) up to below 1")
     model.eval()
@@ -79,20 +86,31 @@ def refine_windows(
     device = next(model.parameters()).device
     starts = window_starts(T, w, overlap)
     out_rot, out_root, weight = np.zeros((T, noisy_q.shape[1], 6)), np.zeros((T, 3)), np.zeros(T)
+    out_contact = np.zeros((T, 2)) if getattr(model, "contact_head", None) is not None else None
     taper = np.hanning(w + 2)[1:-1] if len(starts) > 1 else np.ones(w)
     for k in range(0, len(starts), batch_size):
         chunk = starts[k : k + batch_size]
         windows = [_canonical_window(rot6d, root_rot, noisy_root, confidence, s, w, noisy_q[s, 0]) for s in chunk]
         tensor = lambda i: torch.as_tensor(np.stack([x[0][i] for x in windows]), dtype=torch.float32, device=device)  # noqa: E731
-        pred_rot, pred_root = model(tensor(0), tensor(2), tensor(1))
+        if out_contact is None:
+            pred_rot, pred_root = model(tensor(0), tensor(2), tensor(1))
+            pred_contact = [None] * len(chunk)
+        else:
+            pred_rot, pred_root, logits = model(tensor(0), tensor(2), tensor(1), True)
+            pred_contact = torch.sigmoid(logits.float()).cpu().numpy()
         pred_rot, pred_root = pred_rot.float().cpu().numpy(), pred_root.float().cpu().numpy()
-        for s, (_, turn, shift), r6, rt in zip(chunk, windows, pred_rot, pred_root):
+        for s, (_, turn, shift), r6, rt, contact in zip(chunk, windows, pred_rot, pred_root, pred_contact):
             r6, rt = _back_to_world(r6, rt, turn, shift)
             out_rot[s : s + w] += taper[:, None, None] * r6
             out_root[s : s + w] += taper[:, None] * rt
             weight[s : s + w] += taper
+            if contact is not None:
+                out_contact[s : s + w] += taper[:, None] * contact
     weight = np.maximum(weight, 1e-9)
-    return rot6d_to_quat_wxyz(out_rot / weight[:, None, None]), out_root / weight[:, None]
+    refined = rot6d_to_quat_wxyz(out_rot / weight[:, None, None]), out_root / weight[:, None]
+    if not with_contacts:
+        return refined
+    return *refined, None if out_contact is None else out_contact / weight[:, None]
 
 
 class CheckpointError(ValueError):
@@ -130,6 +148,8 @@ class Refiner:
             config = TrainConfig.from_dict(state["config"], path)
         except ConfigError as exc:
             raise CheckpointError(f"{path}: its config does not match this code: {exc}") from None
+        if "contact_head" not in state["config"].get("model", {}):  # saved before models had one
+            config = replace(config, model=replace(config.model, contact_head=False))
         network = RefinerNetwork(config.model, num_joints=NUM_JOINTS)
         try:
             network.load_state_dict(state["model"])
@@ -147,10 +167,32 @@ class Refiner:
         confidence: np.ndarray | None = None,
         overlap: float = DEFAULT_OVERLAP,
         causal: bool = False,
+        foot_lock: bool = True,
+        offsets: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """(T, J, 4) local quat_wxyz and (T, 3) pelvis, metres, Z up -> refined, same shapes and frames.
 
-        ``causal`` pushes the clip through :meth:`stream` frame by frame (what an online user gets)."""
+        ``causal`` pushes the clip through :meth:`stream` frame by frame (what an online user gets).
+        ``foot_lock`` pins the feet the contact head calls planted (:mod:`trainer.refine.foot_lock`)
+        on the body of ``offsets`` (J, 3) (default: the canonical body); a model without a contact
+        head, or a causal stream, refines without it."""
+        return self.refine_with_contacts(
+            rotations_quat_wxyz, root_translation, fps, confidence, overlap, causal, foot_lock, offsets
+        )[:2]
+
+    def refine_with_contacts(
+        self,
+        rotations_quat_wxyz: np.ndarray,
+        root_translation: np.ndarray,
+        fps: float | None = None,
+        confidence: np.ndarray | None = None,
+        overlap: float = DEFAULT_OVERLAP,
+        causal: bool = False,
+        foot_lock: bool = True,
+        offsets: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """:meth:`refine`, and the (T, 2) bool contacts [left, right] the contact head predicts on the
+        input's frames (None for a model without one, or a causal stream)."""
         q = np.asarray(rotations_quat_wxyz, dtype=np.float64)
         root = np.asarray(root_translation, dtype=np.float64)
         fps = self.fps if fps is None else float(fps)
@@ -162,13 +204,23 @@ class Refiner:
             inner = np.minimum(np.arange(int(np.ceil((T - 1) * self.fps / fps - 1e-6)) + 1) * (fps / self.fps), T - 1)
             q, root = interpolate_motion(q, root, inner)
             conf = conf[np.minimum(np.round(inner).astype(int), T - 1)]
+        contacts = None
         if causal:
             out_q, out_root = self.stream().run(q, root, conf)
         else:
-            out_q, out_root = refine_windows(self.network, q, root, conf.astype(np.float32), self.window, overlap)
+            out_q, out_root, probability = refine_windows(
+                self.network, q, root, conf.astype(np.float32), self.window, overlap, with_contacts=True
+            )
+            if probability is not None:
+                contacts = probability > 0.5
+                if foot_lock:
+                    body = canonical_rest_offsets() if offsets is None else np.asarray(offsets, dtype=np.float64)
+                    out_q = lock_feet(out_q, out_root, body, contacts)
         if resample:  # back onto the input's own frames
-            out_q, out_root = interpolate_motion(out_q, out_root, np.interp(np.arange(T), inner, np.arange(len(inner))))
-        return out_q, out_root
+            at = np.interp(np.arange(T), inner, np.arange(len(inner)))
+            out_q, out_root = interpolate_motion(out_q, out_root, at)
+            contacts = None if contacts is None else contacts[np.round(at).astype(int)]
+        return out_q, out_root, contacts
 
     def stream(self, history: int | None = None) -> CausalStream:
         """Frame-by-frame refinement; the checkpoint must come from a ``causal`` run."""

@@ -7,7 +7,9 @@ than a window are skipped and counted. Each window is turned about +Z so the *no
 stream's frame 0 has zero yaw and moved so its frame-0 root is over the origin; the
 clean stream gets the same turn and shift, so the pair stays aligned and the target is
 in the input's frame (what refinement can use on real footage, where only the noisy
-stream exists). Training windows are mirrored left/right with ``mirror_probability``
+stream exists). Each window also carries the clean motion's foot contacts
+(:func:`datagen.metrics.foot_contacts` on its own body, at the shards' rate), the contact
+head's target. Training windows are mirrored left/right with ``mirror_probability``
 (clean, noisy, confidences and both bodies together).
 """
 
@@ -20,6 +22,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from datagen.kinematics import forward_kinematics
+from datagen.metrics import foot_contacts
 from datagen.mirror import mirror_joint_values, mirror_joint_vectors, mirror_local_rot6d, mirror_vectors
 from datagen.rotations import matrix_to_rot6d, quat_wxyz_to_matrix, quat_wxyz_to_rot6d
 from datagen.yaw import yaw_removing_matrix
@@ -186,7 +190,8 @@ class WindowDataset(torch.utils.data.Dataset):
     """Windows of the clips in ``clip_ids``; items are dicts of float32 tensors::
 
         noisy_rot6d (T, J, 6), noisy_root (T, 3), confidence (T, J),
-        clean_rot6d (T, J, 6), clean_root (T, 3), rest_offsets (J, 3), canonical_offsets (J, 3)
+        clean_rot6d (T, J, 6), clean_root (T, 3), rest_offsets (J, 3), canonical_offsets (J, 3),
+        clean_contact (T, 2) (1 where the clean motion's left / right foot is planted)
 
     Every clip's 6D rotations are made once; a window only turns its root joint and
     translation (and, mirrored, flips signs and swaps joints), so loading stays cheap.
@@ -222,6 +227,9 @@ class WindowDataset(torch.utils.data.Dataset):
                     "clean6d": quat_wxyz_to_rot6d(clip.clean_q).astype(np.float32),
                     "noisy_root_rot": quat_wxyz_to_matrix(clip.noisy_q[:, 0]),
                     "clean_root_rot": quat_wxyz_to_matrix(clip.clean_q[:, 0]),
+                    "contact": foot_contacts(
+                        forward_kinematics(clip.clean_q, clip.rest_offsets, clip.clean_root).positions, data.fps
+                    ).astype(np.float32),
                 }
             )
         self.seed = seed
@@ -248,6 +256,7 @@ class WindowDataset(torch.utils.data.Dataset):
             clip.rest_offsets,
             clip.canonical_offsets,
         )
+        out["clean_contact"] = arrays["contact"][w]
         if self.mirror_probability > 0:
             rng = np.random.default_rng([self.seed, self.epoch, i])
             if rng.random() < self.mirror_probability:
@@ -256,6 +265,7 @@ class WindowDataset(torch.utils.data.Dataset):
                     out[f"{stream}_rot6d"] = mirror_local_rot6d(out[f"{stream}_rot6d"], m)
                     out[f"{stream}_root"] = mirror_vectors(out[f"{stream}_root"])
                 out["confidence"] = mirror_joint_values(out["confidence"], m)
+                out["clean_contact"] = out["clean_contact"][:, ::-1]  # the left foot becomes the right
                 for name in ("rest_offsets", "canonical_offsets"):
                     out[name] = mirror_joint_vectors(out[name], m)
         return {k: torch.as_tensor(np.ascontiguousarray(v), dtype=torch.float32) for k, v in out.items()}

@@ -33,7 +33,7 @@ from trainer.checkpoint import load_checkpoint, load_resumable, save_checkpoint
 from trainer.config import TrainConfig
 from trainer.model import RefinerNetwork, parameter_count
 from trainer.train.dataset import LoadedShards, WindowDataset, collate, load_shards
-from trainer.train.losses import TERMS, refiner_loss
+from trainer.train.losses import CONTACT_TERM, TERMS, refiner_loss
 from trainer.train.split import split_clips
 
 if TYPE_CHECKING:
@@ -213,7 +213,10 @@ def start_training(
     torch.manual_seed(o.seed)
     model = RefinerNetwork(config.model, num_joints=len(data.parents)).to(device)
     if init is not None and state is None:
-        model.load_state_dict(load_checkpoint(init)["model"])
+        weights = load_checkpoint(init)["model"]
+        if model.contact_head is not None and not any(k.startswith("contact_head.") for k in weights):
+            weights = weights | {f"contact_head.{k}": v for k, v in model.contact_head.state_dict().items()}
+        model.load_state_dict(weights)  # a checkpoint from before the contact head: the head starts fresh
     optimizer = torch.optim.AdamW(model.parameters(), lr=o.learning_rate, weight_decay=o.weight_decay)
     windows_per_step = o.batch_size * world
     steps_per_epoch = math.ceil(len(train) / windows_per_step)
@@ -357,8 +360,8 @@ def train_step(t: Training, windows: list[int], epoch: int) -> dict:
         else torch.autocast("cpu", enabled=False)
     )
     with autocast:
-        rot, root = t.wrapped(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"])
-    loss, terms = refiner_loss(rot, root, batch, t.config.loss, t.data.parents)
+        rot, root, contacts = t.wrapped(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"], True)
+    loss, terms = refiner_loss(rot, root, batch, t.config.loss, t.data.parents, contacts)
     t.optimizer.zero_grad(set_to_none=True)
     loss.backward()
     grad_norm = torch.nn.utils.clip_grad_norm_(t.model.parameters(), t.config.optim.grad_clip)
@@ -383,17 +386,21 @@ def due(t: Training, every: int) -> bool:
 @torch.no_grad()
 def validate(t: Training) -> dict:
     """Loss terms and root-aligned MPJPE (mm) of the refined and of the raw noisy stream, over the
-    validation windows."""
+    validation windows; with a contact head, the share of (frame, foot) contacts it calls right."""
     t.model.eval()
-    sums, count = {name: 0.0 for name in (*TERMS, "loss", "mpjpe_mm", "raw_mpjpe_mm")}, 0
+    names = (*TERMS, *((CONTACT_TERM, "contact_accuracy") if t.model.contact_head is not None else ()))
+    sums, count = {name: 0.0 for name in (*names, "loss", "mpjpe_mm", "raw_mpjpe_mm")}, 0
     size = t.config.optim.batch_size
     for start in range(0, len(t.val), size):
         batch = collate([t.val[i] for i in range(start, min(start + size, len(t.val)))])
         batch = {k: v.to(t.device) for k, v in batch.items()}
-        rot, root = t.model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"])
-        total, terms = refiner_loss(rot, root, batch, t.config.loss, t.data.parents)
+        rot, root, contacts = t.model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"], True)
+        total, terms = refiner_loss(rot, root, batch, t.config.loss, t.data.parents, contacts)
         sums["mpjpe_mm"] += window_mpjpe(rot, root, batch, t.data.fps) * len(rot)
         sums["raw_mpjpe_mm"] += window_mpjpe(batch["noisy_rot6d"], batch["noisy_root"], batch, t.data.fps) * len(rot)
+        if contacts is not None:
+            right = ((contacts > 0) == (batch["clean_contact"] > 0.5)).float().mean()
+            sums["contact_accuracy"] += right.item() * len(rot)
         for name, value in terms.items():
             sums[name] += value.item() * len(rot)
         sums["loss"] += total.item() * len(rot)

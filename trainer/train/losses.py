@@ -4,23 +4,32 @@ L1 on the 6D rotation (the refined rotation re-orthonormalised), on the root
 translation, on the forward-kinematics joint positions (each clip's own rest offsets for
 both prediction and target), on joint velocity and on joint acceleration (first and
 second differences per frame). Positions are in metres, not centimetres, so they share
-the rotation term's order of magnitude.
+the rotation term's order of magnitude. A model with a contact head adds a sixth term:
+binary cross-entropy of its per-foot logits against the clean motion's contacts.
 """
 
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 
 from trainer.config import LossConfig
 from trainer.torch_rotations import forward_kinematics, matrix_to_rot6d, rot6d_to_matrix
 
 TERMS = ("rotation", "root", "position", "velocity", "acceleration")
+CONTACT_TERM = "contact"
 
 
 def refiner_loss(
-    pred_rot6d: torch.Tensor, pred_root: torch.Tensor, batch: dict, weights: LossConfig, parents: tuple[int, ...]
+    pred_rot6d: torch.Tensor,
+    pred_root: torch.Tensor,
+    batch: dict,
+    weights: LossConfig,
+    parents: tuple[int, ...],
+    contact_logits: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-    """(weighted total, {term: value}) for predictions (B, T, J, 6) and (B, T, 3)."""
+    """(weighted total, {term: value}) for predictions (B, T, J, 6) and (B, T, 3), and the contact
+    head's (B, T, 2) logits when the model has one."""
     pred_matrix = rot6d_to_matrix(pred_rot6d.float())
     clean_matrix = rot6d_to_matrix(batch["clean_rot6d"])
     pred_pos = forward_kinematics(pred_matrix, batch["rest_offsets"], pred_root.float(), parents)
@@ -32,5 +41,7 @@ def refiner_loss(
         "velocity": (pred_pos.diff(dim=1) - clean_pos.diff(dim=1)).abs().mean(),
         "acceleration": (pred_pos.diff(n=2, dim=1) - clean_pos.diff(n=2, dim=1)).abs().mean(),
     }
+    if contact_logits is not None:
+        terms[CONTACT_TERM] = F.binary_cross_entropy_with_logits(contact_logits.float(), batch["clean_contact"])
     total = sum(getattr(weights, name) * value for name, value in terms.items())
     return total, terms
