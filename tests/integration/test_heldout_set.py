@@ -47,7 +47,7 @@ def test_the_committed_heldout_set_is_valid_and_shares_nothing_with_the_corpus()
     # CMU subject 2 is the held-out set's (make corpus imports every other subject); the
     # procedural performers are seeds 9001-9004 (the corpus library is seed 1400).
     performers = {c.performer_id for c in clips}
-    assert {p for p in performers if p.startswith("cmu:")} == {"cmu:2"}
+    assert {p for p in performers if p.startswith("cmu:")} == {"cmu:02"}
     assert all(
         p.split(":")[1].split("-")[0] in {"9001", "9002", "9003", "9004"} for p in performers if p.startswith("proc:")
     )
