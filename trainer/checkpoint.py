@@ -1,4 +1,5 @@
-"""Checkpoints: ``RUN/checkpoints/step-NNNNNNNN.pt``, the previous one kept, ``latest`` naming the newest.
+"""Checkpoints: ``RUN/checkpoints/step-NNNNNNNN.pt``, the previous one kept, ``latest`` naming the newest,
+and ``best.pt``, the one with the lowest validation MPJPE so far (selected on the validation split only).
 
 A checkpoint holds the model, optimiser and scheduler states, the step, the resolved
 config, the skeleton, the split, the RNG state and the code version; it is written to a
@@ -77,6 +78,24 @@ def save_checkpoint(run: Path, step: int, state: dict) -> Path:
     write_text_atomic(folder / "latest", path.name + "\n")
     for old in sorted(folder.glob("step-*.pt"))[:-KEEP]:
         old.unlink()
+    return path
+
+
+BEST = "best.pt"
+
+
+def save_best_checkpoint(run: Path, state: dict) -> Path:
+    """``RUN/checkpoints/best.pt``: written to a temporary name and renamed, like every checkpoint."""
+    state = {**state, "sha256": contents_digest(state)}
+    folder = checkpoint_dir(run)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / BEST
+    tmp = folder / f".{BEST}.{os.getpid()}.tmp"
+    try:
+        torch.save(state, tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
     return path
 
 

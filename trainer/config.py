@@ -59,6 +59,9 @@ class OptimConfig:
     log_every: int = 10
     val_every: int = 500
     checkpoint_every: int = 1000
+    # validations in a row without a lower validation MPJPE before the run stops (0: it never stops early);
+    # the best one is kept as RUN/checkpoints/best.pt either way
+    early_stop_patience: int = 0
 
 
 @dataclass(frozen=True)
@@ -199,6 +202,7 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
         (o.learning_rate > 0, "[optim] learning_rate", o.learning_rate, "above 0"),
         (o.max_steps >= 0, "[optim] max_steps", o.max_steps, "0 (epochs decide) or more"),
         (o.grad_clip > 0, "[optim] grad_clip", o.grad_clip, "above 0"),
+        (o.early_stop_patience >= 0, "[optim] early_stop_patience", o.early_stop_patience, "0 (never) or more"),
     ]
     checks += [
         (getattr(config.loss, f.name) >= 0, f"[loss] {f.name}", getattr(config.loss, f.name), "0 or more")

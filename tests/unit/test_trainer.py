@@ -109,6 +109,39 @@ def _rotated_shard(folder: Path, angle: float) -> Path:
     return folder / "turned.h5"
 
 
+def test_the_best_validation_checkpoint_is_kept_and_patience_stops_the_run(shard_dir, tmp_path):
+    from trainer.checkpoint import load_checkpoint
+    from trainer.train.dataset import load_shards
+    from trainer.train.fit import fit, keep_if_best, split_by_identity, start_training
+
+    config = tiny(val_every=5, checkpoint_every=1000, early_stop_patience=2)
+    # The rule, on a real run's state: a new lowest MPJPE is kept as best.pt; 2 validations without one stop.
+    data = load_shards([shard_dir])
+    t = start_training(tmp_path / "rule", config, data, split_by_identity(data, config), None, None, 50, 0, 1)
+    t.step = 5
+    assert (
+        keep_if_best(t, 60.0) is False and load_checkpoint(tmp_path / "rule" / "checkpoints" / "best.pt")["step"] == 5
+    )
+    t.step = 10
+    assert keep_if_best(t, 55.0) is False and t.best == {"mpjpe_mm": 55.0, "step": 10, "since": 0}
+    t.step = 15
+    assert keep_if_best(t, 55.0) is False  # a tie is no improvement
+    t.step = 20
+    assert keep_if_best(t, 58.0) is True and t.best["since"] == 2
+    assert load_checkpoint(tmp_path / "rule" / "checkpoints" / "best.pt")["step"] == 10
+    # A whole run: best.pt is the validation with the lowest MPJPE; an early stop finishes the run.
+    summary = fit([shard_dir], tmp_path / "run", config, max_steps=60)
+    rows = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    val = [r for r in rows if r.get("split") == "val"]
+    lowest = min(val, key=lambda r: (r["mpjpe_mm"], r["step"]))
+    assert summary["best_validation"]["step"] == lowest["step"]
+    assert load_checkpoint(tmp_path / "run" / "checkpoints" / "best.pt")["step"] == lowest["step"]
+    latest = load_checkpoint(tmp_path / "run")
+    if summary["steps"] < 60:  # stopped early: the last two validations found nothing lower
+        assert all(r["mpjpe_mm"] >= lowest["mpjpe_mm"] for r in val[-2:]) and latest["total_steps"] == summary["steps"]
+    assert fit([shard_dir], tmp_path / "run", config, resume=True)["steps"] == summary["steps"]
+
+
 def test_yaw_canonicalisation_makes_the_loss_invariant_to_a_global_yaw(tmp_path):
     torch.manual_seed(0)
     model = RefinerNetwork(PRESETS["tiny"].model)

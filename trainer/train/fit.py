@@ -19,7 +19,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
 
@@ -29,7 +29,7 @@ from datagen.atomic_file import write_text_atomic
 from datagen.metrics import clip_metrics
 from datagen.rotations import rot6d_to_quat_wxyz
 from datagen.version import code_version
-from trainer.checkpoint import load_checkpoint, load_resumable, save_checkpoint
+from trainer.checkpoint import load_checkpoint, load_resumable, save_best_checkpoint, save_checkpoint
 from trainer.config import TrainConfig
 from trainer.model import RefinerNetwork, parameter_count
 from trainer.train.dataset import LoadedShards, WindowDataset, collate, load_shards
@@ -76,12 +76,21 @@ def fit(
             samples += len(windows) * world
             if due(t, o.log_every):
                 log.log_step(row)
+            stop = False
             if len(t.val) and due(t, o.val_every):
-                log.log_step({"step": t.step, "split": "val", **validate(t)})
-            if due(t, o.checkpoint_every):
+                scores = validate(t)
+                log.log_step({"step": t.step, "split": "val", **scores})
+                stop = keep_if_best(t, scores["mpjpe_mm"])
+            if stop:
+                t.total = t.step  # the run is finished here: a resume has nothing left to do
+            if due(t, o.checkpoint_every) or stop:
                 write_checkpoint(t)
             if on_step and rank == 0:
                 on_step(t.step, t.total, row)
+            if stop:
+                tell(rank, f"stopping early at step {t.step}: no lower validation MPJPE in {o.early_stop_patience} "
+                     f"validations (best {t.best['mpjpe_mm']:.2f} mm at step {t.best['step']}, RUN/checkpoints/best.pt)")  # fmt: skip
+                break
         seconds = time.perf_counter() - started
     return summary(t, samples, seconds)
 
@@ -113,6 +122,8 @@ class Training:
     rank: int
     world: int
     device: torch.device
+    # the lowest validation MPJPE so far: {"mpjpe_mm", "step", "since"} (validations since it)
+    best: dict = field(default_factory=lambda: {"mpjpe_mm": None, "step": None, "since": 0})
 
 
 def join_process_group() -> tuple[int, int]:
@@ -252,6 +263,7 @@ def start_training(
         rank=rank,
         world=world,
         device=device,
+        **({"best": dict(state["best_validation"])} if state is not None and "best_validation" in state else {}),
     )
 
 
@@ -301,33 +313,47 @@ def open_run_folder(t: Training, resumed_at: int | None) -> Iterator[StepLog]:
         tensorboard.close()
 
 
+def keep_if_best(t: Training, mpjpe_mm: float) -> bool:
+    """Record a validation; a new lowest MPJPE becomes RUN/checkpoints/best.pt. True when the run
+    should stop: ``early_stop_patience`` validations in a row without a new best."""
+    if t.best["mpjpe_mm"] is None or mpjpe_mm < t.best["mpjpe_mm"]:
+        t.best = {"mpjpe_mm": float(mpjpe_mm), "step": t.step, "since": 0}
+        if t.rank == 0:
+            save_best_checkpoint(t.run, checkpoint_state(t))
+        return False
+    t.best = {**t.best, "since": t.best["since"] + 1}
+    patience = t.config.optim.early_stop_patience
+    return patience > 0 and t.best["since"] >= patience
+
+
 def write_checkpoint(t: Training) -> None:
     """The checkpoint of step ``t.step`` (rank 0): everything a resume, ``trainer eval`` or ``trainer refine`` needs."""
     if t.rank != 0:
         return
-    save_checkpoint(
-        t.run,
-        t.step,
-        {
-            "model": t.model.state_dict(),
-            "optimizer": t.optimizer.state_dict(),
-            "scheduler": t.scheduler.state_dict(),
-            "step": t.step,
-            "config": t.config.to_dict(),
-            "split": t.split,
-            "fps": t.data.fps,
-            "code_version": code_version(),
-            "skeleton": {
-                "name": t.data.skeleton,
-                "parents": list(t.data.parents),
-                "mirror_indices": list(t.data.mirror_indices),
-            },
-            "rng": {"torch": torch.get_rng_state()},
-            "parameters": parameter_count(t.model),
-            "total_steps": t.total,
-            "train_identities": t.train_identities,
+    save_checkpoint(t.run, t.step, checkpoint_state(t))
+
+
+def checkpoint_state(t: Training) -> dict:
+    return {
+        "model": t.model.state_dict(),
+        "optimizer": t.optimizer.state_dict(),
+        "scheduler": t.scheduler.state_dict(),
+        "step": t.step,
+        "config": t.config.to_dict(),
+        "split": t.split,
+        "fps": t.data.fps,
+        "code_version": code_version(),
+        "skeleton": {
+            "name": t.data.skeleton,
+            "parents": list(t.data.parents),
+            "mirror_indices": list(t.data.mirror_indices),
         },
-    )
+        "rng": {"torch": torch.get_rng_state()},
+        "parameters": parameter_count(t.model),
+        "total_steps": t.total,
+        "train_identities": t.train_identities,
+        "best_validation": t.best,
+    }
 
 
 # ---------------------------------------------------------------------------------------
@@ -439,5 +465,6 @@ def summary(t: Training, samples: int, seconds: float) -> dict:
         "samples_per_s": samples / seconds if seconds > 0 and samples else None,
         "seconds": seconds,
         "warmup_steps": t.warmup,
+        "best_validation": t.best,
         "bad_shards_skipped": t.data.bad_shards,
     }
