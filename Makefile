@@ -204,9 +204,9 @@ heldout: $(STAMP) assets  ## the fixed held-out set (HELDOUT_JOB): library, rend
 	$(PY) -c "from datagen.version import code_version; print(code_version())" > $(HELDOUT)/code_version.txt
 	$(PY) -m datagen shards report $(HELDOUT) | tee $(HELDOUT)/report.txt
 
-refine: $(STAMP)  ## your footage -> MediaPipe -> a refiner -> BVH + USD (VIDEO=clip.mp4|frames/ CKPT=run)
-	@test -n "$(VIDEO)" -a -n "$(CKPT)" || \
-		{ echo "make refine: give VIDEO=clip.mp4 (or a folder of frames) and CKPT=a run folder or checkpoint" >&2; exit 2; }
+refine: $(STAMP)  ## your footage -> MediaPipe -> the shipped refiner (or CKPT=run) -> BVH + USD (VIDEO=clip.mp4|frames/)
+	@test -n "$(VIDEO)" || \
+		{ echo "make refine: give VIDEO=clip.mp4 (or a folder of frames); CKPT=a run folder or checkpoint replaces the shipped refiner" >&2; exit 2; }
 	$(PY) -m datagen estimate --video $(VIDEO) --out $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).h5
 	$(PY) -m trainer refine $(CKPT) $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).h5 --out $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).bvh
 	$(PY) -m trainer refine $(CKPT) $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).h5 --out $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).usda

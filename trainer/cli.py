@@ -29,7 +29,51 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate_cli.add_parser(sub)
     evaluate_cli.add_ablate_parser(sub)
     refine_cli.add_parser(sub)
+    add_ship_parser(sub)
     return parser
+
+
+def add_ship_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "ship",
+        help="make a trained checkpoint the refiner shipped in the package, with its model card",
+        description="Write CKPT (a checkpoint file, e.g. RUN/checkpoints/best.pt, or a run folder) slimmed to what "
+        "refining and evaluating need into trainer/shipped_model/refiner.pt, with model_card.json and MODEL_CARD.md "
+        "(SHA-256, config, steps, training time and machine, code version, the corpus per category, the "
+        "held-out table, known limits). `make model` ends with it.",
+    )
+    p.add_argument("checkpoint", metavar="CKPT")
+    p.add_argument("--corpus", nargs="+", metavar="DIR", help="the shards the run trained from (counted per category)")
+    p.add_argument("--corpus-recipe", default="", metavar="TEXT", help="how the corpus was made (e.g. `make corpus`)")
+    p.add_argument("--heldout-report", type=Path, metavar="REPORT_DIR", help="a `trainer eval` report of CKPT")
+    p.add_argument("--heldout-command", default="", metavar="TEXT", help="the command that made that report")
+    p.add_argument(
+        "--notes", type=Path, metavar="FILE.json", help='{"limits": [...], "retrain": "...", "selection": "..."}'
+    )
+    p.add_argument(
+        "--out", type=Path, metavar="DIR", help="where to write (default: the package's trainer/shipped_model)"
+    )
+    p.add_argument("--json", action="store_true", help="print the model card as JSON")
+    p.set_defaults(func=run_ship)
+
+
+def run_ship(args: argparse.Namespace) -> int:
+    import json
+
+    from trainer import shipped_model
+
+    facts = json.loads(args.notes.read_text()) if args.notes else {}
+    if args.corpus:
+        facts["corpus"] = shipped_model.corpus_facts(args.corpus, args.corpus_recipe)
+    if args.heldout_report:
+        facts["heldout"] = shipped_model.heldout_facts(args.heldout_report, args.heldout_command)
+    card = shipped_model.ship(args.checkpoint, facts, args.out or shipped_model.SHIPPED_DIR)
+    if args.json:
+        print(json.dumps(card, indent=1))
+    else:
+        print(f"shipped {card['selected_from']} (step {card['step']}) as {args.out or shipped_model.SHIPPED_DIR}/"
+              f"{card['file']}: {card['bytes'] / 2**20:.1f} MB, SHA-256 {card['sha256']}")  # fmt: skip
+    return 0
 
 
 def add_recipe_arguments(parser: argparse.ArgumentParser, default_preset: str) -> None:

@@ -515,3 +515,36 @@ def test_a_causal_run_streams_from_the_cli_and_is_scored_as_it_streams(tmp_path,
     result = evaluate_run(tmp_path / "run", [shards], tmp_path / "report", "test", smoothnet_steps=2)
     assert result["refiner_mode"] == "causal stream"
     assert np.isfinite(result["metrics"]["refiner"]["all"]["mpjpe_mm"])
+
+
+def test_trainer_ship_writes_a_checkpoint_and_card_that_load_and_match(identity_run, pairs_shard, tmp_path, capsys):
+    from trainer.shipped_model import file_sha256, read_card
+
+    notes = tmp_path / "notes.json"
+    notes.write_text(json.dumps({"limits": ["an identity network: refines nothing"], "selection": "step 0"}))
+    out = tmp_path / "shipped"
+    args = ["ship", str(identity_run), "--corpus", str(pairs_shard.parent), "--notes", str(notes), "--out", str(out)]
+    assert trainer_main([*args, "--json"]) == 0
+    card = json.loads(capsys.readouterr().out)
+    assert card == read_card(out) and card["sha256"] == file_sha256(out / "refiner.pt")
+    assert card["corpus"]["categories"]["all"] == {"clips": 1, "frames": 70} and card["step"] == 0
+    text = (out / "MODEL_CARD.md").read_text()
+    assert card["sha256"] in text and "an identity network: refines nothing" in text
+    state = torch.load(out / "refiner.pt", weights_only=False)
+    assert "optimizer" not in state and "model" in state  # slimmed to what refining needs
+    q = example_clip(0, num_frames=40, seed=3).noisy
+    rotations, _ = Refiner.load(out / "refiner.pt").refine(q.rotations_quat_wxyz, q.root_translation)
+    np.testing.assert_allclose(rotations, q.rotations_quat_wxyz, atol=1e-6)
+
+
+def test_refine_without_a_checkpoint_uses_the_shipped_refiner(pairs_shard, tmp_path, capsys):
+    """`trainer refine INPUT --out OUT` refines with the package's model; an install without one says so."""
+    from trainer.shipped_model import SHIPPED_DIR
+
+    code = trainer_main(["refine", str(pairs_shard), "--out", str(tmp_path / "out.bvh"), "--json"])
+    captured = capsys.readouterr()
+    if not (SHIPPED_DIR / "refiner.pt").is_file():
+        assert code == 2 and "ships no trained refiner" in captured.err and "make model" in captured.err
+        return
+    assert code == 0 and json.loads(captured.out)["checkpoint"] == str(SHIPPED_DIR / "refiner.pt")
+    assert (tmp_path / "out.bvh").is_file()

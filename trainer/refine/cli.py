@@ -23,10 +23,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "estimator (VIBE, HMR 2.0, WHAM, TRAM) or a BVH file; the layout is told from the file unless "
         "--layout names it. Clips of any length are refined in overlapping windows cross-faded into "
         "one another; other frame rates are resampled in and out. One clip goes to OUTPUT, several "
-        "to OUTPUT/<clip>.<format> (h5 keeps them in one shard).",
+        "to OUTPUT/<clip>.<format> (h5 keeps them in one shard). Without CKPT the refiner shipped in the "
+        "package refines (its model card: trainer/shipped_model/MODEL_CARD.md).",
     )
-    p.add_argument("checkpoint", metavar="CKPT", help="a run folder (its latest checkpoint) or a checkpoint file")
-    p.add_argument("input", type=Path, metavar="INPUT", help="the motion to refine")
+    p.add_argument(
+        "paths",
+        nargs="+",
+        metavar="[CKPT] INPUT",
+        help="CKPT: a run folder (its latest checkpoint) or a checkpoint file (default: the refiner shipped in the "
+        "package); INPUT: the motion to refine",
+    )
     p.add_argument(
         "--out", type=Path, required=True, metavar="OUTPUT", help="output file (or folder for several clips)"
     )
@@ -66,6 +72,10 @@ def run(args: argparse.Namespace) -> int:
     from trainer.refine.motion_input import load_input
     from trainer.refine.refiner import Refiner
 
+    if len(args.paths) > 2:
+        raise ValueError(f"give [CKPT] INPUT: {len(args.paths)} paths given ({' '.join(args.paths)})")
+    args.checkpoint = args.paths[0] if len(args.paths) == 2 else None
+    args.input = Path(args.paths[-1])
     refiner = Refiner.load(args.checkpoint)  # the checkpoint first: a bad one should not cost a long read
     if args.causal and not refiner.causal:
         raise ValueError(f"--causal: {refiner.path} is not a causal model (train with [model] causal = true)")

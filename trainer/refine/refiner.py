@@ -1,6 +1,7 @@
 """The refiner as a product: load a checkpoint, refine any clip, or stream frame by frame.
 
->>> refiner = Refiner.load("runs/small")             # a run folder or a checkpoint file
+>>> refiner = Refiner.load()                         # the shipped refiner
+>>> refiner = Refiner.load("runs/small")             # or a run folder or a checkpoint file
 >>> rotations, root = refiner.refine(q, root, fps=25)  # (T, 24, 4) quat_wxyz, (T, 3) m, Z up
 
 Whole clips are cut into windows of the model's training length, overlapping by
@@ -124,11 +125,13 @@ class Refiner:
         self.network, self.window, self.fps, self.causal, self.path = network.eval(), window, fps, causal, path
 
     @classmethod
-    def load(cls, checkpoint: str | Path, device: str = "cpu") -> Refiner:
-        """A run folder (its latest checkpoint) or a checkpoint file; refuses other schemas and skeletons."""
+    def load(cls, checkpoint: str | Path | None = None, device: str = "cpu") -> Refiner:
+        """A run folder (its latest checkpoint) or a checkpoint file; None: the refiner shipped in the
+        package (:mod:`trainer.shipped_model`). Refuses other schemas and skeletons."""
         from trainer.checkpoint import load_checkpoint
+        from trainer.shipped_model import shipped_checkpoint
 
-        return cls.from_state(load_checkpoint(checkpoint), device)
+        return cls.from_state(load_checkpoint(shipped_checkpoint() if checkpoint is None else checkpoint), device)
 
     @classmethod
     def from_state(cls, state: dict, device: str = "cpu") -> Refiner:

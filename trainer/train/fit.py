@@ -32,6 +32,7 @@ from datagen.version import code_version
 from trainer.checkpoint import load_checkpoint, load_resumable, save_best_checkpoint, save_checkpoint
 from trainer.config import TrainConfig
 from trainer.model import RefinerNetwork, parameter_count
+from trainer.shipped_model import machine_description
 from trainer.train.dataset import LoadedShards, WindowDataset, collate, load_shards
 from trainer.train.losses import CONTACT_TERM, TERMS, refiner_loss
 from trainer.train.split import split_clips
@@ -71,8 +72,10 @@ def fit(
         if t.total == 0:
             write_checkpoint(t)
         t.model.train()
+        trained_before = t.train_seconds
         for epoch, windows in training_batches(t):
             row = train_step(t, windows, epoch)
+            t.train_seconds = trained_before + time.perf_counter() - started
             samples += len(windows) * world
             if due(t, o.log_every):
                 log.log_step(row)
@@ -124,6 +127,7 @@ class Training:
     device: torch.device
     # the lowest validation MPJPE so far: {"mpjpe_mm", "step", "since"} (validations since it)
     best: dict = field(default_factory=lambda: {"mpjpe_mm": None, "step": None, "since": 0})
+    train_seconds: float = 0.0  # wall time spent training, over every resume
 
 
 def join_process_group() -> tuple[int, int]:
@@ -264,6 +268,7 @@ def start_training(
         world=world,
         device=device,
         **({"best": dict(state["best_validation"])} if state is not None and "best_validation" in state else {}),
+        train_seconds=float(state.get("train_seconds", 0.0)) if state is not None else 0.0,
     )
 
 
@@ -353,6 +358,8 @@ def checkpoint_state(t: Training) -> dict:
         "total_steps": t.total,
         "train_identities": t.train_identities,
         "best_validation": t.best,
+        "train_seconds": t.train_seconds,
+        "machine": machine_description(),
     }
 
 

@@ -1,0 +1,187 @@
+"""The refiner that ships inside the package, and how a trained run becomes it.
+
+``trainer/shipped_model/`` holds ``refiner.pt`` (a checkpoint slimmed to what refining and
+evaluating need: weights, config, skeleton, frame rate, split and training identities;
+no optimiser state), ``model_card.json`` (the facts, its SHA-256 among them) and
+``MODEL_CARD.md`` (the same for people). ``Refiner.load()`` with no argument, ``trainer
+refine INPUT --out OUT`` and ``make refine VIDEO=...`` use it; ``trainer ship RUN`` (what
+``make model`` ends with) writes it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import platform
+from pathlib import Path
+
+SHIPPED_DIR = Path(__file__).resolve().parent / "shipped_model"
+CHECKPOINT_NAME, CARD_JSON_NAME, CARD_MD_NAME = "refiner.pt", "model_card.json", "MODEL_CARD.md"
+# What refining and evaluating read; the optimiser, scheduler and RNG states only matter to a resume.
+KEPT_FIELDS = (
+    "model", "config", "step", "fps", "skeleton", "split", "train_identities", "code_version",
+    "parameters", "total_steps", "best_validation", "train_seconds", "machine",
+)  # fmt: skip
+
+
+def shipped_checkpoint(folder: Path = SHIPPED_DIR) -> Path:
+    """The shipped ``refiner.pt``; a clear error when this install has none."""
+    path = folder / CHECKPOINT_NAME
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"{path}: this install ships no trained refiner; give a checkpoint or run folder "
+            f"(`make model` trains and ships one from `make corpus`)"
+        )
+    return path
+
+
+def file_sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def read_card(folder: Path = SHIPPED_DIR) -> dict:
+    """The shipped model card (``model_card.json``)."""
+    path = folder / CARD_JSON_NAME
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no model card beside the shipped refiner")
+    return json.loads(path.read_text())
+
+
+def machine_description() -> str:
+    """This machine's CPU model and core count, as a model card states where it trained."""
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {len(os.sched_getaffinity(0))} cores"
+
+
+def ship(checkpoint: str | Path, facts: dict, folder: Path = SHIPPED_DIR) -> dict:
+    """Write ``checkpoint`` (a file or run folder) slimmed into ``folder`` with its model card;
+    ``facts`` adds what the checkpoint cannot know (corpus, held-out table, limits). Returns the card."""
+    import torch
+
+    from datagen.atomic_file import write_text_atomic
+    from trainer.checkpoint import contents_digest, load_checkpoint
+
+    state = load_checkpoint(checkpoint)
+    slim = {k: state[k] for k in KEPT_FIELDS if k in state}
+    slim["sha256"] = contents_digest(slim)
+    folder.mkdir(parents=True, exist_ok=True)
+    target = folder / CHECKPOINT_NAME
+    tmp = folder / f".{CHECKPOINT_NAME}.{os.getpid()}.tmp"
+    try:
+        torch.save(slim, tmp)
+        os.replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)
+    card = {
+        "file": CHECKPOINT_NAME,
+        "sha256": file_sha256(target),
+        "bytes": target.stat().st_size,
+        "selected_from": state["path"],
+        "step": int(state["step"]),
+        "parameters": state.get("parameters"),
+        "config": state["config"],
+        "fps": state.get("fps"),
+        "code_version": state.get("code_version"),
+        "train_seconds": state.get("train_seconds"),
+        "machine": state.get("machine"),
+        "best_validation": state.get("best_validation"),
+        "training_clips": {k: len(v) for k, v in state.get("split", {}).items()},
+        **facts,
+    }
+    write_text_atomic(folder / CARD_JSON_NAME, json.dumps(card, indent=1) + "\n")
+    write_text_atomic(folder / CARD_MD_NAME, card_markdown(card))
+    return card
+
+
+def corpus_facts(shard_paths: list, recipe: str) -> dict:
+    """Clips and pair-frames per category of the shards a run trained from, for its model card."""
+    from datagen.shards.reader import ShardReader
+    from datagen.shards.validator import find_shard_files
+
+    categories: dict[str, dict[str, int]] = {}
+    for path in find_shard_files(shard_paths):
+        with ShardReader(path) as reader:
+            for clip in reader:
+                row = categories.setdefault(clip.category, {"clips": 0, "frames": 0})
+                row["clips"] += 1
+                row["frames"] += clip.num_frames
+    total = {
+        "clips": sum(r["clips"] for r in categories.values()),
+        "frames": sum(r["frames"] for r in categories.values()),
+    }
+    return {"recipe": recipe, "categories": dict(sorted(categories.items())) | {"all": total}}
+
+
+def heldout_facts(report_dir: Path, command: str) -> dict:
+    """The held-out table of a ``trainer eval`` report (every method, every category), for the card."""
+    result = json.loads((Path(report_dir) / "metrics.json").read_text())
+    keep = ("mpjpe_mm", "pa_mpjpe_mm", "acceleration_error_mm", "foot_skating_mm_per_frame", "clips", "frames")
+    return {
+        "command": command,
+        "split": result["split"],
+        "metrics": {
+            m: {c: {k: row[k] for k in keep} for c, row in result["metrics"][m].items()} for m in result["methods"]
+        },
+        "over_smoothing_speed_ratio": result["over_smoothing"]["speed_ratio_by_method"],
+        "contact_head": result.get("contact_head"),
+    }
+
+
+def card_markdown(card: dict) -> str:
+    """The model card for people: every fact of ``card`` in prose and tables."""
+    config = card["config"]
+    model, data, optim = config["model"], config["data"], config["optim"]
+    hours = (card.get("train_seconds") or 0) / 3600
+    lines = [
+        "# The shipped refiner",
+        "",
+        f"`{card['file']}`, SHA-256 `{card['sha256']}` ({card['bytes'] / 2**20:.1f} MB), "
+        f"{card.get('parameters') or 0:,} parameters, preset `{config['preset']}`: d_model {model['d_model']}, "
+        f"{model['layers']} layers, {model['heads']} heads, window {data['window']} frames at "
+        f"{card.get('fps') or 30:g} fps, contact head {'on' if model.get('contact_head') else 'off'}, "
+        f"output low-pass sigma {model.get('output_sigma', 0)}.",
+        "",
+        f"Trained {card['step']:,} steps (batch {optim['batch_size']}, learning rate {optim['learning_rate']:g}) "
+        f"in {hours:.2f} h on {card.get('machine', 'an unrecorded machine')}; code {card.get('code_version')}; "
+        f"selected on the validation split only: {card.get('selection', 'the final checkpoint')}.",
+        "",
+    ]
+    corpus = card.get("corpus")
+    if corpus:
+        lines += [f"## Corpus\n\n{corpus.get('recipe', '')}\n", "| category | clips | pair-frames |", "|---|---|---|"]
+        lines += [f"| {c} | {v['clips']} | {v['frames']} |" for c, v in corpus.get("categories", {}).items()]
+        lines.append("")
+    heldout = card.get("heldout")
+    if heldout:
+        lines += [
+            "## Held-out table",
+            "",
+            heldout.get("command", ""),
+            "",
+            "| method | category | MPJPE mm | accel mm/frame² | skating mm/frame |",
+            "|---|---|---|---|---|",
+        ]
+        for method, rows in heldout["metrics"].items():
+            for category, row in rows.items():
+                lines.append(
+                    f"| {method} | {category} | {row['mpjpe_mm']:.1f} | {row['acceleration_error_mm']:.2f} | "
+                    f"{row['foot_skating_mm_per_frame']:.2f} |"
+                )
+        lines.append("")
+    if card.get("limits"):
+        lines += ["## Known limits", "", *[f"- {limit}" for limit in card["limits"]], ""]
+    if card.get("retrain"):
+        lines += ["## Retraining", "", card["retrain"], ""]
+    return "\n".join(lines)
