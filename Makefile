@@ -39,6 +39,7 @@ SIM ?= $(WORK)/sim
 PRESET ?= tiny
 CONFIG ?=
 STEPS ?=
+MINUTES ?=
 RUN ?= $(WORK)/run
 # SIM joins when simulate made shards there (none when the simulator is faithful in no category)
 TRAIN_SHARDS ?= $(SHARDS) $(if $(filter-out 0,$(SIM_CLIPS)),$(if $(wildcard $(SIM)/*.h5),$(SIM)))
@@ -87,7 +88,7 @@ help:  ## list the targets and their variables
 	@echo "  regeneration (make all and its stages), each stage keeping what is already done:"
 	@echo "           WORK=$(WORK) JOB=$(JOB) JOB_PRESET=$(JOB_PRESET) JOB_ARGS='$(JOB_ARGS)' RUN_ARGS='$(RUN_ARGS)'"
 	@echo "           SHARDS=$(SHARDS) NOISE=$(NOISE) SIM_CLIPS=$(SIM_CLIPS) SIM_LIB=$(SIM_LIB) SIM_FRAMES=$(SIM_FRAMES) SIM=$(SIM)"
-	@echo "           PRESET=$(PRESET) CONFIG=$(CONFIG) STEPS=$(STEPS) RUN=$(RUN) TRAIN_SHARDS='$(TRAIN_SHARDS)'"
+	@echo "           PRESET=$(PRESET) CONFIG=$(CONFIG) STEPS=$(STEPS) MINUTES=$(MINUTES) RUN=$(RUN) TRAIN_SHARDS='$(TRAIN_SHARDS)'"
 	@echo "           EVAL_SHARDS='$(EVAL_SHARDS)' SPLIT=$(SPLIT) SMOOTHNET_STEPS=$(SMOOTHNET_STEPS) REPORT=$(REPORT)"
 	@echo "  corpus and held-out set: CORPUS=$(CORPUS) CORPUS_JOBS=$(CORPUS_JOBS) CORPUS_TASKS=$(CORPUS_TASKS) (empty: all)"
 	@echo "           CORPUS_PROCEDURAL=$(CORPUS_PROCEDURAL) CMU=$(CMU) ESTIMATE_WORKERS=$(ESTIMATE_WORKERS)"
@@ -241,10 +242,10 @@ simulate: $(if $(filter-out 0,$(SIM_CLIPS)),calibrate)  ## SIM_CLIPS pairs from 
 	$(if $(filter-out 0,$(SIM_CLIPS)),$(PY) -m datagen simulate $(SIM_LIB) --noise $(NOISE) --out $(SIM) \
 		--clips $(SIM_CLIPS) --frames $(SIM_FRAMES) --faithful-only $(WORK)/simulator_check.json,@echo "make simulate: SIM_CLIPS=0: no simulated pairs")
 
-train: $(STAMP)  ## train a PRESET refiner (CONFIG=file.toml STEPS=N) on TRAIN_SHARDS into RUN; a stopped run resumes
+train: $(STAMP)  ## train a PRESET refiner (CONFIG=file.toml STEPS=N MINUTES=M) on TRAIN_SHARDS into RUN; a stopped run resumes
 	$(if $(wildcard $(RUN)/checkpoints/latest),@echo "make train: $(RUN) holds a run: resuming it with its own config (PRESET, CONFIG and STEPS apply to a new RUN)")
 	$(PY) -m trainer fit --shards $(TRAIN_SHARDS) --out $(RUN) $(if $(wildcard $(RUN)/checkpoints/latest),--resume,\
-		--preset $(PRESET) $(if $(CONFIG),--config $(CONFIG)) $(if $(STEPS),--max-steps $(STEPS)))
+		--preset $(PRESET) $(if $(CONFIG),--config $(CONFIG)) $(if $(STEPS),--max-steps $(STEPS)) $(if $(MINUTES),--max-minutes $(MINUTES)))
 
 eval: $(STAMP)  ## RUN on SPLIT against raw, filters and SmoothNet -> REPORT (redone only when RUN has a newer checkpoint)
 	@args="$(RUN) --shards $(EVAL_SHARDS) --split $(SPLIT) --out $(REPORT) $(if $(SMOOTHNET_STEPS),--smoothnet-steps $(SMOOTHNET_STEPS))"; \

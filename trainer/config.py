@@ -51,6 +51,7 @@ class OptimConfig:
     batch_size: int = 32
     epochs: int = 80
     max_steps: int = 0  # > 0 stops there (and shortens the warm-up proportionally)
+    max_minutes: float = 0.0  # > 0: a new run measures its pace and trains only the steps that fit this long
     learning_rate: float = 3e-4  # tiny: 3e-3 (benchmarks/recipe.py); small/scaled: to measure on a GPU
     weight_decay: float = 0.01
     warmup_steps: int = 1000
@@ -201,6 +202,7 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
         (o.batch_size >= 1, "[optim] batch_size", o.batch_size, "1 or more"),
         (o.learning_rate > 0, "[optim] learning_rate", o.learning_rate, "above 0"),
         (o.max_steps >= 0, "[optim] max_steps", o.max_steps, "0 (epochs decide) or more"),
+        (o.max_minutes >= 0, "[optim] max_minutes", o.max_minutes, "0 (no time limit) or more"),
         (o.grad_clip > 0, "[optim] grad_clip", o.grad_clip, "above 0"),
         (o.early_stop_patience >= 0, "[optim] early_stop_patience", o.early_stop_patience, "0 (never) or more"),
     ]

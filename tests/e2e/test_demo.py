@@ -89,7 +89,9 @@ def test_each_stage_wrote_output_that_validates(demo):
     metrics = json.loads((out / "report" / "metrics.json").read_text())
     assert metrics["split"] == "heldout" and metrics["clips"][0] == "heldout-000000"
     assert set(metrics["clips"]) <= {"heldout-000000", "heldout-000000:v1"}
-    assert set(metrics["methods"]) == {"raw", "one_euro", "savitzky_golay", "gaussian", "smoothnet", "refiner"}
+    assert set(metrics["methods"]) == {
+        "raw", "one_euro", "savitzky_golay", "gaussian", "smoothnet", "refiner", "refiner_foot_lock"
+    }  # fmt: skip
     assert all(np.isfinite(metrics["metrics"][m]["all"]["mpjpe_mm"]) for m in metrics["methods"])
     html = (out / "report" / "report.html").read_text()
     images = re.findall(r'src="([^"]+\.png)"', html)

@@ -142,6 +142,16 @@ def test_the_best_validation_checkpoint_is_kept_and_patience_stops_the_run(shard
     assert fit([shard_dir], tmp_path / "run", config, resume=True)["steps"] == summary["steps"]
 
 
+def test_a_time_budget_sizes_the_run_from_its_measured_pace(shard_dir, tmp_path):
+    from trainer.checkpoint import load_checkpoint
+    from trainer.train.fit import TIMING_STEPS, fit
+
+    summary = fit([shard_dir], tmp_path / "run", tiny(val_every=10_000), max_steps=100_000, max_minutes=0.05)
+    assert TIMING_STEPS <= summary["steps"] == summary["total_steps"] < 100_000
+    assert summary["seconds"] < 3 * 60 * 0.05 + 10  # about the budget, not 100,000 steps
+    assert load_checkpoint(tmp_path / "run")["total_steps"] == summary["steps"]
+
+
 def test_yaw_canonicalisation_makes_the_loss_invariant_to_a_global_yaw(tmp_path):
     torch.manual_seed(0)
     model = RefinerNetwork(PRESETS["tiny"].model)

@@ -24,6 +24,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--max-steps", type=int, metavar="N", help="stop after N steps; 0 writes the untrained (identity) model"
     )
+    p.add_argument(
+        "--max-minutes",
+        type=float,
+        metavar="M",
+        help="size a new run by time: it measures its first steps and trains only as many as fit M minutes "
+        "(the schedule follows that length); overrides [optim] max_minutes",
+    )
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its latest checkpoint")
     p.add_argument(
         "--init",
@@ -49,6 +56,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.max_steps is not None and args.max_steps < 0:
         raise ValueError(f"--max-steps {args.max_steps}: allowed 0 or more")
+    if args.max_minutes is not None and args.max_minutes <= 0:
+        raise ValueError(f"--max-minutes {args.max_minutes}: allowed above 0")
     if args.resume and (args.init or args.config):
         raise ValueError("--resume continues a run with its own config and weights: drop --init and --config")
     config = load_config(args.preset, args.config)
@@ -58,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
         nonlocal bar
         if bar is None:
             bar = tqdm(total=total, initial=done - 1, desc="training", unit="step", disable=None)
+        if bar.total != total:  # a time budget sized the run
+            bar.total = total
         bar.update(1)
         bar.set_postfix(loss=f"{row['loss']:.4f}", lr=f"{row['lr']:.2e}")
 
@@ -70,6 +81,7 @@ def run(args: argparse.Namespace) -> int:
         max_steps=args.max_steps,
         on_step=step,
         bad_shards=args.bad_shards,
+        max_minutes=args.max_minutes,
     )
     if bar is not None:
         bar.close()

@@ -50,12 +50,15 @@ def fit(
     max_steps: int | None = None,
     on_step: Callable[[int, int, dict], None] | None = None,
     bad_shards: str | None = None,
+    max_minutes: float | None = None,
 ) -> dict:
     """Train a refiner on ``shards`` into ``run``; returns a summary.
 
     ``max_steps`` (``--max-steps``) overrides the run length; 0 writes the untrained
     (identity) checkpoint. A resumed run keeps the length it started with. ``bad_shards``
-    ("refuse" or "skip") overrides ``[data] bad_shards``, a resumed run's too.
+    ("refuse" or "skip") overrides ``[data] bad_shards``, a resumed run's too. ``max_minutes``
+    (``--max-minutes``, or ``[optim] max_minutes``) sizes a new run by time: after its first
+    steps it shortens the run to the steps that fit, the schedule following the new length.
     """
     run = Path(run)
     rank, world = join_process_group()
@@ -73,9 +76,12 @@ def fit(
             write_checkpoint(t)
         t.model.train()
         trained_before = t.train_seconds
+        budget_s = 60.0 * (max_minutes if max_minutes is not None else o.max_minutes)
         for epoch, windows in training_batches(t):
             row = train_step(t, windows, epoch)
             t.train_seconds = trained_before + time.perf_counter() - started
+            if budget_s > 0 and state is None and t.step == TIMING_STEPS:
+                fit_to_time(t, budget_s)
             samples += len(windows) * world
             if due(t, o.log_every):
                 log.log_step(row)
@@ -190,6 +196,18 @@ def window_datasets(
             f"them shorter than the {d.window}-frame window ([data] window)"
         )
     return train, val
+
+
+TIMING_STEPS = 10  # steps a time-budgeted run measures before it sizes itself
+
+
+def fit_to_time(t: Training, budget_s: float) -> None:
+    """Shorten the run to the steps its measured pace fits in ``budget_s`` seconds of training."""
+    per_step = t.train_seconds / max(t.step, 1)
+    fits = t.step + int(max(0.0, budget_s - t.train_seconds) / per_step)
+    if fits < t.total:
+        t.total = max(t.step, fits)
+        t.scheduler.lr_lambdas = [lambda s: lr_factor(s, t.warmup, t.total)]
 
 
 def warmup_for(config: TrainConfig, total_steps: int) -> int:
@@ -372,15 +390,17 @@ def training_batches(t: Training) -> Iterator[tuple[int, list[int]]]:
     from (seed, epoch) alone, so a resumed run takes the batches the interrupted one would have."""
     seed = t.config.optim.seed
     order: list[int] = []
-    for step in range(t.step, t.total):
+    start = step = t.step
+    while step < t.total:  # t.total, not a range fixed up front: a time budget may shorten the run
         epoch, index = divmod(step, t.steps_per_epoch)
-        if step == t.step or index == 0:
+        if step == start or index == 0:
             t.train.epoch = epoch  # mirroring differs per epoch, reproducibly
             order = torch.randperm(
                 len(t.train), generator=torch.Generator().manual_seed(seed * 100_003 + epoch)
             ).tolist()
         first = index * t.windows_per_step
         yield epoch, order[first : first + t.windows_per_step][t.rank :: t.world]
+        step += 1
 
 
 def train_step(t: Training, windows: list[int], epoch: int) -> dict:
