@@ -18,7 +18,11 @@ class ConfigError(ValueError):
     """An invalid config field; the message names the file, the field, its value and what is allowed."""
 
 
-BAD_SHARDS = ("refuse", "skip")  # what training does with a shard that fails its checks
+BAD_SHARDS = ("refuse", "skip")
+ATTENTION = (
+    "full",
+    "factorized",
+)  # how the refiner's tokens attend (trainer/model.py)  # what training does with a shard that fails its checks
 
 
 @dataclass(frozen=True)
@@ -34,6 +38,7 @@ class ModelConfig:
         0.0  # frames; > 0 low-passes the refined stream inside the network (Gaussian), trained through
     )
     contact_head: bool = True  # a per-foot, per-frame contact logit from the feet's tokens (foot lock uses it)
+    attention: str = "full"  # "full": every token attends to every token; "factorized": within frames, then over time
 
 
 @dataclass(frozen=True)
@@ -188,6 +193,7 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
             m.output_sigma,
             "0 with [model] causal = true (a centred Gaussian needs later frames)",
         ),
+        (m.attention in ATTENTION, "[model] attention", m.attention, " or ".join(f'"{a}"' for a in ATTENTION)),
         (d.window >= 3, "[data] window", d.window, "3 frames or more (acceleration needs 3)"),
         (d.window <= m.max_frames, "[data] window", d.window, f"at most [model] max_frames ({m.max_frames})"),
         (d.stride >= 1, "[data] stride", d.stride, "1 or more"),

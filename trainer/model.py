@@ -4,8 +4,10 @@ Each frame has J joint tokens (the noisy 6D rotation and its confidence, plus a
 learned joint embedding) and one translation token (the noisy root translation, plus
 its own learned query embedding); every token adds a learned embedding of its frame's
 position in the window. A pre-norm encoder attends over all T*(J+1) tokens at once
-(``scaled_dot_product_attention``; with ``causal`` a token sees only its own and
-earlier frames, for online refinement over a sliding history). Two heads output a 6D
+(``attention = "full"``; ``scaled_dot_product_attention``) or, with ``attention =
+"factorized"``, within each frame and then along each token's track over time, far
+cheaper for long windows; with ``causal`` a token sees only its own and earlier frames,
+for online refinement over a sliding history. Two heads output a 6D
 delta per joint and a translation delta per frame, added to the noisy input; both are
 zero-initialised, so the untrained model returns its input exactly. With
 ``contact_head`` a third head reads each foot's token (``*_foot``) and gives a logit per
@@ -37,12 +39,51 @@ class EncoderLayer(nn.Module):
         self.dropout = nn.Dropout(dropout)  # on the residual branches; none on the attention weights
 
     def forward(self, x: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
-        B, N, D = x.shape
-        q, k, v = self.qkv(self.norm1(x)).view(B, N, 3, self.heads, D // self.heads).permute(2, 0, 3, 1, 4)
-        # Dropout on the attention weights sends CPU attention down its slow math path (6x slower here).
-        attended = F.scaled_dot_product_attention(q, k, v, attn_mask=mask)
-        x = x + self.dropout(self.out(attended.transpose(1, 2).reshape(B, N, D)))
+        x = x + self.dropout(attend(self.norm1(x), self.qkv, self.out, self.heads, mask))
         return x + self.dropout(self.ff(self.norm2(x)))
+
+
+def attend(x: torch.Tensor, qkv: nn.Linear, out: nn.Linear, heads: int, mask: torch.Tensor | None) -> torch.Tensor:
+    """Multi-head self-attention of (B, N, D) normalised tokens -> (B, N, D)."""
+    B, N, D = x.shape
+    q, k, v = qkv(x).view(B, N, 3, heads, D // heads).permute(2, 0, 3, 1, 4)
+    # Dropout on the attention weights sends CPU attention down its slow math path (6x slower here).
+    attended = F.scaled_dot_product_attention(q, k, v, attn_mask=mask)
+    return out(attended.transpose(1, 2).reshape(B, N, D))
+
+
+class SelfAttention(nn.Module):
+    """Pre-norm multi-head self-attention over the second-to-last axis of (..., N, D), residual."""
+
+    def __init__(self, d: int, heads: int, dropout: float):
+        super().__init__()
+        self.heads = heads
+        self.norm, self.qkv, self.out = nn.LayerNorm(d), nn.Linear(d, 3 * d), nn.Linear(d, d)
+        self.dropout = nn.Dropout(dropout)
+
+    def forward(self, x: torch.Tensor, mask: torch.Tensor | None = None) -> torch.Tensor:
+        return x + self.dropout(attend(self.norm(x), self.qkv, self.out, self.heads, mask))
+
+
+class FactorizedEncoderLayer(nn.Module):
+    """Attention within each frame (a frame's J + 1 tokens), then within each token's track over
+    the window's frames (causal when asked), then the feed-forward: per layer T (J+1)^2 + (J+1) T^2
+    attention weights instead of full attention's (T (J+1))^2, the same tokens and heads."""
+
+    def __init__(self, d: int, heads: int, feedforward: int, dropout: float):
+        super().__init__()
+        self.within_frame, self.over_time = SelfAttention(d, heads, dropout), SelfAttention(d, heads, dropout)
+        self.norm = nn.LayerNorm(d)
+        self.ff = nn.Sequential(nn.Linear(d, feedforward), nn.GELU(), nn.Dropout(dropout), nn.Linear(feedforward, d))
+        self.dropout = nn.Dropout(dropout)
+
+    def forward(self, x: torch.Tensor, time_mask: torch.Tensor | None) -> torch.Tensor:
+        """(B, T, K, D) tokens, ``time_mask`` (T, T) bool or None -> (B, T, K, D)."""
+        B, T, K, D = x.shape
+        x = self.within_frame(x.reshape(B * T, K, D)).view(B, T, K, D)
+        tracks = self.over_time(x.transpose(1, 2).reshape(B * K, T, D), time_mask)
+        x = tracks.view(B, K, T, D).transpose(1, 2)
+        return x + self.dropout(self.ff(self.norm(x)))
 
 
 class RefinerNetwork(nn.Module):
@@ -55,8 +96,9 @@ class RefinerNetwork(nn.Module):
         self.joint_embedding = nn.Parameter(torch.randn(num_joints, d) * 0.02)
         self.root_query = nn.Parameter(torch.randn(d) * 0.02)
         self.time_embedding = nn.Parameter(torch.randn(config.max_frames, d) * 0.02)
+        layer = FactorizedEncoderLayer if config.attention == "factorized" else EncoderLayer
         self.layers = nn.ModuleList(
-            EncoderLayer(d, config.heads, config.feedforward, config.dropout) for _ in range(config.layers)
+            layer(d, config.heads, config.feedforward, config.dropout) for _ in range(config.layers)
         )
         self.norm = nn.LayerNorm(d)
         self.rotation_head, self.root_head = nn.Linear(d, 6), nn.Linear(d, 3)
@@ -78,6 +120,13 @@ class RefinerNetwork(nn.Module):
         frame = torch.arange(T, device=device).repeat_interleave(self.num_joints + 1)
         return frame[None, :] <= frame[:, None]
 
+    def time_mask(self, T: int, device) -> torch.Tensor | None:
+        """(T, T) bool for attention over frames: own and earlier frames (causal) or None."""
+        if not self.config.causal:
+            return None
+        frame = torch.arange(T, device=device)
+        return frame[None, :] <= frame[:, None]
+
     def forward(
         self, noisy_rot6d: torch.Tensor, confidence: torch.Tensor, noisy_root: torch.Tensor, with_contacts: bool = False
     ):
@@ -91,10 +140,15 @@ class RefinerNetwork(nn.Module):
             self.joint_input(torch.cat([noisy_rot6d, confidence[..., None]], -1)) + self.joint_embedding + time[:, None]
         )
         root = self.root_input(noisy_root) + self.root_query + time
-        x = torch.cat([joints, root[:, :, None]], dim=2).reshape(B, T * (J + 1), -1)  # frame-major tokens
-        mask = self.frame_mask(T, x.device)
-        for layer in self.layers:
-            x = layer(x, mask)
+        x = torch.cat([joints, root[:, :, None]], dim=2)  # (B, T, J + 1, D)
+        if self.config.attention == "factorized":
+            time_mask = self.time_mask(T, x.device)
+            for layer in self.layers:
+                x = layer(x, time_mask)
+        else:
+            x, mask = x.reshape(B, T * (J + 1), -1), self.frame_mask(T, x.device)  # frame-major tokens
+            for layer in self.layers:
+                x = layer(x, mask)
         x = self.norm(x).view(B, T, J + 1, -1)
         rot6d, root = noisy_rot6d + self.rotation_head(x[:, :, :J]), noisy_root + self.root_head(x[:, :, J])
         if self.config.output_sigma > 0:

@@ -37,8 +37,10 @@ def tiny(**optim):
 
 
 def test_the_untrained_model_is_the_identity_and_max_steps_0_writes_it(shard_dir, tmp_path):
-    model = RefinerNetwork(PRESETS["tiny"].model)
     x, conf, root = torch.randn(2, 16, 24, 6), torch.rand(2, 16, 24), torch.randn(2, 16, 3)
+    factorized = RefinerNetwork(replace(PRESETS["tiny"].model, attention="factorized"))
+    assert all(torch.equal(a, b) for a, b in zip(factorized(x, conf, root), (x, root)))
+    model = RefinerNetwork(PRESETS["tiny"].model)
     rot, out_root = model(x, conf, root)
     assert torch.equal(rot, x) and torch.equal(out_root, root)
     contacts = model(x, conf, root, True)[2]  # and calls no foot planted, so foot lock leaves it alone
@@ -346,8 +348,9 @@ def test_a_two_process_gloo_ddp_run_trains(shard_dir, tmp_path):
     assert rows and all(np.isfinite(r["loss"]) for r in rows if "loss" in r)
 
 
-def test_a_causal_model_does_not_see_later_frames():
-    config = replace(PRESETS["tiny"].model, causal=True)
+@pytest.mark.parametrize("attention", ["full", "factorized"])
+def test_a_causal_model_does_not_see_later_frames(attention):
+    config = replace(PRESETS["tiny"].model, causal=True, attention=attention)
     torch.manual_seed(0)
     model = RefinerNetwork(config).eval()
     for head in (model.rotation_head, model.root_head):
@@ -358,7 +361,11 @@ def test_a_causal_model_does_not_see_later_frames():
     a, b = model(x, conf, root)[0], model(changed, conf, root)[0]
     torch.testing.assert_close(a[:, :8], b[:, :8])
     assert not torch.allclose(a[:, 8:], b[:, 8:])
-    bidirectional = RefinerNetwork(PRESETS["tiny"].model).eval()
+    changed_joint = x.clone()
+    changed_joint[:, :, 3] += 1.0  # one joint on every frame: the others hear of it (attention within frames)
+    c = model(changed_joint, conf, root)[0]
+    assert not torch.allclose(a[:, :, 4], c[:, :, 4])
+    bidirectional = RefinerNetwork(replace(PRESETS["tiny"].model, attention=attention)).eval()
     bidirectional.load_state_dict(model.state_dict())
     assert not torch.allclose(bidirectional(x, conf, root)[0][:, :8], bidirectional(changed, conf, root)[0][:, :8])
 
