@@ -6,6 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from datagen.kinematics import forward_kinematics
+from datagen.metrics import foot_contacts
 from datagen.rotations import quat_wxyz_to_matrix, quat_wxyz_to_rot6d
 from datagen.shards.example import example_clip
 from datagen.shards.writer import ShardWriter
@@ -37,6 +39,9 @@ def reference_window(dataset: WindowDataset, i: int) -> dict[str, np.ndarray]:
         clip.rest_offsets,
         clip.canonical_offsets,
     )
+    # The contact head's target: the clean motion's foot contacts over the whole clip, windowed.
+    clean_positions = forward_kinematics(clip.clean_q, clip.rest_offsets, clip.clean_root).positions
+    out["clean_contact"] = foot_contacts(clean_positions, 30.0)[w].astype(np.float32)
     if dataset.mirror_probability > 0:
         rng = np.random.default_rng([dataset.seed, dataset.epoch, i])
         if rng.random() < dataset.mirror_probability:
@@ -45,6 +50,7 @@ def reference_window(dataset: WindowDataset, i: int) -> dict[str, np.ndarray]:
                 out[f"{stream}_rot6d"] = out[f"{stream}_rot6d"][:, m] * REFERENCE_MIRROR_6D
                 out[f"{stream}_root"] = out[f"{stream}_root"] * [-1.0, 1.0, 1.0]
             out["confidence"] = out["confidence"][:, m]
+            out["clean_contact"] = out["clean_contact"][:, [1, 0]]
             for name in ("rest_offsets", "canonical_offsets"):
                 out[name] = out[name][m] * [-1.0, 1.0, 1.0]
     return {k: v.astype(np.float32) for k, v in out.items()}
