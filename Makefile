@@ -64,6 +64,9 @@ CORPUS_TASKS ?=
 CORPUS_PROCEDURAL ?= 160
 # the CMU clips (empty: procedural motion only); subject 2 is the held-out set's
 CMU ?= $(wildcard ../shared/motions/cmu)
+# The corpus's CMU clips: every subject but the held-out set's (make's patterns take one %).
+HELDOUT_CMU_SUBJECT ?= 02
+CORPUS_CMU = $(filter-out $(CMU)/$(HELDOUT_CMU_SUBJECT)_%.bvh,$(wildcard $(CMU)/*.bvh))
 ESTIMATE_WORKERS ?= 1
 # make heldout: the fixed evaluation set, its shards committed in data/heldout/.
 HELDOUT ?= data/heldout
@@ -180,7 +183,7 @@ hdri_bank/manifest.json blender_assets/assets.json &: $(ASSET_SOURCES) | $(STAMP
 
 corpus: $(STAMP) assets  ## the training corpus: every job of CORPUS_JOBS rendered and estimated into CORPUS/shards, K pairs per render, resumable (CORPUS_TASKS=N: a prefix)
 	$(PY) -m datagen motions generate --out $(CORPUS)/procedural-library --count $(CORPUS_PROCEDURAL) --seed 1400
-	$(if $(CMU),$(PY) -m datagen motions import $(filter-out %/02_%.bvh,$(wildcard $(CMU)/*.bvh)) --out $(CORPUS)/cmu-library,@echo "make corpus: no CMU clips (CMU= empty or ../shared/motions/cmu absent): procedural motion only")
+	$(if $(CMU),$(PY) -m datagen motions import $(CORPUS_CMU) --out $(CORPUS)/cmu-library,@echo "make corpus: no CMU clips (CMU= empty or ../shared/motions/cmu absent): procedural motion only")
 	@set -e; for job in $(sort $(wildcard $(CORPUS_JOBS)/*.toml)); do \
 		lib=$$($(PY) -c "import sys, tomllib; print(tomllib.load(open(sys.argv[1], 'rb'))['motion']['library'])" $$job); \
 		if [ "$$lib" != procedural ] && [ ! -f "$$lib/library.json" ]; then echo "== $$job: skipped (no motion library $$lib)"; continue; fi; \

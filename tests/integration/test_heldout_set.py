@@ -51,3 +51,14 @@ def test_the_committed_heldout_set_is_valid_and_shares_nothing_with_the_corpus()
     assert all(
         p.split(":")[1].split("-")[0] in {"9001", "9002", "9003", "9004"} for p in performers if p.startswith("proc:")
     )
+
+
+@pytest.mark.needs_shared
+def test_make_corpus_imports_every_cmu_subject_but_the_held_out_one(shared_dir):
+    """The corpus's import line (make -n): every CMU clip of ../shared except subject 2's."""
+    cmu = shared_dir / "motions" / "cmu"
+    dry = subprocess.run(["make", "-C", str(REPO), "-n", "corpus", f"CMU={cmu}"], capture_output=True, text=True)
+    (line,) = [x for x in dry.stdout.splitlines() if "motions import" in x]
+    imported = {Path(w).name for w in line.split() if w.endswith(".bvh")}
+    every = {p.name for p in cmu.glob("*.bvh")}
+    assert imported == {n for n in every if not n.startswith("02_")} and len(imported) < len(every)
