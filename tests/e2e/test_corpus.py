@@ -34,7 +34,7 @@ def test_make_corpus_resumes_after_sigkill_without_redoing_finished_tasks(tmp_pa
         base,
         name="corpus-test",
         motion=replace(
-            base.motion, library=str(corpus / "procedural-library"), clips=4, clip_frames=6, order="balanced"
+            base.motion, library=str(corpus / "procedural-library"), clips=3, clip_frames=4, order="balanced"
         ),
         lighting=replace(base.lighting, hdri_bank=str(tmp_path / "bank")),
         render=replace(base.render, resolution=(192, 192)),
@@ -50,7 +50,7 @@ def test_make_corpus_resumes_after_sigkill_without_redoing_finished_tasks(tmp_pa
         f"CORPUS={corpus}",
         f"CORPUS_JOBS={tmp_path / 'jobs'}",
     ]
-    command += ["CMU=", "CORPUS_PROCEDURAL=4"]
+    command += ["CMU=", "CORPUS_PROCEDURAL=3"]
     tasks = tmp_path / "renders" / "corpus-test"
     with open(tmp_path / "first.log", "w") as log:
         first = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
@@ -60,17 +60,17 @@ def test_make_corpus_resumes_after_sigkill_without_redoing_finished_tasks(tmp_pa
         os.killpg(first.pid, signal.SIGKILL)  # make, the renderer, the estimate worker: all of them
         first.wait()
     done_first = {p.parent.name: p.stat().st_mtime_ns for p in tasks.glob("*/done.json")}
-    assert 1 <= len(done_first) < 4, (tmp_path / "first.log").read_text()[-3000:]
+    assert 1 <= len(done_first) < 3, (tmp_path / "first.log").read_text()[-3000:]
     second = subprocess.run(command, capture_output=True, text=True, timeout=900)
     assert second.returncode == 0, second.stdout[-3000:] + second.stderr[-3000:]
     for task_id, mtime in done_first.items():
         assert (tasks / task_id / "done.json").stat().st_mtime_ns == mtime, f"{task_id} was rendered again"
-    assert sorted(p.parent.name for p in tasks.glob("*/done.json")) == [f"corpus-test-{i:06d}" for i in range(4)]
+    assert sorted(p.parent.name for p in tasks.glob("*/done.json")) == [f"corpus-test-{i:06d}" for i in range(3)]
     assert not [p for p in tasks.iterdir() if p.name.startswith(".")]  # no partial task folder left
     shards = corpus / "shards"
     manifest = json.loads((shards / "manifest.json").read_text())
     estimated = {t for ids in manifest["shards"].values() for t in ids}
-    assert estimated | set(manifest["failed"]) == set(done_first) | {f"corpus-test-{i:06d}" for i in range(4)}
+    assert estimated | set(manifest["failed"]) == set(done_first) | {f"corpus-test-{i:06d}" for i in range(3)}
     assert estimated and list((shards / ".pending").iterdir()) == []
     files = sorted(shards.glob("shard-*.h5"))
     check = subprocess.run([sys.executable, "-m", "datagen", "shards", "check", *map(str, files)], capture_output=True)

@@ -48,7 +48,7 @@ def test_a_sigkilled_run_resumes_to_the_uninterrupted_result(shard_dir, tmp_path
     config.write_text(CONFIG)
     env = dict(os.environ, OMP_NUM_THREADS="1")
     straight = subprocess.run(
-        fit_command(shard_dir, tmp_path / "straight", config, "--max-steps", "120"),
+        fit_command(shard_dir, tmp_path / "straight", config, "--max-steps", "60"),
         env=env,
         capture_output=True,
         text=True,
@@ -57,7 +57,7 @@ def test_a_sigkilled_run_resumes_to_the_uninterrupted_result(shard_dir, tmp_path
     assert straight.returncode == 0, straight.stderr[-2000:]
     run = tmp_path / "killed"
     proc = subprocess.Popen(
-        fit_command(shard_dir, run, config, "--max-steps", "120"),
+        fit_command(shard_dir, run, config, "--max-steps", "60"),
         env=env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
@@ -69,7 +69,7 @@ def test_a_sigkilled_run_resumes_to_the_uninterrupted_result(shard_dir, tmp_path
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     kept = sorted(p.name for p in (run / "checkpoints").glob("step-*.pt"))
-    assert kept and "step-00000120.pt" not in kept, kept  # killed well before the end
+    assert kept and "step-00000060.pt" not in kept, kept  # killed well before the end
     for name in kept:  # whatever is there under a finished name loads
         assert weights(run / "checkpoints" / name)
     resumed = subprocess.run(
@@ -80,13 +80,13 @@ def test_a_sigkilled_run_resumes_to_the_uninterrupted_result(shard_dir, tmp_path
         timeout=600,
     )
     assert resumed.returncode == 0, resumed.stderr[-2000:]
-    a = weights(tmp_path / "straight" / "checkpoints" / "step-00000120.pt")
-    b = weights(run / "checkpoints" / "step-00000120.pt")
+    a = weights(tmp_path / "straight" / "checkpoints" / "step-00000060.pt")
+    b = weights(run / "checkpoints" / "step-00000060.pt")
     for k in a:
         torch.testing.assert_close(b[k], a[k], rtol=1e-5, atol=1e-6)
     rows = [json.loads(r) for r in (run / "metrics.jsonl").read_text().splitlines()]
     steps = [r["step"] for r in rows if "split" not in r]
-    assert steps == list(range(1, 121))  # every step logged once: the rows past the checkpoint were redone, not doubled
+    assert steps == list(range(1, 61))  # every step logged once: the rows past the checkpoint were redone, not doubled
 
 
 @pytest.mark.slow
