@@ -22,22 +22,17 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 
-# Run on their own, not by `make bench`: each renders for an hour or more on 2 cores
+# Run on their own, not by `make bench`: the first three render for an hour or more on 2 cores
 # (render_likeness two versions of the code, and needs git history and ../shared/footage;
 # render_presets seven presets of the same clips; pairs_throughput two presets and eleven
-# variant kinds).
-BY_HAND = ("render_likeness", "render_presets", "pairs_throughput")
+# variant kinds); footage needs ../shared/footage and a trained refiner.
+BY_HAND = ("render_likeness", "render_presets", "pairs_throughput", "footage")
 
 
 def machine() -> dict:
-    cpu = platform.processor()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    from datagen.version import cpu_model
+
+    cpu = cpu_model()
     mem_gb = None
     try:
         mem_gb = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30

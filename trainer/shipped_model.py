@@ -13,7 +13,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import platform
 from pathlib import Path
 
 SHIPPED_DIR = Path(__file__).resolve().parent / "shipped_model"
@@ -53,16 +52,10 @@ def read_card(folder: Path = SHIPPED_DIR) -> dict:
 
 
 def machine_description() -> str:
-    """This machine's CPU model and core count, as a model card states where it trained."""
-    model = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{model}, {len(os.sched_getaffinity(0))} cores"
+    """This machine's CPU model and the cores this process may use, as a model card states where it trained."""
+    from datagen.version import cpu_model
+
+    return f"{cpu_model()}, {len(os.sched_getaffinity(0))} cores"
 
 
 def ship(checkpoint: str | Path, facts: dict, folder: Path = SHIPPED_DIR) -> dict:

@@ -1,0 +1,159 @@
+"""The refiner on real footage (no ground truth): jitter removed, the actor's motion kept.
+
+    .venv/bin/python benchmarks/footage.py [CKPT] [--work build/footage] [--json] [--save]
+
+For each video in ``../shared/footage`` the studio path as ``make refine`` runs it:
+``datagen estimate --video`` (MediaPipe; cached in ``--work``), then the refiner (CKPT,
+or the refiner shipped in the package). Reported per video, on the joint positions of
+the clip's body: **jitter**, the mean joint acceleration magnitude (m/s², second
+differences), raw and refined and their ratio (goal: at most 0.3x); the **mean joint
+distance** between the raw and the refined stream (mm; goal: at most 60, the refiner
+must not move the actor somewhere else); and the speed kept (mean joint speed relative
+to the pelvis, refined over raw). The same figures for an untrained network of the same
+shape (the identity) say what the path alone does: resampling a 29 or 29.97 fps video
+to the training rate and back already smooths a little. ``--save`` writes ``benchmarks/footage.json`` and a
+side-by-side stick-figure strip per video, raw above refined, with the right wrist's
+height over every frame below (``docs/images/footage_<video>.png``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+FOOTAGE = ROOT.parent / "shared" / "footage"
+STRIP_FRAMES = 8
+
+
+def joint_positions(q: np.ndarray, root: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    from datagen.kinematics import forward_kinematics
+
+    return forward_kinematics(q, offsets, root).positions
+
+
+def mean_acceleration(p: np.ndarray, fps: float) -> float:
+    """(T, J, 3) metres -> mean joint acceleration magnitude, m/s²."""
+    return float(np.linalg.norm(np.diff(p, n=2, axis=0), axis=-1).mean() * fps**2)
+
+
+def limb_speed(p: np.ndarray) -> float:
+    """(T, J, 3) -> mean joint speed relative to the pelvis, metres per frame."""
+    local = p - p[:, :1]
+    return float(np.linalg.norm(np.diff(local, axis=0), axis=-1).mean())
+
+
+def draw_strip(name: str, raw: np.ndarray, refined: np.ndarray, fps: float, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from datagen.skeleton import JOINT_INDEX, PARENTS
+
+    T = len(raw)
+    frames = np.linspace(0, T - 1, STRIP_FRAMES).round().astype(int)
+    fig = plt.figure(figsize=(2.0 * STRIP_FRAMES, 6.4))
+    grid = fig.add_gridspec(3, STRIP_FRAMES, height_ratios=[1, 1, 0.8])
+    for row, (label, p, colour) in enumerate((("raw", raw, "#969696"), ("refined", refined, "#cb181d"))):
+        for k, t in enumerate(frames):
+            ax = fig.add_subplot(grid[row, k])
+            centre = p[t, 0]
+            for j, parent in enumerate(PARENTS):
+                if parent >= 0:
+                    seg = p[t, [parent, j]] - centre
+                    ax.plot(seg[:, 0], seg[:, 2], color=colour, lw=1.6)
+            ax.set_xlim(-1.0, 1.0)
+            ax.set_ylim(-1.1, 1.0)
+            ax.set_aspect("equal")
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if row == 0:
+                ax.set_title(f"frame {t + 1}", fontsize=8)
+            if k == 0:
+                ax.set_ylabel(label)
+    ax = fig.add_subplot(grid[2, :])
+    wrist = JOINT_INDEX["right_wrist"]
+    time = np.arange(T) / fps
+    for label, p, colour in (("raw", raw, "#969696"), ("refined", refined, "#cb181d")):
+        ax.plot(time, p[:, wrist, 2] - p[:, 0, 2], color=colour, lw=1.0, label=label)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("right wrist above pelvis (m)")
+    ax.legend(fontsize=8, loc="upper right")
+    fig.suptitle(f"{name}: raw (MediaPipe, fitted) and refined", fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("checkpoint", nargs="?", help="a run folder or checkpoint (default: the shipped refiner)")
+    parser.add_argument("--work", type=Path, default=ROOT / "build" / "footage")
+    parser.add_argument("--footage", type=Path, default=FOOTAGE)
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--save", action="store_true", help="write benchmarks/footage.json and the strips")
+    args = parser.parse_args()
+    videos = sorted(args.footage.glob("*.mp4"))
+    if not videos:
+        print(f"benchmarks/footage.py: no videos in {args.footage} (../shared/footage is absent)", file=sys.stderr)
+        return 2
+    from trainer.model import RefinerNetwork
+    from trainer.refine.motion_input import load_input
+    from trainer.refine.refiner import Refiner
+
+    refiner = Refiner.load(args.checkpoint)
+    identity = Refiner(RefinerNetwork(refiner.network.config), refiner.window, refiner.fps, causal=False)
+    out = {"benchmark": "footage", "checkpoint": refiner.path, "videos": {}}
+    for video in videos:
+        stream = args.work / f"{video.stem}.h5"
+        if not stream.is_file():
+            args.work.mkdir(parents=True, exist_ok=True)
+            command = [sys.executable, "-m", "datagen", "estimate", "--video", str(video), "--out", str(stream)]
+            subprocess.run(command, check=True, capture_output=True, text=True)
+        (clip,) = load_input(stream)
+        q, root = refiner.refine(clip.rotations_quat_wxyz, clip.root_translation, clip.fps, clip.confidence,
+                                 offsets=clip.offsets)  # fmt: skip
+        raw = joint_positions(clip.rotations_quat_wxyz, clip.root_translation, clip.offsets)
+        refined = joint_positions(q, root, clip.offsets)
+        path_only = joint_positions(
+            *identity.refine(clip.rotations_quat_wxyz, clip.root_translation, clip.fps, clip.confidence), clip.offsets
+        )
+        row = {
+            "frames": clip.num_frames,
+            "fps": clip.fps,
+            "detected": float((clip.confidence.max(axis=1) > 0).mean()),
+            "jitter_raw_m_s2": mean_acceleration(raw, clip.fps),
+            "jitter_refined_m_s2": mean_acceleration(refined, clip.fps),
+            "mean_distance_mm": float(1000 * np.linalg.norm(refined - raw, axis=-1).mean()),
+            "limb_speed_ratio": limb_speed(refined) / max(limb_speed(raw), 1e-12),
+        }
+        row["jitter_ratio"] = row["jitter_refined_m_s2"] / max(row["jitter_raw_m_s2"], 1e-12)
+        row["identity_jitter_ratio"] = mean_acceleration(path_only, clip.fps) / max(row["jitter_raw_m_s2"], 1e-12)
+        row["identity_mean_distance_mm"] = float(1000 * np.linalg.norm(path_only - raw, axis=-1).mean())
+        out["videos"][video.stem] = row
+        if args.save:
+            draw_strip(video.stem, raw, refined, clip.fps, ROOT / "docs" / "images" / f"footage_{video.stem}.png")
+    if args.save:
+        (ROOT / "benchmarks" / "footage.json").write_text(json.dumps(out, indent=1) + "\n")
+    if args.json:
+        print(json.dumps(out, indent=1))
+    else:
+        for name, row in out["videos"].items():
+            print(
+                f"{name}: jitter {row['jitter_raw_m_s2']:.2f} -> {row['jitter_refined_m_s2']:.2f} m/s^2 "
+                f"({row['jitter_ratio']:.2f}x), raw-to-refined {row['mean_distance_mm']:.1f} mm, "
+                f"limb speed {row['limb_speed_ratio']:.2f}x raw, {row['frames']} frames (the path alone, an "
+                f"untrained network: {row['identity_jitter_ratio']:.2f}x, {row['identity_mean_distance_mm']:.1f} mm)"
+            )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
