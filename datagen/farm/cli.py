@@ -209,9 +209,12 @@ def run_run(args: argparse.Namespace) -> int:
         stage = _estimate_stage(args, job, tasks) if args.estimate else None
         bar = tqdm(total=len(tasks), desc=f"rendering {job.name}", unit="task", disable=None)
         bar.update(0)
+        log_progress = progress_lines(job.name, len(tasks)) if bar.disable else None  # a log, not a terminal
 
         def finished(record: dict) -> None:
             bar.update(1)
+            if log_progress is not None:
+                log_progress(record)
             if stage is not None and record.get("status") in ("done", "skipped"):
                 stage.add(task_folder(job, tasks[record["index"]]))
                 stage.poll()
@@ -254,6 +257,30 @@ def run_run(args: argparse.Namespace) -> int:
             print(estimated.describe(args.estimate))
     # A render the estimator cannot pair (nobody detected) is recorded in the shards' manifest, not an error of the run.
     return 1 if report.failed else 0
+
+
+def progress_lines(name: str, total: int):
+    """A callback printing one line per finished task to stderr, with the ETA from the pace of the
+    tasks rendered so far (tasks found already done count as instant): progress for a log file."""
+    import sys
+    import time
+
+    start, counts = time.monotonic(), {"finished": 0, "rendered": 0}
+
+    def report(record: dict) -> None:
+        counts["finished"] += 1
+        counts["rendered"] += record.get("status") != "skipped"
+        elapsed = time.monotonic() - start
+        left = total - counts["finished"]
+        eta = elapsed / counts["rendered"] * left if counts["rendered"] else 0.0
+        print(
+            f"{name}: {counts['finished']}/{total} tasks ({record.get('task_id')} {record.get('status')} in "
+            f"{record.get('seconds', 0):.0f} s), {elapsed / 60:.1f} min so far, ETA {eta / 60:.1f} min",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    return report
 
 
 def _estimate_stage(args: argparse.Namespace, job, tasks):

@@ -1,6 +1,7 @@
 """One real render worker over a tiny job: EXR passes, ground truth on the body, resuming."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -115,6 +116,10 @@ def test_render_run_and_status_commands(rendered, tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
     summary = json.loads(result.stdout)
     assert summary["done"] == 2 and summary["failed"] == {}
+    # Not a terminal: a line per finished task with the ETA instead of a bar.
+    lines = re.findall(r"^(\S+): (\d)/2 tasks \((\S+) done in \d+ s\), [\d.]+ min so far, ETA [\d.]+ min$",
+                       result.stderr, re.M)  # fmt: skip
+    assert [(n, k) for n, k, _ in lines] == [(job.name, "1"), (job.name, "2")], result.stderr[-2000:]
     status = json.loads(datagen("status", "--json", str(other)).stdout)
     assert (status["done"], status["pending"], status["failed"]) == (2, 0, 0) and status["frames_per_second"] > 0
     again = json.loads(datagen("run", "--json", "--workers", "1", str(other)).stdout)
