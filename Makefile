@@ -72,6 +72,11 @@ ESTIMATE_WORKERS ?= 1
 HELDOUT ?= data/heldout
 HELDOUT_JOB ?= configs/heldout/heldout.toml
 HELDOUT_WORK ?= build/heldout
+# make heldout-eval: a refiner on the held-out set (the shipped one's baselines beside it need no corpus;
+# another checkpoint's filters and SmoothNet-style baseline come from MODEL_SHARDS, its training shards).
+MODEL ?= trainer/shipped_model/refiner.pt
+MODEL_SHARDS ?=
+HELDOUT_EVAL ?= build/heldout-eval
 HELDOUT_CMU := 02_01 02_02 02_04 02_05 02_06 02_07 02_10
 
 .DEFAULT_GOAL := help
@@ -207,6 +212,12 @@ heldout: $(STAMP) assets  ## the fixed held-out set (HELDOUT_JOB): library, rend
 	cp $(HELDOUT_JOB) $(HELDOUT)/job.toml
 	$(PY) -c "from datagen.version import code_version; print(code_version())" > $(HELDOUT)/code_version.txt
 	$(PY) -m datagen shards report $(HELDOUT) | tee $(HELDOUT)/report.txt
+
+heldout-eval: $(STAMP)  ## MODEL (default: the shipped refiner) on the held-out set (data/heldout, made by make heldout when missing) -> HELDOUT_EVAL
+	@test -f $(HELDOUT)/manifest.json || $(MAKE) --no-print-directory heldout
+	$(PY) -m trainer eval $(MODEL) --shards $(HELDOUT) $(MODEL_SHARDS) --split heldout --out $(HELDOUT_EVAL) \
+		$(if $(wildcard $(dir $(MODEL))baselines.pt),--baselines $(dir $(MODEL))baselines.pt)
+	$(PY) -m trainer headline $(HELDOUT_EVAL)
 
 refine: $(STAMP)  ## your footage -> MediaPipe -> the shipped refiner (or CKPT=run) -> BVH + USD (VIDEO=clip.mp4|frames/)
 	@test -n "$(VIDEO)" || \

@@ -67,7 +67,7 @@ def run_ship(args: argparse.Namespace) -> int:
         facts["corpus"] = shipped_model.corpus_facts(args.corpus, args.corpus_recipe)
     if args.heldout_report:
         facts["heldout"] = shipped_model.heldout_facts(args.heldout_report, args.heldout_command)
-    card = shipped_model.ship(args.checkpoint, facts, args.out or shipped_model.SHIPPED_DIR)
+    card = shipped_model.ship(args.checkpoint, facts, args.out or shipped_model.SHIPPED_DIR, args.heldout_report)
     if args.json:
         print(json.dumps(card, indent=1))
     else:

@@ -13,10 +13,12 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
 from pathlib import Path
 
 SHIPPED_DIR = Path(__file__).resolve().parent / "shipped_model"
 CHECKPOINT_NAME, CARD_JSON_NAME, CARD_MD_NAME = "refiner.pt", "model_card.json", "MODEL_CARD.md"
+BASELINES_NAME = "baselines.pt"  # the held-out evaluation's tuned filters and SmoothNet-style baseline
 # What refining and evaluating read; the optimiser, scheduler and RNG states only matter to a resume.
 KEPT_FIELDS = (
     "model", "config", "step", "fps", "skeleton", "split", "train_identities", "code_version",
@@ -58,9 +60,11 @@ def machine_description() -> str:
     return f"{cpu_model()}, {len(os.sched_getaffinity(0))} cores"
 
 
-def ship(checkpoint: str | Path, facts: dict, folder: Path = SHIPPED_DIR) -> dict:
+def ship(checkpoint: str | Path, facts: dict, folder: Path = SHIPPED_DIR, heldout_report: Path | None = None) -> dict:
     """Write ``checkpoint`` (a file or run folder) slimmed into ``folder`` with its model card;
-    ``facts`` adds what the checkpoint cannot know (corpus, held-out table, limits). Returns the card."""
+    ``facts`` adds what the checkpoint cannot know (corpus, held-out table, limits); the baselines
+    of ``heldout_report`` (its baselines.pt) go beside it, so ``make heldout-eval`` needs no
+    corpus. Returns the card."""
     import torch
 
     from datagen.atomic_file import write_text_atomic
@@ -93,6 +97,10 @@ def ship(checkpoint: str | Path, facts: dict, folder: Path = SHIPPED_DIR) -> dic
         "training_clips": {k: len(v) for k, v in state.get("split", {}).items()},
         **facts,
     }
+    if heldout_report is not None and (Path(heldout_report) / BASELINES_NAME).is_file():
+        shutil.copyfile(Path(heldout_report) / BASELINES_NAME, folder / f".{BASELINES_NAME}.tmp")
+        os.replace(folder / f".{BASELINES_NAME}.tmp", folder / BASELINES_NAME)
+        card["baselines"] = {"file": BASELINES_NAME, "sha256": file_sha256(folder / BASELINES_NAME)}
     write_text_atomic(folder / CARD_JSON_NAME, json.dumps(card, indent=1) + "\n")
     write_text_atomic(folder / CARD_MD_NAME, card_markdown(card))
     return card

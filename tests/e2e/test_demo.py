@@ -188,6 +188,7 @@ def test_the_readme_make_lines(tmp_path):
         "demo",
         "assets",
         "refine",
+        "heldout-eval",
         "datagen",
         "estimate",
         "calibrate",
@@ -206,6 +207,9 @@ def test_the_readme_make_lines(tmp_path):
         "datagen", "RUN_ARGS=--executor ray --address auto"
     )
     assert "benchmarks/run_all.py --out benchmarks/results.json" in dry_run("bench")
+    shipped = dry_run("heldout-eval")  # the shipped refiner on the committed held-out set
+    assert "trainer eval trainer/shipped_model/refiner.pt --shards data/heldout" in shipped
+    assert "trainer refine  build/refine/clip.h5" in dry_run("refine", "VIDEO=clip.mp4")  # no CKPT: the shipped one
     setup = dry_run("setup", f"VENV={tmp_path / 'venv'}")
     torch_at, package_at = setup.index("torch==2.13.0"), setup.index("-e '.[all]'")
     assert torch_at < package_at and setup.count("-c constraints.txt") == 2

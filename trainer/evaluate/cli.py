@@ -37,6 +37,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         metavar="N",
         help="training steps of the SmoothNet-style baseline (default: as many as the run)",
     )
+    p.add_argument(
+        "--baselines",
+        type=Path,
+        metavar="FILE.pt",
+        help="the filters' tuning and the SmoothNet-style baseline of an earlier evaluation (its REPORT/"
+        "baselines.pt, or the shipped trainer/shipped_model/baselines.pt) instead of tuning and training them "
+        "on the run's validation and training clips: scores a model without its training corpus",
+    )
     p.add_argument("--json", action="store_true", help="print the summary table as JSON")
     p.set_defaults(func=run)
     h = subparsers.add_parser(
@@ -82,6 +90,7 @@ def run(args: argparse.Namespace) -> int:
         args.split,
         args.smoothnet_steps,
         on_progress=lambda m: print(m, file=sys.stderr),
+        baselines=args.baselines,
     )
     table = {m: result["metrics"][m]["all"] for m in result["methods"]}
     if args.json:

@@ -109,11 +109,18 @@ def evaluate_run(
     split: str = "test",
     smoothnet_steps: int | None = None,
     on_progress: Callable[[str], None] | None = None,
+    baselines: str | Path | None = None,
 ) -> dict:
+    """Score the run on ``split`` into ``out_dir`` (metrics.json, report.html, and baselines.pt: the
+    tuned filters and the trained SmoothNet-style baseline). ``baselines`` (a baselines.pt) reuses
+    another evaluation's instead of tuning and training them here, so a shipped model is scored
+    on the held-out set without its training corpus."""
+    import torch
+
     from trainer.checkpoint import load_checkpoint
     from trainer.config import TrainConfig
     from trainer.evaluate.filters import FILTERS, filter_motion
-    from trainer.evaluate.smoothnet import WINDOW, train_smoothnet
+    from trainer.evaluate.smoothnet import WINDOW, SmoothNetBaseline, train_smoothnet
     from trainer.refine.foot_lock import foot_lock
     from trainer.refine.refiner import Refiner, refine_windows
     from trainer.train.dataset import WindowDataset, load_shards
@@ -152,14 +159,23 @@ def evaluate_run(
     refiner = Refiner.from_state(state)
     streaming = refiner if refiner.causal else None  # a causal model streams
     fps = data.fps
-    say(f"tuning {len(FILTERS)} filters on {len(val)} validation clips")
-    tuning = tune_filters(val, fps)
-    steps = smoothnet_steps if smoothnet_steps is not None else max(int(state["step"]), 1)
-    say(f"training the SmoothNet-style baseline for {steps} steps")
-    train_windows = WindowDataset(data, state["split"]["train"], WINDOW, WINDOW // 2, mirror_probability=0.5)
-    smoothnet = (
-        train_smoothnet(train_windows, data.parents, steps, config.optim.batch_size) if len(train_windows) else None
-    )
+    if baselines is not None:
+        say(f"the filters' tuning and the SmoothNet-style baseline from {baselines}")
+        saved = torch.load(baselines, map_location="cpu", weights_only=False)
+        tuning, steps, smoothnet = saved["filter_tuning"], saved["smoothnet_steps"], None
+        if saved["smoothnet"] is not None:
+            smoothnet = SmoothNetBaseline()
+            smoothnet.load_state_dict(saved["smoothnet"])
+            smoothnet.eval()
+    else:
+        say(f"tuning {len(FILTERS)} filters on {len(val)} validation clips")
+        tuning = tune_filters(val, fps)
+        steps = smoothnet_steps if smoothnet_steps is not None else max(int(state["step"]), 1)
+        say(f"training the SmoothNet-style baseline for {steps} steps")
+        train_windows = WindowDataset(data, state["split"]["train"], WINDOW, WINDOW // 2, mirror_probability=0.5)
+        smoothnet = (
+            train_smoothnet(train_windows, data.parents, steps, config.optim.batch_size) if len(train_windows) else None
+        )
 
     outputs: dict[str, dict[str, tuple]] = defaultdict(dict)
     predicted: dict[str, np.ndarray] = {}  # clip -> (T, 2) contacts the contact head calls
@@ -222,6 +238,7 @@ def evaluate_run(
         "per_clip": per_clip,
         "filter_tuning": tuning,
         "smoothnet_steps": steps if smoothnet else 0,
+        "baselines_from": str(baselines) if baselines is not None else "tuned and trained here",
         "refiner_mode": "causal stream" if streaming is not None else "windows",
         "refine_default": "refiner_foot_lock" if "refiner_foot_lock" in table else "refiner",
         "contact_head": contact_scores(predicted, {c.clip_id: c for c in clips}, fps) if predicted else None,
@@ -236,6 +253,13 @@ def evaluate_run(
     from datagen.atomic_file import write_text_atomic
 
     write_text_atomic(out / "metrics.json", json.dumps(result, indent=1) + "\n")
+    kept = {
+        "filter_tuning": tuning,
+        "smoothnet": None if smoothnet is None else smoothnet.state_dict(),
+        "smoothnet_steps": steps if smoothnet else 0,
+    }
+    torch.save(kept, out / ".baselines.pt.tmp")
+    (out / ".baselines.pt.tmp").replace(out / "baselines.pt")
     say("drawing the report")
     from trainer.evaluate.report import write_report
 
