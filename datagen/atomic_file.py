@@ -1,8 +1,10 @@
 """Writing a file so that it appears complete or not at all: a hidden temporary sibling,
-renamed over the final name once written (a rename within a folder is atomic)."""
+renamed over the final name once written (a rename within a folder is atomic); and a
+file's SHA-256, the digest that records and model cards keep of what they wrote."""
 
 from __future__ import annotations
 
+import hashlib
 import os
 from pathlib import Path
 
@@ -10,6 +12,15 @@ from pathlib import Path
 def temporary_sibling(path: Path) -> Path:
     """Hidden name next to ``path`` used while it is written; never matches a ``*.ext`` glob."""
     return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """The SHA-256 of a file's bytes, read in 1 MiB blocks."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> Path:

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from datagen.atomic_file import write_text_atomic
+from datagen.atomic_file import temporary_sibling, write_text_atomic
 
 KEEP = 2  # the newest and the one before it
 
@@ -57,15 +57,25 @@ def contents_digest(state) -> str:
     return h.hexdigest()
 
 
-def save_checkpoint(run: Path, step: int, state: dict) -> Path:
+def save_state_atomic(state: dict, path: Path) -> Path:
+    """``torch.save`` of ``state`` with its SHA-256 (:func:`contents_digest`) added, to a hidden
+    temporary name renamed to ``path`` when complete."""
     state = {**state, "sha256": contents_digest(state)}
-    folder = checkpoint_dir(run)
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"step-{step:08d}.pt"
-    tmp = folder / f".{path.name}.{os.getpid()}.tmp"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = temporary_sibling(path)
     try:
         torch.save(state, tmp)
         os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def save_checkpoint(run: Path, step: int, state: dict) -> Path:
+    folder = checkpoint_dir(run)
+    path = folder / f"step-{step:08d}.pt"
+    try:
+        save_state_atomic(state, path)
     except (OSError, RuntimeError) as exc:  # torch reports a full disk as RuntimeError from its zip writer
         latest = folder / "latest"
         kept = latest.read_text().strip() if latest.is_file() else None
@@ -73,8 +83,6 @@ def save_checkpoint(run: Path, step: int, state: dict) -> Path:
             f"{path}: could not write the step-{step} checkpoint ({exc}); "
             + (f"{kept} is intact and `latest` still names it" if kept else "no earlier checkpoint")
         ) from None
-    finally:
-        tmp.unlink(missing_ok=True)
     write_text_atomic(folder / "latest", path.name + "\n")
     for old in sorted(folder.glob("step-*.pt"))[:-KEEP]:
         old.unlink()
@@ -86,17 +94,7 @@ BEST = "best.pt"
 
 def save_best_checkpoint(run: Path, state: dict) -> Path:
     """``RUN/checkpoints/best.pt``: written to a temporary name and renamed, like every checkpoint."""
-    state = {**state, "sha256": contents_digest(state)}
-    folder = checkpoint_dir(run)
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / BEST
-    tmp = folder / f".{BEST}.{os.getpid()}.tmp"
-    try:
-        torch.save(state, tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    return save_state_atomic(state, checkpoint_dir(run) / BEST)
 
 
 def resolve_checkpoint(path: str | Path) -> Path:

@@ -10,11 +10,12 @@ refine INPUT --out OUT`` and ``make refine VIDEO=...`` use it; ``trainer ship RU
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
 from pathlib import Path
+
+from datagen.atomic_file import file_sha256
 
 SHIPPED_DIR = Path(__file__).resolve().parent / "shipped_model"
 CHECKPOINT_NAME, CARD_JSON_NAME, CARD_MD_NAME = "refiner.pt", "model_card.json", "MODEL_CARD.md"
@@ -37,14 +38,6 @@ def shipped_checkpoint(folder: Path = SHIPPED_DIR) -> Path:
     return path
 
 
-def file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def read_card(folder: Path = SHIPPED_DIR) -> dict:
     """The shipped model card (``model_card.json``)."""
     path = folder / CARD_JSON_NAME
@@ -65,22 +58,11 @@ def ship(checkpoint: str | Path, facts: dict, folder: Path = SHIPPED_DIR, heldou
     ``facts`` adds what the checkpoint cannot know (corpus, held-out table, limits); the baselines
     of ``heldout_report`` (its baselines.pt) go beside it, so ``make heldout-eval`` needs no
     corpus. Returns the card."""
-    import torch
-
     from datagen.atomic_file import write_text_atomic
-    from trainer.checkpoint import contents_digest, load_checkpoint
+    from trainer.checkpoint import load_checkpoint, save_state_atomic
 
     state = load_checkpoint(checkpoint)
-    slim = {k: state[k] for k in KEPT_FIELDS if k in state}
-    slim["sha256"] = contents_digest(slim)
-    folder.mkdir(parents=True, exist_ok=True)
-    target = folder / CHECKPOINT_NAME
-    tmp = folder / f".{CHECKPOINT_NAME}.{os.getpid()}.tmp"
-    try:
-        torch.save(slim, tmp)
-        os.replace(tmp, target)
-    finally:
-        tmp.unlink(missing_ok=True)
+    target = save_state_atomic({k: state[k] for k in KEPT_FIELDS if k in state}, folder / CHECKPOINT_NAME)
     card = {
         "file": CHECKPOINT_NAME,
         "sha256": file_sha256(target),

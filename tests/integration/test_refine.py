@@ -518,7 +518,8 @@ def test_a_causal_run_streams_from_the_cli_and_is_scored_as_it_streams(tmp_path,
 
 
 def test_trainer_ship_writes_a_checkpoint_and_card_that_load_and_match(identity_run, pairs_shard, tmp_path, capsys):
-    from trainer.shipped_model import file_sha256, read_card
+    from datagen.atomic_file import file_sha256
+    from trainer.shipped_model import read_card
 
     notes = tmp_path / "notes.json"
     notes.write_text(json.dumps({"limits": ["an identity network: refines nothing"], "selection": "step 0"}))

@@ -10,6 +10,7 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
+from datagen.atomic_file import file_sha256
 from datagen.scene.floor import FLOOR_KINDS, FloorMaterial, GroundLook
 from datagen.scene.hdri import (
     KIND_LUMINANCE_RANGES,
@@ -37,7 +38,7 @@ from datagen.scene.hdri.equirect import (
     pixel_solid_angles,
     rotate_about_z,
 )
-from datagen.scene.hdri.photographic import LICENCE_BANK_FILE, LICENCE_NAME, sha256_of
+from datagen.scene.hdri.photographic import LICENCE_BANK_FILE, LICENCE_NAME
 
 SMALL = 128  # map width of the small test banks
 
@@ -353,7 +354,7 @@ def test_default_bank_is_22_procedural_and_8_photographic(mixed_bank):
         assert rec["origin"] == str(origins[name]) and rec["licence"] == LICENCE_NAME
         assert rec["licence_file"] == LICENCE_BANK_FILE and rec["luminance_range"] is None
         assert path.read_bytes() == origins[name].read_bytes()  # copied unchanged
-        assert rec["sha256"] == sha256_of(path)
+        assert rec["sha256"] == file_sha256(path)
         image = read_hdri(path)
         assert rec["resolution"] == [1024, 512] == [image.shape[1], image.shape[0]]
         assert rec["mean_luminance"] == pytest.approx(mean_luminance(image), rel=1e-6)

@@ -117,7 +117,7 @@ def evaluate_run(
     on the held-out set without its training corpus."""
     import torch
 
-    from trainer.checkpoint import load_checkpoint
+    from trainer.checkpoint import load_checkpoint, save_state_atomic
     from trainer.config import TrainConfig
     from trainer.evaluate.filters import FILTERS, filter_motion
     from trainer.evaluate.smoothnet import WINDOW, SmoothNetBaseline, train_smoothnet
@@ -258,8 +258,7 @@ def evaluate_run(
         "smoothnet": None if smoothnet is None else smoothnet.state_dict(),
         "smoothnet_steps": steps if smoothnet else 0,
     }
-    torch.save(kept, out / ".baselines.pt.tmp")
-    (out / ".baselines.pt.tmp").replace(out / "baselines.pt")
+    save_state_atomic(kept, out / "baselines.pt")
     say("drawing the report")
     from trainer.evaluate.report import write_report
 

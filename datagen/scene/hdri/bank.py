@@ -63,7 +63,7 @@ from typing import Any
 
 import numpy as np
 
-from datagen.atomic_file import write_text_atomic
+from datagen.atomic_file import file_sha256, write_text_atomic
 from datagen.scene.hdri.equirect import luminance, mean_luminance
 from datagen.scene.hdri.image_files import HdriReadError, read_hdri, read_provenance, write_exr
 from datagen.scene.hdri.photographic import (
@@ -75,7 +75,6 @@ from datagen.scene.hdri.photographic import (
     find_photographic_maps,
     is_bank_copy_name,
     licence_text,
-    sha256_of,
 )
 from datagen.scene.hdri.procedural import (
     GENERATOR_VERSION,
@@ -177,7 +176,7 @@ def _photographic_record(index: int, source: PhotographicMap, path: Path, image:
         "original_url": source.original_url,
         "licence": LICENCE_NAME,
         "licence_file": LICENCE_BANK_FILE,
-        "sha256": sha256_of(path),
+        "sha256": file_sha256(path),
         "resolution": [int(image.shape[1]), int(image.shape[0])],
         "mean_luminance": mean,
         "luminance_range": None,

@@ -13,7 +13,6 @@ through OpenImageIO.
 
 from __future__ import annotations
 
-import hashlib
 import importlib.util
 import os
 import re
@@ -21,6 +20,7 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
+from datagen.atomic_file import file_sha256
 from datagen.scene.hdri.image_files import HdriReadError, read_hdri, temporary_path
 
 # The order maps join a bank that holds fewer than all of them: daylight first, night last.
@@ -121,14 +121,6 @@ def licence_text(maps: list[PhotographicMap]) -> str:
     return f"{LICENCE_NAME}.\nCopied from {source}\n\n{body or 'All HDRIs are licensed as CC0.'}\n"
 
 
-def sha256_of(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def copy_photographic_map(source: PhotographicMap, folder: Path) -> tuple[Path, bool]:
     """Copy ``source`` into the bank ``folder`` unless a valid copy is there.
 
@@ -137,8 +129,8 @@ def copy_photographic_map(source: PhotographicMap, folder: Path) -> tuple[Path, 
     read back through OpenImageIO before the rename (``HdriReadError`` naming the source).
     """
     path = folder / source.bank_file_name
-    wanted = sha256_of(source.origin)
-    if path.is_file() and sha256_of(path) == wanted:
+    wanted = file_sha256(source.origin)
+    if path.is_file() and file_sha256(path) == wanted:
         return path, False
     tmp = temporary_path(path)
     try:
