@@ -187,7 +187,7 @@ def run_run(args: argparse.Namespace) -> int:
     from datagen.farm.job import JobError
     from datagen.farm.json_stdout import stdout_reserved_for_json
     from datagen.farm.sources import job_hdri_bank
-    from datagen.farm.tasks import task_folder
+    from datagen.farm.tasks import task_folder, task_is_done
 
     job, tasks = _job_and_tasks(args.job)
     if args.max_tasks is not None:
@@ -207,9 +207,10 @@ def run_run(args: argparse.Namespace) -> int:
     with stdout_reserved_for_json() if args.json else contextlib.nullcontext(sys.stdout) as json_out:
         job_hdri_bank(job)  # built once here, not raced by the workers
         stage = _estimate_stage(args, job, tasks) if args.estimate else None
-        bar = tqdm(total=len(tasks), desc=f"rendering {job.name}", unit="task", disable=None)
+        already = sum(task_is_done(job, t) for t in tasks)  # a resumed run counts them as finished
+        bar = tqdm(total=len(tasks), initial=already, desc=f"rendering {job.name}", unit="task", disable=None)
         bar.update(0)
-        log_progress = progress_lines(job.name, len(tasks)) if bar.disable else None  # a log, not a terminal
+        log_progress = progress_lines(job.name, len(tasks), already) if bar.disable else None  # a log, not a terminal
 
         def finished(record: dict) -> None:
             bar.update(1)
@@ -259,13 +260,14 @@ def run_run(args: argparse.Namespace) -> int:
     return 1 if report.failed else 0
 
 
-def progress_lines(name: str, total: int):
+def progress_lines(name: str, total: int, already: int = 0):
     """A callback printing one line per finished task to stderr, with the ETA from the pace of the
-    tasks rendered so far (tasks found already done count as instant): progress for a log file."""
+    tasks rendered so far: progress for a log file. ``already`` tasks of ``total`` were done before
+    the run (a resume): they count as finished, not in the pace."""
     import sys
     import time
 
-    start, counts = time.monotonic(), {"finished": 0, "rendered": 0}
+    start, counts = time.monotonic(), {"finished": already, "rendered": 0}
 
     def report(record: dict) -> None:
         counts["finished"] += 1

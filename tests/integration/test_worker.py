@@ -103,7 +103,7 @@ def test_a_rerun_skips_done_tasks_and_redoes_unfinished_ones(rendered):
 
 
 def test_render_run_and_status_commands(rendered, tmp_path):
-    job_file, job, _ = rendered
+    job_file, job, records = rendered
     text = job_file.read_text().replace(f'output_root = "{job.output_root}"', f'output_root = "{tmp_path / "out"}"')
     other = tmp_path / "job.toml"
     other.write_text(text)
@@ -124,6 +124,12 @@ def test_render_run_and_status_commands(rendered, tmp_path):
     assert (status["done"], status["pending"], status["failed"]) == (2, 0, 0) and status["frames_per_second"] > 0
     again = json.loads(datagen("run", "--json", "--workers", "1", str(other)).stdout)
     assert again["done"] == 0 and again["skipped"] == 2
+    # A resumed run counts the tasks already done: its one render is the job's 2nd of 2, the ETA 0.
+    (tmp_path / "out" / job.name / records[1]["task_id"] / "done.json").unlink()
+    resumed = datagen("run", str(other))
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert re.findall(r"^\S+: (\d)/2 tasks \(\S+ done in \d+ s\), [\d.]+ min so far, ETA ([\d.]+) min$",
+                      resumed.stderr, re.M) == [("2", "0.0")], resumed.stderr[-2000:]  # fmt: skip
     assert status["output_root"] == str(tmp_path / "out")  # what `make estimate` reads
     bad = datagen("run", "--workers", "0", str(other))
     assert bad.returncode == 2 and "workers" in bad.stderr
