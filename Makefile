@@ -54,6 +54,8 @@ DEMO_FRAMES ?= 40
 DEMO_HELDOUT_CLIPS ?= 2
 DEMO_SIM ?= 120
 DEMO_STEPS ?= 600
+# the demo's training is sized by time too: at most DEMO_STEPS steps, as many as fit DEMO_MINUTES
+DEMO_MINUTES ?= 6
 DEMO_CONFIG ?= configs/cpu-tiny.toml
 
 # make corpus: the training corpus (configs/corpus/*.toml), rendered and estimated at once.
@@ -75,13 +77,23 @@ HELDOUT_WORK ?= build/heldout
 # make heldout-eval: a refiner on the held-out set (the shipped one's baselines beside it need no corpus;
 # another checkpoint's filters and SmoothNet-style baseline come from MODEL_SHARDS, its training shards).
 MODEL ?= trainer/shipped_model/refiner.pt
+# the refiner this checkout ships (none until make model has shipped one)
+SHIPPED_MODEL := $(wildcard trainer/shipped_model/refiner.pt)
 MODEL_SHARDS ?=
 HELDOUT_EVAL ?= build/heldout-eval
+# make model: the shipped refiner's recipe, retrained from make corpus (a prefix of MODEL_CORPUS_TASKS
+# tasks of each job: the corpus it was trained on), evaluated on the held-out set and shipped.
+MODEL_CONFIG ?= configs/model.toml
+MODEL_CORPUS_TASKS ?= 50
+MODEL_RUN ?= build/model/run
+MODEL_REPORT ?= build/model/heldout-report
+MODEL_NOTES ?= configs/model_card_notes.json
+SHIP_TO ?= trainer/shipped_model
 HELDOUT_CMU := 02_01 02_02 02_04 02_05 02_06 02_07 02_10
 
 .DEFAULT_GOAL := help
 .PHONY: help setup lint test test-fast demo bench clean assets refine datagen estimate calibrate simulate train eval all \
-	corpus heldout
+	corpus heldout heldout-eval model
 .NOTPARALLEL:
 
 help:  ## list the targets and their variables
@@ -92,7 +104,7 @@ help:  ## list the targets and their variables
 	@echo "           TORCH_VERSION=$(TORCH_VERSION) PYTEST_ARGS='$(PYTEST_ARGS)' DEMO_DIR=$(DEMO_DIR) LIB=$(LIB)"
 	@echo "           VIDEO=$(VIDEO) CKPT=$(CKPT) REFINE_DIR=$(REFINE_DIR) (make refine)"
 	@echo "           DEMO_CLIPS=$(DEMO_CLIPS) DEMO_FRAMES=$(DEMO_FRAMES) DEMO_HELDOUT_CLIPS=$(DEMO_HELDOUT_CLIPS) DEMO_SIM=$(DEMO_SIM)"
-	@echo "           DEMO_STEPS=$(DEMO_STEPS) DEMO_CONFIG=$(DEMO_CONFIG) (make demo)"
+	@echo "           DEMO_STEPS=$(DEMO_STEPS) DEMO_MINUTES=$(DEMO_MINUTES) DEMO_CONFIG=$(DEMO_CONFIG) (make demo)"
 	@echo "  regeneration (make all and its stages), each stage keeping what is already done:"
 	@echo "           WORK=$(WORK) JOB=$(JOB) JOB_PRESET=$(JOB_PRESET) JOB_ARGS='$(JOB_ARGS)' RUN_ARGS='$(RUN_ARGS)'"
 	@echo "           SHARDS=$(SHARDS) NOISE=$(NOISE) SIM_CLIPS=$(SIM_CLIPS) SIM_LIB=$(SIM_LIB) SIM_FRAMES=$(SIM_FRAMES) SIM=$(SIM)"
@@ -101,6 +113,9 @@ help:  ## list the targets and their variables
 	@echo "  corpus and held-out set: CORPUS=$(CORPUS) CORPUS_JOBS=$(CORPUS_JOBS) CORPUS_TASKS=$(CORPUS_TASKS) (empty: all)"
 	@echo "           CORPUS_PROCEDURAL=$(CORPUS_PROCEDURAL) CMU=$(CMU) ESTIMATE_WORKERS=$(ESTIMATE_WORKERS)"
 	@echo "           HELDOUT=$(HELDOUT) HELDOUT_JOB=$(HELDOUT_JOB) HELDOUT_WORK=$(HELDOUT_WORK)"
+	@echo "  the shipped refiner (make model, make heldout-eval): MODEL_CONFIG=$(MODEL_CONFIG) MODEL_CORPUS_TASKS=$(MODEL_CORPUS_TASKS)"
+	@echo "           MODEL_RUN=$(MODEL_RUN) MODEL_REPORT=$(MODEL_REPORT) MODEL_NOTES=$(MODEL_NOTES) SHIP_TO=$(SHIP_TO)"
+	@echo "           MODEL=$(MODEL) MODEL_SHARDS=$(MODEL_SHARDS) HELDOUT_EVAL=$(HELDOUT_EVAL)"
 
 $(STAMP): pyproject.toml $(CONSTRAINTS)
 	@test -n "$(PYTHON)" || { echo "make setup: no python3.11 or python3 on PATH" >&2; exit 1; }
@@ -158,8 +173,8 @@ demo: $(STAMP) assets  ## the closed loop, small: library, render, estimate, cal
 		JOB_PRESET=tiny JOB_ARGS="--name heldout --out $(DEMO_DIR)/heldout-renders --clips $(DEMO_HELDOUT_CLIPS) --frames $(DEMO_FRAMES) \
 		--resolution 256 256 --first-subject 900 --motion-seed 900"
 	@echo
-	@echo "== train: the tiny refiner ($(DEMO_CONFIG)) for $(DEMO_STEPS) steps on rendered + simulated pairs"
-	@$(MAKE) --no-print-directory train WORK=$(DEMO_DIR) SIM_CLIPS=$(DEMO_SIM) CONFIG=$(DEMO_CONFIG) STEPS=$(DEMO_STEPS)
+	@echo "== train: the tiny refiner ($(DEMO_CONFIG)) for $(DEMO_STEPS) steps or as many as fit $(DEMO_MINUTES) min, on rendered + simulated pairs"
+	@$(MAKE) --no-print-directory train WORK=$(DEMO_DIR) SIM_CLIPS=$(DEMO_SIM) CONFIG=$(DEMO_CONFIG) STEPS=$(DEMO_STEPS) MINUTES=$(DEMO_MINUTES)
 	@echo
 	@echo "== eval: the refiner against raw, filters and a SmoothNet-style baseline on the held-out clips"
 	@$(MAKE) --no-print-directory eval WORK=$(DEMO_DIR) SIM_CLIPS=$(DEMO_SIM) SPLIT=heldout \
@@ -171,7 +186,15 @@ demo: $(STAMP) assets  ## the closed loop, small: library, render, estimate, cal
 	$(PY) -m trainer refine $(DEMO_DIR)/run $$shard --clip $$clip --out $(DEMO_DIR)/refined/$$clip.bvh && \
 	$(PY) -m trainer refine $(DEMO_DIR)/run $$shard --clip $$clip --out $(DEMO_DIR)/refined/$$clip.usda
 	@echo
+	$(if $(SHIPPED_MODEL),@echo "== the shipped refiner on the same held-out clips (its filters and SmoothNet-style baseline as shipped)")
+	$(if $(SHIPPED_MODEL),$(PY) -m trainer eval $(SHIPPED_MODEL) --shards $(DEMO_DIR)/heldout-shards --split heldout \
+		--baselines $(dir $(SHIPPED_MODEL))baselines.pt --out $(DEMO_DIR)/report-shipped > /dev/null)
+	@echo
+	@echo "== the demo's refiner ($(DEMO_DIR)/run, trained above) on $(DEMO_HELDOUT_CLIPS) held-out clips"
 	@$(PY) -m trainer headline $(DEMO_DIR)/report
+	$(if $(SHIPPED_MODEL),@echo; echo "== the shipped refiner ($(SHIPPED_MODEL)) on the same clips"; \
+		$(PY) -m trainer headline $(DEMO_DIR)/report-shipped)
+	@echo
 	@echo "report: $(DEMO_DIR)/report/report.html   refined BVH + USD: $(DEMO_DIR)/refined/"
 	@echo "motion library: $(DEMO_DIR)/library   BVH export: $(DEMO_DIR)/exports/   still: $(DEMO_DIR)/preview.png"
 	@echo "renders + contact sheets: $(DEMO_DIR)/renders/   shards: $(DEMO_DIR)/shards/   run: $(DEMO_DIR)/run/"
@@ -212,6 +235,18 @@ heldout: $(STAMP) assets  ## the fixed held-out set (HELDOUT_JOB): library, rend
 	cp $(HELDOUT_JOB) $(HELDOUT)/job.toml
 	$(PY) -c "from datagen.version import code_version; print(code_version())" > $(HELDOUT)/code_version.txt
 	$(PY) -m datagen shards report $(HELDOUT) | tee $(HELDOUT)/report.txt
+
+model: $(STAMP)  ## retrain the shipped refiner's recipe (MODEL_CONFIG) on make corpus's first MODEL_CORPUS_TASKS tasks a job, select on validation, score on the held-out set, ship into SHIP_TO
+	@$(MAKE) --no-print-directory corpus CORPUS_TASKS=$(MODEL_CORPUS_TASKS)
+	@test -f $(HELDOUT)/manifest.json || $(MAKE) --no-print-directory heldout
+	$(PY) -m trainer fit --shards $(CORPUS)/shards --out $(MODEL_RUN) \
+		$(if $(wildcard $(MODEL_RUN)/checkpoints/latest),--resume,--config $(MODEL_CONFIG))
+	$(PY) -m trainer eval $(MODEL_RUN)/checkpoints/best.pt --shards $(CORPUS)/shards $(HELDOUT) --split heldout --out $(MODEL_REPORT)
+	$(PY) -m trainer ship $(MODEL_RUN)/checkpoints/best.pt --corpus $(CORPUS)/shards \
+		--corpus-recipe "make corpus CORPUS_TASKS=$(MODEL_CORPUS_TASKS) (configs/corpus/*.toml, the first $(MODEL_CORPUS_TASKS) tasks of each job)" \
+		--heldout-report $(MODEL_REPORT) --heldout-command "make model (trainer eval RUN/checkpoints/best.pt --shards CORPUS $(HELDOUT) --split heldout)" \
+		--notes $(MODEL_NOTES) --out $(SHIP_TO)
+	$(PY) -m trainer headline $(MODEL_REPORT)
 
 heldout-eval: $(STAMP)  ## MODEL (default: the shipped refiner) on the held-out set (data/heldout, made by make heldout when missing) -> HELDOUT_EVAL
 	@test -f $(HELDOUT)/manifest.json || $(MAKE) --no-print-directory heldout

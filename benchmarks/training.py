@@ -1,13 +1,16 @@
 """Training throughput of each preset on this machine, and parameter counts.
 
     .venv/bin/python benchmarks/training.py [--json] [--steps 3] [--presets tiny small]
+    .venv/bin/python benchmarks/training.py --configs configs/model.toml other.toml [--rounds 3]
 
 Times full training steps (forward, the five-term loss with FK, backward, clipping,
 AdamW) on windows from the trainer's dataset over analytic example shards, after one
 warm-up step; bf16 autocast on CUDA, fp32 on CPU. ``tiny`` runs at its own recipe
 (batch 8 x 16 frames) and at the seed's shape (batch 32 x 96 frames); ``small`` and
 ``scaled`` at 4 x 96 frames on CPU (a 32 x 96 step takes minutes there) and 32 x 96 on
-a GPU. Samples are windows.
+a GPU. Samples are windows. ``--configs`` times candidate recipes (TOML files, each at its
+own batch x window, contact head included) instead, in interleaved rounds so a noisy
+machine slows every candidate alike; the median step is reported.
 """
 
 from __future__ import annotations
@@ -25,12 +28,14 @@ def main() -> int:
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--steps", type=int, default=3)
     parser.add_argument("--presets", nargs="+", default=["tiny", "small"])
+    parser.add_argument("--configs", nargs="+", type=Path, help="recipe TOML files to time instead of the presets")
+    parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds of --steps steps (--configs)")
     args = parser.parse_args()
     import torch
 
     from datagen.shards.example import example_clip
     from datagen.shards.writer import ShardWriter
-    from trainer.config import PRESETS
+    from trainer.config import PRESETS, load_config
     from trainer.model import RefinerNetwork, parameter_count
     from trainer.train.dataset import WindowDataset, load_shards
     from trainer.train.losses import refiner_loss
@@ -47,6 +52,8 @@ def main() -> int:
         "small": [(32, 96)] if cuda else [(4, 96)],
         "scaled": [(32, 96)] if cuda else [(4, 96)],
     }
+    if args.configs:
+        return time_recipes(args, data, load_config, RefinerNetwork, parameter_count, WindowDataset, refiner_loss)
     out = {
         "benchmark": "training",
         "device": torch.cuda.get_device_name() if cuda else "cpu",
@@ -100,6 +107,66 @@ def main() -> int:
                 f"{name:<7} {p['parameters']:>10,} params  batch {r['batch']:>2} x {r['window']} frames: "
                 f"{r['step_s']:.2f} s/step, {r['samples_per_s']:.1f} samples/s ({out['device']}, {out['threads']} threads)"
             )
+    return 0
+
+
+def time_recipes(args, data, load_config, RefinerNetwork, parameter_count, WindowDataset, refiner_loss) -> int:
+    """Median seconds per full training step of each recipe file, timed in interleaved rounds."""
+    import statistics
+
+    import torch
+
+    candidates = []
+    for path in args.configs:
+        config = load_config(path=path)
+        model = RefinerNetwork(config.model)
+        optimizer = torch.optim.AdamW(model.parameters(), lr=1e-4, weight_decay=0.01)
+        window, batch_size = config.data.window, config.optim.batch_size
+        dataset = WindowDataset(data, [c.clip_id for c in data.clips], window, window // 2, mirror_probability=0.5)
+        batch = {k: torch.stack([dataset[i % len(dataset)][k] for i in range(batch_size)]) for k in dataset[0]}
+        candidates.append((path, config, model, optimizer, batch, []))
+
+    def step(config, model, optimizer, batch):
+        rot, root, contacts = model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"], True)
+        loss, _ = refiner_loss(rot, root, batch, config.loss, data.parents, contacts)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+        optimizer.step()
+
+    for _, config, model, optimizer, batch, _ in candidates:
+        step(config, model, optimizer, batch)  # warm-up
+    for _ in range(args.rounds):
+        for _, config, model, optimizer, batch, times in candidates:
+            start = time.perf_counter()
+            for _ in range(args.steps):
+                step(config, model, optimizer, batch)
+            times.append((time.perf_counter() - start) / args.steps)
+    rows = []
+    for path, config, model, _, batch, times in candidates:
+        seconds = statistics.median(times)
+        batch_size, window = batch["noisy_rot6d"].shape[:2]
+        rows.append(
+            {
+                "config": str(path),
+                "parameters": parameter_count(model),
+                "attention": config.model.attention,
+                "batch": batch_size,
+                "window": window,
+                "step_s": round(seconds, 3),
+                "steps_per_hour": int(3600 / seconds),
+                "frames_per_s": round(batch_size * window / seconds, 1),
+            }
+        )
+    out = {"benchmark": "training-recipes", "device": "cpu", "threads": torch.get_num_threads(), "recipes": rows}
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    for r in rows:
+        print(
+            f"{r['config']:<32} {r['parameters']:>9,} params  {r['attention']:<10} batch {r['batch']} x {r['window']}: "
+            f"{r['step_s']:.2f} s/step, {r['steps_per_hour']:,} steps/h ({out['threads']} threads)"
+        )
     return 0
 
 

@@ -1,0 +1,72 @@
+"""The refiner that ships inside the package: it is there, matches its model card, loads with no
+argument, refines a held-out clip better than the raw stream, and `trainer eval` scores its
+contact head on a held-out shard."""
+
+import json
+
+import numpy as np
+
+from datagen.atomic_file import file_sha256
+from datagen.kinematics import forward_kinematics
+from datagen.metrics import mpjpe
+from datagen.shards import read_shard
+from trainer.cli import main as trainer_main
+from trainer.refine.refiner import Refiner
+from trainer.shipped_model import SHIPPED_DIR, read_card
+
+HELDOUT = SHIPPED_DIR.parents[1] / "data" / "heldout"
+# 5 clips (idle, locomotion), 0.5 MB: the held-out set's smaller shard
+HELDOUT_SHARD = HELDOUT / "shard-000001.h5"
+CARD_FIELDS = {
+    "sha256", "bytes", "step", "parameters", "config", "code_version", "train_seconds", "machine",
+    "corpus", "heldout", "limits",
+}  # fmt: skip
+
+
+def test_the_package_ships_a_refiner_whose_card_matches_it():
+    card = read_card()
+    checkpoint = SHIPPED_DIR / card["file"]
+    assert checkpoint.stat().st_size == card["bytes"] < 20 * 2**20  # package data stays small
+    assert file_sha256(checkpoint) == card["sha256"]
+    assert CARD_FIELDS <= set(card), sorted(CARD_FIELDS - set(card))
+    assert card["corpus"]["categories"]["all"]["clips"] > 0 and card["limits"]
+    text = (SHIPPED_DIR / "MODEL_CARD.md").read_text()
+    assert card["sha256"] in text and str(card["step"]) in text
+    assert (SHIPPED_DIR / "baselines.pt").is_file()  # make heldout-eval scores it without the corpus
+
+
+def test_refiner_load_with_no_argument_refines_held_out_clips_better_than_raw():
+    refiner = Refiner.load()
+    assert refiner.config.model.contact_head  # foot lock has its contacts
+    header, clips = read_shard(HELDOUT_SHARD)
+    raw, refined = [], []
+    for clip in clips:
+        noisy = clip.noisy
+        q, root = refiner.refine(
+            noisy.rotations_quat_wxyz,
+            noisy.root_translation,
+            header.fps,
+            clip.noisy_confidence,
+            offsets=clip.rest_offsets,
+        )
+        assert q.shape == clip.noisy.rotations_quat_wxyz.shape and np.isfinite(q).all()
+        truth = forward_kinematics(clip.clean.rotations_quat_wxyz, clip.rest_offsets, clip.clean.root_translation)
+        before = forward_kinematics(noisy.rotations_quat_wxyz, clip.rest_offsets, noisy.root_translation)
+        ours = forward_kinematics(q, clip.rest_offsets, root)
+        raw.append(mpjpe(before.positions, truth.positions))
+        refined.append(mpjpe(ours.positions, truth.positions))
+    assert np.mean(refined) < np.mean(raw), (refined, raw)
+
+
+def test_trainer_eval_scores_the_shipped_refiner_and_its_contact_head_on_a_held_out_shard(tmp_path, capsys):
+    code = trainer_main(
+        [
+            "eval", str(SHIPPED_DIR / "refiner.pt"), "--shards", str(HELDOUT_SHARD), "--split", "heldout",
+            "--baselines", str(SHIPPED_DIR / "baselines.pt"), "--out", str(tmp_path / "report"), "--json",
+        ]
+    )  # fmt: skip
+    assert code == 0, capsys.readouterr().err[-2000:]
+    result = json.loads((tmp_path / "report" / "metrics.json").read_text())
+    assert {"raw", "refiner", "refiner_foot_lock", "smoothnet"} <= set(result["methods"])
+    contacts = result["contact_head"]["all"]
+    assert 0.5 < contacts["accuracy"] <= 1.0 and result["metrics"]["refiner"]["all"]["clips"] == 5
