@@ -1,6 +1,7 @@
 """Refine throughput against real time, and the causal stream's per-frame latency.
 
     .venv/bin/python benchmarks/refine.py [--json] [--presets tiny small] [--seconds 30]
+    .venv/bin/python benchmarks/refine.py --shipped [--presets tiny]   # the package's refiner too
 
 Refines one clip of ``--seconds`` at 30 fps with each preset's network (weights do not
 change the cost) through ``Refiner.refine`` - windows of the preset's training length,
@@ -9,6 +10,8 @@ overlap, and reports frames per second and the multiple of real time (30 fps). T
 causal variant of each preset streams frames one at a time from a history of one
 window and of 16 frames; its latency is the median (and 95th percentile) time per
 pushed frame after the history has filled. On CUDA the same runs use the GPU.
+``--shipped`` (or ``--checkpoint CKPT``) also times a trained refiner as ``trainer refine``
+runs it: with foot lock (its default; the contact head's calls, two-bone IK) and without.
 """
 
 from __future__ import annotations
@@ -31,6 +34,8 @@ def main() -> int:
     parser.add_argument("--presets", nargs="+", default=["tiny", "small"])
     parser.add_argument("--seconds", type=float, default=30.0)
     parser.add_argument("--stream-frames", type=int, default=60, help="frames timed after the causal history fills")
+    parser.add_argument("--shipped", action="store_true", help="also time the refiner shipped in the package")
+    parser.add_argument("--checkpoint", help="also time this run folder or checkpoint")
     args = parser.parse_args()
     import torch
 
@@ -90,6 +95,26 @@ def main() -> int:
                 f"{name}: window {window}; overlap 0.5 {row['overlap_0.5']['frames_per_s']:.0f} frames/s "
                 f"({row['overlap_0.5']['x_real_time']:.1f}x real time), overlap 0 {row['overlap_0']['frames_per_s']:.0f} "
                 f"({row['overlap_0']['x_real_time']:.1f}x); causal: {causal_text}",
+                file=sys.stderr,
+            )
+    trained = {"shipped": None} if args.shipped else {}
+    if args.checkpoint:
+        trained[args.checkpoint] = args.checkpoint
+    for name, checkpoint in trained.items():
+        refiner = Refiner.load(checkpoint, device)
+        refiner.refine(q[: refiner.window * 2], root[: refiner.window * 2])  # warm-up
+        row = {"window": refiner.window, "parameters": sum(p.numel() for p in refiner.network.parameters())}
+        for label, foot_lock in (("default", True), ("no_foot_lock", False)):
+            start = time.perf_counter()
+            refiner.refine(q, root, foot_lock=foot_lock)
+            seconds = time.perf_counter() - start
+            row[label] = {"frames_per_s": frames / seconds, "x_real_time": frames / seconds / REAL_TIME_FPS}
+        out.setdefault("trained", {})[name] = row
+        if not args.json:
+            print(
+                f"{name}: {row['parameters']:,} parameters, window {row['window']}; as trainer refine runs it "
+                f"{row['default']['frames_per_s']:.0f} frames/s ({row['default']['x_real_time']:.1f}x real time), "
+                f"without foot lock {row['no_foot_lock']['frames_per_s']:.0f} ({row['no_foot_lock']['x_real_time']:.1f}x)",
                 file=sys.stderr,
             )
     if args.json:

@@ -44,6 +44,16 @@ def test_the_demo_ends_with_the_headline_and_where_things_are(demo):
     assert re.search(r"MPJPE +raw +[\d.]+ -> refined +[\d.]+ mm \([\d.]+x raw", stdout), stdout[-2000:]
     assert re.search(r"acceleration error +raw +[\d.]+ -> refined +[\d.]+", stdout)
     assert f"report: {out}/report/report.html" in stdout and f"refined BVH + USD: {out}/refined/" in stdout
+    # The shipped refiner's headline on the same held-out clips, beside the demo-trained one's.
+    from trainer.shipped_model import SHIPPED_DIR
+
+    if (SHIPPED_DIR / "refiner.pt").is_file():
+        ours, shipped = stdout.split("== the demo's refiner")[1].split("== the shipped refiner (")
+        assert re.search(r"MPJPE +raw +[\d.]+ -> refined", ours) and re.search(
+            r"MPJPE +raw +[\d.]+ -> refined", shipped
+        )
+        shipped_report = json.loads((out / "report-shipped" / "metrics.json").read_text())
+        assert shipped_report["clips"] == json.loads((out / "report" / "metrics.json").read_text())["clips"]
 
 
 @pytest.mark.slow
