@@ -35,27 +35,33 @@ def test_the_package_ships_a_refiner_whose_card_matches_it():
     assert (SHIPPED_DIR / "baselines.pt").is_file()  # make heldout-eval scores it without the corpus
 
 
-def test_refiner_load_with_no_argument_refines_held_out_clips_better_than_raw():
+def test_refiner_load_with_no_argument_refines_the_held_out_set_better_than_raw():
+    """As `trainer refine` runs it (foot lock on), over the 69 held-out clips: lower MPJPE and far
+    less jitter than the raw stream (the model card's table says by how much, per category)."""
+    from datagen.metrics import acceleration_error
+
     refiner = Refiner.load()
-    assert refiner.config.model.contact_head  # foot lock has its contacts
-    header, clips = read_shard(HELDOUT_SHARD)
-    raw, refined = [], []
-    for clip in clips:
-        noisy = clip.noisy
-        q, root = refiner.refine(
-            noisy.rotations_quat_wxyz,
-            noisy.root_translation,
-            header.fps,
-            clip.noisy_confidence,
-            offsets=clip.rest_offsets,
-        )
-        assert q.shape == clip.noisy.rotations_quat_wxyz.shape and np.isfinite(q).all()
-        truth = forward_kinematics(clip.clean.rotations_quat_wxyz, clip.rest_offsets, clip.clean.root_translation)
-        before = forward_kinematics(noisy.rotations_quat_wxyz, clip.rest_offsets, noisy.root_translation)
-        ours = forward_kinematics(q, clip.rest_offsets, root)
-        raw.append(mpjpe(before.positions, truth.positions))
-        refined.append(mpjpe(ours.positions, truth.positions))
-    assert np.mean(refined) < np.mean(raw), (refined, raw)
+    assert refiner.network.contact_head is not None  # foot lock has its contacts
+    errors = {"raw": [], "refined": [], "raw_accel": [], "refined_accel": []}
+    for shard in sorted(HELDOUT.glob("shard-*.h5")):
+        header, clips = read_shard(shard)
+        for clip in clips:
+            noisy = clip.noisy
+            q, root = refiner.refine(
+                noisy.rotations_quat_wxyz, noisy.root_translation, header.fps, clip.noisy_confidence,
+                offsets=clip.rest_offsets,
+            )  # fmt: skip
+            assert q.shape == noisy.rotations_quat_wxyz.shape and np.isfinite(q).all()
+            pose = lambda q, root: forward_kinematics(q, clip.rest_offsets, root).positions  # noqa: E731
+            truth = pose(clip.clean.rotations_quat_wxyz, clip.clean.root_translation)
+            before, after = pose(noisy.rotations_quat_wxyz, noisy.root_translation), pose(q, root)
+            errors["raw"].append(mpjpe(before, truth))
+            errors["refined"].append(mpjpe(after, truth))
+            errors["raw_accel"].append(acceleration_error(before, truth))
+            errors["refined_accel"].append(acceleration_error(after, truth))
+    means = {k: float(np.mean(v)) for k, v in errors.items()}
+    assert len(errors["raw"]) == 69
+    assert means["refined"] < means["raw"] and means["refined_accel"] < 0.3 * means["raw_accel"], means
 
 
 def test_trainer_eval_scores_the_shipped_refiner_and_its_contact_head_on_a_held_out_shard(tmp_path, capsys):
