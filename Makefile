@@ -190,7 +190,7 @@ demo: $(STAMP) assets  ## the closed loop, small: library, render, estimate, cal
 	$(if $(SHIPPED_MODEL),$(PY) -m trainer eval $(SHIPPED_MODEL) --shards $(DEMO_DIR)/heldout-shards --split heldout \
 		--baselines $(dir $(SHIPPED_MODEL))baselines.pt --out $(DEMO_DIR)/report-shipped > /dev/null)
 	@echo
-	@echo "== the demo's refiner ($(DEMO_DIR)/run, trained above) on $(DEMO_HELDOUT_CLIPS) held-out clips"
+	@echo "== the demo's refiner ($(DEMO_DIR)/run, trained above) on the pairs of the $(DEMO_HELDOUT_CLIPS) held-out renders"
 	@$(PY) -m trainer headline $(DEMO_DIR)/report
 	$(if $(SHIPPED_MODEL),@echo; echo "== the shipped refiner ($(SHIPPED_MODEL)) on the same clips"; \
 		$(PY) -m trainer headline $(DEMO_DIR)/report-shipped)
