@@ -187,8 +187,11 @@ demo: $(STAMP) assets  ## the closed loop, small: library, render, estimate, cal
 	$(PY) -m trainer refine $(DEMO_DIR)/run $$shard --clip $$clip --out $(DEMO_DIR)/refined/$$clip.usda
 	@echo
 	$(if $(SHIPPED_MODEL),@echo "== the shipped refiner on the same held-out clips (its filters and SmoothNet-style baseline as shipped)")
-	$(if $(SHIPPED_MODEL),$(PY) -m trainer eval $(SHIPPED_MODEL) --shards $(DEMO_DIR)/heldout-shards --split heldout \
-		--baselines $(dir $(SHIPPED_MODEL))baselines.pt --out $(DEMO_DIR)/report-shipped > /dev/null)
+	$(if $(SHIPPED_MODEL),@if [ $(DEMO_DIR)/report-shipped/metrics.json -nt $(SHIPPED_MODEL) ] && \
+		[ $(DEMO_DIR)/report-shipped/metrics.json -nt $(DEMO_DIR)/heldout-shards/manifest.json ]; then \
+		echo "make demo: $(DEMO_DIR)/report-shipped is newer than the shipped refiner and the held-out shards: kept"; \
+	else $(PY) -m trainer eval $(SHIPPED_MODEL) --shards $(DEMO_DIR)/heldout-shards --split heldout \
+		--baselines $(dir $(SHIPPED_MODEL))baselines.pt --out $(DEMO_DIR)/report-shipped > /dev/null; fi)
 	@echo
 	@echo "== the demo's refiner ($(DEMO_DIR)/run, trained above) on the pairs of the $(DEMO_HELDOUT_CLIPS) held-out renders"
 	@$(PY) -m trainer headline $(DEMO_DIR)/report
