@@ -35,10 +35,9 @@ def main() -> int:
 
     from datagen.shards.example import example_clip
     from datagen.shards.writer import ShardWriter
-    from trainer.config import PRESETS, load_config
+    from trainer.config import PRESETS
     from trainer.model import RefinerNetwork, parameter_count
-    from trainer.train.dataset import WindowDataset, load_shards
-    from trainer.train.losses import refiner_loss
+    from trainer.train.dataset import load_shards
 
     path = Path(tempfile.mkdtemp(prefix="train-bench-")) / "shard.h5"
     with ShardWriter(path, fps=30.0) as writer:
@@ -53,7 +52,7 @@ def main() -> int:
         "scaled": [(32, 96)] if cuda else [(4, 96)],
     }
     if args.configs:
-        return time_recipes(args, data, load_config, RefinerNetwork, parameter_count, WindowDataset, refiner_loss)
+        return time_recipes(args, data)
     out = {
         "benchmark": "training",
         "device": torch.cuda.get_device_name() if cuda else "cpu",
@@ -66,20 +65,11 @@ def main() -> int:
         optimizer = torch.optim.AdamW(model.parameters(), lr=1e-4, weight_decay=0.01)
         rows = []
         for batch_size, window in shapes[name]:
-            dataset = WindowDataset(data, [c.clip_id for c in data.clips], window, window // 2, mirror_probability=0.5)
-            batch = {
-                k: torch.stack([dataset[i % len(dataset)][k] for i in range(batch_size)]).to(device) for k in dataset[0]
-            }
+            batch = example_batch(data, window, batch_size, device)
             autocast = torch.autocast("cuda", dtype=torch.bfloat16) if cuda else torch.autocast("cpu", enabled=False)
 
             def step():
-                with autocast:
-                    rot, root = model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"])
-                loss, _ = refiner_loss(rot, root, batch, config.loss, data.parents)
-                optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
-                optimizer.step()
+                train_step(model, optimizer, batch, config.loss, data.parents, autocast)
                 if cuda:
                     torch.cuda.synchronize()
 
@@ -110,29 +100,52 @@ def main() -> int:
     return 0
 
 
-def time_recipes(args, data, load_config, RefinerNetwork, parameter_count, WindowDataset, refiner_loss) -> int:
+def example_batch(data, window: int, batch_size: int, device="cpu") -> dict:
+    """``batch_size`` training windows of ``window`` frames from ``data`` (cycled), stacked on ``device``."""
+    import torch
+
+    from trainer.train.dataset import WindowDataset
+
+    dataset = WindowDataset(data, [c.clip_id for c in data.clips], window, window // 2, mirror_probability=0.5)
+    return {k: torch.stack([dataset[i % len(dataset)][k] for i in range(batch_size)]).to(device) for k in dataset[0]}
+
+
+def train_step(model, optimizer, batch: dict, loss_weights, parents, autocast, with_contacts: bool = False) -> None:
+    """One full training step: forward (the contact head's logits and term too with ``with_contacts``),
+    the loss with FK, backward, clipping at 1.0, AdamW."""
+    import torch
+
+    from trainer.train.losses import refiner_loss
+
+    with autocast:
+        out = model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"], with_contacts)
+    loss, _ = refiner_loss(*out[:2], batch, loss_weights, parents, *out[2:])
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+    optimizer.step()
+
+
+def time_recipes(args, data) -> int:
     """Median seconds per full training step of each recipe file, timed in interleaved rounds."""
     import statistics
 
     import torch
 
+    from trainer.config import load_config
+    from trainer.model import RefinerNetwork, parameter_count
+
+    no_autocast = torch.autocast("cpu", enabled=False)
     candidates = []
     for path in args.configs:
         config = load_config(path=path)
         model = RefinerNetwork(config.model)
         optimizer = torch.optim.AdamW(model.parameters(), lr=1e-4, weight_decay=0.01)
-        window, batch_size = config.data.window, config.optim.batch_size
-        dataset = WindowDataset(data, [c.clip_id for c in data.clips], window, window // 2, mirror_probability=0.5)
-        batch = {k: torch.stack([dataset[i % len(dataset)][k] for i in range(batch_size)]) for k in dataset[0]}
+        batch = example_batch(data, config.data.window, config.optim.batch_size)
         candidates.append((path, config, model, optimizer, batch, []))
 
     def step(config, model, optimizer, batch):
-        rot, root, contacts = model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"], True)
-        loss, _ = refiner_loss(rot, root, batch, config.loss, data.parents, contacts)
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
-        optimizer.step()
+        train_step(model, optimizer, batch, config.loss, data.parents, no_autocast, with_contacts=True)
 
     for _, config, model, optimizer, batch, _ in candidates:
         step(config, model, optimizer, batch)  # warm-up
