@@ -49,6 +49,10 @@ class DataConfig:
     split: tuple[float, float, float] = (0.8, 0.1, 0.1)  # train, val, test share of subject/performer groups
     split_seed: int = 0
     bad_shards: str = "refuse"  # a shard failing its checks: "refuse" (stop, naming it) or "skip" (warn, leave it out)
+    # Error transplant (trainer/train/error_transplant.py): motion library folders whose clips get the
+    # real training pairs' errors laid over them, and how many such windows an epoch adds per real one
+    clean_motion: tuple[str, ...] = ()
+    transplant_ratio: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -133,6 +137,9 @@ def _coerce(where: str, value, default):
     elif isinstance(default, float):
         ok = isinstance(value, (int, float)) and not isinstance(value, bool)
         value = float(value) if ok else value
+    elif isinstance(default, tuple) and all(isinstance(v, str) for v in default):  # a list of paths
+        ok = isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value)
+        value = tuple(value) if ok else value
     elif isinstance(default, tuple):
         ok = isinstance(value, (list, tuple)) and len(value) == len(default)
         value = tuple(float(v) for v in value) if ok else value
@@ -199,6 +206,13 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
         (d.stride >= 1, "[data] stride", d.stride, "1 or more"),
         (d.bad_shards in BAD_SHARDS, "[data] bad_shards", d.bad_shards, " or ".join(f'"{b}"' for b in BAD_SHARDS)),
         (0 <= d.mirror_probability <= 1, "[data] mirror_probability", d.mirror_probability, "0 to 1"),
+        (d.transplant_ratio >= 0, "[data] transplant_ratio", d.transplant_ratio, "0 (off) or more"),
+        (
+            d.transplant_ratio == 0 or d.clean_motion,
+            "[data] transplant_ratio",
+            d.transplant_ratio,
+            "0 unless [data] clean_motion names motion library folders",
+        ),
         (
             abs(sum(d.split) - 1) < 1e-6 and min(d.split) >= 0,
             "[data] split",

@@ -281,7 +281,7 @@ def test_in_memory_is_refused_in_a_config_and_dropped_from_a_saved_one(tmp_path)
     with pytest.raises(
         ConfigError,
         match=r"\[data\] in_memory is no longer a field \(it was never read: shards are always loaded into memory.*"
-        r"; allowed: bad_shards, mirror_probability, split, split_seed, stride, window$",
+        r"; allowed: bad_shards, clean_motion, mirror_probability, split, split_seed, stride, transplant_ratio, window$",
     ):
         load_config("tiny", bad)
     # A run saved before the field was removed still loads (resume, eval, refine), as the same config.

@@ -25,9 +25,10 @@ import torch
 from datagen.kinematics import forward_kinematics
 from datagen.metrics import foot_contacts
 from datagen.mirror import mirror_joint_values, mirror_joint_vectors, mirror_local_rot6d, mirror_vectors
-from datagen.rotations import matrix_to_rot6d, quat_wxyz_to_matrix, quat_wxyz_to_rot6d
+from datagen.rotations import matrix_to_quat_wxyz, matrix_to_rot6d, quat_wxyz_to_matrix, quat_wxyz_to_rot6d
 from datagen.yaw import yaw_removing_matrix
 from trainer.config import BAD_SHARDS
+from trainer.train.error_transplant import CleanMotionSet, transplant_error
 
 
 @dataclass
@@ -205,6 +206,8 @@ class WindowDataset(torch.utils.data.Dataset):
         stride: int,
         mirror_probability: float = 0.0,
         seed: int = 0,
+        clean_motion: CleanMotionSet | None = None,
+        transplant_ratio: float = 0.0,
     ):
         wanted = set(clip_ids)
         self.clips = [c for c in data.clips if c.clip_id in wanted]
@@ -234,29 +237,96 @@ class WindowDataset(torch.utils.data.Dataset):
             )
         self.seed = seed
         self.epoch = 0  # set by the training loop so mirroring differs per epoch, reproducibly
+        # Transplanted windows follow the real ones in the index: as many per epoch as the ratio
+        # asks, each a fresh draw (library window and donor) from (seed, epoch, index).
+        self.clean_motion = clean_motion
+        self.transplants = round(transplant_ratio * len(self.index)) if clean_motion is not None else 0
+        if self.transplants:
+            self._prepare_transplants(clean_motion)
 
     def __len__(self) -> int:
-        return len(self.index)
+        return len(self.index) + self.transplants
 
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        if i >= len(self.index):
+            return self._item(self._transplanted_window(i), i)
         k, start = self.index[i]
         clip, arrays = self.clips[k], self.arrays[k]
         w = slice(start, start + self.window)
+        parts = {
+            "noisy6d": arrays["noisy6d"][w],
+            "noisy_root_rot": arrays["noisy_root_rot"][w],
+            "noisy_root": clip.noisy_root[w],
+            "clean6d": arrays["clean6d"][w],
+            "clean_root_rot": arrays["clean_root_rot"][w],
+            "clean_root": clip.clean_root[w],
+            "confidence": clip.confidence[w],
+            "rest_offsets": clip.rest_offsets,
+            "canonical_offsets": clip.canonical_offsets,
+            "contact": arrays["contact"][w],
+            "turn": canonical_turn(clip.noisy_q[start, 0]),
+        }
+        return self._item(parts, i)
+
+    def _prepare_transplants(self, clean_motion: CleanMotionSet) -> None:
+        """Window starts per category of the clean motion, and the donor windows per category."""
+        self.library_windows: dict[str, list[tuple[int, int]]] = {}
+        for k, motion in enumerate(clean_motion.clips):
+            starts = range(0, len(motion.q) - self.window + 1, max(1, self.window // 4))
+            self.library_windows.setdefault(motion.category, []).extend((k, s) for s in starts)
+        self.donors: dict[str, list[int]] = {}
+        for n, (k, _) in enumerate(self.index):
+            self.donors.setdefault(self.clips[k].category, []).append(n)
+        self.transplant_categories = sorted(self.library_windows)
+
+    def _transplanted_window(self, i: int) -> dict[str, np.ndarray]:
+        """A library window with a real training window's error laid over it (the categories take
+        turns, so each gets an equal share), in world axes like a real window's parts."""
+        rng = np.random.default_rng([self.seed, self.epoch, i, 1])
+        category = self.transplant_categories[rng.integers(len(self.transplant_categories))]
+        windows = self.library_windows[category]
+        k, start = windows[rng.integers(len(windows))]
+        donors = self.donors.get(category) or range(len(self.index))
+        donor_clip, donor_start = self.index[donors[rng.integers(len(donors))]]
+        donor = self.clips[donor_clip]
+        motion = self.clean_motion.clips[k]
+        w, d = slice(start, start + self.window), slice(donor_start, donor_start + self.window)
+        noisy, noisy_root = transplant_error(
+            quat_wxyz_to_matrix(donor.noisy_q[d]),
+            quat_wxyz_to_matrix(donor.clean_q[d]),
+            donor.noisy_root[d],
+            donor.clean_root[d],
+            motion.matrices[w],
+            motion.root[w],
+        )
+        return {
+            "noisy6d": matrix_to_rot6d(noisy).astype(np.float32),
+            "noisy_root_rot": noisy[:, 0],
+            "noisy_root": noisy_root,
+            "clean6d": matrix_to_rot6d(motion.matrices[w]).astype(np.float32),
+            "clean_root_rot": motion.matrices[w, 0],
+            "clean_root": motion.root[w],
+            "confidence": donor.confidence[d],
+            "rest_offsets": motion.offsets,
+            "canonical_offsets": donor.canonical_offsets,
+            "contact": motion.contact[w],
+            "turn": canonical_turn(matrix_to_quat_wxyz(noisy[0, 0])),
+        }
+
+    def _item(self, parts: dict[str, np.ndarray], i: int) -> dict[str, torch.Tensor]:
+        """A window's parts (world axes) turned and shifted into its canonical frame, maybe mirrored."""
         # The noisy stream's frame 0 sets the turn and the shift, for both streams.
-        turn = canonical_turn(clip.noisy_q[start, 0])
+        turn = parts["turn"]
         out = {}
         for stream in ("noisy", "clean"):
             out[f"{stream}_rot6d"], out[f"{stream}_root"] = turned_stream(
-                arrays[f"{stream}6d"][w], arrays[f"{stream}_root_rot"][w], getattr(clip, f"{stream}_root")[w], turn
+                parts[f"{stream}6d"], parts[f"{stream}_root_rot"], parts[f"{stream}_root"], turn
             )
         shift = canonical_shift(out["noisy_root"])
         out["noisy_root"], out["clean_root"] = out["noisy_root"] - shift, out["clean_root"] - shift
-        out["confidence"], out["rest_offsets"], out["canonical_offsets"] = (
-            clip.confidence[w],
-            clip.rest_offsets,
-            clip.canonical_offsets,
-        )
-        out["clean_contact"] = arrays["contact"][w]
+        for name in ("confidence", "rest_offsets", "canonical_offsets"):
+            out[name] = parts[name]
+        out["clean_contact"] = parts["contact"]
         if self.mirror_probability > 0:
             rng = np.random.default_rng([self.seed, self.epoch, i])
             if rng.random() < self.mirror_probability:

@@ -34,6 +34,7 @@ from trainer.config import TrainConfig
 from trainer.model import RefinerNetwork, parameter_count
 from trainer.shipped_model import machine_description
 from trainer.train.dataset import LoadedShards, WindowDataset, collate, load_shards
+from trainer.train.error_transplant import load_clean_motion
 from trainer.train.losses import CONTACT_TERM, TERMS, refiner_loss
 from trainer.train.split import split_clips
 
@@ -179,7 +180,26 @@ def window_datasets(
     """The training windows (mirrored, in a per-epoch order) and the validation windows; clips too
     short for a window are said at the start, not only in the summary."""
     d, o = config.data, config.optim
-    train = WindowDataset(data, split["train"], d.window, d.stride, d.mirror_probability, seed=o.seed)
+    clean_motion = None
+    if d.transplant_ratio > 0:
+        held_back = set(split["val"]) | set(split["test"])
+        clean_motion = load_clean_motion(
+            d.clean_motion,
+            data.fps,
+            d.window,
+            {c.performer_id for c in data.clips if c.clip_id in held_back},
+            warn=lambda message: tell(rank, f"warning: {message}"),
+        )
+    train = WindowDataset(
+        data, split["train"], d.window, d.stride, d.mirror_probability, o.seed, clean_motion, d.transplant_ratio
+    )
+    if clean_motion is not None:
+        tell(
+            rank,
+            f"error transplant: {train.transplants} windows an epoch over {len(clean_motion.clips)} library clips "
+            f"({clean_motion.frames} frames; the clips of {len(clean_motion.left_out_performers)} validation/test "
+            f"performers left out)",
+        )
     val = WindowDataset(data, split["val"], d.window, d.stride)
     for name, dataset in (("training", train), ("validation", val)):
         if dataset.skipped_short:
@@ -483,6 +503,7 @@ def summary(t: Training, samples: int, seconds: float) -> dict:
         "steps": t.step,
         "total_steps": t.total,
         "train_windows": len(t.train),
+        "transplanted_windows": t.train.transplants,  # of train_windows, an epoch ([data] transplant_ratio)
         "val_windows": len(t.val),
         "train_clips": len(t.split["train"]),
         "val_clips": len(t.split["val"]),
