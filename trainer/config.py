@@ -72,6 +72,9 @@ class OptimConfig:
     # validations in a row without a lower validation MPJPE before the run stops (0: it never stops early);
     # the best one is kept as RUN/checkpoints/best.pt either way
     early_stop_patience: int = 0
+    # > 0: validation, the best checkpoint and every checkpoint's "model" use an exponential moving
+    # average of the weights (this decay a step; torch.optim.swa_utils), which steadies a noisy run
+    ema_decay: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -225,6 +228,7 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
         (o.max_minutes >= 0, "[optim] max_minutes", o.max_minutes, "0 (no time limit) or more"),
         (o.grad_clip > 0, "[optim] grad_clip", o.grad_clip, "above 0"),
         (o.early_stop_patience >= 0, "[optim] early_stop_patience", o.early_stop_patience, "0 (never) or more"),
+        (0 <= o.ema_decay < 1, "[optim] ema_decay", o.ema_decay, "0 (off) to below 1, e.g. 0.995"),
     ]
     checks += [
         (getattr(config.loss, f.name) >= 0, f"[loss] {f.name}", getattr(config.loss, f.name), "0 or more")

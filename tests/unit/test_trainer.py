@@ -226,10 +226,11 @@ def test_fk_loss_gradients_are_finite(shard_dir):
     assert any(g.abs().sum() > 0 for g in grads) and terms["position"] > 0
 
 
-def test_a_resumed_run_matches_an_uninterrupted_one(shard_dir, tmp_path):
+@pytest.mark.parametrize("ema_decay", [0.0, 0.9])
+def test_a_resumed_run_matches_an_uninterrupted_one(shard_dir, tmp_path, ema_decay):
     from trainer.train.fit import fit
 
-    config = tiny(checkpoint_every=6, log_every=1, val_every=6, warmup_steps=4)
+    config = tiny(checkpoint_every=6, log_every=1, val_every=6, warmup_steps=4, ema_decay=ema_decay)
     fit([shard_dir], tmp_path / "straight", config, max_steps=12)
     # A run killed right after its step-6 checkpoint: that checkpoint is all it left.
     straight6 = tmp_path / "straight" / "checkpoints" / "step-00000006.pt"
@@ -241,10 +242,23 @@ def test_a_resumed_run_matches_an_uninterrupted_one(shard_dir, tmp_path):
     assert trainer_main(["fit", "--shards", str(shard_dir), "--out", str(tmp_path / "resumed"), "--resume"]) == 0
     a = torch.load(tmp_path / "straight" / "checkpoints" / "step-00000012.pt", weights_only=False)
     b = torch.load(tmp_path / "resumed" / "checkpoints" / "step-00000012.pt", weights_only=False)
-    for k in a["model"]:
-        torch.testing.assert_close(b["model"][k], a["model"][k], rtol=1e-5, atol=1e-6)
+    for weights in ("model", *(("trained_model",) if ema_decay else ())):
+        for k in a[weights]:
+            torch.testing.assert_close(b[weights][k], a[weights][k], rtol=1e-5, atol=1e-6)
     rows = [json.loads(r) for r in (tmp_path / "resumed" / "metrics.jsonl").read_text().splitlines()]
     assert [r["step"] for r in rows if "split" not in r] == list(range(7, 13))
+    if ema_decay:  # "model" (what eval and refine load) is the average, not the last step's weights
+        assert "ema" in a
+        gap = sum(float((a["model"][k] - a["trained_model"][k]).abs().sum()) for k in a["model"])
+        assert gap > 0
+        best = torch.load(tmp_path / "straight" / "checkpoints" / "best.pt", weights_only=False)
+        from trainer.refine.refiner import Refiner
+
+        refiner = Refiner.load(tmp_path / "straight" / "checkpoints" / "step-00000012.pt")
+        served = refiner.network.state_dict()
+        assert all(torch.equal(served[k], a["model"][k]) for k in served) and "model" in best
+    else:
+        assert "trained_model" not in a and "ema" not in a
 
 
 def test_splits_keep_subjects_and_performers_apart():

@@ -122,6 +122,7 @@ class Training:
     val: WindowDataset
     model: RefinerNetwork
     wrapped: torch.nn.Module  # the model, DistributedDataParallel under torchrun
+    ema: torch.optim.swa_utils.AveragedModel | None  # the weights' moving average ([optim] ema_decay)
     optimizer: torch.optim.Optimizer
     scheduler: torch.optim.lr_scheduler.LambdaLR
     warmup: int
@@ -278,9 +279,17 @@ def start_training(
         total = int(state.get("total_steps", total))
     warmup = warmup_for(config, total)
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: lr_factor(s, warmup, total))
+    ema = None
+    if o.ema_decay > 0:
+        multi_avg_fn = torch.optim.swa_utils.get_ema_multi_avg_fn(o.ema_decay)
+        ema = torch.optim.swa_utils.AveragedModel(model, multi_avg_fn=multi_avg_fn, use_buffers=True)
     step = 0
     if state is not None:
-        model.load_state_dict(state["model"])
+        # With a moving average, "model" is the average (what eval and refine load) and the
+        # trained weights are kept beside it for the resume.
+        model.load_state_dict(state.get("trained_model", state["model"]))
+        if ema is not None:
+            ema.load_state_dict(state["ema"])
         optimizer.load_state_dict(state["optimizer"])
         scheduler.load_state_dict(state["scheduler"])
         step = int(state["step"])
@@ -295,6 +304,7 @@ def start_training(
         val=val,
         model=model,
         wrapped=torch.nn.parallel.DistributedDataParallel(model) if world > 1 else model,
+        ema=ema,
         optimizer=optimizer,
         scheduler=scheduler,
         warmup=warmup,
@@ -376,9 +386,16 @@ def write_checkpoint(t: Training) -> None:
     save_checkpoint(t.run, t.step, checkpoint_state(t))
 
 
+def served_model(t: Training) -> RefinerNetwork:
+    """The weights validation scores and checkpoints serve: the moving average when there is one."""
+    return t.model if t.ema is None else t.ema.module
+
+
 def checkpoint_state(t: Training) -> dict:
+    averaged = {} if t.ema is None else {"trained_model": t.model.state_dict(), "ema": t.ema.state_dict()}
     return {
-        "model": t.model.state_dict(),
+        "model": served_model(t).state_dict(),
+        **averaged,
         "optimizer": t.optimizer.state_dict(),
         "scheduler": t.scheduler.state_dict(),
         "step": t.step,
@@ -440,6 +457,8 @@ def train_step(t: Training, windows: list[int], epoch: int) -> dict:
     grad_norm = torch.nn.utils.clip_grad_norm_(t.model.parameters(), t.config.optim.grad_clip)
     t.optimizer.step()
     t.scheduler.step()
+    if t.ema is not None:
+        t.ema.update_parameters(t.model)
     t.step += 1
     return {
         "step": t.step,
@@ -460,14 +479,15 @@ def due(t: Training, every: int) -> bool:
 def validate(t: Training) -> dict:
     """Loss terms and root-aligned MPJPE (mm) of the refined and of the raw noisy stream, over the
     validation windows; with a contact head, the share of (frame, foot) contacts it calls right."""
-    t.model.eval()
-    names = (*TERMS, *((CONTACT_TERM, "contact_accuracy") if t.model.contact_head is not None else ()))
+    model = served_model(t)
+    model.eval()
+    names = (*TERMS, *((CONTACT_TERM, "contact_accuracy") if model.contact_head is not None else ()))
     sums, count = {name: 0.0 for name in (*names, "loss", "mpjpe_mm", "raw_mpjpe_mm")}, 0
     size = t.config.optim.batch_size
     for start in range(0, len(t.val), size):
         batch = collate([t.val[i] for i in range(start, min(start + size, len(t.val)))])
         batch = {k: v.to(t.device) for k, v in batch.items()}
-        rot, root, contacts = t.model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"], True)
+        rot, root, contacts = model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"], True)
         total, terms = refiner_loss(rot, root, batch, t.config.loss, t.data.parents, contacts)
         sums["mpjpe_mm"] += window_mpjpe(rot, root, batch, t.data.fps) * len(rot)
         sums["raw_mpjpe_mm"] += window_mpjpe(batch["noisy_rot6d"], batch["noisy_root"], batch, t.data.fps) * len(rot)
@@ -478,7 +498,7 @@ def validate(t: Training) -> dict:
             sums[name] += value.item() * len(rot)
         sums["loss"] += total.item() * len(rot)
         count += len(rot)
-    t.model.train()
+    model.train()
     return {k: v / max(count, 1) for k, v in sums.items()}
 
 
