@@ -73,7 +73,8 @@ class OptimConfig:
     # the best one is kept as RUN/checkpoints/best.pt either way
     early_stop_patience: int = 0
     # > 0: validation, the best checkpoint and every checkpoint's "model" use an exponential moving
-    # average of the weights (this decay a step; torch.optim.swa_utils), which steadies a noisy run
+    # average of the weights (this decay a step; torch.optim.swa_utils); measured worse on the corpus
+    # (README: the shipped refiner), hence off by default
     ema_decay: float = 0.0
 
 

@@ -91,7 +91,7 @@ def test_transplanted_windows_carry_a_real_donors_error_over_library_motion(corp
     assert len(dataset) == real + round(1.5 * real) and dataset.transplants > 0
     donor_errors = [local_angles(dataset[i]["noisy_rot6d"].numpy(), dataset[i]["clean_rot6d"].numpy()) for i in range(real)]  # fmt: skip
     library_windows = [
-        (c, s) for c in motion.clips for s in range(len(c.q) - WINDOW + 1)
+        (c, s) for c in motion.clips for s in range(len(c.matrices) - WINDOW + 1)
     ]  # every start, whatever the stride
     for i in range(real, len(dataset), 3):
         item = {k: v.numpy() for k, v in dataset[i].items()}

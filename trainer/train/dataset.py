@@ -272,7 +272,7 @@ class WindowDataset(torch.utils.data.Dataset):
         """Window starts per category of the clean motion, and the donor windows per category."""
         self.library_windows: dict[str, list[tuple[int, int]]] = {}
         for k, motion in enumerate(clean_motion.clips):
-            starts = range(0, len(motion.q) - self.window + 1, max(1, self.window // 4))
+            starts = range(0, len(motion.matrices) - self.window + 1, max(1, self.window // 4))
             self.library_windows.setdefault(motion.category, []).extend((k, s) for s in starts)
         self.donors: dict[str, list[int]] = {}
         for n, (k, _) in enumerate(self.index):

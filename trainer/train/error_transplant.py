@@ -36,8 +36,7 @@ class CleanMotion:
     clip_id: str
     performer_id: str
     category: str
-    q: np.ndarray  # (T, J, 4) quat_wxyz local rotations
-    matrices: np.ndarray  # (T, J, 3, 3) the same as matrices
+    matrices: np.ndarray  # (T, J, 3, 3) local rotations
     root: np.ndarray  # (T, 3) metres
     offsets: np.ndarray  # (J, 3) the performer's rest offsets
     contact: np.ndarray  # (T, 2) float32, 1 where the left / right foot is planted
@@ -52,7 +51,7 @@ class CleanMotionSet:
 
     @property
     def frames(self) -> int:
-        return sum(len(c.q) for c in self.clips)
+        return sum(len(c.matrices) for c in self.clips)
 
 
 def load_clean_motion(
@@ -91,7 +90,6 @@ def load_clean_motion(
                     f"{Path(root).name}/{entry.clip_id}",
                     entry.performer_id,
                     entry.category,
-                    q,
                     quat_wxyz_to_matrix(q),
                     root_translation,
                     offsets,
