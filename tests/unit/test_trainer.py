@@ -171,6 +171,70 @@ def test_yaw_canonicalisation_makes_the_loss_invariant_to_a_global_yaw(tmp_path)
     np.testing.assert_allclose(losses, losses[0], rtol=1e-4)
 
 
+def test_camera_heading_keeps_the_heading_the_estimators_error_depends_on(tmp_path):
+    """With ``[data] heading = "camera"`` a turned clip gives turned windows (the network sees where the
+    body faces relative to the camera) and a different loss; an unknown heading is named."""
+    from datagen.rotations import quat_wxyz_to_matrix, rot6d_to_matrix
+    from datagen.yaw import yaw_from_root_quat_wxyz
+
+    torch.manual_seed(0)
+    model = RefinerNetwork(PRESETS["tiny"].model)
+    for head in (model.rotation_head, model.root_head):
+        torch.nn.init.normal_(head.weight, std=0.05)
+    yaws, losses = [], []
+    for k, angle in enumerate((0.0, 1.1)):
+        (tmp_path / str(k)).mkdir()
+        data = load_shards([_rotated_shard(tmp_path / str(k), angle)])
+        dataset = WindowDataset(data, [c.clip_id for c in data.clips], window=16, stride=16, heading="camera")
+        first = data.clips[0]
+        item = dataset[0]
+        np.testing.assert_allclose(item["noisy_root"][0, :2].numpy(), 0.0, atol=1e-5)  # still shifted
+        root = rot6d_to_matrix(item["noisy_rot6d"][0, 0].double().numpy())
+        np.testing.assert_allclose(root, quat_wxyz_to_matrix(first.noisy_q[0, 0]), atol=1e-5)  # not turned
+        yaws.append(float(yaw_from_root_quat_wxyz(first.noisy_q[0, 0])))
+        batch = {key: torch.stack([dataset[i][key] for i in range(len(dataset))]) for key in dataset[0]}
+        rot, root_out = model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"])
+        losses.append(refiner_loss(rot, root_out, batch, PRESETS["tiny"].loss, data.parents)[0].item())
+    assert abs(np.angle(np.exp(1j * (yaws[1] - yaws[0]))) - 1.1) < 1e-4
+    assert abs(losses[1] - losses[0]) > 1e-4 * losses[0]
+    with pytest.raises(ValueError, match=r"heading 'sideways': allowed first_frame, camera"):
+        WindowDataset(data, [], window=16, stride=16, heading="sideways")
+    (tmp_path / "bad.toml").write_text('[data]\nheading = "north"\n')
+    with pytest.raises(ConfigError, match=r'\[data\] heading = .north.: allowed "first_frame" or "camera"'):
+        load_config("tiny", tmp_path / "bad.toml")
+
+
+@pytest.mark.parametrize("heading", ["first_frame", "camera"])
+def test_a_refiner_turns_its_windows_as_it_was_trained(shard_dir, tmp_path, heading):
+    """first_frame: refining a turned clip is the refined clip turned; camera: the heading
+    changes what the network does. A checkpoint carries its heading to ``Refiner.load``."""
+    from datagen.yaw import rotate_about_z
+    from trainer.refine.refiner import Refiner
+    from trainer.train.fit import fit
+
+    config = replace(tiny(max_steps=0), data=replace(PRESETS["tiny"].data, heading=heading, window=16))
+    fit([shard_dir], tmp_path / "run", config)
+    refiner = Refiner.load(tmp_path / "run")
+    assert refiner.heading == heading
+    torch.manual_seed(0)
+    for head in (refiner.network.rotation_head, refiner.network.root_head):
+        torch.nn.init.normal_(head.weight, std=0.05)
+    clip = example_clip(0, num_frames=40, seed=3)
+    q, root = clip.noisy.rotations_quat_wxyz.astype(np.float64), clip.noisy.root_translation.astype(np.float64)
+    refined = refiner.refine(q, root, 30.0, foot_lock=False)
+    turned_q, turned_root = rotate_about_z(q, root, 1.3)
+    refined_turned = refiner.refine(turned_q, turned_root, 30.0, foot_lock=False)
+    expected_q, expected_root = rotate_about_z(*refined, 1.3)
+    gap = (
+        np.abs(np.abs((expected_q * refined_turned[0]).sum(-1)) - 1).max()
+        + np.abs(expected_root - refined_turned[1]).max()
+    )
+    if heading == "first_frame":
+        assert gap < 1e-4
+    else:
+        assert gap > 1e-3
+
+
 def test_mirrored_windows_are_valid_motion(shard_dir):
     from datagen.kinematics import forward_kinematics
     from datagen.mirror import mirror_vectors
@@ -295,7 +359,7 @@ def test_in_memory_is_refused_in_a_config_and_dropped_from_a_saved_one(tmp_path)
     with pytest.raises(
         ConfigError,
         match=r"\[data\] in_memory is no longer a field \(it was never read: shards are always loaded into memory.*"
-        r"; allowed: bad_shards, clean_motion, mirror_probability, split, split_seed, stride, transplant_ratio, window$",
+        r"; allowed: bad_shards, clean_motion, heading, mirror_probability, split, split_seed, stride, transplant_ratio, window$",
     ):
         load_config("tiny", bad)
     # A run saved before the field was removed still loads (resume, eval, refine), as the same config.

@@ -192,7 +192,15 @@ def window_datasets(
             warn=lambda message: tell(rank, f"warning: {message}"),
         )
     train = WindowDataset(
-        data, split["train"], d.window, d.stride, d.mirror_probability, o.seed, clean_motion, d.transplant_ratio
+        data,
+        split["train"],
+        d.window,
+        d.stride,
+        d.mirror_probability,
+        o.seed,
+        clean_motion,
+        d.transplant_ratio,
+        d.heading,
     )
     if clean_motion is not None:
         tell(
@@ -201,7 +209,7 @@ def window_datasets(
             f"({clean_motion.frames} frames; the clips of {len(clean_motion.left_out_performers)} validation/test "
             f"performers left out)",
         )
-    val = WindowDataset(data, split["val"], d.window, d.stride)
+    val = WindowDataset(data, split["val"], d.window, d.stride, heading=d.heading)
     for name, dataset in (("training", train), ("validation", val)):
         if dataset.skipped_short:
             tell(
