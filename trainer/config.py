@@ -44,6 +44,10 @@ class ModelConfig:
     )
     contact_head: bool = True  # a per-foot, per-frame contact logit from the feet's tokens (foot lock uses it)
     attention: str = "full"  # "full": every token attends to every token; "factorized": within frames, then over time
+    # The camera's forward direction in the window's canonical frame (x, y) added to every token by a
+    # learned linear map: the estimator's yaw error depends on where the body faces relative to the
+    # camera, which the first-frame turn ([data] heading) otherwise hides
+    view_input: bool = False
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,9 @@ position in the window. A pre-norm encoder attends over all T*(J+1) tokens at on
 (``attention = "full"``; ``scaled_dot_product_attention``) or, with ``attention =
 "factorized"``, within each frame and then along each token's track over time, far
 cheaper for long windows; with ``causal`` a token sees only its own and earlier frames,
-for online refinement over a sliding history. Two heads output a 6D
+for online refinement over a sliding history. With ``view_input``
+every token also gets the camera's forward direction in the window's canonical frame, so
+the network knows where the body faces relative to the camera. Two heads output a 6D
 delta per joint and a translation delta per frame, added to the noisy input; both are
 zero-initialised, so the untrained model returns its input exactly. With
 ``contact_head`` a third head reads each foot's token (``*_foot``) and gives a logit per
@@ -93,6 +95,7 @@ class RefinerNetwork(nn.Module):
         d = config.d_model
         self.joint_input = nn.Linear(6 + 1, d)
         self.root_input = nn.Linear(3, d)
+        self.view_input = nn.Linear(2, d) if config.view_input else None
         self.joint_embedding = nn.Parameter(torch.randn(num_joints, d) * 0.02)
         self.root_query = nn.Parameter(torch.randn(d) * 0.02)
         self.time_embedding = nn.Parameter(torch.randn(config.max_frames, d) * 0.02)
@@ -128,10 +131,17 @@ class RefinerNetwork(nn.Module):
         return frame[None, :] <= frame[:, None]
 
     def forward(
-        self, noisy_rot6d: torch.Tensor, confidence: torch.Tensor, noisy_root: torch.Tensor, with_contacts: bool = False
+        self,
+        noisy_rot6d: torch.Tensor,
+        confidence: torch.Tensor,
+        noisy_root: torch.Tensor,
+        with_contacts: bool = False,
+        view: torch.Tensor | None = None,
     ):
         """(B, T, J, 6), (B, T, J), (B, T, 3) -> refined (B, T, J, 6) and (B, T, 3); with ``with_contacts``
-        also the (B, T, 2) contact logits [left, right] (None without a contact head)."""
+        also the (B, T, 2) contact logits [left, right] (None without a contact head). ``view`` (B, 2):
+        the camera's forward direction (x, y) in each window's canonical frame, which a model with
+        ``view_input`` needs and others ignore."""
         B, T, J, _ = noisy_rot6d.shape
         if T > self.config.max_frames:
             raise ValueError(f"window of {T} frames: this model's time embedding covers {self.config.max_frames}")
@@ -141,6 +151,10 @@ class RefinerNetwork(nn.Module):
         )
         root = self.root_input(noisy_root) + self.root_query + time
         x = torch.cat([joints, root[:, :, None]], dim=2)  # (B, T, J + 1, D)
+        if self.view_input is not None:
+            if view is None:
+                raise ValueError("this model has [model] view_input: give each window's camera direction (view)")
+            x = x + self.view_input(view)[:, None, None, :]
         if self.config.attention == "factorized":
             time_mask = self.time_mask(T, x.device)
             for layer in self.layers:

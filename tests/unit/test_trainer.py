@@ -204,18 +204,24 @@ def test_camera_heading_keeps_the_heading_the_estimators_error_depends_on(tmp_pa
         load_config("tiny", tmp_path / "bad.toml")
 
 
-@pytest.mark.parametrize("heading", ["first_frame", "camera"])
-def test_a_refiner_turns_its_windows_as_it_was_trained(shard_dir, tmp_path, heading):
-    """first_frame: refining a turned clip is the refined clip turned; camera: the heading
-    changes what the network does. A checkpoint carries its heading to ``Refiner.load``."""
+@pytest.mark.parametrize("heading,view_input", [("first_frame", False), ("camera", False), ("first_frame", True)])
+def test_a_refiner_turns_its_windows_as_it_was_trained(shard_dir, tmp_path, heading, view_input):
+    """first_frame: refining a turned clip is the refined clip turned; camera, or the camera's
+    direction as an input: the heading relative to the camera changes what the network does.
+    A checkpoint carries both to ``Refiner.load``."""
     from datagen.yaw import rotate_about_z
     from trainer.refine.refiner import Refiner
     from trainer.train.fit import fit
 
-    config = replace(tiny(max_steps=0), data=replace(PRESETS["tiny"].data, heading=heading, window=16))
+    base = tiny(max_steps=0)
+    config = replace(
+        base,
+        model=replace(base.model, view_input=view_input),
+        data=replace(base.data, heading=heading, window=16),
+    )
     fit([shard_dir], tmp_path / "run", config)
     refiner = Refiner.load(tmp_path / "run")
-    assert refiner.heading == heading
+    assert refiner.heading == heading and (refiner.network.view_input is not None) == view_input
     torch.manual_seed(0)
     for head in (refiner.network.rotation_head, refiner.network.root_head):
         torch.nn.init.normal_(head.weight, std=0.05)
@@ -229,10 +235,35 @@ def test_a_refiner_turns_its_windows_as_it_was_trained(shard_dir, tmp_path, head
         np.abs(np.abs((expected_q * refined_turned[0]).sum(-1)) - 1).max()
         + np.abs(expected_root - refined_turned[1]).max()
     )
-    if heading == "first_frame":
+    if heading == "first_frame" and not view_input:
         assert gap < 1e-4
     else:
         assert gap > 1e-3
+
+
+def test_windows_carry_the_cameras_direction_in_their_frame(shard_dir):
+    """camera_view is the ground frame's +Y turned into the window's frame, x negated when mirrored;
+    a view_input model needs it and its output depends on it."""
+    from datagen.yaw import yaw_from_root_quat_wxyz
+
+    data = load_shards([shard_dir])
+    ids = [c.clip_id for c in data.clips[:2]]
+    plain = WindowDataset(data, ids, window=16, stride=16)
+    mirrored = WindowDataset(data, ids, window=16, stride=16, mirror_probability=1.0)
+    clip = data.clips[0]
+    yaw = float(yaw_from_root_quat_wxyz(clip.noisy_q[0, 0]))
+    np.testing.assert_allclose(plain[0]["camera_view"].numpy(), [np.sin(yaw), np.cos(yaw)], atol=1e-6)
+    np.testing.assert_allclose(mirrored[0]["camera_view"].numpy(), [-np.sin(yaw), np.cos(yaw)], atol=1e-6)
+    camera = WindowDataset(data, ids, window=16, stride=16, heading="camera")
+    np.testing.assert_allclose(camera[0]["camera_view"].numpy(), [0.0, 1.0], atol=1e-7)
+    torch.manual_seed(0)
+    model = RefinerNetwork(replace(PRESETS["tiny"].model, view_input=True))
+    torch.nn.init.normal_(model.rotation_head.weight, std=0.05)
+    x, conf, root = torch.randn(2, 16, 24, 6), torch.rand(2, 16, 24), torch.randn(2, 16, 3)
+    with pytest.raises(ValueError, match=r"view_input: give each window's camera direction"):
+        model(x, conf, root)
+    ahead, aside = torch.tensor([[0.0, 1.0]] * 2), torch.tensor([[1.0, 0.0]] * 2)
+    assert not torch.allclose(model(x, conf, root, view=ahead)[0], model(x, conf, root, view=aside)[0])
 
 
 def test_mirrored_windows_are_valid_motion(shard_dir):

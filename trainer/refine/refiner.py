@@ -29,7 +29,7 @@ from datagen.rotations import quat_wxyz_to_matrix, quat_wxyz_to_rot6d, rot6d_to_
 from datagen.skeleton import NUM_JOINTS, PARENTS, SKELETON_NAME, canonical_rest_offsets
 from trainer.refine.foot_lock import foot_lock as lock_feet
 from trainer.refine.motion_input import check_motion
-from trainer.train.dataset import canonical_shift, canonical_turn, turned_stream
+from trainer.train.dataset import camera_view, canonical_shift, canonical_turn, turned_stream
 
 DEFAULT_OVERLAP = 0.5
 
@@ -96,11 +96,17 @@ def refine_windows(
             _canonical_window(rot6d, root_rot, noisy_root, confidence, s, w, noisy_q[s, 0], heading) for s in chunk
         ]
         tensor = lambda i: torch.as_tensor(np.stack([x[0][i] for x in windows]), dtype=torch.float32, device=device)  # noqa: E731
+        # the camera's direction per window, for a model that takes it (the SmoothNet baseline does not)
+        view = {}
+        if getattr(model, "view_input", None) is not None:
+            view["view"] = torch.as_tensor(
+                np.stack([camera_view(x[1]) for x in windows]), dtype=torch.float32, device=device
+            )
         if out_contact is None:
-            pred_rot, pred_root = model(tensor(0), tensor(2), tensor(1))
+            pred_rot, pred_root = model(tensor(0), tensor(2), tensor(1), **view)
             pred_contact = [None] * len(chunk)
         else:
-            pred_rot, pred_root, logits = model(tensor(0), tensor(2), tensor(1), True)
+            pred_rot, pred_root, logits = model(tensor(0), tensor(2), tensor(1), True, **view)
             pred_contact = torch.sigmoid(logits.float()).cpu().numpy()
         pred_rot, pred_root = pred_rot.float().cpu().numpy(), pred_root.float().cpu().numpy()
         for s, (_, turn, shift), r6, rt, contact in zip(chunk, windows, pred_rot, pred_root, pred_contact):
@@ -282,7 +288,10 @@ class CausalStream:
             self.refiner.heading,
         )
         as_tensor = lambda x: torch.as_tensor(x[None], dtype=torch.float32)  # noqa: E731
-        pred_rot, pred_root = self.refiner.network(as_tensor(inputs[0]), as_tensor(inputs[2]), as_tensor(inputs[1]))
+        view = as_tensor(camera_view(turn))
+        pred_rot, pred_root = self.refiner.network(
+            as_tensor(inputs[0]), as_tensor(inputs[2]), as_tensor(inputs[1]), view=view
+        )
         r6, rt = _back_to_world(pred_rot[0, -1:].numpy(), pred_root[0, -1:].numpy(), turn, shift)
         return rot6d_to_quat_wxyz(r6)[0], rt[0]
 

@@ -174,6 +174,12 @@ def canonical_turn(noisy_root_quat_wxyz: np.ndarray, heading: str = "first_frame
     return yaw_removing_matrix(noisy_root_quat_wxyz)
 
 
+def camera_view(turn: np.ndarray) -> np.ndarray:
+    """(2,) the camera's forward direction along the floor (+Y of the input's ground frame) in a
+    window's canonical frame, (x, y), for the turn (3, 3) that made the frame."""
+    return turn[:2, 1].copy()
+
+
 def canonical_shift(turned_root: np.ndarray) -> np.ndarray:
     """(3,) the floor offset that puts a turned window's (T, 3) root over the origin at its frame 0."""
     return np.array([turned_root[0, 0], turned_root[0, 1], 0.0])
@@ -199,7 +205,8 @@ class WindowDataset(torch.utils.data.Dataset):
 
         noisy_rot6d (T, J, 6), noisy_root (T, 3), confidence (T, J),
         clean_rot6d (T, J, 6), clean_root (T, 3), rest_offsets (J, 3), canonical_offsets (J, 3),
-        clean_contact (T, 2) (1 where the clean motion's left / right foot is planted)
+        clean_contact (T, 2) (1 where the clean motion's left / right foot is planted),
+        camera_view (2,) (the camera's forward direction in the window's frame, :func:`camera_view`)
 
     Every clip's 6D rotations are made once; a window only turns its root joint and
     translation (and, mirrored, flips signs and swaps joints), so loading stays cheap.
@@ -348,6 +355,7 @@ class WindowDataset(torch.utils.data.Dataset):
         for name in ("confidence", "rest_offsets", "canonical_offsets"):
             out[name] = parts[name]
         out["clean_contact"] = parts["contact"]
+        out["camera_view"] = camera_view(turn)
         if self.mirror_probability > 0:
             rng = np.random.default_rng([self.seed, self.epoch, i])
             if rng.random() < self.mirror_probability:
@@ -357,6 +365,7 @@ class WindowDataset(torch.utils.data.Dataset):
                     out[f"{stream}_root"] = mirror_vectors(out[f"{stream}_root"])
                 out["confidence"] = mirror_joint_values(out["confidence"], m)
                 out["clean_contact"] = out["clean_contact"][:, ::-1]  # the left foot becomes the right
+                out["camera_view"] = mirror_vectors(np.append(out["camera_view"], 0.0))[:2]
                 for name in ("rest_offsets", "canonical_offsets"):
                     out[name] = mirror_joint_vectors(out[name], m)
         return {k: torch.as_tensor(np.ascontiguousarray(v), dtype=torch.float32) for k, v in out.items()}

@@ -458,7 +458,9 @@ def train_step(t: Training, windows: list[int], epoch: int) -> dict:
         else torch.autocast("cpu", enabled=False)
     )
     with autocast:
-        rot, root, contacts = t.wrapped(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"], True)
+        rot, root, contacts = t.wrapped(
+            batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"], True, batch["camera_view"]
+        )
     loss, terms = refiner_loss(rot, root, batch, t.config.loss, t.data.parents, contacts)
     t.optimizer.zero_grad(set_to_none=True)
     loss.backward()
@@ -495,7 +497,9 @@ def validate(t: Training) -> dict:
     for start in range(0, len(t.val), size):
         batch = collate([t.val[i] for i in range(start, min(start + size, len(t.val)))])
         batch = {k: v.to(t.device) for k, v in batch.items()}
-        rot, root, contacts = model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"], True)
+        rot, root, contacts = model(
+            batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"], True, batch["camera_view"]
+        )
         total, terms = refiner_loss(rot, root, batch, t.config.loss, t.data.parents, contacts)
         sums["mpjpe_mm"] += window_mpjpe(rot, root, batch, t.data.fps) * len(rot)
         sums["raw_mpjpe_mm"] += window_mpjpe(batch["noisy_rot6d"], batch["noisy_root"], batch, t.data.fps) * len(rot)
