@@ -19,11 +19,6 @@ class ConfigError(ValueError):
 
 
 BAD_SHARDS = ("refuse", "skip")
-# How a window is turned before the network sees it (trainer/train/dataset.py, canonical_turn):
-# "first_frame" gives the noisy stream's frame 0 zero yaw; "camera" keeps the input frame's heading,
-# the ground frame's, whose +Y is the camera's forward direction, so the body's heading relative to
-# the camera (on which the estimator's yaw error depends) reaches the network.
-HEADINGS = ("first_frame", "camera")
 ATTENTION = (
     "full",
     "factorized",
@@ -46,7 +41,7 @@ class ModelConfig:
     attention: str = "full"  # "full": every token attends to every token; "factorized": within frames, then over time
     # The camera's forward direction in the window's canonical frame (x, y) added to every token by a
     # learned linear map: the estimator's yaw error depends on where the body faces relative to the
-    # camera, which the first-frame turn ([data] heading) otherwise hides
+    # camera, which the canonical turn (docs/conventions.md) otherwise hides
     view_input: bool = False
 
 
@@ -62,7 +57,6 @@ class DataConfig:
     # real training pairs' errors laid over them, and how many such windows an epoch adds per real one
     clean_motion: tuple[str, ...] = ()
     transplant_ratio: float = 0.0
-    heading: str = "first_frame"  # one of HEADINGS: the window's canonical turn
 
 
 @dataclass(frozen=True)
@@ -219,7 +213,6 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
         (d.window <= m.max_frames, "[data] window", d.window, f"at most [model] max_frames ({m.max_frames})"),
         (d.stride >= 1, "[data] stride", d.stride, "1 or more"),
         (d.bad_shards in BAD_SHARDS, "[data] bad_shards", d.bad_shards, " or ".join(f'"{b}"' for b in BAD_SHARDS)),
-        (d.heading in HEADINGS, "[data] heading", d.heading, " or ".join(f'"{h}"' for h in HEADINGS)),
         (0 <= d.mirror_probability <= 1, "[data] mirror_probability", d.mirror_probability, "0 to 1"),
         (d.transplant_ratio >= 0, "[data] transplant_ratio", d.transplant_ratio, "0 (off) or more"),
         (

@@ -110,22 +110,19 @@ def test_transplanted_windows_carry_a_real_donors_error_over_library_motion(corp
     assert np.array_equal(first, dataset[real]["clean_rot6d"])
 
 
-def test_with_the_camera_heading_a_library_window_faces_the_camera_as_its_donor_did(corpus):
+def test_a_library_window_faces_the_camera_as_its_donor_did(corpus):
     from datagen.rotations import matrix_to_quat_wxyz
     from datagen.yaw import yaw_from_root_quat_wxyz
 
     data = load_shards([corpus / "shards"])
     ids = [c.clip_id for c in data.clips]
     motion = load_clean_motion([corpus / "library"], data.fps, WINDOW, exclude_performers=set())
-    dataset = WindowDataset(
-        data, ids, WINDOW, 8, 0.0, seed=5, clean_motion=motion, transplant_ratio=1.0, heading="camera"
-    )
+    dataset = WindowDataset(data, ids, WINDOW, 8, 0.0, seed=5, clean_motion=motion, transplant_ratio=1.0)
     donor_yaws = {round(float(yaw_from_root_quat_wxyz(dataset.clips[k].clean_q[s, 0])), 6) for k, s in dataset.index}
     for i in range(len(dataset.index), len(dataset), 2):
         parts = dataset._transplanted_window(i)
         clean_yaw = float(yaw_from_root_quat_wxyz(matrix_to_quat_wxyz(parts["clean_root_rot"][0])))
         assert min(abs(np.angle(np.exp(1j * (clean_yaw - d)))) for d in donor_yaws) < 1e-5
-        np.testing.assert_allclose(parts["turn"], np.eye(3))
         # Only the heading was turned: the pelvis's tilt (its up axis's height) is a library window's.
         tilt = parts["clean_root_rot"][:, 2, 2]
         assert any(

@@ -171,57 +171,20 @@ def test_yaw_canonicalisation_makes_the_loss_invariant_to_a_global_yaw(tmp_path)
     np.testing.assert_allclose(losses, losses[0], rtol=1e-4)
 
 
-def test_camera_heading_keeps_the_heading_the_estimators_error_depends_on(tmp_path):
-    """With ``[data] heading = "camera"`` a turned clip gives turned windows (the network sees where the
-    body faces relative to the camera) and a different loss; an unknown heading is named."""
-    from datagen.rotations import quat_wxyz_to_matrix, rot6d_to_matrix
-    from datagen.yaw import yaw_from_root_quat_wxyz
-
-    torch.manual_seed(0)
-    model = RefinerNetwork(PRESETS["tiny"].model)
-    for head in (model.rotation_head, model.root_head):
-        torch.nn.init.normal_(head.weight, std=0.05)
-    yaws, losses = [], []
-    for k, angle in enumerate((0.0, 1.1)):
-        (tmp_path / str(k)).mkdir()
-        data = load_shards([_rotated_shard(tmp_path / str(k), angle)])
-        dataset = WindowDataset(data, [c.clip_id for c in data.clips], window=16, stride=16, heading="camera")
-        first = data.clips[0]
-        item = dataset[0]
-        np.testing.assert_allclose(item["noisy_root"][0, :2].numpy(), 0.0, atol=1e-5)  # still shifted
-        root = rot6d_to_matrix(item["noisy_rot6d"][0, 0].double().numpy())
-        np.testing.assert_allclose(root, quat_wxyz_to_matrix(first.noisy_q[0, 0]), atol=1e-5)  # not turned
-        yaws.append(float(yaw_from_root_quat_wxyz(first.noisy_q[0, 0])))
-        batch = {key: torch.stack([dataset[i][key] for i in range(len(dataset))]) for key in dataset[0]}
-        rot, root_out = model(batch["noisy_rot6d"], batch["confidence"], batch["noisy_root"])
-        losses.append(refiner_loss(rot, root_out, batch, PRESETS["tiny"].loss, data.parents)[0].item())
-    assert abs(np.angle(np.exp(1j * (yaws[1] - yaws[0]))) - 1.1) < 1e-4
-    assert abs(losses[1] - losses[0]) > 1e-4 * losses[0]
-    with pytest.raises(ValueError, match=r"heading 'sideways': allowed first_frame, camera"):
-        WindowDataset(data, [], window=16, stride=16, heading="sideways")
-    (tmp_path / "bad.toml").write_text('[data]\nheading = "north"\n')
-    with pytest.raises(ConfigError, match=r'\[data\] heading = .north.: allowed "first_frame" or "camera"'):
-        load_config("tiny", tmp_path / "bad.toml")
-
-
-@pytest.mark.parametrize("heading,view_input", [("first_frame", False), ("camera", False), ("first_frame", True)])
-def test_a_refiner_turns_its_windows_as_it_was_trained(shard_dir, tmp_path, heading, view_input):
-    """first_frame: refining a turned clip is the refined clip turned; camera, or the camera's
-    direction as an input: the heading relative to the camera changes what the network does.
-    A checkpoint carries both to ``Refiner.load``."""
+@pytest.mark.parametrize("view_input", [False, True])
+def test_a_refiner_turns_its_windows_as_it_was_trained(shard_dir, tmp_path, view_input):
+    """Refining a turned clip is the refined clip turned, unless the model takes the camera's
+    direction as an input: then where the body faces relative to the camera changes what it does.
+    A checkpoint carries ``view_input`` to ``Refiner.load``."""
     from datagen.yaw import rotate_about_z
     from trainer.refine.refiner import Refiner
     from trainer.train.fit import fit
 
     base = tiny(max_steps=0)
-    config = replace(
-        base,
-        model=replace(base.model, view_input=view_input),
-        data=replace(base.data, heading=heading, window=16),
-    )
+    config = replace(base, model=replace(base.model, view_input=view_input), data=replace(base.data, window=16))
     fit([shard_dir], tmp_path / "run", config)
     refiner = Refiner.load(tmp_path / "run")
-    assert refiner.heading == heading and (refiner.network.view_input is not None) == view_input
+    assert (refiner.network.view_input is not None) == view_input
     torch.manual_seed(0)
     for head in (refiner.network.rotation_head, refiner.network.root_head):
         torch.nn.init.normal_(head.weight, std=0.05)
@@ -235,7 +198,7 @@ def test_a_refiner_turns_its_windows_as_it_was_trained(shard_dir, tmp_path, head
         np.abs(np.abs((expected_q * refined_turned[0]).sum(-1)) - 1).max()
         + np.abs(expected_root - refined_turned[1]).max()
     )
-    if heading == "first_frame" and not view_input:
+    if not view_input:
         assert gap < 1e-4
     else:
         assert gap > 1e-3
@@ -254,8 +217,6 @@ def test_windows_carry_the_cameras_direction_in_their_frame(shard_dir):
     yaw = float(yaw_from_root_quat_wxyz(clip.noisy_q[0, 0]))
     np.testing.assert_allclose(plain[0]["camera_view"].numpy(), [np.sin(yaw), np.cos(yaw)], atol=1e-6)
     np.testing.assert_allclose(mirrored[0]["camera_view"].numpy(), [-np.sin(yaw), np.cos(yaw)], atol=1e-6)
-    camera = WindowDataset(data, ids, window=16, stride=16, heading="camera")
-    np.testing.assert_allclose(camera[0]["camera_view"].numpy(), [0.0, 1.0], atol=1e-7)
     torch.manual_seed(0)
     model = RefinerNetwork(replace(PRESETS["tiny"].model, view_input=True))
     torch.nn.init.normal_(model.rotation_head.weight, std=0.05)
@@ -390,7 +351,7 @@ def test_in_memory_is_refused_in_a_config_and_dropped_from_a_saved_one(tmp_path)
     with pytest.raises(
         ConfigError,
         match=r"\[data\] in_memory is no longer a field \(it was never read: shards are always loaded into memory.*"
-        r"; allowed: bad_shards, clean_motion, heading, mirror_probability, split, split_seed, stride, transplant_ratio, window$",
+        r"; allowed: bad_shards, clean_motion, mirror_probability, split, split_seed, stride, transplant_ratio, window$",
     ):
         load_config("tiny", bad)
     # A run saved before the field was removed still loads (resume, eval, refine), as the same config.

@@ -42,6 +42,7 @@ def reference_window(dataset: WindowDataset, i: int) -> dict[str, np.ndarray]:
     # The contact head's target: the clean motion's foot contacts over the whole clip, windowed.
     clean_positions = forward_kinematics(clip.clean_q, clip.rest_offsets, clip.clean_root).positions
     out["clean_contact"] = foot_contacts(clean_positions, 30.0)[w].astype(np.float32)
+    out["camera_view"] = np.array([-s, c])  # the turned +Y: where the camera looks, in the window's frame
     if dataset.mirror_probability > 0:
         rng = np.random.default_rng([dataset.seed, dataset.epoch, i])
         if rng.random() < dataset.mirror_probability:
@@ -51,6 +52,7 @@ def reference_window(dataset: WindowDataset, i: int) -> dict[str, np.ndarray]:
                 out[f"{stream}_root"] = out[f"{stream}_root"] * [-1.0, 1.0, 1.0]
             out["confidence"] = out["confidence"][:, m]
             out["clean_contact"] = out["clean_contact"][:, [1, 0]]
+            out["camera_view"] = out["camera_view"] * [-1.0, 1.0]
             for name in ("rest_offsets", "canonical_offsets"):
                 out[name] = out[name][m] * [-1.0, 1.0, 1.0]
     return {k: v.astype(np.float32) for k, v in out.items()}

@@ -200,7 +200,6 @@ def evaluate_run(
                 clip.confidence,
                 config.data.window,
                 with_contacts=True,
-                heading=config.data.heading,
             )
             outputs["refiner"][clip.clip_id] = (q, root)
             if probability is not None:

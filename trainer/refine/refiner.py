@@ -45,9 +45,9 @@ def window_starts(T: int, window: int, overlap: float = DEFAULT_OVERLAP) -> list
     return starts
 
 
-def _canonical_window(rot6d, root_rot, root, confidence, s, w, first_q, heading="first_frame"):
-    """One window turned (as ``heading`` says) and shifted by its noisy first frame -> (inputs, turn, shift)."""
-    turn = canonical_turn(first_q, heading)
+def _canonical_window(rot6d, root_rot, root, confidence, s, w, first_q):
+    """One window turned and shifted by its noisy first frame -> (inputs, turn, shift)."""
+    turn = canonical_turn(first_q)
     r6, turned_root = turned_stream(rot6d[s : s + w], root_rot[s : s + w], root[s : s + w], turn)
     shift = canonical_shift(turned_root)
     return (r6, turned_root - shift, confidence[s : s + w]), turn, shift
@@ -71,7 +71,6 @@ def refine_windows(
     overlap: float = DEFAULT_OVERLAP,
     batch_size: int = 16,
     with_contacts: bool = False,
-    heading: str = "first_frame",
 ):
     """noisy (T, J, 4) quat_wxyz, (T, 3), confidence (T, J) -> refined (T, J, 4) quat_wxyz and (T, 3), input frame;
     with ``with_contacts`` also the (T, 2) probability that each foot is planted (None: no contact head).
@@ -92,9 +91,7 @@ def refine_windows(
     taper = np.hanning(w + 2)[1:-1] if len(starts) > 1 else np.ones(w)
     for k in range(0, len(starts), batch_size):
         chunk = starts[k : k + batch_size]
-        windows = [
-            _canonical_window(rot6d, root_rot, noisy_root, confidence, s, w, noisy_q[s, 0], heading) for s in chunk
-        ]
+        windows = [_canonical_window(rot6d, root_rot, noisy_root, confidence, s, w, noisy_q[s, 0]) for s in chunk]
         tensor = lambda i: torch.as_tensor(np.stack([x[0][i] for x in windows]), dtype=torch.float32, device=device)  # noqa: E731
         # the camera's direction per window, for a model that takes it (the SmoothNet baseline does not)
         view = {}
@@ -130,11 +127,8 @@ class CheckpointError(ValueError):
 class Refiner:
     """A trained refiner ready for use (see the module docstring)."""
 
-    def __init__(
-        self, network, window: int, fps: float, causal: bool, path: str = "<memory>", heading: str = "first_frame"
-    ):
+    def __init__(self, network, window: int, fps: float, causal: bool, path: str = "<memory>"):
         self.network, self.window, self.fps, self.causal, self.path = network.eval(), window, fps, causal, path
-        self.heading = heading  # [data] heading of its training: how each window is turned
 
     @classmethod
     def load(cls, checkpoint: str | Path | None = None, device: str = "cpu") -> Refiner:
@@ -173,7 +167,7 @@ class Refiner:
                 f"{path}: its weights do not fit this code's model: {str(exc).splitlines()[0]}"
             ) from None
         fps = float(state.get("fps", 30.0))
-        return cls(network.to(device), config.data.window, fps, config.model.causal, path, config.data.heading)
+        return cls(network.to(device), config.data.window, fps, config.model.causal, path)
 
     def refine(
         self,
@@ -232,7 +226,6 @@ class Refiner:
                 self.window,
                 overlap,
                 with_contacts=True,
-                heading=self.heading,
             )
             if probability is not None:
                 contacts = probability > 0.5
@@ -285,7 +278,6 @@ class CausalStream:
             0,
             len(qs),
             qs[0, 0],
-            self.refiner.heading,
         )
         as_tensor = lambda x: torch.as_tensor(x[None], dtype=torch.float32)  # noqa: E731
         view = as_tensor(camera_view(turn))

@@ -3,12 +3,12 @@
 Shards are read once into memory (numpy; the loader benchmark, ``benchmarks/loader.py``,
 measured lazy per-window h5py reads against it). A clip yields windows of ``window``
 frames every ``stride`` frames (the last one flush with the clip's end); clips shorter
-than a window are skipped and counted. Each window is turned about +Z as ``[data]
-heading`` says (``first_frame``: so the *noisy* stream's frame 0 has zero yaw;
-``camera``: not at all, the ground frame's +Y being the camera's forward direction) and
-moved so its frame-0 root is over the origin; the clean stream gets the same turn and
-shift, so the pair stays aligned and the target is in the input's frame (what
-refinement can use on real footage, where only the noisy stream exists). Each window also carries the clean motion's foot contacts
+than a window are skipped and counted. Each window is turned about +Z so the *noisy*
+stream's frame 0 has zero yaw and moved so its frame-0 root is over the origin; the
+clean stream gets the same turn and shift, so the pair stays aligned and the target is
+in the input's frame (what refinement can use on real footage, where only the noisy
+stream exists). The camera's forward direction in that frame (``camera_view``) goes with
+it, for a model with ``[model] view_input``. Each window also carries the clean motion's foot contacts
 (:func:`datagen.metrics.foot_contacts` on its own body, at the shards' rate), the contact
 head's target. Training windows are mirrored left/right with ``mirror_probability``
 (clean, noisy, confidences and both bodies together).
@@ -28,7 +28,7 @@ from datagen.metrics import foot_contacts
 from datagen.mirror import mirror_joint_values, mirror_joint_vectors, mirror_local_rot6d, mirror_vectors
 from datagen.rotations import matrix_to_quat_wxyz, matrix_to_rot6d, quat_wxyz_to_matrix, quat_wxyz_to_rot6d
 from datagen.yaw import yaw_removing_matrix
-from trainer.config import BAD_SHARDS, HEADINGS
+from trainer.config import BAD_SHARDS
 from trainer.train.error_transplant import CleanMotionSet, transplant_error
 
 
@@ -163,14 +163,8 @@ def load_shards(
     )
 
 
-def canonical_turn(noisy_root_quat_wxyz: np.ndarray, heading: str = "first_frame") -> np.ndarray:
-    """(3, 3) turn about +Z of a window whose first noisy root rotation is (4,): for ``first_frame``
-    the one that gives it zero yaw; for ``camera`` none (the identity: the heading relative to
-    the camera is kept)."""
-    if heading == "camera":
-        return np.eye(3)
-    if heading != "first_frame":
-        raise ValueError(f"heading {heading!r}: allowed {', '.join(HEADINGS)}")
+def canonical_turn(noisy_root_quat_wxyz: np.ndarray) -> np.ndarray:
+    """(3, 3) turn about +Z that gives the window's first noisy root rotation (4,) zero yaw."""
     return yaw_removing_matrix(noisy_root_quat_wxyz)
 
 
@@ -222,10 +216,7 @@ class WindowDataset(torch.utils.data.Dataset):
         seed: int = 0,
         clean_motion: CleanMotionSet | None = None,
         transplant_ratio: float = 0.0,
-        heading: str = "first_frame",
     ):
-        canonical_turn(np.array([1.0, 0.0, 0.0, 0.0]), heading)  # refuses an unknown heading now
-        self.heading = heading
         wanted = set(clip_ids)
         self.clips = [c for c in data.clips if c.clip_id in wanted]
         self.window, self.mirror_probability = window, mirror_probability
@@ -281,7 +272,7 @@ class WindowDataset(torch.utils.data.Dataset):
             "rest_offsets": clip.rest_offsets,
             "canonical_offsets": clip.canonical_offsets,
             "contact": arrays["contact"][w],
-            "turn": canonical_turn(clip.noisy_q[start, 0], self.heading),
+            "turn": canonical_turn(clip.noisy_q[start, 0]),
         }
         return self._item(parts, i)
 
@@ -310,15 +301,14 @@ class WindowDataset(torch.utils.data.Dataset):
         w, d = slice(start, start + self.window), slice(donor_start, donor_start + self.window)
         donor_clean = quat_wxyz_to_matrix(donor.clean_q[d])
         clean, clean_root = motion.matrices[w], motion.root[w]
-        if self.heading == "camera":
-            # The estimator's error depends on the heading relative to the camera, which this
-            # heading keeps: the library window is turned to face the camera as the donor did.
-            place = yaw_removing_matrix(donor.clean_q[donor_start, 0]).T @ yaw_removing_matrix(
-                matrix_to_quat_wxyz(clean[0, 0])
-            )
-            clean = clean.copy()
-            clean[:, 0] = place @ clean[:, 0]
-            clean_root = clean_root @ place.T
+        # The library window is turned to face the donor's camera as the donor did: the estimator's
+        # error depends on that heading, and the window's camera_view must be the donor's.
+        place = yaw_removing_matrix(donor.clean_q[donor_start, 0]).T @ yaw_removing_matrix(
+            matrix_to_quat_wxyz(clean[0, 0])
+        )
+        clean = clean.copy()
+        clean[:, 0] = place @ clean[:, 0]
+        clean_root = clean_root @ place.T
         noisy, noisy_root = transplant_error(
             quat_wxyz_to_matrix(donor.noisy_q[d]),
             donor_clean,
@@ -338,7 +328,7 @@ class WindowDataset(torch.utils.data.Dataset):
             "rest_offsets": motion.offsets,
             "canonical_offsets": donor.canonical_offsets,
             "contact": motion.contact[w],
-            "turn": canonical_turn(matrix_to_quat_wxyz(noisy[0, 0]), self.heading),
+            "turn": canonical_turn(matrix_to_quat_wxyz(noisy[0, 0])),
         }
 
     def _item(self, parts: dict[str, np.ndarray], i: int) -> dict[str, torch.Tensor]:

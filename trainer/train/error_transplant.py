@@ -8,8 +8,10 @@ window is a library window with the error of a real training window laid over it
 refiner sees real estimator failures (the donor's) on motion no render showed it.
 
 The root's error is a world-frame rotation and offset (the estimator's tilt, yaw flip
-and depth); it is carried from the donor's heading to the library window's, so an error
-"toward the camera on the left" stays one relative to the body. Donors are training
+and depth), and it depends on where the body faces relative to the camera: the library
+window is first turned about +Z to the donor's heading (``WindowDataset``), so it faces
+the donor's camera as the donor did and the error is laid on as it was made
+(:func:`transplant_error` carries it between headings for windows that differ). Donors are training
 windows of the library window's category when there are any (a lying body's errors go
 to lying bodies). Library clips of a validation or test performer are left out, so
 validation stays blind to every motion it scores.

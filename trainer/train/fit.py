@@ -200,7 +200,6 @@ def window_datasets(
         o.seed,
         clean_motion,
         d.transplant_ratio,
-        d.heading,
     )
     if clean_motion is not None:
         tell(
@@ -209,7 +208,7 @@ def window_datasets(
             f"({clean_motion.frames} frames; the clips of {len(clean_motion.left_out_performers)} validation/test "
             f"performers left out)",
         )
-    val = WindowDataset(data, split["val"], d.window, d.stride, heading=d.heading)
+    val = WindowDataset(data, split["val"], d.window, d.stride)
     for name, dataset in (("training", train), ("validation", val)):
         if dataset.skipped_short:
             tell(
