@@ -19,6 +19,10 @@ class ConfigError(ValueError):
 
 
 BAD_SHARDS = ("refuse", "skip")
+# Where the position term measures joints: "world" (the root translation's error in every joint) or
+# "pelvis" (each frame's joints relative to its pelvis, as MPJPE scores them; the root term keeps
+# the translation)
+POSITION_FRAMES = ("world", "pelvis")
 ATTENTION = (
     "full",
     "factorized",
@@ -90,6 +94,7 @@ class LossConfig:
     velocity: float = 1.0  # L1 on joint velocity, metres per frame
     acceleration: float = 1.0  # L1 on joint acceleration, metres per frame^2
     contact: float = 0.05  # binary cross-entropy of the contact head against the clean motion's foot contacts
+    position_frame: str = "world"  # one of POSITION_FRAMES
 
 
 @dataclass(frozen=True)
@@ -227,6 +232,12 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
             list(d.split),
             "three shares (train, val, test) summing to 1",
         ),
+        (
+            config.loss.position_frame in POSITION_FRAMES,
+            "[loss] position_frame",
+            config.loss.position_frame,
+            " or ".join(f'"{f}"' for f in POSITION_FRAMES),
+        ),
         (o.batch_size >= 1, "[optim] batch_size", o.batch_size, "1 or more"),
         (o.learning_rate > 0, "[optim] learning_rate", o.learning_rate, "above 0"),
         (o.max_steps >= 0, "[optim] max_steps", o.max_steps, "0 (epochs decide) or more"),
@@ -238,6 +249,7 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
     checks += [
         (getattr(config.loss, f.name) >= 0, f"[loss] {f.name}", getattr(config.loss, f.name), "0 or more")
         for f in fields(LossConfig)
+        if f.name != "position_frame"  # the weights; position_frame is checked above
     ]
     for ok, name, value, allowed in checks:
         if not ok:

@@ -227,6 +227,30 @@ def test_windows_carry_the_cameras_direction_in_their_frame(shard_dir):
     assert not torch.allclose(model(x, conf, root, view=ahead)[0], model(x, conf, root, view=aside)[0])
 
 
+def test_the_pelvis_relative_position_term_leaves_the_translation_to_the_root_term(shard_dir, tmp_path):
+    from datagen.rotations import matrix_to_rot6d
+    from trainer.torch_rotations import rot6d_to_matrix
+
+    data = load_shards([shard_dir])
+    dataset = WindowDataset(data, [c.clip_id for c in data.clips[:2]], window=16, stride=16)
+    batch = {key: torch.stack([dataset[i][key] for i in range(len(dataset))]) for key in dataset[0]}
+    world, pelvis = PRESETS["tiny"].loss, replace(PRESETS["tiny"].loss, position_frame="pelvis")
+    shifted = batch["clean_root"] + torch.tensor([0.3, -0.2, 0.1])  # the whole body moved, posed right
+    for weights, moved in ((world, True), (pelvis, False)):
+        terms = refiner_loss(batch["clean_rot6d"], shifted, batch, weights, data.parents)[1]
+        assert terms["root"].item() == pytest.approx(0.2, abs=1e-5)
+        assert (terms["position"].item() > 0.1) == moved and terms["position"].item() < 0.21
+    turned = batch["clean_rot6d"].clone()  # the pelvis tilted 30 degrees: every joint moves about it
+    tilt = torch.tensor([[1.0, 0.0, 0.0], [0.0, 0.866, -0.5], [0.0, 0.5, 0.866]])
+    turned[:, :, 0] = torch.as_tensor(
+        matrix_to_rot6d((tilt @ rot6d_to_matrix(batch["clean_rot6d"][:, :, 0])).numpy()), dtype=torch.float32
+    )
+    assert refiner_loss(turned, batch["clean_root"], batch, pelvis, data.parents)[1]["position"].item() > 0.05
+    (tmp_path / "bad.toml").write_text('[loss]\nposition_frame = "camera"\n')
+    with pytest.raises(ConfigError, match=r'\[loss\] position_frame = .camera.: allowed "world" or "pelvis"'):
+        load_config("tiny", tmp_path / "bad.toml")
+
+
 def test_mirrored_windows_are_valid_motion(shard_dir):
     from datagen.kinematics import forward_kinematics
     from datagen.mirror import mirror_vectors

@@ -34,10 +34,15 @@ def refiner_loss(
     clean_matrix = rot6d_to_matrix(batch["clean_rot6d"])
     pred_pos = forward_kinematics(pred_matrix, batch["rest_offsets"], pred_root.float(), parents)
     clean_pos = forward_kinematics(clean_matrix, batch["rest_offsets"], batch["clean_root"], parents)
+    position_error = pred_pos - clean_pos  # (B, T, J, 3)
+    if weights.position_frame == "pelvis":
+        # Each frame's joints relative to its pelvis: a root translation error (the root term's) no
+        # longer sets every joint's sign, so the L1 gradient reaches the pelvis rotation.
+        position_error = position_error - position_error[:, :, :1]
     terms = {
         "rotation": (matrix_to_rot6d(pred_matrix) - batch["clean_rot6d"]).abs().mean(),
         "root": (pred_root.float() - batch["clean_root"]).abs().mean(),
-        "position": (pred_pos - clean_pos).abs().mean(),
+        "position": position_error.abs().mean(),
         "velocity": (pred_pos.diff(dim=1) - clean_pos.diff(dim=1)).abs().mean(),
         "acceleration": (pred_pos.diff(n=2, dim=1) - clean_pos.diff(n=2, dim=1)).abs().mean(),
     }
