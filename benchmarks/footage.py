@@ -8,7 +8,8 @@ or the refiner shipped in the package). Reported per video, on the joint positio
 the clip's body: **jitter**, the mean joint acceleration magnitude (m/s², second
 differences), raw and refined and their ratio (goal: at most 0.3x); the **mean joint
 distance** between the raw and the refined stream (mm; goal: at most 60, the refiner
-must not move the actor somewhere else); and the speed kept (mean joint speed relative
+must not move the actor somewhere else), split into the pose's share (joints relative to
+the pelvis) and the pelvis's (where the actor stands); and the speed kept (mean joint speed relative
 to the pelvis, refined over raw). The same figures for an untrained network of the same
 shape (the identity) say what the path alone does: resampling a 29 or 29.97 fps video
 to the training rate and back already smooths a little. ``--save`` writes ``benchmarks/footage.json`` and a
@@ -132,6 +133,11 @@ def main() -> int:
             "jitter_raw_m_s2": mean_acceleration(raw, clip.fps),
             "jitter_refined_m_s2": mean_acceleration(refined, clip.fps),
             "mean_distance_mm": float(1000 * np.linalg.norm(refined - raw, axis=-1).mean()),
+            # the same split into the pose (joints relative to the pelvis) and where the actor is (the pelvis)
+            "pose_distance_mm": float(
+                1000 * np.linalg.norm((refined - refined[:, :1]) - (raw - raw[:, :1]), axis=-1).mean()
+            ),
+            "pelvis_distance_mm": float(1000 * np.linalg.norm(refined[:, 0] - raw[:, 0], axis=-1).mean()),
             "limb_speed_ratio": limb_speed(refined) / max(limb_speed(raw), 1e-12),
         }
         row["jitter_ratio"] = row["jitter_refined_m_s2"] / max(row["jitter_raw_m_s2"], 1e-12)
@@ -148,7 +154,8 @@ def main() -> int:
         for name, row in out["videos"].items():
             print(
                 f"{name}: jitter {row['jitter_raw_m_s2']:.2f} -> {row['jitter_refined_m_s2']:.2f} m/s^2 "
-                f"({row['jitter_ratio']:.2f}x), raw-to-refined {row['mean_distance_mm']:.1f} mm, "
+                f"({row['jitter_ratio']:.2f}x), raw-to-refined {row['mean_distance_mm']:.1f} mm (pose "
+                f"{row['pose_distance_mm']:.1f}, pelvis {row['pelvis_distance_mm']:.1f}), "
                 f"limb speed {row['limb_speed_ratio']:.2f}x raw, {row['frames']} frames (the path alone, an "
                 f"untrained network: {row['identity_jitter_ratio']:.2f}x, {row['identity_mean_distance_mm']:.1f} mm)"
             )
