@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/yaw_error.py [SHARDS ...] [--json]
 
 For every frame of every paired clip in the shards (default: ``build/corpus/shards`` and
-``data/heldout``): the clean body's heading relative to the camera (0 = facing it, ±180 =
+``data/heldout``, those present): the clean body's heading relative to the camera (0 = facing it, ±180 =
 its back to it; the camera's forward direction from the clip's per-frame extrinsics) and
 the noisy root's yaw minus the clean one's. Per 30-degree bin: the mean and median signed
 error and the mean absolute error, degrees. A mean that changes sign with the heading is a
@@ -85,16 +85,20 @@ def yaw_error_table(shard_folders: list[Path]) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("shards", nargs="*", type=Path, default=[ROOT / "build/corpus/shards", ROOT / "data/heldout"])
-    parser.add_argument("--json", action="store_true", help="print the table as JSON")
+    parser.add_argument(
+        "shards", nargs="*", type=Path, help="shard folders (default: the corpus and data/heldout, those present)"
+    )
+    parser.add_argument("--json", action="store_true", help="print the tables as one JSON object")
     args = parser.parse_args(argv)
-    for folder in args.shards:
-        table = yaw_error_table([folder])
-        if args.json:
-            print(json.dumps(table))
-            continue
+    folders = args.shards or [f for f in (ROOT / "build/corpus/shards", ROOT / "data/heldout") if f.is_dir()]
+    tables = [yaw_error_table([folder]) for folder in folders]
+    if args.json:
+        print(json.dumps({"benchmark": "yaw_error", "tables": tables}))
+        return 0
+    for table in tables:
         print(
-            f"{folder}: {table['clips']} clips, {table['frames']} frames, mean |yaw error| {table['mean_abs_error_deg']:.1f} deg"
+            f"{table['shards'][0]}: {table['clips']} clips, {table['frames']} frames, "
+            f"mean |yaw error| {table['mean_abs_error_deg']:.1f} deg"
         )
         print("  heading vs camera   frames   mean err  median err  mean |err|")
         for b in table["bins"]:

@@ -236,6 +236,8 @@ def test_the_readme_make_lines(tmp_path):
         ("shard_io.py", ["--clips", "2", "--frames", "30", "--repeats", "1"], {"frames", "clips"}),
         ("refine.py", ["--presets", "tiny", "--seconds", "2", "--stream-frames", "4"], set()),
         ("loader.py", ["--clips", "2", "--frames", "120", "--window", "32"], set()),
+        ("yaw_error.py", ["data/heldout"], {"tables"}),  # the committed held-out set
+        ("pelvis_error.py", [], {"table", "frames"}),
     ],
 )
 def test_the_cheap_benchmarks_run_and_print_json(script, args, keys):
@@ -249,3 +251,20 @@ def test_the_cheap_benchmarks_run_and_print_json(script, args, keys):
     assert result.returncode == 0, result.stderr[-2000:]
     figures = json.loads(result.stdout)
     assert isinstance(figures, dict) and figures and keys <= set(figures)
+    if script == "yaw_error.py":  # every frame in one heading bin
+        (table,) = figures["tables"]
+        assert sum(b["frames"] for b in table["bins"]) == table["frames"] > 0
+    if script == "pelvis_error.py":  # the raw stream's MPJPE is the one trainer eval reports for it
+        from datagen.metrics import clip_metrics
+        from datagen.shards import read_shard
+
+        errors, frames = [], []
+        for path in sorted((REPO / "data" / "heldout").glob("shard-*.h5")):
+            _, clips = read_shard(path)
+            for c in clips:
+                n, t = c.noisy, c.clean
+                m = clip_metrics(n.rotations_quat_wxyz, n.root_translation, t.rotations_quat_wxyz, t.root_translation,
+                                 c.rest_offsets, 30.0, ("mpjpe_mm",))  # fmt: skip
+                errors.append(m["mpjpe_mm"] * c.num_frames)
+                frames.append(c.num_frames)
+        assert figures["table"]["all"]["raw"]["mpjpe_mm"] == pytest.approx(sum(errors) / sum(frames), rel=1e-6)
