@@ -194,12 +194,7 @@ def evaluate_run(
             outputs["refiner"][clip.clip_id] = streaming.stream().run(clip.noisy_q, clip.noisy_root, clip.confidence)
         else:
             q, root, probability = refine_windows(
-                refiner.network,
-                clip.noisy_q,
-                clip.noisy_root,
-                clip.confidence,
-                config.data.window,
-                with_contacts=True,
+                refiner.network, clip.noisy_q, clip.noisy_root, clip.confidence, config.data.window, with_contacts=True
             )
             outputs["refiner"][clip.clip_id] = (q, root)
             if probability is not None:

@@ -166,8 +166,7 @@ class Refiner:
             raise CheckpointError(
                 f"{path}: its weights do not fit this code's model: {str(exc).splitlines()[0]}"
             ) from None
-        fps = float(state.get("fps", 30.0))
-        return cls(network.to(device), config.data.window, fps, config.model.causal, path)
+        return cls(network.to(device), config.data.window, float(state.get("fps", 30.0)), config.model.causal, path)
 
     def refine(
         self,
@@ -219,13 +218,7 @@ class Refiner:
             out_q, out_root = self.stream().run(q, root, conf)
         else:
             out_q, out_root, probability = refine_windows(
-                self.network,
-                q,
-                root,
-                conf.astype(np.float32),
-                self.window,
-                overlap,
-                with_contacts=True,
+                self.network, q, root, conf.astype(np.float32), self.window, overlap, with_contacts=True
             )
             if probability is not None:
                 contacts = probability > 0.5
@@ -271,13 +264,7 @@ class CausalStream:
         roots = np.stack([f[1] for f in self.frames])
         confs = np.stack([f[2] for f in self.frames]).astype(np.float32)
         inputs, turn, shift = _canonical_window(
-            quat_wxyz_to_rot6d(qs).astype(np.float32),
-            quat_wxyz_to_matrix(qs[:, 0]),
-            roots,
-            confs,
-            0,
-            len(qs),
-            qs[0, 0],
+            quat_wxyz_to_rot6d(qs).astype(np.float32), quat_wxyz_to_matrix(qs[:, 0]), roots, confs, 0, len(qs), qs[0, 0]
         )
         as_tensor = lambda x: torch.as_tensor(x[None], dtype=torch.float32)  # noqa: E731
         view = as_tensor(camera_view(turn))

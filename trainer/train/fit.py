@@ -192,14 +192,7 @@ def window_datasets(
             warn=lambda message: tell(rank, f"warning: {message}"),
         )
     train = WindowDataset(
-        data,
-        split["train"],
-        d.window,
-        d.stride,
-        d.mirror_probability,
-        o.seed,
-        clean_motion,
-        d.transplant_ratio,
+        data, split["train"], d.window, d.stride, d.mirror_probability, o.seed, clean_motion, d.transplant_ratio
     )
     if clean_motion is not None:
         tell(
