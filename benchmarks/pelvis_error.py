@@ -25,17 +25,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
-def pelvis_angle_deg(q: np.ndarray, truth_q: np.ndarray) -> np.ndarray:
-    """(T,) angle between two streams' root rotations (T, J, 4) quat_wxyz, degrees."""
-    dot = np.abs(
-        (q[:, 0] * truth_q[:, 0]).sum(-1) / np.linalg.norm(q[:, 0], axis=-1) / np.linalg.norm(truth_q[:, 0], axis=-1)
-    )
-    return np.degrees(2 * np.arccos(np.clip(dot, -1.0, 1.0)))
-
-
 def clip_rows(refiner, clip, fps: float) -> dict[str, dict[str, float]]:
     from datagen.kinematics import forward_kinematics
-    from datagen.metrics import mpjpe
+    from datagen.metrics import mpjpe, rotation_geodesic_error
 
     truth_q, truth_root = clip.clean.rotations_quat_wxyz, clip.clean.root_translation
     pose = lambda q, root: forward_kinematics(q, clip.rest_offsets, root).positions  # noqa: E731
@@ -51,7 +43,7 @@ def clip_rows(refiner, clip, fps: float) -> dict[str, dict[str, float]]:
         out[name] = {
             "mpjpe_mm": mpjpe(pose(q, root), truth),
             "mpjpe_true_pelvis_mm": mpjpe(pose(true_pelvis, root), truth),
-            "pelvis_angle_deg": float(pelvis_angle_deg(np.asarray(q, dtype=np.float64), truth_q).mean()),
+            "pelvis_angle_deg": rotation_geodesic_error(q[:, :1], truth_q[:, :1]),  # the root joint alone
         }
     return out
 
