@@ -18,15 +18,18 @@ class ConfigError(ValueError):
     """An invalid config field; the message names the file, the field, its value and what is allowed."""
 
 
-BAD_SHARDS = ("refuse", "skip")
+BAD_SHARDS = ("refuse", "skip")  # what training does with a shard that fails its checks
 # Where the position term measures joints: "world" (the root translation's error in every joint) or
 # "pelvis" (each frame's joints relative to its pelvis, as MPJPE scores them; the root term keeps
 # the translation)
 POSITION_FRAMES = ("world", "pelvis")
-ATTENTION = (
-    "full",
-    "factorized",
-)  # how the refiner's tokens attend (trainer/model.py)  # what training does with a shard that fails its checks
+ATTENTION = ("full", "factorized")  # how the refiner's tokens attend (trainer/model.py)
+# How a joint's 6D head output refines its noisy rotation (trainer/model.py): "additive" (added to
+# the noisy 6D, every joint), "composed-root" (the pelvis's output is a rotation composed onto the
+# noisy pelvis in the pelvis's own frame, so a correction does not depend on where in the window's
+# canonical frame the body faces or whether it stands; the other joints additive) or "composed"
+# (every joint composed in its own frame)
+ROTATION_RESIDUALS = ("additive", "composed-root", "composed")
 
 
 @dataclass(frozen=True)
@@ -47,6 +50,7 @@ class ModelConfig:
     # learned linear map: the estimator's yaw error depends on where the body faces relative to the
     # camera, which the canonical turn (docs/conventions.md) otherwise hides
     view_input: bool = False
+    rotation_residual: str = "additive"  # one of ROTATION_RESIDUALS
 
 
 @dataclass(frozen=True)
@@ -214,6 +218,12 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
             "0 with [model] causal = true (a centred Gaussian needs later frames)",
         ),
         (m.attention in ATTENTION, "[model] attention", m.attention, " or ".join(f'"{a}"' for a in ATTENTION)),
+        (
+            m.rotation_residual in ROTATION_RESIDUALS,
+            "[model] rotation_residual",
+            m.rotation_residual,
+            " or ".join(f'"{r}"' for r in ROTATION_RESIDUALS),
+        ),
         (d.window >= 3, "[data] window", d.window, "3 frames or more (acceleration needs 3)"),
         (d.window <= m.max_frames, "[data] window", d.window, f"at most [model] max_frames ({m.max_frames})"),
         (d.stride >= 1, "[data] stride", d.stride, "1 or more"),

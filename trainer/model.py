@@ -12,6 +12,11 @@ every token also gets the camera's forward direction in the window's canonical f
 the network knows where the body faces relative to the camera. Two heads output a 6D
 delta per joint and a translation delta per frame, added to the noisy input; both are
 zero-initialised, so the untrained model returns its input exactly. With
+``rotation_residual = "composed-root"`` (or ``"composed"``) the pelvis's (or every joint's)
+6D output is instead a rotation (the zero output the identity) composed onto the noisy one in
+that joint's own frame: an added 6D delta moves a rotation by an amount that depends on the
+rotation itself, so one learned on upright bodies facing the window's first heading pulls a
+spinning or lying body towards that pose. With
 ``contact_head`` a third head reads each foot's token (``*_foot``) and gives a logit per
 foot and frame that the foot is planted (trained on the clean motion's contacts; the
 refiner's foot lock pins the feet it calls planted). With
@@ -29,6 +34,9 @@ from torch import nn
 
 from datagen.metrics import FOOT_JOINTS
 from trainer.config import ModelConfig
+from trainer.torch_rotations import matrix_to_rot6d, rot6d_to_matrix
+
+IDENTITY_ROT6D = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0)  # the first two columns of the identity
 
 
 class EncoderLayer(nn.Module):
@@ -164,7 +172,8 @@ class RefinerNetwork(nn.Module):
             for layer in self.layers:
                 x = layer(x, mask)
         x = self.norm(x).view(B, T, J + 1, -1)
-        rot6d, root = noisy_rot6d + self.rotation_head(x[:, :, :J]), noisy_root + self.root_head(x[:, :, J])
+        rot6d = refined_rotations(noisy_rot6d, self.rotation_head(x[:, :, :J]), self.config.rotation_residual)
+        root = noisy_root + self.root_head(x[:, :, J])
         if self.config.output_sigma > 0:
             smoothed = low_pass_over_time(torch.cat([rot6d.reshape(B, T, J * 6), root], -1), self.low_pass_taps)
             rot6d, root = smoothed[..., : J * 6].reshape(B, T, J, 6), smoothed[..., J * 6 :]
@@ -172,6 +181,21 @@ class RefinerNetwork(nn.Module):
             return rot6d, root
         contacts = None if self.contact_head is None else self.contact_head(x[:, :, list(FOOT_JOINTS)])[..., 0]
         return rot6d, root, contacts
+
+
+def refined_rotations(noisy_rot6d: torch.Tensor, delta: torch.Tensor, residual: str) -> torch.Tensor:
+    """(B, T, J, 6) noisy 6D and head outputs -> (B, T, J, 6) refined, as ``[model] rotation_residual`` says."""
+    if residual == "additive":
+        return noisy_rot6d + delta
+    composed = slice(None) if residual == "composed" else slice(0, 1)
+    identity = torch.tensor(IDENTITY_ROT6D, dtype=delta.dtype, device=delta.device)
+    turned = rot6d_to_matrix(noisy_rot6d[:, :, composed].float()) @ rot6d_to_matrix(
+        (delta[:, :, composed] + identity).float()
+    )
+    turned = matrix_to_rot6d(turned).to(noisy_rot6d.dtype)
+    if residual == "composed":
+        return turned
+    return torch.cat([turned, noisy_rot6d[:, :, 1:] + delta[:, :, 1:]], dim=2)
 
 
 def gaussian_taps(sigma: float) -> torch.Tensor:

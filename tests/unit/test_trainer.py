@@ -485,6 +485,39 @@ def test_the_output_low_pass_is_the_gaussian_baseline_and_trains_through(tmp_pat
         load_config("tiny", bad)
 
 
+@pytest.mark.parametrize("residual", ["composed-root", "composed"])
+def test_a_composed_rotation_residual_turns_with_the_body(tmp_path, residual):
+    """A composed pelvis correction is the same in the pelvis's own frame wherever the body faces
+    (an added 6D one is not); the untrained model is still the identity; a bad value is named."""
+    from scipy.spatial.transform import Rotation
+
+    from trainer.model import refined_rotations
+    from trainer.torch_rotations import matrix_to_rot6d, rot6d_to_matrix
+
+    torch.manual_seed(0)
+    pose = torch.as_tensor(Rotation.random(2 * 4 * 24, random_state=1).as_matrix(), dtype=torch.float32)
+    noisy = matrix_to_rot6d(pose.view(2, 4, 24, 3, 3))
+    turn = torch.as_tensor(Rotation.from_euler("z", 2.5).as_matrix(), dtype=torch.float32)
+    turned = noisy.clone()
+    turned[:, :, 0] = matrix_to_rot6d(turn @ rot6d_to_matrix(noisy[:, :, 0]))
+    delta = 0.3 * torch.randn(2, 4, 24, 6)
+    for kind, equivariant in (("additive", False), (residual, True)):
+        out = rot6d_to_matrix(refined_rotations(noisy, delta, kind)[:, :, 0])
+        out_turned = rot6d_to_matrix(refined_rotations(turned, delta, kind)[:, :, 0])
+        assert torch.allclose(turn @ out, out_turned, atol=1e-5) == equivariant, kind
+    others = refined_rotations(noisy, delta, residual)[:, :, 1:]
+    assert torch.allclose(others, noisy[:, :, 1:] + delta[:, :, 1:]) == (residual == "composed-root")
+    model = RefinerNetwork(replace(PRESETS["tiny"].model, rotation_residual=residual))
+    rot, _ = model(noisy, torch.rand(2, 4, 24), torch.randn(2, 4, 3))
+    torch.testing.assert_close(rot, noisy, atol=1e-5, rtol=0)
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[model]\nrotation_residual = "multiplied"\n')
+    with pytest.raises(
+        ConfigError, match=r"rotation_residual = 'multiplied': allowed \"additive\" or \"composed-root\""
+    ):
+        load_config("tiny", bad)
+
+
 def test_shards_at_another_frame_rate_are_left_out_and_said(tmp_path):
     """Dropped-frame variants sit in shards of their own rate: the load keeps the rate most
     clips have and names what it left out; another skeleton is still refused."""
