@@ -158,7 +158,8 @@ def seam_jump(root: np.ndarray, seams: list[int]) -> float:
 
 def test_foot_lock_is_on_by_default_and_no_foot_lock_leaves_the_networks_output(pairs_shard, tmp_path, capsys):
     """An identity network whose contact head calls both feet planted on every frame: by default the
-    feet are pinned (the legs change, nothing else does); --no-foot-lock returns the input exactly."""
+    feet are pinned (the root moves in xy and the legs change, nothing else does); --no-foot-lock
+    returns the input exactly."""
     network = RefinerNetwork(PRESETS["tiny"].model)
     with torch.no_grad():
         network.contact_head.bias.fill_(4.0)
@@ -171,6 +172,8 @@ def test_foot_lock_is_on_by_default_and_no_foot_lock_leaves_the_networks_output(
         outputs[name] = load_input(out, "amass")[0]
     clip = load_input(pairs_shard)[0]
     np.testing.assert_allclose(outputs["unlocked"].rotations_quat_wxyz, clip.rotations_quat_wxyz, atol=1e-6)
+    np.testing.assert_allclose(outputs["unlocked"].root_translation, clip.root_translation, atol=1e-6)
+    np.testing.assert_allclose(outputs["locked"].root_translation[:, 2], clip.root_translation[:, 2], atol=1e-6)
     locked = outputs["locked"].rotations_quat_wxyz
     legs = [JOINT_INDEX[f"{side}_{part}"] for side in ("left", "right") for part in ("hip", "knee", "ankle")]
     others = [j for j in range(len(JOINT_NAMES)) if j not in legs]
@@ -178,8 +181,10 @@ def test_foot_lock_is_on_by_default_and_no_foot_lock_leaves_the_networks_output(
         np.abs(np.sum(locked[:, others] * clip.rotations_quat_wxyz[:, others], -1)), 1, atol=1e-6
     )
     toe = JOINT_INDEX["left_foot"]
-    travel = lambda q: np.ptp(positions(q, clip.root_translation, clip.offsets)[:, toe, :2], axis=0).max()  # noqa: E731
-    assert travel(locked) < 0.5 * travel(clip.rotations_quat_wxyz)  # pinned as far as the leg reaches
+    travel = lambda q, root: np.ptp(positions(q, root, clip.offsets)[:, toe, :2], axis=0).max()  # noqa: E731
+    assert travel(locked, outputs["locked"].root_translation) < 0.5 * travel(
+        clip.rotations_quat_wxyz, clip.root_translation
+    )  # pinned as far as the root and the leg reach
 
 
 def test_long_clips_are_refined_without_seams():

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from datagen.kinematics import forward_kinematics
-from datagen.metrics import FOOT_JOINTS, foot_contacts, foot_skating
+from datagen.metrics import FOOT_JOINTS, foot_contacts, foot_skating, mpjpe
 from datagen.motion.procedural import generate_clip
 from datagen.rotations import axis_angle_to_quat_wxyz, quat_wxyz_to_axis_angle
 from trainer.refine.foot_lock import LEGS, contact_runs, foot_lock, pin_offsets, two_bone_ik
@@ -51,9 +51,9 @@ def test_two_bone_ik_puts_the_ankle_on_a_reachable_target(rng):
 def test_foot_lock_pins_planted_feet_within_5_mm_and_leaves_swinging_feet_alone(rng):
     clip, noisy, contacts = jittered_walk(rng)
     assert contacts[:, 0].any() and contacts[:, 1].any() and not contacts.all()
-    locked = foot_lock(noisy, clip.root_translation, clip.offsets, contacts, blend=4)
+    locked, root = foot_lock(noisy, clip.root_translation, clip.offsets, contacts, blend=4)
     before = forward_kinematics(noisy, clip.offsets, clip.root_translation).positions
-    after = forward_kinematics(locked, clip.offsets, clip.root_translation).positions
+    after = forward_kinematics(locked, clip.offsets, root).positions
     for side, toe in enumerate(FOOT_JOINTS):
         for start, stop in contact_runs(contacts[:, side]):
             xy = after[start:stop, toe, :2]
@@ -66,12 +66,32 @@ def test_foot_lock_pins_planted_feet_within_5_mm_and_leaves_swinging_feet_alone(
                                   np.delete(noisy, [j for leg in LEGS for j in leg[:3]], axis=1))  # fmt: skip
     clean = forward_kinematics(clip.rotations_quat_wxyz, clip.offsets, clip.root_translation).positions
     assert foot_skating(after, clean, fps=clip.fps) < 0.3 * foot_skating(before, clean, fps=clip.fps)
-    np.testing.assert_allclose(after[:, 0], before[:, 0])  # the pelvis does not move
+    # The root moves in xy only, and only near contacts.
+    np.testing.assert_array_equal(root[:, 2], clip.root_translation[:, 2])
+    near_any = np.convolve(contacts.any(axis=1).astype(float), np.ones(9), mode="same") > 0
+    np.testing.assert_array_equal(root[~near_any], clip.root_translation[~near_any])
+
+
+def test_a_wandering_root_is_fixed_by_moving_the_root_not_the_legs(rng):
+    """The estimator's root drifts while its pose is right: foot lock pins the planted feet and the
+    pelvis-relative pose (what MPJPE scores) stays within a millimetre of the input's."""
+    clip, _, contacts = jittered_walk(rng)
+    drift = np.cumsum(rng.normal(0, 0.004, (len(clip.root_translation), 3)), axis=0)
+    drift[:, 2] = 0.0
+    wandering = clip.root_translation + drift
+    locked, root = foot_lock(clip.rotations_quat_wxyz, wandering, clip.offsets, contacts, blend=4)
+    before = forward_kinematics(clip.rotations_quat_wxyz, clip.offsets, wandering).positions
+    after = forward_kinematics(locked, clip.offsets, root).positions
+    clean = forward_kinematics(clip.rotations_quat_wxyz, clip.offsets, clip.root_translation).positions
+    assert foot_skating(after, clean, fps=clip.fps) < 0.3 * foot_skating(before, clean, fps=clip.fps)
+    assert mpjpe(after, before) < 1.0  # mm
+    assert np.abs(root - wandering).max() > 0.01  # the root is what moved
 
 
 def test_foot_lock_without_contacts_is_the_identity_and_refuses_a_bad_mask(rng):
     clip, noisy, _ = jittered_walk(rng)
-    np.testing.assert_array_equal(foot_lock(noisy, clip.root_translation, clip.offsets, np.zeros((len(noisy), 2))),
-                                  noisy)  # fmt: skip
+    locked, root = foot_lock(noisy, clip.root_translation, clip.offsets, np.zeros((len(noisy), 2)))
+    np.testing.assert_array_equal(locked, noisy)
+    np.testing.assert_array_equal(root, clip.root_translation)
     with pytest.raises(ValueError, match=r"contacts must be \(T, 2\)"):
         foot_lock(noisy, clip.root_translation, clip.offsets, np.zeros((len(noisy), 3)))

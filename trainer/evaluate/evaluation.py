@@ -199,9 +199,8 @@ def evaluate_run(
             outputs["refiner"][clip.clip_id] = (q, root)
             if probability is not None:
                 predicted[clip.clip_id] = probability > 0.5
-                outputs["refiner_foot_lock"][clip.clip_id] = (
-                    foot_lock(q, root, clip.rest_offsets, predicted[clip.clip_id]),
-                    root,
+                outputs["refiner_foot_lock"][clip.clip_id] = foot_lock(
+                    q, root, clip.rest_offsets, predicted[clip.clip_id]
                 )
 
     per_clip = {

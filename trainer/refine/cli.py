@@ -60,7 +60,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         dest="foot_lock",
         action="store_false",
         help="leave planted feet as the network refines them (default: feet the contact head calls planted are "
-        "pinned by two-bone IK on the input's body; models without a contact head and --causal never lock)",
+        "pinned, by moving the root in xy and then by two-bone IK on the input's body; models without a contact "
+        "head and --causal never lock)",
     )
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.set_defaults(func=run)

@@ -1,14 +1,20 @@
-"""Foot lock: planted feet pinned where they stand by two-bone IK, blended in and out.
+"""Foot lock: planted feet pinned where they stand, by the root first and two-bone IK after,
+blended in and out.
 
 A refined stream still lets a planted foot creep a few millimetres a frame. Given which
 foot is down on which frame (the refiner's contact head, or any (T, 2) contact mask), each
 run of contact frames pins that foot's toe-base joint (``*_foot``, the joint foot skating
-is measured on) at the run's mean floor position (xy; height is left as refined). The
-correction moves the whole foot, its orientation kept, and the hip and knee rotations are
-solved analytically so the ankle lands where the moved foot needs it (the knee stays in
-the leg's plane). Around each run the correction fades to nothing over ``blend`` frames,
-so the leg does not snap; frames farther than that from any contact are returned
-unchanged, bit for bit.
+is measured on) at the run's mean floor position (xy; height is left as refined). Most of
+a planted foot's creep is the root's: the estimator's root translation wanders (depth most
+of all) while the legs are about right. So the root moves first, on each frame by the mean
+correction of the feet being pinned there (xy): a single planted foot is then pinned with
+the pose untouched, and the pelvis-relative pose (what MPJPE scores) keeps the refiner's.
+What is left, two planted feet that disagree, is solved on the legs: the correction moves
+the whole foot, its orientation kept, and the hip and knee rotations are solved
+analytically so the ankle lands where the moved foot needs it (the knee stays in the
+leg's plane). Around each run the correction fades to nothing over ``blend`` frames, so
+neither the body nor the leg snaps; frames farther than that from any contact are
+returned unchanged, bit for bit.
 """
 
 from __future__ import annotations
@@ -91,20 +97,40 @@ def two_bone_ik(
     return hip_turn, knee_turn
 
 
-def foot_lock(
+def root_shift(
     local_quat_wxyz: np.ndarray,
     root_translation: np.ndarray,
     offsets: np.ndarray,
     contacts: np.ndarray,
     blend: int = DEFAULT_BLEND_FRAMES,
 ) -> np.ndarray:
+    """(T, 24, 4), (T, 3), (24, 3), (T, 2) bool -> (T, 3) root translation moved in xy, on each
+    frame, by the mean of the pin corrections (:func:`pin_offsets`) of the feet being pinned there
+    (zero, exactly, where none is)."""
+    toes = forward_kinematics(local_quat_wxyz, offsets, root_translation).positions[:, [leg[3] for leg in LEGS], :2]
+    shifts = np.stack([pin_offsets(toes[:, side], contacts[:, side], blend) for side in range(2)])  # (2, T, 2)
+    pinned = np.any(shifts != 0.0, axis=-1)  # (2, T)
+    root = np.array(root_translation, dtype=np.float64, copy=True)
+    root[:, :2] += shifts.sum(axis=0) / np.maximum(pinned.sum(axis=0), 1)[:, None]
+    return root
+
+
+def foot_lock(
+    local_quat_wxyz: np.ndarray,
+    root_translation: np.ndarray,
+    offsets: np.ndarray,
+    contacts: np.ndarray,
+    blend: int = DEFAULT_BLEND_FRAMES,
+) -> tuple[np.ndarray, np.ndarray]:
     """Pin planted feet: (T, 24, 4) local quat_wxyz, (T, 3) root, (24, 3) rest offsets, (T, 2) bool
     contacts [left, right] -> (T, 24, 4) local rotations with the hips, knees and ankles of the
-    locked frames re-solved (every other joint, the root translation and unlocked frames unchanged)."""
+    locked frames re-solved (every other joint and unlocked frames unchanged) and the (T, 3) root
+    translation moved in xy near contacts (:func:`root_shift`; its height and far frames unchanged)."""
     q = np.asarray(local_quat_wxyz, dtype=np.float64)
     contacts = np.asarray(contacts, dtype=bool)
     if contacts.shape != (len(q), 2):
         raise ValueError(f"contacts must be (T, 2) = ({len(q)}, 2) [left, right], got {contacts.shape}")
+    root_translation = root_shift(q, root_translation, offsets, contacts, blend)
     fk = forward_kinematics(q, offsets, root_translation)
     positions, rotations = fk.positions, fk.rotations.copy()
     resolved = np.zeros(q.shape[:2], dtype=bool)  # (T, J): the joints whose rotations the lock re-solved
@@ -127,4 +153,4 @@ def foot_lock(
         local = matrix_to_quat_wxyz(global_to_local_rotations(rotations[frames], PARENTS))
         local = np.where((np.sum(local * q[frames], axis=-1) < 0)[..., None], -local, local)  # same hemisphere
         out[frames] = np.where(resolved[frames][..., None], local, q[frames])
-    return out
+    return out, root_translation

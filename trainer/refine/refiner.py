@@ -224,7 +224,7 @@ class Refiner:
                 contacts = probability > 0.5
                 if foot_lock:
                     body = canonical_rest_offsets() if offsets is None else np.asarray(offsets, dtype=np.float64)
-                    out_q = lock_feet(out_q, out_root, body, contacts)
+                    out_q, out_root = lock_feet(out_q, out_root, body, contacts)
         if resample:  # back onto the input's own frames
             at = np.interp(np.arange(T), inner, np.arange(len(inner)))
             out_q, out_root = interpolate_motion(out_q, out_root, at)
