@@ -1,11 +1,12 @@
 import numpy as np
 import pytest
 
+import trainer.refine.foot_lock as foot_lock_module
 from datagen.kinematics import forward_kinematics
 from datagen.metrics import FOOT_JOINTS, foot_contacts, foot_skating, mpjpe
 from datagen.motion.procedural import generate_clip
 from datagen.rotations import axis_angle_to_quat_wxyz, quat_wxyz_to_axis_angle
-from trainer.refine.foot_lock import LEGS, contact_runs, foot_lock, pin_offsets, two_bone_ik
+from trainer.refine.foot_lock import LEGS, ROOT_SHIFT_SIGMA, contact_runs, foot_lock, pin_offsets, two_bone_ik
 
 
 def jittered_walk(rng, noise_deg: float = 1.5):
@@ -66,26 +67,36 @@ def test_foot_lock_pins_planted_feet_within_5_mm_and_leaves_swinging_feet_alone(
                                   np.delete(noisy, [j for leg in LEGS for j in leg[:3]], axis=1))  # fmt: skip
     clean = forward_kinematics(clip.rotations_quat_wxyz, clip.offsets, clip.root_translation).positions
     assert foot_skating(after, clean, fps=clip.fps) < 0.3 * foot_skating(before, clean, fps=clip.fps)
-    # The root moves in xy only, and only near contacts.
+    # The root moves in xy only, and only near contacts (the blend plus the low-pass's reach).
     np.testing.assert_array_equal(root[:, 2], clip.root_translation[:, 2])
-    near_any = np.convolve(contacts.any(axis=1).astype(float), np.ones(9), mode="same") > 0
-    np.testing.assert_array_equal(root[~near_any], clip.root_translation[~near_any])
+    early = contacts.copy()
+    early[40:] = False
+    _, root = foot_lock(noisy, clip.root_translation, clip.offsets, early, blend=4)
+    reach = 4 + int(4 * ROOT_SHIFT_SIGMA + 0.5)
+    np.testing.assert_array_equal(root[40 + reach :], clip.root_translation[40 + reach :])
+    assert np.abs(root[:40] - clip.root_translation[:40]).max() > 0
 
 
-def test_a_wandering_root_is_fixed_by_moving_the_root_not_the_legs(rng):
-    """The estimator's root drifts while its pose is right: foot lock pins the planted feet and the
-    pelvis-relative pose (what MPJPE scores) stays within a millimetre of the input's."""
+def test_a_wandering_root_is_fixed_by_moving_the_root_not_the_legs(rng, monkeypatch):
+    """The estimator's root drifts slowly (depth) while its pose is right: foot lock pins the planted
+    feet, the root taking most of the correction: the pelvis-relative pose (what MPJPE scores)
+    changes clearly less than pinning with the legs alone changes it (the legs take the rest, the
+    fast part the root's low-pass leaves)."""
     clip, _, contacts = jittered_walk(rng)
-    drift = np.cumsum(rng.normal(0, 0.004, (len(clip.root_translation), 3)), axis=0)
-    drift[:, 2] = 0.0
+    t = np.arange(len(clip.root_translation)) / clip.fps
+    drift = np.stack([0.08 * np.sin(2.1 * t + 0.3), 0.05 * np.sin(1.3 * t), 0 * t], axis=-1)
     wandering = clip.root_translation + drift
     locked, root = foot_lock(clip.rotations_quat_wxyz, wandering, clip.offsets, contacts, blend=4)
     before = forward_kinematics(clip.rotations_quat_wxyz, clip.offsets, wandering).positions
     after = forward_kinematics(locked, clip.offsets, root).positions
     clean = forward_kinematics(clip.rotations_quat_wxyz, clip.offsets, clip.root_translation).positions
     assert foot_skating(after, clean, fps=clip.fps) < 0.3 * foot_skating(before, clean, fps=clip.fps)
-    assert mpjpe(after, before) < 1.0  # mm
     assert np.abs(root - wandering).max() > 0.01  # the root is what moved
+    monkeypatch.setattr(foot_lock_module, "root_shift", lambda q, root, *args: np.array(root))
+    legs_only, same_root = foot_lock(clip.rotations_quat_wxyz, wandering, clip.offsets, contacts, blend=4)
+    np.testing.assert_array_equal(same_root, wandering)
+    legs_only_cost = mpjpe(forward_kinematics(legs_only, clip.offsets, wandering).positions, before)
+    assert mpjpe(after, before) < 0.75 * legs_only_cost, legs_only_cost
 
 
 def test_foot_lock_without_contacts_is_the_identity_and_refuses_a_bad_mask(rng):

@@ -7,19 +7,23 @@ run of contact frames pins that foot's toe-base joint (``*_foot``, the joint foo
 is measured on) at the run's mean floor position (xy; height is left as refined). Most of
 a planted foot's creep is the root's: the estimator's root translation wanders (depth most
 of all) while the legs are about right. So the root moves first, on each frame by the mean
-correction of the feet being pinned there (xy): a single planted foot is then pinned with
-the pose untouched, and the pelvis-relative pose (what MPJPE scores) keeps the refiner's.
-What is left, two planted feet that disagree, is solved on the legs: the correction moves
+correction of the feet being pinned there (xy), low-passed over time (Gaussian, sigma
+``ROOT_SHIFT_SIGMA`` frames: a root that followed every frame's toe jitter would shake the
+whole body): a slowly wandering root is pinned with the pose untouched, and the
+pelvis-relative pose (what MPJPE scores) keeps the refiner's. What is left (the fast part,
+and two planted feet that disagree) is solved on the legs: the correction moves
 the whole foot, its orientation kept, and the hip and knee rotations are solved
 analytically so the ankle lands where the moved foot needs it (the knee stays in the
 leg's plane). Around each run the correction fades to nothing over ``blend`` frames, so
-neither the body nor the leg snaps; frames farther than that from any contact are
-returned unchanged, bit for bit.
+neither the body nor the leg snaps; the legs of frames farther than that from any contact,
+and the root of frames farther than that plus the low-pass's reach (4 sigma), are returned
+unchanged, bit for bit.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 from scipy.spatial.transform import Rotation
 
 from datagen.kinematics import forward_kinematics, global_to_local_rotations
@@ -32,6 +36,9 @@ LEGS = tuple(
 )
 DEFAULT_BLEND_FRAMES = 4
 REACH = 0.9999  # of the leg's length: a fully straight knee has no plane to bend in
+# Frames; on the held-out set (benchmarks/README: the shipped refiner) 2 took the acceleration
+# error with foot lock from 7.89 (unsmoothed) to 7.19 mm/frame^2, skating and MPJPE unchanged.
+ROOT_SHIFT_SIGMA = 2.0
 
 
 def contact_runs(contact: np.ndarray) -> list[tuple[int, int]]:
@@ -105,13 +112,17 @@ def root_shift(
     blend: int = DEFAULT_BLEND_FRAMES,
 ) -> np.ndarray:
     """(T, 24, 4), (T, 3), (24, 3), (T, 2) bool -> (T, 3) root translation moved in xy, on each
-    frame, by the mean of the pin corrections (:func:`pin_offsets`) of the feet being pinned there
-    (zero, exactly, where none is)."""
+    frame, by the mean of the pin corrections (:func:`pin_offsets`) of the feet being pinned there,
+    low-passed (``ROOT_SHIFT_SIGMA``); exactly unchanged beyond the low-pass's reach of them."""
     toes = forward_kinematics(local_quat_wxyz, offsets, root_translation).positions[:, [leg[3] for leg in LEGS], :2]
     shifts = np.stack([pin_offsets(toes[:, side], contacts[:, side], blend) for side in range(2)])  # (2, T, 2)
     pinned = np.any(shifts != 0.0, axis=-1)  # (2, T)
+    shift = shifts.sum(axis=0) / np.maximum(pinned.sum(axis=0), 1)[:, None]
+    radius = int(4.0 * ROOT_SHIFT_SIGMA + 0.5)
+    reached = np.convolve(pinned.any(axis=0).astype(float), np.ones(2 * radius + 1), mode="same") > 0
+    shift = np.where(reached[:, None], gaussian_filter1d(shift, ROOT_SHIFT_SIGMA, axis=0, mode="nearest"), 0.0)
     root = np.array(root_translation, dtype=np.float64, copy=True)
-    root[:, :2] += shifts.sum(axis=0) / np.maximum(pinned.sum(axis=0), 1)[:, None]
+    root[:, :2] += shift
     return root
 
 
