@@ -51,6 +51,9 @@ class ModelConfig:
     # camera, which the canonical turn (docs/conventions.md) otherwise hides
     view_input: bool = False
     rotation_residual: str = "additive"  # one of ROTATION_RESIDUALS
+    # A learned per-token, per-frame gate between the low-passed and the unfiltered refined stream
+    # (needs output_sigma > 0): the fixed low-pass damps fast limbs as much as jitter
+    output_gate: bool = False
 
 
 @dataclass(frozen=True)
@@ -218,6 +221,12 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
             "0 with [model] causal = true (a centred Gaussian needs later frames)",
         ),
         (m.attention in ATTENTION, "[model] attention", m.attention, " or ".join(f'"{a}"' for a in ATTENTION)),
+        (
+            not (m.output_gate and m.output_sigma == 0),
+            "[model] output_gate",
+            m.output_gate,
+            "false unless [model] output_sigma > 0 (it gates the low-pass)",
+        ),
         (
             m.rotation_residual in ROTATION_RESIDUALS,
             "[model] rotation_residual",

@@ -23,7 +23,10 @@ refiner's foot lock pins the feet it calls planted). With
 ``output_sigma`` > 0 the refined stream then passes a fixed Gaussian low-pass over time
 (the same kernel and edge handling as the Gaussian baseline), inside the network so
 training learns residuals that survive it: the heads correct pose, the low-pass keeps
-the estimator's frame-to-frame jitter out (measured in the README's evaluation).
+the estimator's frame-to-frame jitter out (measured in the README's evaluation). With
+``output_gate`` a fourth head gives each token a gate per frame between the low-passed and
+the unfiltered stream (sigmoid; it starts mostly low-passed), so fast limbs can keep their
+speed where the fixed low-pass would damp them with the jitter.
 """
 
 from __future__ import annotations
@@ -120,6 +123,10 @@ class RefinerNetwork(nn.Module):
         if self.contact_head is not None:  # the untrained model calls no foot planted, so locks nothing
             nn.init.zeros_(self.contact_head.weight)
             nn.init.constant_(self.contact_head.bias, -4.0)
+        self.gate_head = nn.Linear(d, 1) if config.output_gate else None
+        if self.gate_head is not None:  # starts mostly low-passed (sigmoid(-2) = 0.12 unfiltered)
+            nn.init.zeros_(self.gate_head.weight)
+            nn.init.constant_(self.gate_head.bias, -2.0)
         # Not saved: the taps follow from the config, so checkpoints keep their keys.
         taps = gaussian_taps(config.output_sigma) if config.output_sigma > 0 else torch.ones(1)
         self.register_buffer("low_pass_taps", taps, persistent=False)
@@ -175,7 +182,14 @@ class RefinerNetwork(nn.Module):
         rot6d = refined_rotations(noisy_rot6d, self.rotation_head(x[:, :, :J]), self.config.rotation_residual)
         root = noisy_root + self.root_head(x[:, :, J])
         if self.config.output_sigma > 0:
-            smoothed = low_pass_over_time(torch.cat([rot6d.reshape(B, T, J * 6), root], -1), self.low_pass_taps)
+            stream = torch.cat([rot6d.reshape(B, T, J * 6), root], -1)
+            smoothed = low_pass_over_time(stream, self.low_pass_taps)
+            if self.gate_head is not None:  # (B, T, J + 1, 1) -> one gate per channel of its token
+                gate = torch.sigmoid(self.gate_head(x))
+                gate = torch.cat(
+                    [gate[:, :, :J].expand(B, T, J, 6).reshape(B, T, J * 6), gate[:, :, J].expand(B, T, 3)], -1
+                )
+                smoothed = smoothed + gate * (stream - smoothed)
             rot6d, root = smoothed[..., : J * 6].reshape(B, T, J, 6), smoothed[..., J * 6 :]
         if not with_contacts:
             return rot6d, root

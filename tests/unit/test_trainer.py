@@ -518,6 +518,29 @@ def test_a_composed_rotation_residual_turns_with_the_body(tmp_path, residual):
         load_config("tiny", bad)
 
 
+def test_the_output_gate_lets_tokens_through_the_low_pass_and_trains(tmp_path):
+    """A gated model's refined stream sits between the low-passed and the unfiltered one, per token
+    and frame; it starts mostly low-passed, its gate learns, and it needs a low-pass to gate."""
+    from trainer.evaluate.filters import gaussian
+
+    torch.manual_seed(0)
+    model = RefinerNetwork(replace(PRESETS["tiny"].model, output_sigma=2.0, output_gate=True))
+    x, conf, root = torch.randn(2, 20, 24, 6), torch.rand(2, 20, 24), torch.randn(2, 20, 3)
+    rot, out_root = model(x, conf, root)  # untrained: no deltas, every gate sigmoid(-2)
+    open_share = torch.sigmoid(torch.tensor(-2.0)).item()
+    smoothed = gaussian(x[0].reshape(20, -1).numpy(), 2.0).reshape(20, 24, 6)
+    np.testing.assert_allclose(rot[0].detach().numpy(), smoothed + open_share * (x[0].numpy() - smoothed), atol=1e-5)
+    assert np.abs(rot[0].detach().numpy() - smoothed).max() > 0.01  # not the low-pass alone
+    (rot.square().sum() + out_root.square().sum()).backward()
+    assert model.gate_head.weight.grad.abs().sum() > 0
+    bad = tmp_path / "gate.toml"
+    bad.write_text("[model]\noutput_sigma = 0.0\noutput_gate = true\n")
+    with pytest.raises(
+        ConfigError, match=r"\[model\] output_gate = True: allowed false unless \[model\] output_sigma > 0"
+    ):
+        load_config("tiny", bad)
+
+
 def test_shards_at_another_frame_rate_are_left_out_and_said(tmp_path):
     """Dropped-frame variants sit in shards of their own rate: the load keeps the rate most
     clips have and names what it left out; another skeleton is still refused."""
