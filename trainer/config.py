@@ -100,6 +100,9 @@ class LossConfig:
     position: float = 1.0  # L1 on FK joint positions, metres
     velocity: float = 1.0  # L1 on joint velocity, metres per frame
     acceleration: float = 1.0  # L1 on joint acceleration, metres per frame^2
+    # > 0: L1 on each joint's speed relative to the pelvis (metres per frame, the magnitude only):
+    # the velocity term is least when a limb whose phase is uncertain is damped, this one is not
+    speed: float = 0.0
     contact: float = 0.05  # binary cross-entropy of the contact head against the clean motion's foot contacts
     position_frame: str = "world"  # one of POSITION_FRAMES
 

@@ -251,6 +251,30 @@ def test_the_pelvis_relative_position_term_leaves_the_translation_to_the_root_te
         load_config("tiny", tmp_path / "bad.toml")
 
 
+def test_the_speed_term_charges_damped_limbs_and_reads_only_speed(shard_dir):
+    from trainer.model import gaussian_taps, low_pass_over_time
+    from trainer.train.losses import limb_speed
+
+    data = load_shards([shard_dir])
+    dataset = WindowDataset(data, [c.clip_id for c in data.clips[:2]], window=16, stride=16)
+    batch = {key: torch.stack([dataset[i][key] for i in range(len(dataset))]) for key in dataset[0]}
+    weights = replace(PRESETS["tiny"].loss, speed=1.0)
+    exact = refiner_loss(batch["clean_rot6d"], batch["clean_root"], batch, weights, data.parents)[1]
+    assert exact["speed"].item() < 1e-5
+    assert (
+        "speed"
+        not in refiner_loss(batch["clean_rot6d"], batch["clean_root"], batch, PRESETS["tiny"].loss, data.parents)[1]
+    )
+    B, T, J, _ = batch["clean_rot6d"].shape
+    damped = low_pass_over_time(batch["clean_rot6d"].reshape(B, T, J * 6), gaussian_taps(3.0)).reshape(B, T, J, 6)
+    assert refiner_loss(damped, batch["clean_root"], batch, weights, data.parents)[1]["speed"].item() > 1e-3
+    # Magnitude only: every joint reflected through the pelvis moves as fast, the other way.
+    p = torch.randn(2, 8, 24, 3)
+    reflected = 2 * p[:, :, :1] - p
+    torch.testing.assert_close(limb_speed(reflected), limb_speed(p))
+    assert limb_speed(p).shape == (2, 7, 23)
+
+
 def test_mirrored_windows_are_valid_motion(shard_dir):
     from datagen.kinematics import forward_kinematics
     from datagen.mirror import mirror_vectors

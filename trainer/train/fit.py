@@ -35,7 +35,7 @@ from trainer.model import RefinerNetwork, parameter_count
 from trainer.shipped_model import machine_description
 from trainer.train.dataset import LoadedShards, WindowDataset, collate, load_shards
 from trainer.train.error_transplant import load_clean_motion
-from trainer.train.losses import CONTACT_TERM, TERMS, refiner_loss
+from trainer.train.losses import CONTACT_TERM, SPEED_TERM, TERMS, refiner_loss
 from trainer.train.split import split_clips
 
 if TYPE_CHECKING:
@@ -483,7 +483,8 @@ def validate(t: Training) -> dict:
     validation windows; with a contact head, the share of (frame, foot) contacts it calls right."""
     model = served_model(t)
     model.eval()
-    names = (*TERMS, *((CONTACT_TERM, "contact_accuracy") if model.contact_head is not None else ()))
+    names = (*TERMS, *((SPEED_TERM,) if t.config.loss.speed > 0 else ()))
+    names = (*names, *((CONTACT_TERM, "contact_accuracy") if model.contact_head is not None else ()))
     sums, count = {name: 0.0 for name in (*names, "loss", "mpjpe_mm", "raw_mpjpe_mm")}, 0
     size = t.config.optim.batch_size
     for start in range(0, len(t.val), size):

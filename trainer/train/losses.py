@@ -5,7 +5,9 @@ translation, on the forward-kinematics joint positions (each clip's own rest off
 both prediction and target), on joint velocity and on joint acceleration (first and
 second differences per frame). Positions are in metres, not centimetres, so they share
 the rotation term's order of magnitude. A model with a contact head adds a sixth term:
-binary cross-entropy of its per-foot logits against the clean motion's contacts.
+binary cross-entropy of its per-foot logits against the clean motion's contacts. With
+``[loss] speed`` > 0 another: L1 on each joint's speed relative to the pelvis (the length
+of its per-frame step only), which a damped limb pays for even where its phase is unsure.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from trainer.torch_rotations import forward_kinematics, matrix_to_rot6d, rot6d_t
 
 TERMS = ("rotation", "root", "position", "velocity", "acceleration")
 CONTACT_TERM = "contact"
+SPEED_TERM = "speed"
 
 
 def refiner_loss(
@@ -46,7 +49,16 @@ def refiner_loss(
         "velocity": (pred_pos.diff(dim=1) - clean_pos.diff(dim=1)).abs().mean(),
         "acceleration": (pred_pos.diff(n=2, dim=1) - clean_pos.diff(n=2, dim=1)).abs().mean(),
     }
+    if weights.speed > 0:
+        terms[SPEED_TERM] = (limb_speed(pred_pos) - limb_speed(clean_pos)).abs().mean()
     if contact_logits is not None:
         terms[CONTACT_TERM] = F.binary_cross_entropy_with_logits(contact_logits.float(), batch["clean_contact"])
     total = sum(getattr(weights, name) * value for name, value in terms.items())
     return total, terms
+
+
+def limb_speed(positions: torch.Tensor) -> torch.Tensor:
+    """(B, T, J, 3) joint positions -> (B, T - 1, J - 1) per-frame step length of each joint but
+    the pelvis, relative to the pelvis (what ``trainer eval``'s over-smoothing check measures)."""
+    local = positions[:, :, 1:] - positions[:, :, :1]
+    return (local.diff(dim=1).square().sum(-1) + 1e-12).sqrt()
