@@ -187,6 +187,38 @@ def test_foot_lock_is_on_by_default_and_no_foot_lock_leaves_the_networks_output(
     )  # pinned as far as the root and the leg reach
 
 
+def test_the_actor_stays_where_the_estimator_put_them_unless_asked(pairs_shard, tmp_path, capsys):
+    """A network whose root head moves every frame 0.3 m: by default that slow correction is given
+    back (the root keeps the input's placement) while the fast part of the root's refinement, the
+    low-pass taking out its jitter, stays; --move-root keeps the whole correction."""
+    config = replace(PRESETS["tiny"].model, output_sigma=2.0)
+    network = RefinerNetwork(config)
+    with torch.no_grad():
+        network.root_head.bias.copy_(torch.tensor([0.3, -0.2, 0.0]))
+    refiner = Refiner(network, window=16, fps=30.0, causal=False)
+    clip = example_clip(1, num_frames=120, seed=3)
+    q = clip.clean.rotations_quat_wxyz.astype(np.float64)
+    rng = np.random.default_rng(0)
+    jittery = clip.clean.root_translation + rng.normal(0, 0.02, (120, 3))
+    kept = refiner.refine(q, jittery, foot_lock=False)[1]
+    moved = refiner.refine(q, jittery, foot_lock=False, keep_placement=False)[1]
+    acceleration = lambda r: np.abs(np.diff(r, n=2, axis=0)).mean()  # noqa: E731
+    assert acceleration(kept) < 0.3 * acceleration(jittery)  # the fast part of the refinement stays
+    np.testing.assert_allclose(kept.mean(axis=0), jittery.mean(axis=0), atol=0.01)  # where the actor stands
+    shift = lambda root, source: np.linalg.norm((root - source)[:, :2], axis=-1).mean()  # noqa: E731
+    assert shift(moved, jittery) > 0.25  # 0.36 m in each window's own (turned) frame
+    run = save_network(tmp_path / "mover", network, replace(PRESETS["tiny"], model=config))
+    roots = {}
+    for name, options in (("kept", []), ("moved", ["--move-root"])):
+        out = tmp_path / f"{name}.npz"
+        assert trainer_main(["refine", str(run), str(pairs_shard), "--out", str(out), "--json", *options]) == 0
+        capsys.readouterr()
+        roots[name] = load_input(out, "amass")[0].root_translation
+    source = load_input(pairs_shard)[0].root_translation
+    assert np.abs((roots["kept"] - source).mean(axis=0)).max() < 0.02
+    assert shift(roots["moved"], source) > 0.25
+
+
 def test_long_clips_are_refined_without_seams():
     config = replace(PRESETS["tiny"], data=replace(PRESETS["tiny"].data, window=32))
     refiner = Refiner(perturbed(config.model), window=32, fps=30.0, causal=False)

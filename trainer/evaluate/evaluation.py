@@ -122,7 +122,7 @@ def evaluate_run(
     from trainer.evaluate.filters import FILTERS, filter_motion
     from trainer.evaluate.smoothnet import WINDOW, SmoothNetBaseline, train_smoothnet
     from trainer.refine.foot_lock import foot_lock
-    from trainer.refine.refiner import Refiner, refine_windows
+    from trainer.refine.refiner import Refiner, keep_input_placement, refine_windows
     from trainer.train.dataset import WindowDataset, load_shards
 
     say = on_progress or (lambda _: None)
@@ -196,6 +196,7 @@ def evaluate_run(
             q, root, probability = refine_windows(
                 refiner.network, clip.noisy_q, clip.noisy_root, clip.confidence, config.data.window, with_contacts=True
             )
+            root = keep_input_placement(clip.noisy_root, root, fps)  # as trainer refine runs it
             outputs["refiner"][clip.clip_id] = (q, root)
             if probability is not None:
                 predicted[clip.clip_id] = probability > 0.5

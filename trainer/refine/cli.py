@@ -63,6 +63,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "pinned, by moving the root in xy and then by two-bone IK on the input's body; models without a contact "
         "head and --causal never lock)",
     )
+    p.add_argument(
+        "--move-root",
+        dest="keep_placement",
+        action="store_false",
+        help="apply the refiner's whole root correction (default: its slow part is given back, so the actor "
+        "stays where the estimator put them and only the root's fast motion changes; the depth correction "
+        "it learned on renders does not carry over to a camera it does not know)",
+    )
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.set_defaults(func=run)
 
@@ -109,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
             causal=args.causal,
             foot_lock=args.foot_lock,
             offsets=clip.offsets,
+            keep_placement=args.keep_placement,
         )
         seconds = time.perf_counter() - start
         results.append((q, root))
@@ -134,6 +143,7 @@ def run(args: argparse.Namespace) -> int:
                 "overlap": args.overlap,
                 "causal": args.causal,
                 "foot_lock": args.foot_lock,
+                "keep_placement": args.keep_placement,
             },
         )
     else:

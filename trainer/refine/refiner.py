@@ -12,7 +12,12 @@ another frame rate is resampled to the training rate and the output back to the
 input's frames. A ``causal`` model streams: :meth:`Refiner.stream` refines each new
 frame from a bounded history of past frames only, at a fixed cost per frame. A model
 with a contact head also says which foot is planted on each frame, and whole-clip
-refinement pins those feet in place (foot lock, on by default).
+refinement pins those feet in place (foot lock, on by default). Whole-clip refinement
+also keeps the actor where the estimator put them (``keep_placement``, on by default):
+the slow part of the refiner's root correction (a Gaussian low-pass over
+``PLACEMENT_SECONDS``) is given back, so it changes the root's fast motion (jitter) and
+not where the actor stands; the depth correction it learned on renders whose cameras it
+knew does not carry over to a video whose camera it does not (README: real footage).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from scipy.ndimage import gaussian_filter1d
 
 from datagen.motion.resample import interpolate_motion
 from datagen.rotations import quat_wxyz_to_matrix, quat_wxyz_to_rot6d, rot6d_to_quat_wxyz
@@ -32,6 +38,17 @@ from trainer.refine.motion_input import check_motion
 from trainer.train.dataset import camera_view, canonical_shift, canonical_turn, turned_stream
 
 DEFAULT_OVERLAP = 0.5
+# Seconds (the low-pass's sigma): root corrections slower than this are given back by keep_placement;
+# on the held-out set 0.5 s kept MPJPE (root-aligned) and skating as they were and took the lateral
+# raise video's raw-to-refined distance from 274 to 67 mm (README: the shipped refiner).
+PLACEMENT_SECONDS = 0.5
+
+
+def keep_input_placement(noisy_root: np.ndarray, refined_root: np.ndarray, fps: float) -> np.ndarray:
+    """(T, 3) noisy and refined root translations, metres -> (T, 3) the refined root with the slow
+    part of its correction (Gaussian low-pass, sigma ``PLACEMENT_SECONDS``) undone."""
+    correction = np.asarray(refined_root, dtype=np.float64) - noisy_root
+    return refined_root - gaussian_filter1d(correction, PLACEMENT_SECONDS * fps, axis=0, mode="nearest")
 
 
 def window_starts(T: int, window: int, overlap: float = DEFAULT_OVERLAP) -> list[int]:
@@ -178,15 +195,17 @@ class Refiner:
         causal: bool = False,
         foot_lock: bool = True,
         offsets: np.ndarray | None = None,
+        keep_placement: bool = True,
     ) -> tuple[np.ndarray, np.ndarray]:
         """(T, J, 4) local quat_wxyz and (T, 3) pelvis, metres, Z up -> refined, same shapes and frames.
 
         ``causal`` pushes the clip through :meth:`stream` frame by frame (what an online user gets).
         ``foot_lock`` pins the feet the contact head calls planted (:mod:`trainer.refine.foot_lock`)
         on the body of ``offsets`` (J, 3) (default: the canonical body); a model without a contact
-        head, or a causal stream, refines without it."""
+        head, or a causal stream, refines without it. ``keep_placement`` gives back the slow part of
+        the root's correction (:func:`keep_input_placement`; not for a causal stream)."""
         return self.refine_with_contacts(
-            rotations_quat_wxyz, root_translation, fps, confidence, overlap, causal, foot_lock, offsets
+            rotations_quat_wxyz, root_translation, fps, confidence, overlap, causal, foot_lock, offsets, keep_placement
         )[:2]
 
     def refine_with_contacts(
@@ -199,6 +218,7 @@ class Refiner:
         causal: bool = False,
         foot_lock: bool = True,
         offsets: np.ndarray | None = None,
+        keep_placement: bool = True,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """:meth:`refine`, and the (T, 2) bool contacts [left, right] the contact head predicts on the
         input's frames (None for a model without one, or a causal stream)."""
@@ -220,6 +240,8 @@ class Refiner:
             out_q, out_root, probability = refine_windows(
                 self.network, q, root, conf.astype(np.float32), self.window, overlap, with_contacts=True
             )
+            if keep_placement:
+                out_root = keep_input_placement(root, out_root, self.fps)
             if probability is not None:
                 contacts = probability > 0.5
                 if foot_lock:
