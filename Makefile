@@ -86,8 +86,8 @@ MODEL_SHARDS ?=
 HELDOUT_EVAL ?= build/heldout-eval
 # make model: the shipped refiner's recipe, retrained from make corpus (a prefix of MODEL_CORPUS_TASKS
 # tasks of each job: the corpus it was trained on), evaluated on the held-out set and shipped.
-MODEL_CONFIG ?= configs/model.toml
-MODEL_CORPUS_TASKS ?= 75
+MODEL_CONFIG ?= configs/model-transplant.toml
+MODEL_CORPUS_TASKS ?= 100
 MODEL_RUN ?= build/model/run
 MODEL_REPORT ?= build/model/heldout-report
 MODEL_NOTES ?= configs/model_card_notes.json

@@ -224,7 +224,7 @@ def test_the_readme_make_lines(tmp_path):
     assert "corpus CORPUS_TASKS=75" in model
     fit, ship = model.index("trainer fit --shards build/corpus/shards"), model.index("trainer ship")
     assert fit < model.index("trainer eval build/model/run/checkpoints/best.pt") < ship
-    assert "--config configs/model.toml" in model and "--out trainer/shipped_model" in model
+    assert "--config configs/model-transplant.toml" in model and "--out trainer/shipped_model" in model
     setup = dry_run("setup", f"VENV={tmp_path / 'venv'}")
     torch_at, package_at = setup.index("torch==2.13.0"), setup.index("-e '.[all]'")
     assert torch_at < package_at and setup.count("-c constraints.txt") == 2
