@@ -31,7 +31,7 @@ def test_the_package_ships_a_refiner_whose_card_matches_it():
     assert CARD_FIELDS <= set(card), sorted(CARD_FIELDS - set(card))
     assert card["corpus"]["categories"]["all"]["clips"] > 0 and card["limits"]
     text = (SHIPPED_DIR / "MODEL_CARD.md").read_text()
-    assert card["sha256"] in text and str(card["step"]) in text
+    assert card["sha256"] in text and f"{card['step']:,} steps" in text
     assert (SHIPPED_DIR / "baselines.pt").is_file()  # make heldout-eval scores it without the corpus
 
 
