@@ -221,7 +221,7 @@ def test_the_readme_make_lines(tmp_path):
     assert "trainer eval trainer/shipped_model/refiner.pt --shards data/heldout" in shipped
     assert "trainer refine  build/refine/clip.h5" in dry_run("refine", "VIDEO=clip.mp4")  # no CKPT: the shipped one
     model = dry_run("model")  # the shipped refiner's recipe: corpus prefix, fit, held-out eval of best.pt, ship
-    assert "corpus CORPUS_TASKS=75" in model
+    assert "corpus CORPUS_TASKS=100" in model
     fit, ship = model.index("trainer fit --shards build/corpus/shards"), model.index("trainer ship")
     assert fit < model.index("trainer eval build/model/run/checkpoints/best.pt") < ship
     assert "--config configs/model-transplant.toml" in model and "--out trainer/shipped_model" in model
