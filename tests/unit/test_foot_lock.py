@@ -92,7 +92,7 @@ def test_a_wandering_root_is_fixed_by_moving_the_root_not_the_legs(rng, monkeypa
     clean = forward_kinematics(clip.rotations_quat_wxyz, clip.offsets, clip.root_translation).positions
     assert foot_skating(after, clean, fps=clip.fps) < 0.3 * foot_skating(before, clean, fps=clip.fps)
     assert np.abs(root - wandering).max() > 0.01  # the root is what moved
-    monkeypatch.setattr(foot_lock_module, "root_shift", lambda q, root, *args: np.array(root))
+    monkeypatch.setattr(foot_lock_module, "root_shift", lambda toe_xy, *args: np.zeros((len(toe_xy), 2)))
     legs_only, same_root = foot_lock(clip.rotations_quat_wxyz, wandering, clip.offsets, contacts, blend=4)
     np.testing.assert_array_equal(same_root, wandering)
     legs_only_cost = mpjpe(forward_kinematics(legs_only, clip.offsets, wandering).positions, before)

@@ -36,7 +36,7 @@ LEGS = tuple(
 )
 DEFAULT_BLEND_FRAMES = 4
 REACH = 0.9999  # of the leg's length: a fully straight knee has no plane to bend in
-# Frames; on the held-out set (benchmarks/README: the shipped refiner) 2 took the acceleration
+# Frames; on the held-out set (README: the shipped refiner, fifth round) 2 took the acceleration
 # error with foot lock from 7.89 (unsmoothed) to 7.19 mm/frame^2, skating and MPJPE unchanged.
 ROOT_SHIFT_SIGMA = 2.0
 
@@ -104,26 +104,16 @@ def two_bone_ik(
     return hip_turn, knee_turn
 
 
-def root_shift(
-    local_quat_wxyz: np.ndarray,
-    root_translation: np.ndarray,
-    offsets: np.ndarray,
-    contacts: np.ndarray,
-    blend: int = DEFAULT_BLEND_FRAMES,
-) -> np.ndarray:
-    """(T, 24, 4), (T, 3), (24, 3), (T, 2) bool -> (T, 3) root translation moved in xy, on each
-    frame, by the mean of the pin corrections (:func:`pin_offsets`) of the feet being pinned there,
-    low-passed (``ROOT_SHIFT_SIGMA``); exactly unchanged beyond the low-pass's reach of them."""
-    toes = forward_kinematics(local_quat_wxyz, offsets, root_translation).positions[:, [leg[3] for leg in LEGS], :2]
-    shifts = np.stack([pin_offsets(toes[:, side], contacts[:, side], blend) for side in range(2)])  # (2, T, 2)
+def root_shift(toe_xy: np.ndarray, contacts: np.ndarray, blend: int = DEFAULT_BLEND_FRAMES) -> np.ndarray:
+    """(T, 2, 2) toe xy [left, right], (T, 2) bool contacts -> (T, 2) xy the root moves by: on each
+    frame the mean of the pin corrections (:func:`pin_offsets`) of the feet being pinned there,
+    low-passed (``ROOT_SHIFT_SIGMA``); exactly zero beyond the low-pass's reach of them."""
+    shifts = np.stack([pin_offsets(toe_xy[:, side], contacts[:, side], blend) for side in range(2)])  # (2, T, 2)
     pinned = np.any(shifts != 0.0, axis=-1)  # (2, T)
     shift = shifts.sum(axis=0) / np.maximum(pinned.sum(axis=0), 1)[:, None]
     radius = int(4.0 * ROOT_SHIFT_SIGMA + 0.5)
     reached = np.convolve(pinned.any(axis=0).astype(float), np.ones(2 * radius + 1), mode="same") > 0
-    shift = np.where(reached[:, None], gaussian_filter1d(shift, ROOT_SHIFT_SIGMA, axis=0, mode="nearest"), 0.0)
-    root = np.array(root_translation, dtype=np.float64, copy=True)
-    root[:, :2] += shift
-    return root
+    return np.where(reached[:, None], gaussian_filter1d(shift, ROOT_SHIFT_SIGMA, axis=0, mode="nearest"), 0.0)
 
 
 def foot_lock(
@@ -141,9 +131,13 @@ def foot_lock(
     contacts = np.asarray(contacts, dtype=bool)
     if contacts.shape != (len(q), 2):
         raise ValueError(f"contacts must be (T, 2) = ({len(q)}, 2) [left, right], got {contacts.shape}")
-    root_translation = root_shift(q, root_translation, offsets, contacts, blend)
     fk = forward_kinematics(q, offsets, root_translation)
     positions, rotations = fk.positions, fk.rotations.copy()
+    # Moving the root moves every joint by the same xy and turns none: no second FK pass.
+    root_xy = root_shift(positions[:, [leg[3] for leg in LEGS], :2], contacts, blend)
+    root_translation = np.array(root_translation, dtype=np.float64, copy=True)
+    root_translation[:, :2] += root_xy
+    positions[..., :2] += root_xy[:, None]
     resolved = np.zeros(q.shape[:2], dtype=bool)  # (T, J): the joints whose rotations the lock re-solved
     for side, (hip, knee, ankle, toe) in enumerate(LEGS):
         shift = pin_offsets(positions[:, toe, :2], contacts[:, side], blend)
