@@ -9,12 +9,16 @@ the clip's body: **jitter**, the mean joint acceleration magnitude (m/s², secon
 differences), raw and refined and their ratio (goal: at most 0.3x); the **mean joint
 distance** between the raw and the refined stream (mm; goal: at most 60, the refiner
 must not move the actor somewhere else), split into the pose's share (joints relative to
-the pelvis) and the pelvis's (where the actor stands); and the speed kept (mean joint speed relative
+the pelvis) and the pelvis's (where the actor stands), and of the pose's share what is left
+once each frame's whole body is turned onto the refined one about the pelvis (the
+articulated distance), beside the body's lean from upright, raw and refined (the
+level-camera assumption turns a camera's pitch or the estimator's depth error into a lean
+the refiner was trained to remove); and the speed kept (mean joint speed relative
 to the pelvis, refined over raw). The same figures for an untrained network of the same
 shape (the identity) say what the path alone does: resampling a 29 or 29.97 fps video
 to the training rate and back already smooths a little. ``--save`` writes ``benchmarks/footage.json`` and a
-side-by-side stick-figure strip per video, raw above refined, with the right wrist's
-height over every frame below (``docs/images/footage_<video>.png``).
+side-by-side stick-figure strip per video, raw above refined and both from the side (the
+camera's depth across), with the right wrist's height over every frame below (``docs/images/footage_<video>.png``).
 """
 
 from __future__ import annotations
@@ -49,6 +53,30 @@ def limb_speed(p: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(local, axis=0), axis=-1).mean())
 
 
+def body_lean_deg(p: np.ndarray) -> float:
+    """(T, J, 3) metres, Z up -> mean angle (degrees) between Z and the line from the ankles' midpoint
+    to the neck: how far the whole body tilts from upright."""
+    from datagen.skeleton import JOINT_INDEX
+
+    axis = p[:, JOINT_INDEX["neck"]] - p[:, [JOINT_INDEX["left_ankle"], JOINT_INDEX["right_ankle"]]].mean(axis=1)
+    cos = axis[:, 2] / np.maximum(np.linalg.norm(axis, axis=-1), 1e-9)
+    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).mean())
+
+
+def articulated_distance(raw: np.ndarray, refined: np.ndarray) -> float:
+    """(T, J, 3) x 2 -> mean joint distance (m) between the pelvis-relative poses once each raw frame is
+    turned onto the refined one (the best rotation about the pelvis): what the refiner changed in the
+    pose itself, apart from how the whole body is tilted or turned."""
+    from scipy.spatial.transform import Rotation
+
+    a, b = raw - raw[:, :1], refined - refined[:, :1]
+    distances = []
+    for x, y in zip(a, b):
+        turn, _ = Rotation.align_vectors(y[1:], x[1:])
+        distances.append(np.linalg.norm(turn.apply(x) - y, axis=-1).mean())
+    return float(np.mean(distances))
+
+
 def draw_strip(name: str, raw: np.ndarray, refined: np.ndarray, fps: float, path: Path) -> None:
     import matplotlib
 
@@ -59,16 +87,22 @@ def draw_strip(name: str, raw: np.ndarray, refined: np.ndarray, fps: float, path
 
     T = len(raw)
     frames = np.linspace(0, T - 1, STRIP_FRAMES).round().astype(int)
-    fig = plt.figure(figsize=(2.0 * STRIP_FRAMES, 6.4))
-    grid = fig.add_gridspec(3, STRIP_FRAMES, height_ratios=[1, 1, 0.8])
-    for row, (label, p, colour) in enumerate((("raw", raw, "#969696"), ("refined", refined, "#cb181d"))):
+    fig = plt.figure(figsize=(2.0 * STRIP_FRAMES, 9.0))
+    grid = fig.add_gridspec(4, STRIP_FRAMES, height_ratios=[1, 1, 1, 0.8])
+    rows = (  # (label, [(positions, colour)], horizontal axis: 0 x from the camera, 1 y its depth)
+        ("raw", [(raw, "#969696")], 0),
+        ("refined", [(refined, "#cb181d")], 0),
+        ("side: both", [(raw, "#969696"), (refined, "#cb181d")], 1),
+    )
+    for row, (label, figures, across) in enumerate(rows):
         for k, t in enumerate(frames):
             ax = fig.add_subplot(grid[row, k])
-            centre = p[t, 0]
-            for j, parent in enumerate(PARENTS):
-                if parent >= 0:
-                    seg = p[t, [parent, j]] - centre
-                    ax.plot(seg[:, 0], seg[:, 2], color=colour, lw=1.6)
+            for p, colour in figures:
+                centre = p[t, 0]
+                for j, parent in enumerate(PARENTS):
+                    if parent >= 0:
+                        seg = p[t, [parent, j]] - centre
+                        ax.plot(seg[:, across], seg[:, 2], color=colour, lw=1.6)
             ax.set_xlim(-1.0, 1.0)
             ax.set_ylim(-1.1, 1.0)
             ax.set_aspect("equal")
@@ -78,7 +112,7 @@ def draw_strip(name: str, raw: np.ndarray, refined: np.ndarray, fps: float, path
                 ax.set_title(f"frame {t + 1}", fontsize=8)
             if k == 0:
                 ax.set_ylabel(label)
-    ax = fig.add_subplot(grid[2, :])
+    ax = fig.add_subplot(grid[3, :])
     wrist = JOINT_INDEX["right_wrist"]
     time = np.arange(T) / fps
     for label, p, colour in (("raw", raw, "#969696"), ("refined", refined, "#cb181d")):
@@ -138,6 +172,11 @@ def main() -> int:
                 1000 * np.linalg.norm((refined - refined[:, :1]) - (raw - raw[:, :1]), axis=-1).mean()
             ),
             "pelvis_distance_mm": float(1000 * np.linalg.norm(refined[:, 0] - raw[:, 0], axis=-1).mean()),
+            # the pose's share without the whole body's tilt: the estimator's depth leans a body the refiner
+            # (trained to remove a level camera's pitch error) stands upright, which moves the feet most
+            "articulated_distance_mm": 1000 * articulated_distance(raw, refined),
+            "lean_raw_deg": body_lean_deg(raw),
+            "lean_refined_deg": body_lean_deg(refined),
             "limb_speed_ratio": limb_speed(refined) / max(limb_speed(raw), 1e-12),
         }
         row["jitter_ratio"] = row["jitter_refined_m_s2"] / max(row["jitter_raw_m_s2"], 1e-12)
@@ -155,7 +194,9 @@ def main() -> int:
             print(
                 f"{name}: jitter {row['jitter_raw_m_s2']:.2f} -> {row['jitter_refined_m_s2']:.2f} m/s^2 "
                 f"({row['jitter_ratio']:.2f}x), raw-to-refined {row['mean_distance_mm']:.1f} mm (pose "
-                f"{row['pose_distance_mm']:.1f}, pelvis {row['pelvis_distance_mm']:.1f}), "
+                f"{row['pose_distance_mm']:.1f}, pelvis {row['pelvis_distance_mm']:.1f}, the pose without the "
+                f"body's tilt {row['articulated_distance_mm']:.1f}; lean {row['lean_raw_deg']:.1f} -> "
+                f"{row['lean_refined_deg']:.1f} deg), "
                 f"limb speed {row['limb_speed_ratio']:.2f}x raw, {row['frames']} frames (the path alone, an "
                 f"untrained network: {row['identity_jitter_ratio']:.2f}x, {row['identity_mean_distance_mm']:.1f} mm)"
             )

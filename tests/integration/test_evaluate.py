@@ -175,6 +175,7 @@ def test_eval_writes_complete_metrics_and_a_report(tiny_run, capsys):
     by_method = summary["over_smoothing"]["speed_ratio_by_method"]
     assert set(by_method) == set(METHODS) and by_method["refiner"] == summary["over_smoothing"]["speed_ratio"]
     assert by_method["gaussian"] < by_method["raw"]  # the wide filter damps limb speed; the noisy stream does not
+    assert summary["over_smoothing"]["low_pass_ceiling"] is None  # the tiny preset has no output low-pass
     # Its baselines.pt scores the run again without tuning or training anything: the same table.
     again = trainer_eval(tiny_run, tiny_run / "again", "--baselines", str(out / "baselines.pt"))
     assert again.returncode == 0, again.stderr[-3000:]

@@ -116,6 +116,11 @@ def run(args: argparse.Namespace) -> int:
     flag = result["over_smoothing"]
     print(
         f"over-smoothing: refined speed {flag['speed_ratio']:.2f}x clean on the fastest clips"
+        + (
+            f" (the clean motion through the model's output low-pass: {flag['low_pass_ceiling']:.2f}x)"
+            if flag.get("low_pass_ceiling") is not None
+            else ""
+        )
         + (" - FLAGGED" if flag["flagged"] else "")
     )
     print(f"report: {args.out / 'report.html'}")

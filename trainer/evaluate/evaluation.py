@@ -15,7 +15,9 @@ training loop's validation call: every method's motion posed on the subject's ow
 not bodies (``posed_on`` in metrics.json), and the raw row is the shards report's. Per
 category and over all clips (frame-weighted). The over-smoothing check compares the
 refined joint speed (relative to the pelvis) with the clean one on the fastest quarter of the clips and flags a
-ratio under 0.85: the cue to lower the acceleration weight and fine-tune.
+ratio under 0.85: the cue to lower the acceleration weight and fine-tune. For a model with a
+fixed output low-pass it also gives ``low_pass_ceiling``, the ratio the clean motion itself keeps
+through that low-pass: the most such a model can keep, since the low-pass damps real motion too.
 """
 
 from __future__ import annotations
@@ -225,6 +227,16 @@ def evaluate_run(
     smoothing = over_smoothing(clean_speeds, speeds["refiner"])
     # The same ratio for every method, for scale: how much each one damps the fastest clips.
     by_method = {m: over_smoothing(clean_speeds, s)["speed_ratio"] for m, s in speeds.items()}
+    # The most a model with a fixed output low-pass could keep: the clean motion itself through that low-pass.
+    ceiling = None
+    if config.model.output_sigma > 0:
+        low_pass = next(spec for spec in FILTERS if spec.name == "gaussian")
+        passed = [
+            filter_motion(c.clean_q, c.clean_root, low_pass, {"sigma": config.model.output_sigma}, fps) for c in clips
+        ]
+        ceiling = over_smoothing(
+            clean_speeds, [mean_joint_speed(q, r, c.rest_offsets) for (q, r), c in zip(passed, clips)]
+        )
     result = {
         "run": str(run),
         "checkpoint": state["path"],
@@ -246,6 +258,7 @@ def evaluate_run(
             "fastest_clips": [clips[k].clip_id for k in smoothing["fastest"]],
             **{k: v for k, v in smoothing.items() if k != "fastest"},
             "speed_ratio_by_method": by_method,
+            "low_pass_ceiling": None if ceiling is None else ceiling["speed_ratio"],
         },
     }
     out = Path(out_dir)

@@ -183,10 +183,18 @@ td,th{{border:1px solid #ccc;padding:3px 6px;font-size:13px;text-align:right}}im
 <h1>Evaluation of {html.escape(result["checkpoint"])}</h1>
 <p>Step {result["step"]}, {len(result["clips"])} clips of the <b>{result["split"]}</b> split at {result["fps"]:g} fps.
 Every method posed on: {html.escape(result["posed_on"])}.</p>
-<table><tr><th>category</th><th>method</th><th>clips</th>{"".join(f"<th>{k}</th>" for k in keys)}</tr>{"".join(rows)}</table>
+<table><tr><th>category</th><th>method</th><th>clips</th>{"".join(f"<th>{k}</th>" for k in keys)}</tr>{
+        "".join(rows)
+    }</table>
 <p>Over-smoothing check on the fastest clips: refined joint speed is {smooth["speed_ratio"]:.2f}x the clean one
 ({"<b>flagged</b>: lower the acceleration weight and fine-tune" if smooth["flagged"] else "not flagged"});
-every method on the same clips: {", ".join(f"{html.escape(m)} {r:.2f}x" for m, r in smooth.get("speed_ratio_by_method", {}).items())}.</p>
+every method on the same clips: {
+        ", ".join(f"{html.escape(m)} {r:.2f}x" for m, r in smooth.get("speed_ratio_by_method", {}).items())
+    }{
+        ""
+        if smooth.get("low_pass_ceiling") is None
+        else f"; the clean motion through the model's own output low-pass keeps {smooth['low_pass_ceiling']:.2f}x, the most such a model can"
+    }.</p>
 <p>Filter parameters tuned on the validation split:</p><ul>{tuning}</ul>
 <p>SmoothNet-style baseline trained for {result["smoothnet_steps"]} steps.</p>
 {chr(10).join(f'<p><img src="{name}" alt="{name}"></p>' for name in images)}
