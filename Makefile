@@ -242,15 +242,16 @@ heldout: $(STAMP) assets  ## the fixed held-out set (HELDOUT_JOB): library, rend
 	$(PY) -c "from datagen.version import code_version; print(code_version())" > $(HELDOUT)/code_version.txt
 	$(PY) -m datagen shards report $(HELDOUT) | tee $(HELDOUT)/report.txt
 
-model: $(STAMP)  ## retrain the shipped refiner's recipe (MODEL_CONFIG) on make corpus's first MODEL_CORPUS_TASKS tasks a job, select on validation, score on the held-out set, ship into SHIP_TO
+model: $(STAMP)  ## retrain the shipped refiner's recipe (MODEL_CONFIG) on make corpus's first MODEL_CORPUS_TASKS tasks a job, select and tune its detail gain on validation, score on the held-out set, ship into SHIP_TO
 	@$(MAKE) --no-print-directory corpus CORPUS_TASKS=$(MODEL_CORPUS_TASKS)
 	@test -f $(HELDOUT)/manifest.json || $(MAKE) --no-print-directory heldout
 	$(PY) -m trainer fit --shards $(CORPUS)/shards --out $(MODEL_RUN) \
 		$(if $(wildcard $(MODEL_RUN)/checkpoints/latest),--resume,--config $(MODEL_CONFIG))
-	$(PY) -m trainer eval $(MODEL_RUN)/checkpoints/best.pt --shards $(CORPUS)/shards $(HELDOUT) --split heldout --out $(MODEL_REPORT)
-	$(PY) -m trainer ship $(MODEL_RUN)/checkpoints/best.pt --corpus $(CORPUS)/shards \
+	$(PY) -m trainer tune-detail $(MODEL_RUN)/checkpoints/best.pt --shards $(CORPUS)/shards --out $(MODEL_RUN)/checkpoints/tuned.pt
+	$(PY) -m trainer eval $(MODEL_RUN)/checkpoints/tuned.pt --shards $(CORPUS)/shards $(HELDOUT) --split heldout --out $(MODEL_REPORT)
+	$(PY) -m trainer ship $(MODEL_RUN)/checkpoints/tuned.pt --corpus $(CORPUS)/shards \
 		--corpus-recipe "make corpus CORPUS_TASKS=$(MODEL_CORPUS_TASKS) (configs/corpus/*.toml, the first $(MODEL_CORPUS_TASKS) tasks of each job)" \
-		--heldout-report $(MODEL_REPORT) --heldout-command "make model (trainer eval RUN/checkpoints/best.pt --shards CORPUS $(HELDOUT) --split heldout)" \
+		--heldout-report $(MODEL_REPORT) --heldout-command "make model (trainer eval RUN/checkpoints/tuned.pt --shards CORPUS $(HELDOUT) --split heldout)" \
 		--notes $(MODEL_NOTES) --out $(SHIP_TO)
 	$(PY) -m trainer headline $(MODEL_REPORT)
 

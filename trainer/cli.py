@@ -28,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     train_cli.add_parser(sub)
     evaluate_cli.add_parser(sub)
     evaluate_cli.add_ablate_parser(sub)
+    evaluate_cli.add_tune_detail_parser(sub)
     refine_cli.add_parser(sub)
     add_ship_parser(sub)
     return parser
@@ -45,6 +46,13 @@ def add_ship_parser(subparsers) -> None:
     p.add_argument("checkpoint", metavar="CKPT")
     p.add_argument("--corpus", nargs="+", metavar="DIR", help="the shards the run trained from (counted per category)")
     p.add_argument("--corpus-recipe", default="", metavar="TEXT", help="how the corpus was made (e.g. `make corpus`)")
+    p.add_argument(
+        "--corpus-from-card",
+        type=Path,
+        metavar="CARD.json",
+        help="carry the corpus and the validation-selected checkpoint over from an earlier model card instead of "
+        "counting --corpus (re-shipping the same weights, e.g. after `trainer tune-detail`, without the corpus)",
+    )
     p.add_argument("--heldout-report", type=Path, metavar="REPORT_DIR", help="a `trainer eval` report of CKPT")
     p.add_argument("--heldout-command", default="", metavar="TEXT", help="the command that made that report")
     p.add_argument(
@@ -63,8 +71,16 @@ def run_ship(args: argparse.Namespace) -> int:
     from trainer import shipped_model
 
     facts = json.loads(args.notes.read_text()) if args.notes else {}
+    if args.corpus and args.corpus_from_card:
+        raise SystemExit("trainer ship: give --corpus or --corpus-from-card, not both")
     if args.corpus:
         facts["corpus"] = shipped_model.corpus_facts(args.corpus, args.corpus_recipe)
+    if args.corpus_from_card:
+        earlier = json.loads(args.corpus_from_card.read_text())
+        missing = [k for k in ("corpus", "selected_from") if k not in earlier]
+        if missing:
+            raise SystemExit(f"{args.corpus_from_card}: not a model card (no {', '.join(missing)})")
+        facts["corpus"], facts["selected_from"] = earlier["corpus"], earlier["selected_from"]
     if args.heldout_report:
         facts["heldout"] = shipped_model.heldout_facts(args.heldout_report, args.heldout_command)
     card = shipped_model.ship(args.checkpoint, facts, args.out or shipped_model.SHIPPED_DIR, args.heldout_report)

@@ -54,6 +54,12 @@ class ModelConfig:
     # A learned per-token, per-frame gate between the low-passed and the unfiltered refined stream
     # (needs output_sigma > 0): the fixed low-pass damps fast limbs as much as jitter
     output_gate: bool = False
+    # Whole-clip refinement scales the refined joint rotations' detail (their deviation from a Gaussian
+    # trend of detail_sigma frames, every joint but the pelvis) by detail_gain: the velocity and
+    # acceleration terms make the network undershoot fast motion it is unsure of. 1 leaves the output as
+    # the network gives it; `trainer tune-detail` picks both on the validation split after training.
+    detail_gain: float = 1.0
+    detail_sigma: float = 6.0
 
 
 @dataclass(frozen=True)
@@ -230,6 +236,14 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
             m.output_gate,
             "false unless [model] output_sigma > 0 (it gates the low-pass)",
         ),
+        (0 < m.detail_gain <= 4, "[model] detail_gain", m.detail_gain, "above 0 up to 4 (1: off)"),
+        (
+            not (m.causal and m.detail_gain != 1),
+            "[model] detail_gain",
+            m.detail_gain,
+            "1 with [model] causal = true (the trend is a centred Gaussian)",
+        ),
+        (0 < m.detail_sigma <= m.max_frames, "[model] detail_sigma", m.detail_sigma, "above 0, in frames"),
         (
             m.rotation_residual in ROTATION_RESIDUALS,
             "[model] rotation_residual",

@@ -23,7 +23,7 @@ BASELINES_NAME = "baselines.pt"  # the held-out evaluation's tuned filters and S
 # What refining and evaluating read; the optimiser, scheduler and RNG states only matter to a resume.
 KEPT_FIELDS = (
     "model", "config", "step", "fps", "skeleton", "split", "train_identities", "code_version",
-    "parameters", "total_steps", "best_validation", "train_seconds", "machine",
+    "parameters", "total_steps", "best_validation", "train_seconds", "machine", "detail_tuning",
 )  # fmt: skip
 
 
@@ -63,11 +63,14 @@ def ship(checkpoint: str | Path, facts: dict, folder: Path = SHIPPED_DIR, heldou
 
     state = load_checkpoint(checkpoint)
     target = save_state_atomic({k: state[k] for k in KEPT_FIELDS if k in state}, folder / CHECKPOINT_NAME)
+    tuning = state.get("detail_tuning")
     card = {
         "file": CHECKPOINT_NAME,
         "sha256": file_sha256(target),
         "bytes": target.stat().st_size,
-        "selected_from": state["path"],
+        # the checkpoint validation chose (a tuned one's source: `trainer tune-detail` changes no weight)
+        "selected_from": tuning["tuned_from"] if tuning else state["path"],
+        "detail_tuning": tuning,
         "step": int(state["step"]),
         "parameters": state.get("parameters"),
         "config": state["config"],
@@ -136,6 +139,22 @@ def card_markdown(card: dict) -> str:
         f"{card.get('fps') or 30:g} fps, contact head {'on' if model.get('contact_head') else 'off'}, "
         f"output low-pass sigma {model.get('output_sigma', 0)}.",
         "",
+    ]
+    tuning = card.get("detail_tuning")
+    if tuning:
+        best = next(
+            r for r in tuning["grid"] if (r["gain"], r["sigma"]) == (tuning["best"]["gain"], tuning["best"]["sigma"])
+        )
+        plain = next(r for r in tuning["grid"] if r["gain"] == 1.0)
+        lines += [
+            f"Detail gain {tuning['best']['gain']:g} over a Gaussian trend of sigma {tuning['best']['sigma']:g} frames "
+            f"(`trainer tune-detail`, on {tuning['tuned_on_clips']} validation clips: mean MPJPE {plain['mpjpe_mm']:.1f} "
+            f"-> {best['mpjpe_mm']:.1f} mm, acceleration error {plain['acceleration_error_mm']:.2f} -> "
+            f"{best['acceleration_error_mm']:.2f}, speed ratio on the fastest quarter {plain['speed_ratio']:.2f} -> "
+            f"{best['speed_ratio']:.2f}).",
+            "",
+        ]
+    lines += [
         f"Trained {card['step']:,} steps (batch {optim['batch_size']}, learning rate {optim['learning_rate']:g}) "
         f"in {hours:.2f} h on {card.get('machine', 'an unrecorded machine')}; code {card.get('code_version')}; "
         f"selected on the validation split only: {card.get('selection', 'the final checkpoint')}.",

@@ -220,10 +220,12 @@ def test_the_readme_make_lines(tmp_path):
     shipped = dry_run("heldout-eval")  # the shipped refiner on the committed held-out set
     assert "trainer eval trainer/shipped_model/refiner.pt --shards data/heldout" in shipped
     assert "trainer refine  build/refine/clip.h5" in dry_run("refine", "VIDEO=clip.mp4")  # no CKPT: the shipped one
-    model = dry_run("model")  # the shipped refiner's recipe: corpus prefix, fit, held-out eval of best.pt, ship
+    model = dry_run("model")  # the recipe: corpus prefix, fit, best.pt's detail tuned, held-out eval, ship
     assert "corpus CORPUS_TASKS=100" in model
     fit, ship = model.index("trainer fit --shards build/corpus/shards"), model.index("trainer ship")
-    assert fit < model.index("trainer eval build/model/run/checkpoints/best.pt") < ship
+    tune = model.index("trainer tune-detail build/model/run/checkpoints/best.pt")
+    assert fit < tune < model.index("trainer eval build/model/run/checkpoints/tuned.pt") < ship
+    assert "trainer ship build/model/run/checkpoints/tuned.pt" in model
     assert "--config configs/model-transplant.toml" in model and "--out trainer/shipped_model" in model
     setup = dry_run("setup", f"VENV={tmp_path / 'venv'}")
     torch_at, package_at = setup.index("torch==2.13.0"), setup.index("-e '.[all]'")

@@ -10,7 +10,13 @@ import pytest
 import torch
 
 from tests.fixtures.shards import write_example_shard
-from trainer.evaluate.evaluation import METHODS, OVER_SMOOTHING_RATIO, mean_joint_speed, over_smoothing
+from trainer.evaluate.evaluation import (
+    METHODS,
+    OVER_SMOOTHING_RATIO,
+    mean_joint_speed,
+    over_smoothing,
+    scored_against_clean,
+)
 from trainer.evaluate.filters import FILTERS, gaussian, one_euro, savitzky_golay
 
 
@@ -245,3 +251,61 @@ def test_ablate_retrains_without_each_loss_term(tiny_run, tmp_path):
     configs = [json.loads((tmp_path / "ablate" / r["run"] / "config.json").read_text())["loss"] for r in table["runs"]]
     assert configs[0]["acceleration"] == 1.0 and configs[5]["acceleration"] == 0.0 and configs[1]["rotation"] == 0.0
     assert table["runs"][0]["mpjpe_change_mm"] == 0.0 and all(np.isfinite(r["mpjpe_mm"]) for r in table["runs"])
+
+
+@pytest.mark.slow
+def test_tune_detail_keeps_the_best_validation_gain_and_the_card_records_it(tiny_run, tmp_path, capsys):
+    """`trainer tune-detail` scores the whole grid on the run's validation clips, writes a checkpoint that
+    refines with the lowest-MPJPE gain, and `trainer ship` (also from an earlier card) records it."""
+    from dataclasses import replace
+
+    from trainer.checkpoint import load_checkpoint
+    from trainer.cli import main as trainer_main
+    from trainer.evaluate.detail_tuning import GAINS, SIGMAS
+    from trainer.refine.refiner import Refiner, refine_windows
+    from trainer.train.dataset import load_shards
+
+    tuned = tmp_path / "tuned.pt"
+    args = ["tune-detail", str(tiny_run / "run"), "--shards", str(tiny_run / "shards"), "--out", str(tuned)]
+    assert trainer_main([*args, "--json"]) == 0
+    tuning = json.loads(capsys.readouterr().out)
+    grid = tuning["grid"]
+    assert len(grid) == 1 + len(SIGMAS) * (len(GAINS) - 1)  # gain 1 once: it is the output as it is
+    best = min(grid, key=lambda r: r["mpjpe_mm"])
+    assert tuning["best"] == {"gain": best["gain"], "sigma": best["sigma"]}
+    state = load_checkpoint(tuned)
+    assert state["config"]["model"]["detail_gain"] == best["gain"] and state["detail_tuning"] == tuning
+    # The grid's gain-1 row is the network's own output on those clips, scored as trainer eval scores it.
+    data = load_shards([tiny_run / "shards"])
+    val = [c for c in data.clips if c.clip_id in state["split"]["val"]]
+    plain = Refiner.from_state(state).network
+    plain.config = replace(plain.config, detail_gain=1.0)
+    errors = []
+    for clip in val:
+        q, root = refine_windows(
+            plain, clip.noisy_q, clip.noisy_root, clip.confidence, state["config"]["data"]["window"]
+        )
+        errors.append(scored_against_clean(q, root, clip, data.fps, ("mpjpe_mm",))["mpjpe_mm"])
+    assert next(r for r in grid if r["gain"] == 1.0)["mpjpe_mm"] == pytest.approx(np.mean(errors))
+    # A gain of 2 makes the refined limbs faster than the network's own output.
+    fast = Refiner.from_state(state).network
+    fast.config = replace(fast.config, detail_gain=2.0, detail_sigma=6.0)
+    clip = val[0]
+    window = state["config"]["data"]["window"]
+    speed = lambda net: mean_joint_speed(  # noqa: E731
+        *refine_windows(net, clip.noisy_q, clip.noisy_root, clip.confidence, window), clip.rest_offsets
+    )
+    assert speed(fast) > speed(plain)
+    # Shipped, the card names the checkpoint validation chose and the tuning; shipped again from that card
+    # (no corpus at hand) it carries the corpus over.
+    first, second = tmp_path / "first", tmp_path / "second"
+    assert trainer_main(["ship", str(tuned), "--corpus", str(tiny_run / "shards"), "--out", str(first)]) == 0
+    card = json.loads((first / "model_card.json").read_text())
+    assert card["detail_tuning"]["best"] == tuning["best"] and card["selected_from"] == tuning["tuned_from"]
+    assert "Detail gain" in (first / "MODEL_CARD.md").read_text()
+    code = trainer_main(["ship", str(first / "refiner.pt"), "--corpus-from-card", str(first / "model_card.json"),
+                         "--out", str(second)])  # fmt: skip
+    assert code == 0
+    again = json.loads((second / "model_card.json").read_text())
+    assert again["corpus"] == card["corpus"] and again["selected_from"] == card["selected_from"]
+    capsys.readouterr()

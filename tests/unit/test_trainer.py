@@ -577,3 +577,31 @@ def test_shards_at_another_frame_rate_are_left_out_and_said(tmp_path):
     assert said == ["training at 30 fps (the rate most clips have): leaving out 2 at 15 fps"]
     write_example_shard(tmp_path / "shard-000002.h5", 6, num_frames=20, seed=3, first=7, fps=15.0)
     assert load_shards([tmp_path]).fps == 15.0  # now most clips are at 15 fps
+
+
+def test_restore_detail_scales_each_joints_deviation_from_its_trend_but_not_the_pelvis(tmp_path):
+    from scipy.ndimage import gaussian_filter1d
+
+    from trainer.refine.refiner import restore_detail
+
+    t = np.arange(90)
+    slow, fast = t / 90, 0.1 * np.sin(2 * np.pi * t / 8)  # a steady turn and a fast wiggle on it
+    rot6d = np.tile((slow + fast)[:, None, None], (1, 24, 6))
+    assert restore_detail(rot6d, 1.0, 6.0) is rot6d  # gain 1: the network's output as it is
+    out = restore_detail(rot6d, 2.0, 6.0)
+    trend = gaussian_filter1d(rot6d, 6.0, axis=0, mode="nearest")
+    np.testing.assert_allclose(out[:, 1:] - trend[:, 1:], 2.0 * (rot6d[:, 1:] - trend[:, 1:]))
+    np.testing.assert_array_equal(out[:, 0], rot6d[:, 0])  # the pelvis turns the whole body: left alone
+    # Away from the ends the steady turn is its own trend and the wiggle comes out twice as large.
+    middle = slice(25, 65)
+    assert 1.9 < np.ptp(out[middle, 5, 0] - slow[middle]) / np.ptp(fast[middle]) < 2.1
+    still = np.ones((30, 24, 6))
+    np.testing.assert_allclose(restore_detail(still, 3.0, 6.0), still)
+    for text, message in (
+        ("[model]\ndetail_gain = 0.0\n", r"\[model\] detail_gain = 0.0: allowed above 0 up to 4"),
+        ("[model]\ncausal = true\ndetail_gain = 1.5\n", r"detail_gain = 1.5: allowed 1 with \[model\] causal"),
+    ):
+        bad = tmp_path / "bad.toml"
+        bad.write_text(text)
+        with pytest.raises(ConfigError, match=message):
+            load_config("tiny", bad)

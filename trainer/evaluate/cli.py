@@ -58,6 +58,45 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     h.set_defaults(func=run_headline)
 
 
+def add_tune_detail_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "tune-detail",
+        help="pick a trained refiner's detail gain on its validation split; write a checkpoint that refines with it",
+        description="Refine CKPT's validation clips whole with a grid of detail gains (the refined joint rotations' "
+        "deviation from a Gaussian trend scaled back up: the velocity and acceleration terms make a trained refiner "
+        "undershoot fast motion) and trends, keep the lowest mean MPJPE, and write OUT: CKPT with [model] "
+        "detail_gain and detail_sigma set and the whole grid recorded (MPJPE, acceleration error, speed ratio). "
+        "`make model` runs it between `trainer fit` and `trainer eval`.",
+    )
+    p.add_argument(
+        "checkpoint", type=Path, metavar="CKPT", help="a checkpoint file (e.g. RUN/checkpoints/best.pt) or run"
+    )
+    p.add_argument("--shards", nargs="+", required=True, metavar="DIR", help="the shards the run was trained from")
+    p.add_argument("--out", type=Path, required=True, metavar="OUT.pt", help="the tuned checkpoint to write")
+    p.add_argument("--json", action="store_true", help="print the tuning (best and grid) as JSON")
+    p.set_defaults(func=run_tune_detail)
+
+
+def run_tune_detail(args: argparse.Namespace) -> int:
+    from trainer.evaluate.detail_tuning import tune_checkpoint
+
+    tuning = tune_checkpoint(args.checkpoint, args.shards, args.out, on_progress=lambda m: print(m, file=sys.stderr))
+    if args.json:
+        print(json.dumps(tuning, indent=2))
+        return 0
+    print(
+        f"{'gain':>5} {'sigma':>5} {'MPJPE':>7} {'accel':>7} {'speed':>6}   ({tuning['tuned_on_clips']} validation clips)"
+    )
+    for row in tuning["grid"]:
+        mark = " <- best" if (row["gain"], row["sigma"]) == (tuning["best"]["gain"], tuning["best"]["sigma"]) else ""
+        print(
+            f"{row['gain']:5.2f} {row['sigma']:5.1f} {row['mpjpe_mm']:7.2f} {row['acceleration_error_mm']:7.2f} "
+            f"{row['speed_ratio']:6.2f}{mark}"
+        )
+    print(f"wrote {args.out} (detail gain {tuning['best']['gain']:g}, trend sigma {tuning['best']['sigma']:g} frames)")
+    return 0
+
+
 def run_headline(args: argparse.Namespace) -> int:
     from trainer.evaluate.headline import HEADLINE_METRICS, read_headline
 

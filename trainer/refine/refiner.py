@@ -51,6 +51,17 @@ def keep_input_placement(noisy_root: np.ndarray, refined_root: np.ndarray, fps: 
     return refined_root - gaussian_filter1d(correction, PLACEMENT_SECONDS * fps, axis=0, mode="nearest")
 
 
+def restore_detail(rot6d: np.ndarray, gain: float, sigma: float) -> np.ndarray:
+    """(T, J, 6) refined 6D rotations -> (T, J, 6) with every joint's but the pelvis's deviation from its
+    Gaussian trend (sigma frames) scaled by ``gain`` (``[model] detail_gain``; 1 returns the input)."""
+    if gain == 1.0 or len(rot6d) < 2:
+        return rot6d
+    trend = gaussian_filter1d(rot6d, sigma, axis=0, mode="nearest")
+    out = trend + gain * (rot6d - trend)
+    out[:, 0] = rot6d[:, 0]  # the pelvis turns the whole body: its detail is the estimator's yaw and lean error
+    return out
+
+
 def window_starts(T: int, window: int, overlap: float = DEFAULT_OVERLAP) -> list[int]:
     """First frames of the windows covering T frames, ``overlap`` (0 <= overlap < 1) of a window shared."""
     if T <= window:
@@ -88,11 +99,13 @@ def refine_windows(
     overlap: float = DEFAULT_OVERLAP,
     batch_size: int = 16,
     with_contacts: bool = False,
+    detail: bool = True,
 ):
     """noisy (T, J, 4) quat_wxyz, (T, 3), confidence (T, J) -> refined (T, J, 4) quat_wxyz and (T, 3), input frame;
     with ``with_contacts`` also the (T, 2) probability that each foot is planted (None: no contact head).
 
-    The windows' 6D outputs (and contact probabilities) are cross-faded, then made rotations
+    The windows' 6D outputs (and contact probabilities) are cross-faded, their detail scaled by the
+    model's ``detail_gain`` (:func:`restore_detail`; ``detail=False`` skips it), then made rotations
     (Gram-Schmidt) once."""
     if not 0 <= overlap < 1:
         raise ValueError(f"overlap {overlap}: allowed 0 (no overlap) up to below 1")
@@ -131,7 +144,11 @@ def refine_windows(
             if contact is not None:
                 out_contact[s : s + w] += taper[:, None] * contact
     weight = np.maximum(weight, 1e-9)
-    refined = rot6d_to_quat_wxyz(out_rot / weight[:, None, None]), out_root / weight[:, None]
+    out_rot = out_rot / weight[:, None, None]
+    config = getattr(model, "config", None)  # a refiner network's ModelConfig; the SmoothNet baseline has none
+    if detail and hasattr(config, "detail_gain"):
+        out_rot = restore_detail(out_rot, config.detail_gain, config.detail_sigma)
+    refined = rot6d_to_quat_wxyz(out_rot), out_root / weight[:, None]
     if not with_contacts:
         return refined
     return *refined, None if out_contact is None else out_contact / weight[:, None]

@@ -1,0 +1,94 @@
+"""``trainer tune-detail``: how much of the refined motion's detail to give back, picked on validation.
+
+The five-term loss's velocity and acceleration terms cost a fast limb whose timing the network
+is unsure of more when it moves than when it holds still, so a trained refiner undershoots fast
+motion (on the held-out set's fastest clips the shipped one kept 0.42x the true limb speed, where
+its own output low-pass alone keeps 0.81x). Whole-clip refinement can scale the refined joint
+rotations' detail, their deviation from a Gaussian trend, back up
+(:func:`trainer.refine.refiner.restore_detail`, ``[model] detail_gain`` and ``detail_sigma``).
+This module tries a grid of both on the run's validation clips, as ``trainer eval`` tunes the
+filter baselines, keeps the lowest mean MPJPE and writes a checkpoint that refines with it; the
+whole grid (MPJPE, acceleration error, the over-smoothing speed ratio) goes into the checkpoint
+(``detail_tuning``) and the model card.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+GAINS = (1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0)
+SIGMAS = (3.0, 6.0, 10.0)  # frames
+
+
+def tune_detail(network, clips, window: int, fps: float, gains=GAINS, sigmas=SIGMAS) -> dict:
+    """The (gain, sigma) with the lowest mean MPJPE of ``network`` over ``clips`` (refined whole, as
+    ``trainer refine`` does); ``network.config`` is left as it was. Returns ``{"best": {"gain", "sigma"},
+    "grid": [...], "tuned_on_clips": n}``."""
+    from trainer.evaluate.evaluation import mean_joint_speed, over_smoothing, scored_against_clean
+    from trainer.refine.refiner import refine_windows
+
+    if not clips:
+        raise ValueError("no validation clip to tune the detail gain on")
+    config = network.config
+    clean_speeds = [mean_joint_speed(c.clean_q, c.clean_root, c.rest_offsets) for c in clips]
+    grid = []
+    try:
+        for sigma in sigmas:
+            for gain in gains:
+                if gain == 1.0 and sigma != sigmas[0]:
+                    continue  # a gain of 1 is the network's own output whatever the trend
+                network.config = replace(config, detail_gain=gain, detail_sigma=sigma)
+                scores, speeds = [], []
+                for clip in clips:
+                    q, root = refine_windows(network, clip.noisy_q, clip.noisy_root, clip.confidence, window)
+                    scores.append(scored_against_clean(q, root, clip, fps, ("mpjpe_mm", "acceleration_error_mm")))
+                    speeds.append(mean_joint_speed(q, root, clip.rest_offsets))
+                grid.append(
+                    {
+                        "gain": gain,
+                        "sigma": sigma,
+                        "mpjpe_mm": float(np.mean([s["mpjpe_mm"] for s in scores])),
+                        "acceleration_error_mm": float(np.mean([s["acceleration_error_mm"] for s in scores])),
+                        "speed_ratio": over_smoothing(clean_speeds, speeds)["speed_ratio"],
+                    }
+                )
+    finally:
+        network.config = config
+    best = min(grid, key=lambda row: row["mpjpe_mm"])
+    return {"best": {"gain": best["gain"], "sigma": best["sigma"]}, "grid": grid, "tuned_on_clips": len(clips)}
+
+
+def tune_checkpoint(
+    checkpoint: str | Path, shards: list, out: str | Path, on_progress: Callable[[str], None] | None = None
+) -> dict:
+    """Tune ``checkpoint``'s detail gain on its validation clips in ``shards`` and write it, with
+    ``[model] detail_gain`` / ``detail_sigma`` set and the tuning recorded, to ``out``. Returns the tuning."""
+    from trainer.checkpoint import load_checkpoint, save_state_atomic
+    from trainer.refine.refiner import Refiner
+    from trainer.train.dataset import load_shards
+
+    say = on_progress or (lambda _: None)
+    state = load_checkpoint(checkpoint)
+    refiner = Refiner.from_state(state)
+    if refiner.causal:
+        raise ValueError(f"{state['path']}: a causal model streams frame by frame; its detail cannot be tuned")
+    data = load_shards(shards)
+    by_id = {c.clip_id: c for c in data.clips}
+    val = [by_id[i] for i in state["split"]["val"] if i in by_id]
+    if not val:
+        raise ValueError(
+            f"none of {state['path']}'s {len(state['split']['val'])} validation clips is in "
+            f"{', '.join(map(str, shards))}: give the shards the run was trained from"
+        )
+    say(f"tuning the detail gain on {len(val)} validation clips ({len(GAINS)} gains x {len(SIGMAS)} trends)")
+    tuning = tune_detail(refiner.network, val, refiner.window, data.fps)
+    tuning["tuned_from"] = str(state["path"])
+    config = {**state["config"], "model": {**state["config"]["model"], **{
+        "detail_gain": tuning["best"]["gain"], "detail_sigma": tuning["best"]["sigma"]}}}  # fmt: skip
+    state = {k: v for k, v in state.items() if k != "path"} | {"config": config, "detail_tuning": tuning}
+    save_state_atomic(state, Path(out))
+    return tuning
