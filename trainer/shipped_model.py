@@ -148,7 +148,8 @@ def card_markdown(card: dict) -> str:
         plain = next(r for r in tuning["grid"] if r["gain"] == 1.0)
         lines += [
             f"Detail gain {tuning['best']['gain']:g} over a Gaussian trend of sigma {tuning['best']['sigma']:g} frames "
-            f"(`trainer tune-detail`, on {tuning['tuned_on_clips']} validation clips: mean MPJPE {plain['mpjpe_mm']:.1f} "
+            f"(`trainer tune-detail`, on {tuning['tuned_on_clips']} validation clips, {tuning.get('rule', 'by MPJPE')}: "
+            f"mean MPJPE {plain['mpjpe_mm']:.1f} "
             f"-> {best['mpjpe_mm']:.1f} mm, acceleration error {plain['acceleration_error_mm']:.2f} -> "
             f"{best['acceleration_error_mm']:.2f}, speed ratio on the fastest quarter {plain['speed_ratio']:.2f} -> "
             f"{best['speed_ratio']:.2f}).",

@@ -254,7 +254,9 @@ def test_ablate_retrains_without_each_loss_term(tiny_run, tmp_path):
 
 
 @pytest.mark.slow
-def test_tune_detail_keeps_the_best_validation_gain_and_the_card_records_it(tiny_run, tmp_path, capsys):
+def test_tune_detail_keeps_the_best_validation_gain_that_does_not_damp_and_the_card_records_it(
+    tiny_run, tmp_path, capsys
+):
     """`trainer tune-detail` scores the whole grid on the run's validation clips, writes a checkpoint that
     refines with the lowest-MPJPE gain, and `trainer ship` (also from an earlier card) records it."""
     from dataclasses import replace
@@ -272,7 +274,18 @@ def test_tune_detail_keeps_the_best_validation_gain_and_the_card_records_it(tiny
     grid = tuning["grid"]
     assert len(grid) == 1 + len(SIGMAS) * (len(GAINS) - 1)  # gain 1 once: it is the output as it is
     best = min(grid, key=lambda r: r["mpjpe_mm"])
-    assert tuning["best"] == {"gain": best["gain"], "sigma": best["sigma"]}
+    assert (
+        tuning["best"] == {"gain": best["gain"], "sigma": best["sigma"]} and tuning["rule"] == "the lowest mean MPJPE"
+    )
+    # With a speed floor the choice is the lowest MPJPE among the points that keep that much limb speed.
+    floor = sorted(r["speed_ratio"] for r in grid)[-3]  # three points reach it
+    assert trainer_main([*args[:-1], str(tmp_path / "faster.pt"), "--min-speed-ratio", str(floor), "--json"]) == 0
+    faster = json.loads(capsys.readouterr().out)
+    passing = [r for r in grid if r["speed_ratio"] >= floor]
+    want = min(passing, key=lambda r: r["mpjpe_mm"])
+    assert len(passing) >= 3 and faster["best"] == {"gain": want["gain"], "sigma": want["sigma"]}
+    assert f"{len(passing)} of {len(grid)} grid points" in faster["rule"]
+    assert trainer_main([*args, "--min-speed-ratio", "-1"]) == 2 and "allowed 0 or more" in capsys.readouterr().err
     state = load_checkpoint(tuned)
     assert state["config"]["model"]["detail_gain"] == best["gain"] and state["detail_tuning"] == tuning
     # The grid's gain-1 row is the network's own output on those clips, scored as trainer eval scores it.

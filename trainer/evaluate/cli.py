@@ -64,15 +64,25 @@ def add_tune_detail_parser(subparsers: argparse._SubParsersAction) -> None:
         help="pick a trained refiner's detail gain on its validation split; write a checkpoint that refines with it",
         description="Refine CKPT's validation clips whole with a grid of detail gains (the refined joint rotations' "
         "deviation from a Gaussian trend scaled back up: the velocity and acceleration terms make a trained refiner "
-        "undershoot fast motion) and trends, keep the lowest mean MPJPE, and write OUT: CKPT with [model] "
-        "detail_gain and detail_sigma set and the whole grid recorded (MPJPE, acceleration error, speed ratio). "
-        "`make model` runs it between `trainer fit` and `trainer eval`.",
+        "undershoot fast motion) and trends; keep the lowest mean MPJPE (with --min-speed-ratio, among the grid "
+        "points that keep at least that share of the true limb speed on the fastest quarter of the clips), and "
+        "write OUT: CKPT with [model] detail_gain and detail_sigma set and the whole grid recorded (MPJPE, "
+        "acceleration error, speed ratio). `make model` runs it between `trainer fit` and `trainer eval`.",
     )
     p.add_argument(
         "checkpoint", type=Path, metavar="CKPT", help="a checkpoint file (e.g. RUN/checkpoints/best.pt) or run"
     )
     p.add_argument("--shards", nargs="+", required=True, metavar="DIR", help="the shards the run was trained from")
     p.add_argument("--out", type=Path, required=True, metavar="OUT.pt", help="the tuned checkpoint to write")
+    p.add_argument(
+        "--min-speed-ratio",
+        type=float,
+        default=0.0,
+        metavar="R",
+        help="choose among the grid points whose refined limb speed on the fastest quarter of the validation clips "
+        "is at least R times the truth (e.g. 0.85, trainer eval's over-smoothing threshold): less damping for "
+        "some MPJPE and acceleration error (default 0: the lowest MPJPE)",
+    )
     p.add_argument("--json", action="store_true", help="print the tuning (best and grid) as JSON")
     p.set_defaults(func=run_tune_detail)
 
@@ -80,7 +90,12 @@ def add_tune_detail_parser(subparsers: argparse._SubParsersAction) -> None:
 def run_tune_detail(args: argparse.Namespace) -> int:
     from trainer.evaluate.detail_tuning import tune_checkpoint
 
-    tuning = tune_checkpoint(args.checkpoint, args.shards, args.out, on_progress=lambda m: print(m, file=sys.stderr))
+    if args.min_speed_ratio < 0:
+        print(f"trainer tune-detail: --min-speed-ratio {args.min_speed_ratio:g}: allowed 0 or more", file=sys.stderr)
+        return 2
+    tuning = tune_checkpoint(
+        args.checkpoint, args.shards, args.out, args.min_speed_ratio, on_progress=lambda m: print(m, file=sys.stderr)
+    )
     if args.json:
         print(json.dumps(tuning, indent=2))
         return 0
@@ -93,7 +108,10 @@ def run_tune_detail(args: argparse.Namespace) -> int:
             f"{row['gain']:5.2f} {row['sigma']:5.1f} {row['mpjpe_mm']:7.2f} {row['acceleration_error_mm']:7.2f} "
             f"{row['speed_ratio']:6.2f}{mark}"
         )
-    print(f"wrote {args.out} (detail gain {tuning['best']['gain']:g}, trend sigma {tuning['best']['sigma']:g} frames)")
+    print(
+        f"wrote {args.out} (detail gain {tuning['best']['gain']:g}, trend sigma {tuning['best']['sigma']:g} frames: "
+        f"{tuning['rule']})"
+    )
     return 0
 
 

@@ -7,9 +7,11 @@ its own output low-pass alone keeps 0.81x). Whole-clip refinement can scale the 
 rotations' detail, their deviation from a Gaussian trend, back up
 (:func:`trainer.refine.refiner.restore_detail`, ``[model] detail_gain`` and ``detail_sigma``).
 This module tries a grid of both on the run's validation clips, as ``trainer eval`` tunes the
-filter baselines, keeps the lowest mean MPJPE and writes a checkpoint that refines with it; the
-whole grid (MPJPE, acceleration error, the over-smoothing speed ratio) goes into the checkpoint
-(``detail_tuning``) and the model card.
+filter baselines, keeps the lowest mean MPJPE (with ``min_speed_ratio``, among the grid points
+whose limb speed on the fastest quarter of the clips is at least that fraction of the truth: less
+damping bought with some MPJPE and acceleration error; the lowest overall when none reaches it) and
+writes a checkpoint that refines with it. The whole grid (MPJPE, acceleration error, the speed
+ratio) goes into the checkpoint (``detail_tuning``) and the model card, so the trade is on record.
 """
 
 from __future__ import annotations
@@ -24,10 +26,13 @@ GAINS = (1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0)
 SIGMAS = (3.0, 6.0, 10.0)  # frames
 
 
-def tune_detail(network, clips, window: int, fps: float, gains=GAINS, sigmas=SIGMAS) -> dict:
-    """The (gain, sigma) with the lowest mean MPJPE of ``network`` over ``clips`` (refined whole, as
-    ``trainer refine`` does); ``network.config`` is left as it was. Returns ``{"best": {"gain", "sigma"},
-    "grid": [...], "tuned_on_clips": n}``."""
+def tune_detail(
+    network, clips, window: int, fps: float, min_speed_ratio: float = 0.0, gains=GAINS, sigmas=SIGMAS
+) -> dict:
+    """The (gain, sigma) of ``network`` over ``clips`` (refined whole, as ``trainer refine`` does) with the
+    lowest mean MPJPE among those whose speed ratio is at least ``min_speed_ratio`` (the lowest overall
+    when none is); ``network.config`` is left as it was. Returns ``{"best": {"gain", "sigma"}, "grid":
+    [...], "rule": ..., "tuned_on_clips": n}``."""
     from trainer.evaluate.evaluation import mean_joint_speed, over_smoothing, scored_against_clean
     from trainer.refine.refiner import refine_windows
 
@@ -58,15 +63,35 @@ def tune_detail(network, clips, window: int, fps: float, gains=GAINS, sigmas=SIG
                 )
     finally:
         network.config = config
-    best = min(grid, key=lambda row: row["mpjpe_mm"])
-    return {"best": {"gain": best["gain"], "sigma": best["sigma"]}, "grid": grid, "tuned_on_clips": len(clips)}
+    passing = [row for row in grid if row["speed_ratio"] >= min_speed_ratio]
+    best = min(passing or grid, key=lambda row: row["mpjpe_mm"])
+    if not min_speed_ratio:
+        rule = "the lowest mean MPJPE"
+    elif passing:
+        rule = (
+            f"the lowest mean MPJPE among the {len(passing)} of {len(grid)} grid points whose speed ratio is at "
+            f"least {min_speed_ratio:g}"
+        )
+    else:
+        rule = f"the lowest mean MPJPE (no grid point reached a speed ratio of {min_speed_ratio:g})"
+    return {
+        "best": {"gain": best["gain"], "sigma": best["sigma"]},
+        "grid": grid,
+        "rule": rule,
+        "tuned_on_clips": len(clips),
+    }
 
 
 def tune_checkpoint(
-    checkpoint: str | Path, shards: list, out: str | Path, on_progress: Callable[[str], None] | None = None
+    checkpoint: str | Path,
+    shards: list,
+    out: str | Path,
+    min_speed_ratio: float = 0.0,
+    on_progress: Callable[[str], None] | None = None,
 ) -> dict:
-    """Tune ``checkpoint``'s detail gain on its validation clips in ``shards`` and write it, with
-    ``[model] detail_gain`` / ``detail_sigma`` set and the tuning recorded, to ``out``. Returns the tuning."""
+    """Tune ``checkpoint``'s detail gain on its validation clips in ``shards`` (:func:`tune_detail`) and
+    write it, with ``[model] detail_gain`` / ``detail_sigma`` set and the tuning recorded, to ``out``.
+    Returns the tuning."""
     from trainer.checkpoint import load_checkpoint, save_state_atomic
     from trainer.refine.refiner import Refiner
     from trainer.train.dataset import load_shards
@@ -85,7 +110,7 @@ def tune_checkpoint(
             f"{', '.join(map(str, shards))}: give the shards the run was trained from"
         )
     say(f"tuning the detail gain on {len(val)} validation clips ({len(GAINS)} gains x {len(SIGMAS)} trends)")
-    tuning = tune_detail(refiner.network, val, refiner.window, data.fps)
+    tuning = tune_detail(refiner.network, val, refiner.window, data.fps, min_speed_ratio)
     tuning["tuned_from"] = str(state["path"])
     config = {**state["config"], "model": {**state["config"]["model"], **{
         "detail_gain": tuning["best"]["gain"], "detail_sigma": tuning["best"]["sigma"]}}}  # fmt: skip
