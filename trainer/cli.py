@@ -44,14 +44,18 @@ def add_ship_parser(subparsers) -> None:
         "held-out table, known limits). `make model` ends with it.",
     )
     p.add_argument("checkpoint", metavar="CKPT")
-    p.add_argument("--corpus", nargs="+", metavar="DIR", help="the shards the run trained from (counted per category)")
-    p.add_argument("--corpus-recipe", default="", metavar="TEXT", help="how the corpus was made (e.g. `make corpus`)")
-    p.add_argument(
+    corpus = p.add_mutually_exclusive_group()
+    corpus.add_argument(
+        "--corpus", nargs="+", metavar="DIR", help="the shards the run trained from (counted per category)"
+    )
+    p.add_argument("--corpus-recipe", default="", metavar="TEXT", help="how --corpus was made (e.g. `make corpus`)")
+    corpus.add_argument(
         "--corpus-from-card",
         type=Path,
         metavar="CARD.json",
-        help="carry the corpus and the validation-selected checkpoint over from an earlier model card instead of "
-        "counting --corpus (re-shipping the same weights, e.g. after `trainer tune-detail`, without the corpus)",
+        help="carry the corpus (with its recipe) and the validation-selected checkpoint over from an earlier model "
+        "card instead of counting --corpus (re-shipping the same weights, e.g. after `trainer tune-detail`, without "
+        "the corpus); the held-out table comes from --heldout-report as always",
     )
     p.add_argument("--heldout-report", type=Path, metavar="REPORT_DIR", help="a `trainer eval` report of CKPT")
     p.add_argument("--heldout-command", default="", metavar="TEXT", help="the command that made that report")
@@ -71,15 +75,24 @@ def run_ship(args: argparse.Namespace) -> int:
     from trainer import shipped_model
 
     facts = json.loads(args.notes.read_text()) if args.notes else {}
-    if args.corpus and args.corpus_from_card:
-        raise SystemExit("trainer ship: give --corpus or --corpus-from-card, not both")
     if args.corpus:
         facts["corpus"] = shipped_model.corpus_facts(args.corpus, args.corpus_recipe)
     if args.corpus_from_card:
-        earlier = json.loads(args.corpus_from_card.read_text())
-        missing = [k for k in ("corpus", "selected_from") if k not in earlier]
+        try:
+            earlier = json.loads(args.corpus_from_card.read_text())
+        except (OSError, ValueError) as exc:
+            print(
+                f"trainer ship: --corpus-from-card {args.corpus_from_card}: not readable JSON ({exc})", file=sys.stderr
+            )
+            return 2
+        missing = [k for k in ("corpus", "selected_from") if not isinstance(earlier, dict) or k not in earlier]
         if missing:
-            raise SystemExit(f"{args.corpus_from_card}: not a model card (no {', '.join(missing)})")
+            print(
+                f"trainer ship: --corpus-from-card {args.corpus_from_card}: not a model card (no "
+                f"{', '.join(missing)}; a trainer/shipped_model/model_card.json has both)",
+                file=sys.stderr,
+            )
+            return 2
         facts["corpus"], facts["selected_from"] = earlier["corpus"], earlier["selected_from"]
     if args.heldout_report:
         facts["heldout"] = shipped_model.heldout_facts(args.heldout_report, args.heldout_command)

@@ -243,7 +243,12 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
             m.detail_gain,
             "1 with [model] causal = true (the trend is a centred Gaussian)",
         ),
-        (0 < m.detail_sigma <= m.max_frames, "[model] detail_sigma", m.detail_sigma, "above 0, in frames"),
+        (
+            0 < m.detail_sigma <= m.max_frames,
+            "[model] detail_sigma",
+            m.detail_sigma,
+            f"above 0 up to [model] max_frames ({m.max_frames}) frames",
+        ),
         (
             m.rotation_residual in ROTATION_RESIDUALS,
             "[model] rotation_residual",

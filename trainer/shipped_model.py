@@ -145,14 +145,14 @@ def card_markdown(card: dict) -> str:
         best = next(
             r for r in tuning["grid"] if (r["gain"], r["sigma"]) == (tuning["best"]["gain"], tuning["best"]["sigma"])
         )
-        plain = next(r for r in tuning["grid"] if r["gain"] == 1.0)
+        plain = next((r for r in tuning["grid"] if r["gain"] == 1.0), best)  # a grid without gain 1: no "before"
         lines += [
             f"Detail gain {tuning['best']['gain']:g} over a Gaussian trend of sigma {tuning['best']['sigma']:g} frames "
             f"(`trainer tune-detail`, on {tuning['tuned_on_clips']} validation clips, {tuning.get('rule', 'by MPJPE')}: "
             f"mean MPJPE {plain['mpjpe_mm']:.1f} "
             f"-> {best['mpjpe_mm']:.1f} mm, acceleration error {plain['acceleration_error_mm']:.2f} -> "
             f"{best['acceleration_error_mm']:.2f}, speed ratio on the fastest quarter {plain['speed_ratio']:.2f} -> "
-            f"{best['speed_ratio']:.2f}).",
+            f"{best['speed_ratio']:.2f}; with gain 1 the output is the network's own).",
             "",
         ]
     lines += [

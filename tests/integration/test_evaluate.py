@@ -316,9 +316,20 @@ def test_tune_detail_keeps_the_best_validation_gain_that_does_not_damp_and_the_c
     card = json.loads((first / "model_card.json").read_text())
     assert card["detail_tuning"]["best"] == tuning["best"] and card["selected_from"] == tuning["tuned_from"]
     assert "Detail gain" in (first / "MODEL_CARD.md").read_text()
-    code = trainer_main(["ship", str(first / "refiner.pt"), "--corpus-from-card", str(first / "model_card.json"),
-                         "--out", str(second)])  # fmt: skip
+    earlier = tmp_path / "earlier_card.json"  # an earlier card naming another selected checkpoint
+    earlier.write_text(json.dumps(card | {"selected_from": "runs/earlier/checkpoints/best.pt"}))
+    code = trainer_main(["ship", str(first / "refiner.pt"), "--corpus-from-card", str(earlier), "--out", str(second)])
     assert code == 0
     again = json.loads((second / "model_card.json").read_text())
-    assert again["corpus"] == card["corpus"] and again["selected_from"] == card["selected_from"]
+    assert again["corpus"] == card["corpus"] and again["selected_from"] == "runs/earlier/checkpoints/best.pt"
+    # Tuning an already tuned checkpoint keeps naming the checkpoint validation chose.
+    retuned = tmp_path / "retuned.pt"
+    assert trainer_main(["tune-detail", str(tuned), "--shards", str(tiny_run / "shards"), "--out", str(retuned)]) == 0
+    assert load_checkpoint(retuned)["detail_tuning"]["tuned_from"] == tuning["tuned_from"]
     capsys.readouterr()
+    earlier.write_text(json.dumps({"corpus": card["corpus"]}))
+    assert trainer_main(["ship", str(tuned), "--corpus-from-card", str(earlier), "--out", str(second)]) == 2
+    assert "not a model card (no selected_from" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as both:  # one corpus source: argparse refuses the two together
+        trainer_main(["ship", str(tuned), "--corpus", str(tiny_run / "shards"), "--corpus-from-card", str(earlier)])
+    assert both.value.code == 2 and "not allowed with argument" in capsys.readouterr().err

@@ -76,7 +76,7 @@ def test_trainer_eval_scores_the_shipped_refiner_and_its_contact_head_on_a_held_
     assert {"raw", "refiner", "refiner_foot_lock", "smoothnet"} <= set(result["methods"])
     contacts = result["contact_head"]["all"]
     assert 0.5 < contacts["accuracy"] <= 1.0 and result["metrics"]["refiner"]["all"]["clips"] == 5
-    # Its output low-pass (sigma 2 frames) damps the clean motion too, so the most it could keep is under
-    # 1; the network, unsure of fast limbs, keeps less than that.
+    # Its output low-pass (sigma 2 frames) damps the clean motion too, so what it lets through is under 1;
+    # the network, unsure of fast limbs, keeps less than that even with its detail gain (1.5).
     smoothing = result["over_smoothing"]
     assert smoothing["speed_ratio"] < smoothing["low_pass_ceiling"] < 1.0

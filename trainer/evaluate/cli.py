@@ -70,7 +70,10 @@ def add_tune_detail_parser(subparsers: argparse._SubParsersAction) -> None:
         "acceleration error, speed ratio). `make model` runs it between `trainer fit` and `trainer eval`.",
     )
     p.add_argument(
-        "checkpoint", type=Path, metavar="CKPT", help="a checkpoint file (e.g. RUN/checkpoints/best.pt) or run"
+        "checkpoint",
+        type=Path,
+        metavar="CKPT",
+        help="a checkpoint file (e.g. RUN/checkpoints/best.pt, the one validation chose) or a run folder (its latest)",
     )
     p.add_argument("--shards", nargs="+", required=True, metavar="DIR", help="the shards the run was trained from")
     p.add_argument("--out", type=Path, required=True, metavar="OUT.pt", help="the tuned checkpoint to write")

@@ -2,8 +2,8 @@
 
 The five-term loss's velocity and acceleration terms cost a fast limb whose timing the network
 is unsure of more when it moves than when it holds still, so a trained refiner undershoots fast
-motion (on the held-out set's fastest clips the shipped one kept 0.42x the true limb speed, where
-its own output low-pass alone keeps 0.81x). Whole-clip refinement can scale the refined joint
+motion (on the held-out set's fastest clips the shipped network kept 0.42x the true limb speed
+before its detail gain, where its output low-pass alone lets 0.81x through). Whole-clip refinement can scale the refined joint
 rotations' detail, their deviation from a Gaussian trend, back up
 (:func:`trainer.refine.refiner.restore_detail`, ``[model] detail_gain`` and ``detail_sigma``).
 This module tries a grid of both on the run's validation clips, as ``trainer eval`` tunes the
@@ -29,9 +29,10 @@ SIGMAS = (3.0, 6.0, 10.0)  # frames
 def tune_detail(
     network, clips, window: int, fps: float, min_speed_ratio: float = 0.0, gains=GAINS, sigmas=SIGMAS
 ) -> dict:
-    """The (gain, sigma) of ``network`` over ``clips`` (refined whole, as ``trainer refine`` does) with the
-    lowest mean MPJPE among those whose speed ratio is at least ``min_speed_ratio`` (the lowest overall
-    when none is); ``network.config`` is left as it was. Returns ``{"best": {"gain", "sigma"}, "grid":
+    """The (gain, sigma) of ``network`` over ``clips`` (each refined whole by ``refine_windows``; placement
+    and foot lock, which the root-aligned MPJPE and the pelvis-relative speed do not see, left out) with
+    the lowest mean MPJPE among those whose speed ratio is at least ``min_speed_ratio`` (the lowest
+    overall when none is); ``network.config`` is left as it was. Returns ``{"best": {"gain", "sigma"}, "grid":
     [...], "rule": ..., "tuned_on_clips": n}``."""
     from trainer.evaluate.evaluation import mean_joint_speed, over_smoothing, scored_against_clean
     from trainer.refine.refiner import refine_windows
@@ -109,9 +110,11 @@ def tune_checkpoint(
             f"none of {state['path']}'s {len(state['split']['val'])} validation clips is in "
             f"{', '.join(map(str, shards))}: give the shards the run was trained from"
         )
-    say(f"tuning the detail gain on {len(val)} validation clips ({len(GAINS)} gains x {len(SIGMAS)} trends)")
+    points = 1 + (len(GAINS) - 1) * len(SIGMAS)  # gain 1 once: the network's own output whatever the trend
+    say(f"tuning the detail gain on {len(val)} validation clips ({points} gain and trend pairs)")
     tuning = tune_detail(refiner.network, val, refiner.window, data.fps, min_speed_ratio)
-    tuning["tuned_from"] = str(state["path"])
+    # the checkpoint validation chose: a checkpoint tuned before keeps naming the one it was tuned from
+    tuning["tuned_from"] = (state.get("detail_tuning") or {}).get("tuned_from", str(state["path"]))
     config = {**state["config"], "model": {**state["config"]["model"], **{
         "detail_gain": tuning["best"]["gain"], "detail_sigma": tuning["best"]["sigma"]}}}  # fmt: skip
     state = {k: v for k, v in state.items() if k != "path"} | {"config": config, "detail_tuning": tuning}

@@ -16,8 +16,9 @@ not bodies (``posed_on`` in metrics.json), and the raw row is the shards report'
 category and over all clips (frame-weighted). The over-smoothing check compares the
 refined joint speed (relative to the pelvis) with the clean one on the fastest quarter of the clips and flags a
 ratio under 0.85: the cue to lower the acceleration weight and fine-tune. For a model with a
-fixed output low-pass it also gives ``low_pass_ceiling``, the ratio the clean motion itself keeps
-through that low-pass: the most such a model can keep, since the low-pass damps real motion too.
+fixed output low-pass (no gate) it also gives ``low_pass_ceiling``, the ratio the clean motion itself
+keeps through that low-pass: the most the network's output can keep before a detail gain above 1
+(``trainer tune-detail``) gives some back, since the low-pass damps real motion too.
 """
 
 from __future__ import annotations
@@ -227,9 +228,9 @@ def evaluate_run(
     smoothing = over_smoothing(clean_speeds, speeds["refiner"])
     # The same ratio for every method, for scale: how much each one damps the fastest clips.
     by_method = {m: over_smoothing(clean_speeds, s)["speed_ratio"] for m, s in speeds.items()}
-    # The most a model with a fixed output low-pass could keep: the clean motion itself through that low-pass.
+    # The most a fixed output low-pass lets through: the clean motion itself through it (a gated one is not fixed).
     ceiling = None
-    if config.model.output_sigma > 0:
+    if config.model.output_sigma > 0 and not config.model.output_gate:
         low_pass = next(spec for spec in FILTERS if spec.name == "gaussian")
         passed = [
             filter_motion(c.clean_q, c.clean_root, low_pass, {"sigma": config.model.output_sigma}, fps) for c in clips

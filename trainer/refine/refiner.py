@@ -99,14 +99,12 @@ def refine_windows(
     overlap: float = DEFAULT_OVERLAP,
     batch_size: int = 16,
     with_contacts: bool = False,
-    detail: bool = True,
 ):
     """noisy (T, J, 4) quat_wxyz, (T, 3), confidence (T, J) -> refined (T, J, 4) quat_wxyz and (T, 3), input frame;
     with ``with_contacts`` also the (T, 2) probability that each foot is planted (None: no contact head).
 
     The windows' 6D outputs (and contact probabilities) are cross-faded, their detail scaled by the
-    model's ``detail_gain`` (:func:`restore_detail`; ``detail=False`` skips it), then made rotations
-    (Gram-Schmidt) once."""
+    model's ``detail_gain`` (:func:`restore_detail`), then made rotations (Gram-Schmidt) once."""
     if not 0 <= overlap < 1:
         raise ValueError(f"overlap {overlap}: allowed 0 (no overlap) up to below 1")
     model.eval()
@@ -146,7 +144,7 @@ def refine_windows(
     weight = np.maximum(weight, 1e-9)
     out_rot = out_rot / weight[:, None, None]
     config = getattr(model, "config", None)  # a refiner network's ModelConfig; the SmoothNet baseline has none
-    if detail and hasattr(config, "detail_gain"):
+    if hasattr(config, "detail_gain"):
         out_rot = restore_detail(out_rot, config.detail_gain, config.detail_sigma)
     refined = rot6d_to_quat_wxyz(out_rot), out_root / weight[:, None]
     if not with_contacts:
