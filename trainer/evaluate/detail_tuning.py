@@ -17,7 +17,6 @@ ratio) goes into the checkpoint (``detail_tuning``) and the model card, so the t
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -29,41 +28,38 @@ SIGMAS = (3.0, 6.0, 10.0)  # frames
 def tune_detail(
     network, clips, window: int, fps: float, min_speed_ratio: float = 0.0, gains=GAINS, sigmas=SIGMAS
 ) -> dict:
-    """The (gain, sigma) of ``network`` over ``clips`` (each refined whole by ``refine_windows``; placement
+    """The (gain, sigma) of ``network`` over ``clips`` (each refined whole as ``refine_windows`` does; placement
     and foot lock, which the root-aligned MPJPE and the pelvis-relative speed do not see, left out) with
     the lowest mean MPJPE among those whose speed ratio is at least ``min_speed_ratio`` (the lowest
-    overall when none is); ``network.config`` is left as it was. Returns ``{"best": {"gain", "sigma"}, "grid":
-    [...], "rule": ..., "tuned_on_clips": n}``."""
+    overall when none is). Returns ``{"best": {"gain", "sigma"}, "grid": [...], "rule": ..., "tuned_on_clips": n}``."""
+    from datagen.rotations import rot6d_to_quat_wxyz
     from trainer.evaluate.evaluation import mean_joint_speed, over_smoothing, scored_against_clean
-    from trainer.refine.refiner import refine_windows
+    from trainer.refine.refiner import crossfaded_windows, restore_detail
 
     if not clips:
         raise ValueError("no validation clip to tune the detail gain on")
-    config = network.config
     clean_speeds = [mean_joint_speed(c.clean_q, c.clean_root, c.rest_offsets) for c in clips]
+    # The network runs once per clip: only the detail step differs between grid points.
+    outputs = [crossfaded_windows(network, c.noisy_q, c.noisy_root, c.confidence, window)[:2] for c in clips]
     grid = []
-    try:
-        for sigma in sigmas:
-            for gain in gains:
-                if gain == 1.0 and sigma != sigmas[0]:
-                    continue  # a gain of 1 is the network's own output whatever the trend
-                network.config = replace(config, detail_gain=gain, detail_sigma=sigma)
-                scores, speeds = [], []
-                for clip in clips:
-                    q, root = refine_windows(network, clip.noisy_q, clip.noisy_root, clip.confidence, window)
-                    scores.append(scored_against_clean(q, root, clip, fps, ("mpjpe_mm", "acceleration_error_mm")))
-                    speeds.append(mean_joint_speed(q, root, clip.rest_offsets))
-                grid.append(
-                    {
-                        "gain": gain,
-                        "sigma": sigma,
-                        "mpjpe_mm": float(np.mean([s["mpjpe_mm"] for s in scores])),
-                        "acceleration_error_mm": float(np.mean([s["acceleration_error_mm"] for s in scores])),
-                        "speed_ratio": over_smoothing(clean_speeds, speeds)["speed_ratio"],
-                    }
-                )
-    finally:
-        network.config = config
+    for sigma in sigmas:
+        for gain in gains:
+            if gain == 1.0 and sigma != sigmas[0]:
+                continue  # a gain of 1 is the network's own output whatever the trend
+            scores, speeds = [], []
+            for clip, (rot6d, root) in zip(clips, outputs):
+                q = rot6d_to_quat_wxyz(restore_detail(rot6d, gain, sigma))
+                scores.append(scored_against_clean(q, root, clip, fps, ("mpjpe_mm", "acceleration_error_mm")))
+                speeds.append(mean_joint_speed(q, root, clip.rest_offsets))
+            grid.append(
+                {
+                    "gain": gain,
+                    "sigma": sigma,
+                    "mpjpe_mm": float(np.mean([s["mpjpe_mm"] for s in scores])),
+                    "acceleration_error_mm": float(np.mean([s["acceleration_error_mm"] for s in scores])),
+                    "speed_ratio": over_smoothing(clean_speeds, speeds)["speed_ratio"],
+                }
+            )
     passing = [row for row in grid if row["speed_ratio"] >= min_speed_ratio]
     best = min(passing or grid, key=lambda row: row["mpjpe_mm"])
     if not min_speed_ratio:

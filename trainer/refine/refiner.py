@@ -90,7 +90,7 @@ def _back_to_world(r6: np.ndarray, root: np.ndarray, turn: np.ndarray, shift: np
 
 
 @torch.no_grad()
-def refine_windows(
+def crossfaded_windows(
     model,
     noisy_q: np.ndarray,
     noisy_root: np.ndarray,
@@ -98,13 +98,10 @@ def refine_windows(
     window: int,
     overlap: float = DEFAULT_OVERLAP,
     batch_size: int = 16,
-    with_contacts: bool = False,
 ):
-    """noisy (T, J, 4) quat_wxyz, (T, 3), confidence (T, J) -> refined (T, J, 4) quat_wxyz and (T, 3), input frame;
-    with ``with_contacts`` also the (T, 2) probability that each foot is planted (None: no contact head).
-
-    The windows' 6D outputs (and contact probabilities) are cross-faded, their detail scaled by the
-    model's ``detail_gain`` (:func:`restore_detail`), then made rotations (Gram-Schmidt) once."""
+    """noisy (T, J, 4) quat_wxyz, (T, 3), confidence (T, J) -> the model's windows cross-faded in the input
+    frame: (T, J, 6) 6D rotations (not yet orthonormal), (T, 3) root and the (T, 2) probability that each
+    foot is planted (None: no contact head)."""
     if not 0 <= overlap < 1:
         raise ValueError(f"overlap {overlap}: allowed 0 (no overlap) up to below 1")
     model.eval()
@@ -142,14 +139,34 @@ def refine_windows(
             if contact is not None:
                 out_contact[s : s + w] += taper[:, None] * contact
     weight = np.maximum(weight, 1e-9)
-    out_rot = out_rot / weight[:, None, None]
+    contact = None if out_contact is None else out_contact / weight[:, None]
+    return out_rot / weight[:, None, None], out_root / weight[:, None], contact
+
+
+def refine_windows(
+    model,
+    noisy_q: np.ndarray,
+    noisy_root: np.ndarray,
+    confidence: np.ndarray,
+    window: int,
+    overlap: float = DEFAULT_OVERLAP,
+    batch_size: int = 16,
+    with_contacts: bool = False,
+):
+    """noisy (T, J, 4) quat_wxyz, (T, 3), confidence (T, J) -> refined (T, J, 4) quat_wxyz and (T, 3), input frame;
+    with ``with_contacts`` also the (T, 2) probability that each foot is planted (None: no contact head).
+
+    The windows' 6D outputs (and contact probabilities) are cross-faded (:func:`crossfaded_windows`),
+    their detail scaled by the model's ``detail_gain`` (:func:`restore_detail`), then made rotations
+    (Gram-Schmidt) once."""
+    rot6d, root, contact = crossfaded_windows(model, noisy_q, noisy_root, confidence, window, overlap, batch_size)
     config = getattr(model, "config", None)  # a refiner network's ModelConfig; the SmoothNet baseline has none
     if hasattr(config, "detail_gain"):
-        out_rot = restore_detail(out_rot, config.detail_gain, config.detail_sigma)
-    refined = rot6d_to_quat_wxyz(out_rot), out_root / weight[:, None]
+        rot6d = restore_detail(rot6d, config.detail_gain, config.detail_sigma)
+    refined = rot6d_to_quat_wxyz(rot6d), root
     if not with_contacts:
         return refined
-    return *refined, None if out_contact is None else out_contact / weight[:, None]
+    return *refined, contact
 
 
 class CheckpointError(ValueError):
