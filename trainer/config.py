@@ -95,7 +95,7 @@ class OptimConfig:
     early_stop_patience: int = 0
     # > 0: validation, the best checkpoint and every checkpoint's "model" use an exponential moving
     # average of the weights (this decay a step; torch.optim.swa_utils); measured worse on the corpus
-    # (README: the shipped refiner), hence off by default
+    # (docs/model-selection.md), hence off by default
     ema_decay: float = 0.0
 
 

@@ -36,7 +36,7 @@ LEGS = tuple(
 )
 DEFAULT_BLEND_FRAMES = 4
 REACH = 0.9999  # of the leg's length: a fully straight knee has no plane to bend in
-# Frames; on the held-out set (README: the shipped refiner, fifth round) 2 took the acceleration
+# Frames; on the held-out set (docs/model-selection.md, fifth round) 2 took the acceleration
 # error with foot lock from 7.89 (unsmoothed) to 7.19 mm/frame^2, skating and MPJPE unchanged.
 ROOT_SHIFT_SIGMA = 2.0
 
