@@ -127,7 +127,9 @@ def load_checkpoint(path: str | Path) -> dict:
     digest = state.pop("sha256", None)  # checkpoints from before the checksum have none
     if digest is not None and digest != contents_digest(state):
         raise ValueError(f"{file}: damaged: its contents do not match the SHA-256 written with it")
-    missing = [k for k in ("model", "config", "step", "skeleton") if k not in state]
+    missing = [k for k in ("config", "step", "skeleton") if k not in state]
+    if "model" not in state and "members" not in state:  # one run's weights, or an ensemble's (trainer.ensemble)
+        missing.insert(0, "model")
     if missing:
         raise ValueError(f"{file}: not a refiner checkpoint (missing {', '.join(missing)})")
     state["path"] = str(file)

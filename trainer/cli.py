@@ -30,8 +30,42 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate_cli.add_ablate_parser(sub)
     evaluate_cli.add_tune_detail_parser(sub)
     refine_cli.add_parser(sub)
+    add_ensemble_parser(sub)
     add_ship_parser(sub)
     return parser
+
+
+def add_ensemble_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "ensemble",
+        help="average several trained refiners into one checkpoint",
+        description="Write one checkpoint holding every CKPT's weights (files, e.g. RUN/checkpoints/best.pt, or run "
+        "folders): it refines each window with every member and averages their outputs (6D rotations, root, "
+        "contact probabilities). Everything that takes a checkpoint takes it (refine, eval, tune-detail, ship). "
+        "Members must share the skeleton, frame rate, window, data split and contact head: runs trained on the "
+        "same shards with the same [data] split and split_seed. Its detail gain starts at 1 (tune it with "
+        "`trainer tune-detail`).",
+    )
+    p.add_argument("checkpoints", nargs="+", metavar="CKPT")
+    p.add_argument("--out", type=Path, required=True, metavar="FILE.pt", help="the ensemble checkpoint to write")
+    p.add_argument("--json", action="store_true", help="print the members (source, step, parameters) as JSON")
+    p.set_defaults(func=run_ensemble)
+
+
+def run_ensemble(args: argparse.Namespace) -> int:
+    import json
+
+    from trainer.ensemble import make_ensemble
+
+    state = make_ensemble(args.checkpoints, args.out)
+    members = [{k: m.get(k) for k in ("source", "step", "parameters")} for m in state["members"]]
+    if args.json:
+        print(json.dumps({"out": str(args.out), "parameters": state["parameters"], "members": members}, indent=1))
+    else:
+        print(f"wrote {args.out}: {len(members)} members, {state['parameters']:,} parameters")
+        for m in members:
+            print(f"  {m['source']} (step {m['step']}, {m['parameters'] or 0:,} parameters)")
+    return 0
 
 
 def add_ship_parser(subparsers) -> None:

@@ -23,7 +23,7 @@ BASELINES_NAME = "baselines.pt"  # the held-out evaluation's tuned filters and S
 # What refining and evaluating read; the optimiser, scheduler and RNG states only matter to a resume.
 KEPT_FIELDS = (
     "model", "config", "step", "fps", "skeleton", "split", "train_identities", "code_version",
-    "parameters", "total_steps", "best_validation", "train_seconds", "machine", "detail_tuning",
+    "parameters", "total_steps", "best_validation", "train_seconds", "machine", "detail_tuning", "members",
 )  # fmt: skip
 
 
@@ -80,6 +80,14 @@ def ship(checkpoint: str | Path, facts: dict, folder: Path = SHIPPED_DIR, heldou
         "machine": state.get("machine"),
         "best_validation": state.get("best_validation"),
         "training_clips": {k: len(v) for k, v in state.get("split", {}).items()},
+        # an ensemble's runs (trainer ensemble): where each came from, its shape, steps and validation
+        "members": [
+            {k: m.get(k) for k in ("source", "step", "parameters", "best_validation", "train_seconds", "machine")}
+            | {"config": m["config"]}
+            for m in state["members"]
+        ]
+        if "members" in state
+        else None,
         **facts,
     }
     if heldout_report is not None and (Path(heldout_report) / BASELINES_NAME).is_file():
@@ -140,6 +148,23 @@ def card_markdown(card: dict) -> str:
         f"output low-pass sigma {model.get('output_sigma', 0)}.",
         "",
     ]
+    members = card.get("members")
+    if members:
+        lines += [
+            f"An ensemble of {len(members)} runs (`trainer ensemble`): every window is refined by each, and their "
+            f"outputs (6D rotations, root, contact probabilities) are averaged; the shape above is the first's.",
+            "",
+            "| member | d_model x layers | parameters | steps | best validation MPJPE mm | training h |",
+            "|---|---|---|---|---|---|",
+        ]
+        for m in members:
+            shape, best = m["config"]["model"], m.get("best_validation") or {}
+            lines.append(
+                f"| `{m.get('source')}` | {shape['d_model']} x {shape['layers']} | {m.get('parameters') or 0:,} | "
+                f"{m.get('step') or 0:,} | {best.get('mpjpe_mm', float('nan')):.1f} (step {best.get('step', '?')}) | "
+                f"{(m.get('train_seconds') or 0) / 3600:.2f} |"
+            )
+        lines.append("")
     tuning = card.get("detail_tuning")
     if tuning:
         best = next(
@@ -155,8 +180,9 @@ def card_markdown(card: dict) -> str:
             f"{best['speed_ratio']:.2f}; with gain 1 the output is the network's own).",
             "",
         ]
+    trained = "Its members trained up to" if members else "Trained"
     lines += [
-        f"Trained {card['step']:,} steps (batch {optim['batch_size']}, learning rate {optim['learning_rate']:g}) "
+        f"{trained} {card['step']:,} steps (batch {optim['batch_size']}, learning rate {optim['learning_rate']:g}) "
         f"in {hours:.2f} h on {card.get('machine', 'an unrecorded machine')}; code {card.get('code_version')}; "
         f"selected on the validation split only: {card.get('selection', 'the final checkpoint')}.",
         "",

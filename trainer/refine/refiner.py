@@ -173,6 +173,33 @@ class CheckpointError(ValueError):
     """A checkpoint this code cannot use; the message names the file and why."""
 
 
+def _train_config(config: dict, where: str):
+    """A checkpoint's config dict -> TrainConfig; a CheckpointError naming ``where`` when this code cannot take it."""
+    from trainer.config import ConfigError, TrainConfig
+
+    try:
+        parsed = TrainConfig.from_dict(config, where)
+    except ConfigError as exc:
+        raise CheckpointError(f"{where}: its config does not match this code: {exc}") from None
+    if "contact_head" not in config.get("model", {}):  # saved before models had one
+        parsed = replace(parsed, model=replace(parsed.model, contact_head=False))
+    return parsed
+
+
+def _network(config, weights: dict, where: str):
+    """A RefinerNetwork of ``config`` (TrainConfig) holding ``weights``; a CheckpointError naming ``where``."""
+    from trainer.model import RefinerNetwork
+
+    network = RefinerNetwork(config.model, num_joints=NUM_JOINTS)
+    try:
+        network.load_state_dict(weights)
+    except RuntimeError as exc:
+        raise CheckpointError(
+            f"{where}: its weights do not fit this code's model: {str(exc).splitlines()[0]}"
+        ) from None
+    return network
+
+
 class Refiner:
     """A trained refiner ready for use (see the module docstring)."""
 
@@ -190,10 +217,10 @@ class Refiner:
 
     @classmethod
     def from_state(cls, state: dict, device: str = "cpu") -> Refiner:
-        """The refiner of a loaded checkpoint (``trainer.checkpoint.load_checkpoint``); refuses other
-        skeletons, and configs or weights this code's model does not take."""
-        from trainer.config import ConfigError, TrainConfig
-        from trainer.model import RefinerNetwork
+        """The refiner of a loaded checkpoint (``trainer.checkpoint.load_checkpoint``), one run's or an
+        ensemble's (``members``: :mod:`trainer.ensemble`); refuses other skeletons, and configs or weights
+        this code's model does not take."""
+        from trainer.ensemble import RefinerEnsemble
 
         path = state["path"]
         skeleton = state["skeleton"] if isinstance(state["skeleton"], dict) else {"name": state["skeleton"]}
@@ -202,19 +229,16 @@ class Refiner:
                 f"{path}: trained on skeleton {skeleton.get('name')!r} with {len(skeleton.get('parents', []))} "
                 f"joints; this code refines {SKELETON_NAME} ({NUM_JOINTS} joints)"
             )
-        try:
-            config = TrainConfig.from_dict(state["config"], path)
-        except ConfigError as exc:
-            raise CheckpointError(f"{path}: its config does not match this code: {exc}") from None
-        if "contact_head" not in state["config"].get("model", {}):  # saved before models had one
-            config = replace(config, model=replace(config.model, contact_head=False))
-        network = RefinerNetwork(config.model, num_joints=NUM_JOINTS)
-        try:
-            network.load_state_dict(state["model"])
-        except RuntimeError as exc:
-            raise CheckpointError(
-                f"{path}: its weights do not fit this code's model: {str(exc).splitlines()[0]}"
-            ) from None
+        config = _train_config(state["config"], path)
+        if "members" in state:
+            members = [
+                _network(_train_config(m["config"], f"{path}, member {k} ({m.get('source')})"), m["model"],
+                         f"{path}, member {k} ({m.get('source')})")
+                for k, m in enumerate(state["members"])
+            ]  # fmt: skip
+            network = RefinerEnsemble(members, config.model)
+        else:
+            network = _network(config, state["model"], path)
         return cls(network.to(device), config.data.window, float(state.get("fps", 30.0)), config.model.causal, path)
 
     def refine(

@@ -267,7 +267,10 @@ def start_training(
     torch.manual_seed(o.seed)
     model = RefinerNetwork(config.model, num_joints=len(data.parents)).to(device)
     if init is not None and state is None:
-        weights = load_checkpoint(init)["model"]
+        start = load_checkpoint(init)
+        if "model" not in start:
+            raise ValueError(f"--init {init}: an ensemble (trainer ensemble); give one of its members' checkpoints")
+        weights = start["model"]
         if model.contact_head is not None and not any(k.startswith("contact_head.") for k in weights):
             weights = weights | {f"contact_head.{k}": v for k, v in model.contact_head.state_dict().items()}
         model.load_state_dict(weights)  # a checkpoint from before the contact head: the head starts fresh

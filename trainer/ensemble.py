@@ -1,0 +1,114 @@
+"""Several trained refiners as one: each window refined by every member, their outputs averaged.
+
+``trainer ensemble CKPT CKPT ... --out FILE`` writes one checkpoint that holds every member's
+weights and config (``members``); :meth:`trainer.refine.refiner.Refiner.from_state` builds a
+:class:`RefinerEnsemble` from it, and whatever refines a window (``trainer refine``, ``trainer
+eval``, ``trainer tune-detail``, ``trainer ship``, footage) takes it as it takes one network.
+Runs trained apart make partly different mistakes on the same input, so their mean is nearer the
+truth than most members (measured on validation before an ensemble ships: README, the shipped
+refiner). Members must share what the averaging and the scoring rely on: the skeleton, the frame
+rate, the window, the data split (validation must stay unseen by every member) and the contact
+head; the ensemble's own detail gain starts at 1, for ``trainer tune-detail`` to pick.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+from torch import nn
+
+# What each member keeps of its run's checkpoint: enough to rebuild it and to say where it came from.
+MEMBER_FIELDS = ("model", "config", "step", "parameters", "best_validation", "train_seconds", "machine")
+
+
+class RefinerEnsemble(nn.Module):
+    """The mean of ``members``' outputs (RefinerNetworks of one window length) as one refiner network.
+
+    ``config`` is the ensemble's ModelConfig (the first member's shape, the ensemble's detail gain)."""
+
+    def __init__(self, members: list[nn.Module], config):
+        super().__init__()
+        self.members, self.config = nn.ModuleList(members), config
+
+    @property
+    def contact_head(self):
+        """The first member's contact head where every member has one (refining only asks whether it exists)."""
+        return self.members[0].contact_head if all(m.contact_head is not None for m in self.members) else None
+
+    @property
+    def view_input(self):
+        return None  # members that take the camera's direction are refused when the ensemble is made
+
+    def forward(self, noisy_rot6d, confidence, noisy_root, with_contacts: bool = False):
+        """As RefinerNetwork.forward: (B, T, J, 6), (B, T, J), (B, T, 3) -> the members' mean 6D rotations
+        and root; with ``with_contacts`` also (B, T, 2) logits of the members' mean contact probability."""
+        outputs = [m(noisy_rot6d, confidence, noisy_root, with_contacts) for m in self.members]
+        rot6d = torch.stack([o[0] for o in outputs]).mean(0)
+        root = torch.stack([o[1] for o in outputs]).mean(0)
+        if not with_contacts:
+            return rot6d, root
+        if self.contact_head is None:
+            return rot6d, root, None
+        probability = torch.stack([torch.sigmoid(o[2].float()) for o in outputs]).mean(0)
+        return rot6d, root, torch.logit(probability, eps=1e-6)
+
+
+def ensemble_state(states: list[dict]) -> dict:
+    """Loaded checkpoints (``trainer.checkpoint.load_checkpoint``) -> one ensemble checkpoint state.
+
+    Refuses, naming the member, a member that is an ensemble itself, is causal or takes the camera's
+    direction, or differs from the first in skeleton, frame rate, window, split or contact head."""
+    if len(states) < 2:
+        raise ValueError(f"an ensemble needs 2 or more checkpoints; got {len(states)}")
+    first = states[0]
+    for s in states:
+        if "members" in s:
+            raise ValueError(f"{s['path']}: already an ensemble; give its runs' checkpoints instead")
+        model = s["config"]["model"]
+        if model.get("causal") or model.get("view_input"):
+            raise ValueError(
+                f"{s['path']}: a {'causal' if model.get('causal') else 'camera-view'} model; an ensemble averages "
+                f"whole-clip refiners without the camera's direction (causal = false, view_input = false)"
+            )
+    checks = {
+        "skeleton": lambda s: s["skeleton"],
+        "fps": lambda s: s.get("fps", 30.0),
+        "[data] window": lambda s: s["config"]["data"]["window"],
+        "split (train/val/test clips)": lambda s: s.get("split"),
+        "[model] contact_head": lambda s: bool(s["config"]["model"].get("contact_head")),
+    }
+    for name, get in checks.items():
+        for s in states[1:]:
+            if get(s) != get(first):
+                raise ValueError(
+                    f"{s['path']}: its {name} differs from {first['path']}'s; ensemble members must share it "
+                    f"(runs trained on the same shards with the same [data] split and split_seed)"
+                )
+    config = {**first["config"], "model": {**first["config"]["model"], "detail_gain": 1.0}}
+    members = [{k: s[k] for k in MEMBER_FIELDS if k in s} | {"source": str(s["path"])} for s in states]
+    state = {
+        "members": members,
+        "config": config,
+        "step": max(int(s["step"]) for s in states),
+        "skeleton": first["skeleton"],
+        "fps": first.get("fps", 30.0),
+        "split": first.get("split"),
+        "parameters": sum(int(s.get("parameters") or 0) for s in states),
+        "train_seconds": sum(float(s.get("train_seconds") or 0.0) for s in states),
+        "machine": first.get("machine"),
+        "code_version": first.get("code_version"),
+    }
+    identities = [s.get("train_identities") for s in states]
+    if all(i is not None for i in identities):  # what the held-out split must avoid: every member's training
+        state["train_identities"] = {k: sorted({x for i in identities for x in i[k]}) for k in identities[0]}
+    return state
+
+
+def make_ensemble(checkpoints: list[str | Path], out: str | Path) -> dict:
+    """Write the ensemble of ``checkpoints`` (files or run folders) to ``out``, atomically; returns its state."""
+    from trainer.checkpoint import load_checkpoint, save_state_atomic
+
+    state = ensemble_state([load_checkpoint(c) for c in checkpoints])
+    save_state_atomic(state, Path(out))
+    return state
