@@ -85,10 +85,20 @@ SHIPPED_MODEL := $(wildcard trainer/shipped_model/refiner.pt)
 MODEL_SHARDS ?=
 HELDOUT_EVAL ?= build/heldout-eval
 # make model: the shipped refiner's recipe, retrained from make corpus (a prefix of MODEL_CORPUS_TASKS
-# tasks of each job: the corpus it was trained on), evaluated on the held-out set and shipped.
-MODEL_CONFIG ?= configs/model-transplant.toml
+# tasks of each job: the corpus it was trained on): one run per MODEL_CONFIGS entry (in
+# MODEL_RUN-<config name>), their best.pt averaged by trainer ensemble when there are several, its
+# detail gain tuned on validation (MODEL_RUN/tuned.pt), evaluated on the held-out set and shipped.
+MODEL_CONFIGS ?= configs/model-transplant.toml configs/model-transplant-long.toml configs/model-mid.toml
 MODEL_CORPUS_TASKS ?= 100
 MODEL_RUN ?= build/model/run
+model_member = $(MODEL_RUN)-$(basename $(notdir $(1)))
+MODEL_MEMBERS = $(foreach c,$(MODEL_CONFIGS),$(call model_member,$(c))/checkpoints/best.pt)
+MODEL_CHOSEN = $(if $(word 2,$(MODEL_CONFIGS)),$(MODEL_RUN)/ensemble.pt,$(MODEL_MEMBERS))
+define fit_model_member
+	$(PY) -m trainer fit --shards $(CORPUS)/shards --out $(call model_member,$(1)) \
+		$(if $(wildcard $(call model_member,$(1))/checkpoints/latest),--resume,--config $(1))
+
+endef
 MODEL_REPORT ?= build/model/heldout-report
 MODEL_NOTES ?= configs/model_card_notes.json
 SHIP_TO ?= trainer/shipped_model
@@ -116,7 +126,7 @@ help:  ## list the targets and their variables
 	@echo "  corpus and held-out set: CORPUS=$(CORPUS) CORPUS_JOBS=$(CORPUS_JOBS) CORPUS_TASKS=$(CORPUS_TASKS) (empty: all)"
 	@echo "           CORPUS_PROCEDURAL=$(CORPUS_PROCEDURAL) CMU=$(CMU) ESTIMATE_WORKERS=$(ESTIMATE_WORKERS)"
 	@echo "           HELDOUT=$(HELDOUT) HELDOUT_JOB=$(HELDOUT_JOB) HELDOUT_WORK=$(HELDOUT_WORK)"
-	@echo "  the shipped refiner (make model, make heldout-eval): MODEL_CONFIG=$(MODEL_CONFIG) MODEL_CORPUS_TASKS=$(MODEL_CORPUS_TASKS)"
+	@echo "  the shipped refiner (make model, make heldout-eval): MODEL_CONFIGS="$(MODEL_CONFIGS)" MODEL_CORPUS_TASKS=$(MODEL_CORPUS_TASKS)"
 	@echo "           MODEL_RUN=$(MODEL_RUN) MODEL_REPORT=$(MODEL_REPORT) MODEL_NOTES=$(MODEL_NOTES) SHIP_TO=$(SHIP_TO)"
 	@echo "           MODEL=$(MODEL) MODEL_SHARDS=$(MODEL_SHARDS) HELDOUT_EVAL=$(HELDOUT_EVAL)"
 
@@ -242,16 +252,16 @@ heldout: $(STAMP) assets  ## the fixed held-out set (HELDOUT_JOB): library, rend
 	$(PY) -c "from datagen.version import code_version; print(code_version())" > $(HELDOUT)/code_version.txt
 	$(PY) -m datagen shards report $(HELDOUT) | tee $(HELDOUT)/report.txt
 
-model: $(STAMP)  ## retrain the shipped refiner's recipe (MODEL_CONFIG) on make corpus's first MODEL_CORPUS_TASKS tasks a job, select and tune its detail gain on validation, score on the held-out set, ship into SHIP_TO
+model: $(STAMP)  ## retrain the shipped refiner's recipe (a run per MODEL_CONFIGS, averaged by trainer ensemble) on make corpus's first MODEL_CORPUS_TASKS tasks a job, tune its detail gain on validation, score on the held-out set, ship into SHIP_TO
 	@$(MAKE) --no-print-directory corpus CORPUS_TASKS=$(MODEL_CORPUS_TASKS)
 	@test -f $(HELDOUT)/manifest.json || $(MAKE) --no-print-directory heldout
-	$(PY) -m trainer fit --shards $(CORPUS)/shards --out $(MODEL_RUN) \
-		$(if $(wildcard $(MODEL_RUN)/checkpoints/latest),--resume,--config $(MODEL_CONFIG))
-	$(PY) -m trainer tune-detail $(MODEL_RUN)/checkpoints/best.pt --shards $(CORPUS)/shards --out $(MODEL_RUN)/checkpoints/tuned.pt
-	$(PY) -m trainer eval $(MODEL_RUN)/checkpoints/tuned.pt --shards $(CORPUS)/shards $(HELDOUT) --split heldout --out $(MODEL_REPORT)
-	$(PY) -m trainer ship $(MODEL_RUN)/checkpoints/tuned.pt --corpus $(CORPUS)/shards \
+	$(foreach c,$(MODEL_CONFIGS),$(call fit_model_member,$(c)))
+	$(if $(word 2,$(MODEL_CONFIGS)),$(PY) -m trainer ensemble $(MODEL_MEMBERS) --out $(MODEL_RUN)/ensemble.pt)
+	$(PY) -m trainer tune-detail $(MODEL_CHOSEN) --shards $(CORPUS)/shards --out $(MODEL_RUN)/tuned.pt
+	$(PY) -m trainer eval $(MODEL_RUN)/tuned.pt --shards $(CORPUS)/shards $(HELDOUT) --split heldout --out $(MODEL_REPORT)
+	$(PY) -m trainer ship $(MODEL_RUN)/tuned.pt --corpus $(CORPUS)/shards \
 		--corpus-recipe "make corpus CORPUS_TASKS=$(MODEL_CORPUS_TASKS) (configs/corpus/*.toml, the first $(MODEL_CORPUS_TASKS) tasks of each job)" \
-		--heldout-report $(MODEL_REPORT) --heldout-command "make model (trainer eval RUN/checkpoints/tuned.pt --shards CORPUS $(HELDOUT) --split heldout)" \
+		--heldout-report $(MODEL_REPORT) --heldout-command "make model (trainer eval MODEL_RUN/tuned.pt --shards CORPUS $(HELDOUT) --split heldout)" \
 		--notes $(MODEL_NOTES) --out $(SHIP_TO)
 	$(PY) -m trainer headline $(MODEL_REPORT)
 

@@ -220,13 +220,20 @@ def test_the_readme_make_lines(tmp_path):
     shipped = dry_run("heldout-eval")  # the shipped refiner on the committed held-out set
     assert "trainer eval trainer/shipped_model/refiner.pt --shards data/heldout" in shipped
     assert "trainer refine  build/refine/clip.h5" in dry_run("refine", "VIDEO=clip.mp4")  # no CKPT: the shipped one
-    model = dry_run("model")  # the recipe: corpus prefix, fit, best.pt's detail tuned, held-out eval, ship
+    model = dry_run("model")  # the recipe: corpus prefix, a fit per config, their ensemble tuned, held-out eval, ship
     assert "corpus CORPUS_TASKS=100" in model
-    fit, ship = model.index("trainer fit --shards build/corpus/shards"), model.index("trainer ship")
-    tune = model.index("trainer tune-detail build/model/run/checkpoints/best.pt")
-    assert fit < tune < model.index("trainer eval build/model/run/checkpoints/tuned.pt") < ship
-    assert "trainer ship build/model/run/checkpoints/tuned.pt" in model
-    assert "--config configs/model-transplant.toml" in model and "--out trainer/shipped_model" in model
+    members = ("model-transplant", "model-transplant-long", "model-mid")
+    fits = [model.index(f"trainer fit --shards build/corpus/shards --out build/model/run-{m} --config") for m in members]
+    ensemble = model.index(
+        "trainer ensemble " + " ".join(f"build/model/run-{m}/checkpoints/best.pt" for m in members)
+        + " --out build/model/run/ensemble.pt"
+    )
+    tune, ship = model.index("trainer tune-detail build/model/run/ensemble.pt"), model.index("trainer ship")
+    assert max(fits) < ensemble < tune < model.index("trainer eval build/model/run/tuned.pt") < ship
+    assert "trainer ship build/model/run/tuned.pt" in model and "--out trainer/shipped_model" in model
+    single = dry_run("model", "MODEL_CONFIGS=configs/model-transplant.toml")  # one config: no ensemble
+    assert "trainer ensemble" not in single
+    assert "trainer tune-detail build/model/run-model-transplant/checkpoints/best.pt" in single
     setup = dry_run("setup", f"VENV={tmp_path / 'venv'}")
     torch_at, package_at = setup.index("torch==2.13.0"), setup.index("-e '.[all]'")
     assert torch_at < package_at and setup.count("-c constraints.txt") == 2
