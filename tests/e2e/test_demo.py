@@ -223,9 +223,12 @@ def test_the_readme_make_lines(tmp_path):
     model = dry_run("model")  # the recipe: corpus prefix, a fit per config, their ensemble tuned, held-out eval, ship
     assert "corpus CORPUS_TASKS=100" in model
     members = ("model-transplant", "model-transplant-long", "model-mid")
-    fits = [model.index(f"trainer fit --shards build/corpus/shards --out build/model/run-{m} --config") for m in members]
+    fits = [
+        model.index(f"trainer fit --shards build/corpus/shards --out build/model/run-{m} --config") for m in members
+    ]
     ensemble = model.index(
-        "trainer ensemble " + " ".join(f"build/model/run-{m}/checkpoints/best.pt" for m in members)
+        "trainer ensemble "
+        + " ".join(f"build/model/run-{m}/checkpoints/best.pt" for m in members)
         + " --out build/model/run/ensemble.pt"
     )
     tune, ship = model.index("trainer tune-detail build/model/run/ensemble.pt"), model.index("trainer ship")
