@@ -71,6 +71,20 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "stays where the estimator put them and only the root's fast motion changes; the depth correction "
         "it learned on renders does not carry over to a camera it does not know)",
     )
+    p.add_argument(
+        "--detail-gain",
+        type=float,
+        metavar="G",
+        help="scale the refined joint rotations' detail (their deviation from a Gaussian trend) by G instead of "
+        "the gain validation chose for the model (its card; 1: the network's output as it is): above it the "
+        "fast limbs keep more of their speed, for more jitter and error (the trade: docs/model-selection.md)",
+    )
+    p.add_argument(
+        "--detail-sigma",
+        type=float,
+        metavar="FRAMES",
+        help="the trend's Gaussian sigma for --detail-gain, frames (default: the model's)",
+    )
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.set_defaults(func=run)
 
@@ -86,6 +100,11 @@ def run(args: argparse.Namespace) -> int:
     args.checkpoint = args.paths[0] if len(args.paths) == 2 else None
     args.input = Path(args.paths[-1])
     refiner = Refiner.load(args.checkpoint)  # the checkpoint first: a bad one should not cost a long read
+    if args.detail_gain is not None or args.detail_sigma is not None:
+        config = refiner.network.config
+        refiner.with_detail_gain(
+            config.detail_gain if args.detail_gain is None else args.detail_gain, args.detail_sigma
+        )
     if args.causal and not refiner.causal:
         raise ValueError(f"--causal: {refiner.path} is not a causal model (train with [model] causal = true)")
     if not 0 <= args.overlap < 1:
@@ -144,6 +163,8 @@ def run(args: argparse.Namespace) -> int:
                 "causal": args.causal,
                 "foot_lock": args.foot_lock,
                 "keep_placement": args.keep_placement,
+                "detail_gain": refiner.network.config.detail_gain,
+                "detail_sigma": refiner.network.config.detail_sigma,
             },
         )
     else:
@@ -152,7 +173,13 @@ def run(args: argparse.Namespace) -> int:
     for k, row in enumerate(rows):
         row["out"] = str(paths[0] if fmt == "h5" else paths[k])
     if args.json:
-        print(json.dumps({"checkpoint": refiner.path, "format": fmt, "causal": args.causal, "clips": rows}, indent=2))
+        detail = {"gain": refiner.network.config.detail_gain, "sigma": refiner.network.config.detail_sigma}
+        print(
+            json.dumps(
+                {"checkpoint": refiner.path, "format": fmt, "causal": args.causal, "detail": detail, "clips": rows},
+                indent=2,
+            )
+        )
     else:
         for row in rows:
             print(
