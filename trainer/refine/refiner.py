@@ -249,7 +249,9 @@ class Refiner:
         from trainer.config import TrainConfig, validate
 
         config = self.network.config
-        config = replace(config, detail_gain=float(gain), detail_sigma=float(config.detail_sigma if sigma is None else sigma))
+        config = replace(
+            config, detail_gain=float(gain), detail_sigma=float(config.detail_sigma if sigma is None else sigma)
+        )
         validate(replace(TrainConfig(), model=config), f"--detail-gain / --detail-sigma for {self.path}")
         self.network.config = config
         return self
