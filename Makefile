@@ -14,6 +14,9 @@ PYTEST_ARGS ?=
 # make test runs the suite in this many pytest-xdist workers, a test file each (--dist loadfile:
 # a module's fixtures are made once); 0 runs it in one process
 PYTEST_WORKERS ?= 2
+# torch's and BLAS's threads per test worker: the cores shared out among the workers, so that two
+# workers' thread pools do not spin against each other (torch trained 2.6x slower so on 2 cores)
+TEST_THREADS ?= $(shell w=$(PYTEST_WORKERS); n=$$(nproc); if [ "$$w" -gt 1 ] 2>/dev/null; then t=$$((n / w)); else t=$$n; fi; [ "$$t" -ge 1 ] || t=1; echo $$t)
 DEMO_DIR ?= build/demo
 # make demo LIB=../shared/motions/cmu imports a BVH folder into the demo's library too.
 LIB ?=
@@ -114,7 +117,7 @@ help:  ## list the targets and their variables
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([a-z-]+):.*## /  make \1\t/' | expand -t 20
 	@echo
 	@echo "variables: PYTHON=$(PYTHON) VENV=$(VENV) EXTRAS=$(EXTRAS) (datagen|train|test|all)"
-	@echo "           TORCH_VERSION=$(TORCH_VERSION) PYTEST_ARGS='$(PYTEST_ARGS)' PYTEST_WORKERS=$(PYTEST_WORKERS) DEMO_DIR=$(DEMO_DIR) LIB=$(LIB)"
+	@echo "           TORCH_VERSION=$(TORCH_VERSION) PYTEST_ARGS='$(PYTEST_ARGS)' PYTEST_WORKERS=$(PYTEST_WORKERS) TEST_THREADS=$(TEST_THREADS) DEMO_DIR=$(DEMO_DIR) LIB=$(LIB)"
 	@echo "           VIDEO=$(VIDEO) CKPT=$(CKPT) REFINE_DIR=$(REFINE_DIR) (make refine)"
 	@echo "           DEMO_CLIPS=$(DEMO_CLIPS) DEMO_FRAMES=$(DEMO_FRAMES) DEMO_HELDOUT_CLIPS=$(DEMO_HELDOUT_CLIPS) DEMO_SIM=$(DEMO_SIM)"
 	@echo "           DEMO_STEPS=$(DEMO_STEPS) DEMO_MINUTES=$(DEMO_MINUTES) DEMO_CONFIG=$(DEMO_CONFIG) (make demo)"
@@ -148,7 +151,7 @@ lint: $(STAMP)  ## ruff check, ruff format --check and the import-linter layerin
 	$(VENV)/bin/lint-imports --no-logo
 
 test: $(STAMP) lint assets  ## lint, then every test tier: unit, integration, e2e, PYTEST_WORKERS at a time (sets up first when needed)
-	@$(PY) -m pytest -n $(PYTEST_WORKERS) --dist loadfile $(PYTEST_ARGS); rc=$$?; \
+	@OMP_NUM_THREADS=$(TEST_THREADS) $(PY) -m pytest -n $(PYTEST_WORKERS) --dist loadfile $(PYTEST_ARGS); rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests (exit 5): that is a failure" >&2; fi; \
 	exit $$rc
 
