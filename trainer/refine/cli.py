@@ -101,10 +101,8 @@ def run(args: argparse.Namespace) -> int:
     args.input = Path(args.paths[-1])
     refiner = Refiner.load(args.checkpoint)  # the checkpoint first: a bad one should not cost a long read
     if args.detail_gain is not None or args.detail_sigma is not None:
-        config = refiner.network.config
-        refiner.with_detail_gain(
-            config.detail_gain if args.detail_gain is None else args.detail_gain, args.detail_sigma
-        )
+        refiner.with_detail_gain(args.detail_gain, args.detail_sigma)
+    detail = {"gain": refiner.network.config.detail_gain, "sigma": refiner.network.config.detail_sigma}
     if args.causal and not refiner.causal:
         raise ValueError(f"--causal: {refiner.path} is not a causal model (train with [model] causal = true)")
     if not 0 <= args.overlap < 1:
@@ -163,8 +161,8 @@ def run(args: argparse.Namespace) -> int:
                 "causal": args.causal,
                 "foot_lock": args.foot_lock,
                 "keep_placement": args.keep_placement,
-                "detail_gain": refiner.network.config.detail_gain,
-                "detail_sigma": refiner.network.config.detail_sigma,
+                "detail_gain": detail["gain"],
+                "detail_sigma": detail["sigma"],
             },
         )
     else:
@@ -173,7 +171,6 @@ def run(args: argparse.Namespace) -> int:
     for k, row in enumerate(rows):
         row["out"] = str(paths[0] if fmt == "h5" else paths[k])
     if args.json:
-        detail = {"gain": refiner.network.config.detail_gain, "sigma": refiner.network.config.detail_sigma}
         print(
             json.dumps(
                 {"checkpoint": refiner.path, "format": fmt, "causal": args.causal, "detail": detail, "clips": rows},

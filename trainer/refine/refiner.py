@@ -241,16 +241,18 @@ class Refiner:
             network = _network(config, state["model"], path)
         return cls(network.to(device), config.data.window, float(state.get("fps", 30.0)), config.model.causal, path)
 
-    def with_detail_gain(self, gain: float, sigma: float | None = None) -> Refiner:
+    def with_detail_gain(self, gain: float | None = None, sigma: float | None = None) -> Refiner:
         """This refiner with its detail gain (``[model] detail_gain``, :func:`restore_detail`) set to
-        ``gain`` over a trend of ``sigma`` frames (None: the model's own): a user's trade of more limb
+        ``gain`` over a trend of ``sigma`` frames (either None: the model's own): a user's trade of more limb
         motion for more jitter and error than the gain validation chose (``trainer refine --detail-gain``).
         Refuses what a config would (``trainer.config.validate``: a gain up to 4, none on a causal model)."""
         from trainer.config import TrainConfig, validate
 
         config = self.network.config
         config = replace(
-            config, detail_gain=float(gain), detail_sigma=float(config.detail_sigma if sigma is None else sigma)
+            config,
+            detail_gain=float(config.detail_gain if gain is None else gain),
+            detail_sigma=float(config.detail_sigma if sigma is None else sigma),
         )
         validate(replace(TrainConfig(), model=config), f"--detail-gain / --detail-sigma for {self.path}")
         self.network.config = config
