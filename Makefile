@@ -90,7 +90,8 @@ HELDOUT_EVAL ?= build/heldout-eval
 # make model: the shipped refiner's recipe, retrained from make corpus (a prefix of MODEL_CORPUS_TASKS
 # tasks of each job: the corpus it was trained on): one run per MODEL_CONFIGS entry (in
 # MODEL_RUN-<config name>), their best.pt averaged by trainer ensemble when there are several, its
-# detail gain tuned on validation (MODEL_RUN/tuned.pt), evaluated on the held-out set and shipped.
+# detail gain tuned on validation (MODEL_RUN/detail-tuned.pt), then its heading correction fitted on the
+# training split and chosen on validation (MODEL_RUN/tuned.pt), evaluated on the held-out set and shipped.
 MODEL_CONFIGS ?= configs/model-transplant.toml configs/model-transplant-long.toml configs/model-mid.toml
 MODEL_CORPUS_TASKS ?= 100
 MODEL_RUN ?= build/model/run
@@ -255,12 +256,13 @@ heldout: $(STAMP) assets  ## the fixed held-out set (HELDOUT_JOB): library, rend
 	$(PY) -c "from datagen.version import code_version; print(code_version())" > $(HELDOUT)/code_version.txt
 	$(PY) -m datagen shards report $(HELDOUT) | tee $(HELDOUT)/report.txt
 
-model: $(STAMP)  ## retrain the shipped refiner's recipe (a run per MODEL_CONFIGS, averaged by trainer ensemble) on make corpus's first MODEL_CORPUS_TASKS tasks a job, tune its detail gain on validation, score on the held-out set, ship into SHIP_TO
+model: $(STAMP)  ## retrain the shipped refiner's recipe (a run per MODEL_CONFIGS, averaged by trainer ensemble) on make corpus's first MODEL_CORPUS_TASKS tasks a job, tune its detail gain and heading correction on validation, score on the held-out set, ship into SHIP_TO
 	@$(MAKE) --no-print-directory corpus CORPUS_TASKS=$(MODEL_CORPUS_TASKS)
 	@test -f $(HELDOUT)/manifest.json || $(MAKE) --no-print-directory heldout
 	$(foreach c,$(MODEL_CONFIGS),$(call fit_model_member,$(c)))
 	$(if $(word 2,$(MODEL_CONFIGS)),$(PY) -m trainer ensemble $(MODEL_MEMBERS) --out $(MODEL_RUN)/ensemble.pt)
-	$(PY) -m trainer tune-detail $(MODEL_CHOSEN) --shards $(CORPUS)/shards --out $(MODEL_RUN)/tuned.pt
+	$(PY) -m trainer tune-detail $(MODEL_CHOSEN) --shards $(CORPUS)/shards --out $(MODEL_RUN)/detail-tuned.pt
+	$(PY) -m trainer tune-heading $(MODEL_RUN)/detail-tuned.pt --shards $(CORPUS)/shards --out $(MODEL_RUN)/tuned.pt
 	$(PY) -m trainer eval $(MODEL_RUN)/tuned.pt --shards $(CORPUS)/shards $(HELDOUT) --split heldout --out $(MODEL_REPORT)
 	$(PY) -m trainer ship $(MODEL_RUN)/tuned.pt --corpus $(CORPUS)/shards \
 		--corpus-recipe "make corpus CORPUS_TASKS=$(MODEL_CORPUS_TASKS) (configs/corpus/*.toml, the first $(MODEL_CORPUS_TASKS) tasks of each job)" \

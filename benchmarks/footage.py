@@ -153,8 +153,15 @@ def main() -> int:
             command = [sys.executable, "-m", "datagen", "estimate", "--video", str(video), "--out", str(stream)]
             subprocess.run(command, check=True, capture_output=True, text=True)
         (clip,) = load_input(stream)
-        q, root = refiner.refine(clip.rotations_quat_wxyz, clip.root_translation, clip.fps, clip.confidence,
-                                 offsets=clip.offsets)  # fmt: skip
+        q, root = refiner.refine(
+            clip.rotations_quat_wxyz,
+            clip.root_translation,
+            clip.fps,
+            clip.confidence,
+            offsets=clip.offsets,
+            camera_forward=clip.camera_forward,
+            estimator=clip.estimator,
+        )  # fmt: skip  (as trainer refine runs it)
         raw = joint_positions(clip.rotations_quat_wxyz, clip.root_translation, clip.offsets)
         refined = joint_positions(q, root, clip.offsets)
         path_only = joint_positions(

@@ -33,9 +33,19 @@ def clip_rows(refiner, clip, fps: float) -> dict[str, dict[str, float]]:
     pose = lambda q, root: forward_kinematics(q, clip.rest_offsets, root).positions  # noqa: E731
     truth = pose(truth_q, truth_root)
     noisy_q, noisy_root = clip.noisy.rotations_quat_wxyz, clip.noisy.root_translation
+    from datagen.yaw import camera_forward_on_floor
+
+    forward = None if clip.camera is None else camera_forward_on_floor(clip.camera.extrinsics_world_to_camera)
     refined_q, refined_root = refiner.refine(
-        noisy_q, noisy_root, fps, clip.noisy_confidence, foot_lock=False, offsets=clip.rest_offsets
-    )
+        noisy_q,
+        noisy_root,
+        fps,
+        clip.noisy_confidence,
+        foot_lock=False,
+        offsets=clip.rest_offsets,
+        camera_forward=forward,
+        estimator=clip.estimator_name,
+    )  # fmt: skip  (with the model's heading correction, as trainer refine runs it)
     out = {}
     for name, (q, root) in (("raw", (noisy_q, noisy_root)), ("refiner", (refined_q, refined_root))):
         true_pelvis = np.array(q, dtype=np.float64, copy=True)

@@ -25,22 +25,16 @@ sys.path.insert(0, str(ROOT))
 BIN_DEGREES = 30
 
 
-def wrap(angle: np.ndarray) -> np.ndarray:
-    """Radians onto [-pi, pi)."""
-    return (angle + np.pi) % (2 * np.pi) - np.pi
-
-
 def clip_headings(clip) -> tuple[np.ndarray, np.ndarray]:
     """(T,) clean heading relative to the camera and (T,) noisy-minus-clean yaw, radians."""
-    from datagen.yaw import yaw_from_root_quat_wxyz
+    from datagen.yaw import camera_forward_on_floor, heading_relative_to_camera, wrap_angle, yaw_from_root_quat_wxyz
 
-    view = clip.camera.extrinsics_world_to_camera[:, 2, :3]  # the optical axis (OpenCV +Z) in world axes
-    view_heading = np.arctan2(view[:, 1], view[:, 0])
+    relative = heading_relative_to_camera(
+        clip.clean.rotations_quat_wxyz[:, 0], camera_forward_on_floor(clip.camera.extrinsics_world_to_camera)
+    )
     clean_yaw = yaw_from_root_quat_wxyz(clip.clean.rotations_quat_wxyz[:, 0]).astype(np.float64)
     noisy_yaw = yaw_from_root_quat_wxyz(clip.noisy.rotations_quat_wxyz[:, 0]).astype(np.float64)
-    facing = clean_yaw - np.pi / 2  # the body's forward (-Y at rest) heading
-    relative = wrap(facing - (view_heading + np.pi))  # 0 when it faces back along the view
-    return relative, wrap(noisy_yaw - clean_yaw)
+    return relative, wrap_angle(noisy_yaw - clean_yaw)
 
 
 def yaw_error_table(shard_folders: list[Path]) -> dict:

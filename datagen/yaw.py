@@ -92,3 +92,25 @@ def remove_yaw(
     yaw = np.asarray(yaw, dtype=np.float64)
     q, t = rotate_about_z(local_quat_wxyz, root_translation, -yaw)
     return q, t, yaw
+
+
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """Radians onto [-pi, pi)."""
+    return (np.asarray(angle, dtype=np.float64) + np.pi) % (2 * np.pi) - np.pi
+
+
+def camera_forward_on_floor(extrinsics_world_to_camera: np.ndarray) -> np.ndarray:
+    """(T, 4, 4) world-to-camera extrinsics (OpenCV axes) -> (T, 2) the optical axis's direction on the
+    floor (x, y), unit length: where the camera looks, as a heading (a level camera of the ground frame
+    looks along +Y)."""
+    axis = np.asarray(extrinsics_world_to_camera, dtype=np.float64)[..., 2, :2]  # optical axis (+Z) in world
+    return axis / np.maximum(np.linalg.norm(axis, axis=-1, keepdims=True), 1e-9)
+
+
+def heading_relative_to_camera(root_quat_wxyz: np.ndarray, camera_forward: np.ndarray) -> np.ndarray:
+    """(T, 4) pelvis rotations and (T, 2) the camera's forward direction on the floor -> (T,) where the
+    body faces relative to the camera, radians in [-pi, pi): 0 facing it, +-pi its back to it, +pi/2
+    its right side towards it."""
+    facing = yaw_from_root_quat_wxyz(root_quat_wxyz).astype(np.float64) - np.pi / 2  # the body's forward (-Y)
+    view = np.arctan2(camera_forward[..., 1], camera_forward[..., 0])
+    return wrap_angle(facing - (view + np.pi))  # facing back along the view: facing the camera

@@ -29,6 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate_cli.add_parser(sub)
     evaluate_cli.add_ablate_parser(sub)
     evaluate_cli.add_tune_detail_parser(sub)
+    evaluate_cli.add_tune_heading_parser(sub)
     refine_cli.add_parser(sub)
     add_ensemble_parser(sub)
     add_ship_parser(sub)

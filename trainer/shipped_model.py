@@ -24,6 +24,7 @@ BASELINES_NAME = "baselines.pt"  # the held-out evaluation's tuned filters and S
 KEPT_FIELDS = (
     "model", "config", "step", "fps", "skeleton", "split", "train_identities", "code_version",
     "parameters", "total_steps", "best_validation", "train_seconds", "machine", "detail_tuning", "members",
+    "heading_tuning",
 )  # fmt: skip
 
 
@@ -71,6 +72,7 @@ def ship(checkpoint: str | Path, facts: dict, folder: Path = SHIPPED_DIR, heldou
         # the checkpoint validation chose (a tuned one's source: `trainer tune-detail` changes no weight)
         "selected_from": tuning["tuned_from"] if tuning else state["path"],
         "detail_tuning": tuning,
+        "heading_tuning": state.get("heading_tuning"),  # trainer tune-heading: the estimator's heading bias
         "step": int(state["step"]),
         "parameters": state.get("parameters"),
         "config": state["config"],
@@ -178,6 +180,20 @@ def card_markdown(card: dict) -> str:
             f"-> {best['mpjpe_mm']:.1f} mm, acceleration error {plain['acceleration_error_mm']:.2f} -> "
             f"{best['acceleration_error_mm']:.2f}, speed ratio on the fastest quarter {plain['speed_ratio']:.2f} -> "
             f"{best['speed_ratio']:.2f}; with gain 1 the output is the network's own).",
+            "",
+        ]
+    heading = card.get("heading_tuning")
+    if heading:
+        none = heading["grid"][0]
+        chosen = next(r for r in heading["grid"] if r["order"] == heading["order"])
+        what = "no correction" if heading["order"] is None else f"a Fourier series of order {heading['order']}"
+        lines += [
+            f"Heading correction: {what} of the refined heading relative to the camera (`trainer tune-heading`: "
+            f"fitted on {heading['fitted_on_frames']:,} frames of {heading['fitted_on_clips']} training clips from "
+            f"`{heading['estimator']}`, chosen on {heading['tuned_on_clips']} validation clips, {heading['rule']}: "
+            f"MPJPE {none['mpjpe_mm']:.1f} -> {chosen['mpjpe_mm']:.1f} mm, pelvis yaw error {none['yaw_error_deg']:.1f} "
+            f"-> {chosen['yaw_error_deg']:.1f} degrees). `trainer refine` applies it to shard and stream inputs from "
+            "that estimator (they record their camera); `--no-heading-correction` leaves it out.",
             "",
         ]
     trained = "Its members trained up to" if members else "Trained"

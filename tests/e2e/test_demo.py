@@ -232,7 +232,8 @@ def test_the_readme_make_lines(tmp_path):
         + " --out build/model/run/ensemble.pt"
     )
     tune, ship = model.index("trainer tune-detail build/model/run/ensemble.pt"), model.index("trainer ship")
-    assert max(fits) < ensemble < tune < model.index("trainer eval build/model/run/tuned.pt") < ship
+    heading = model.index("trainer tune-heading build/model/run/detail-tuned.pt")
+    assert max(fits) < ensemble < tune < heading < model.index("trainer eval build/model/run/tuned.pt") < ship
     assert "trainer ship build/model/run/tuned.pt" in model and "--out trainer/shipped_model" in model
     single = dry_run("model", "MODEL_CONFIGS=configs/model-transplant.toml")  # one config: no ensemble
     assert "trainer ensemble" not in single

@@ -118,6 +118,53 @@ def run_tune_detail(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_tune_heading_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "tune-heading",
+        help="fit the estimator's heading bias (by heading relative to the camera) on a refiner's training clips; "
+        "write a checkpoint that corrects it",
+        description="Refine CKPT's training clips, fit the refined pelvis's yaw error against the clean motion as a "
+        "Fourier series (orders 0 to 3) of the refined heading relative to the camera (the estimator compresses "
+        "depth, so a body side-on to the camera comes out turned towards facing it; the network cannot see the "
+        "camera in its turned windows), score each order and no correction on the validation clips by MPJPE, and "
+        "write OUT: CKPT with the lowest one (none, when no order helps) and the grid recorded. trainer refine "
+        "applies it to shard and stream inputs (they record their camera) from the estimator it was fitted on. "
+        "`make model` runs it after `trainer tune-detail`.",
+    )
+    p.add_argument(
+        "checkpoint",
+        type=Path,
+        metavar="CKPT",
+        help="a checkpoint file (e.g. the tuned.pt of trainer tune-detail) or a run folder (its latest)",
+    )
+    p.add_argument("--shards", nargs="+", required=True, metavar="DIR", help="the shards the run was trained from")
+    p.add_argument("--out", type=Path, required=True, metavar="OUT.pt", help="the checkpoint to write")
+    p.add_argument("--json", action="store_true", help="print the tuning (grid, chosen order) as JSON")
+    p.set_defaults(func=run_tune_heading)
+
+
+def run_tune_heading(args: argparse.Namespace) -> int:
+    from trainer.evaluate.heading_tuning import tune_heading_checkpoint
+
+    tuning = tune_heading_checkpoint(
+        args.checkpoint, args.shards, args.out, on_progress=lambda m: print(m, file=sys.stderr)
+    )
+    if args.json:
+        print(json.dumps(tuning, indent=2))
+        return 0
+    print(
+        f"{'order':>5} {'MPJPE':>7} {'yaw error':>9}   (fitted on {tuning['fitted_on_frames']} frames of "
+        f"{tuning['fitted_on_clips']} training clips; scored on {tuning['tuned_on_clips']} validation clips)"
+    )
+    for row in tuning["grid"]:
+        mark = " <- chosen" if row["order"] == tuning["order"] else ""
+        name = "none" if row["order"] is None else str(row["order"])
+        print(f"{name:>5} {row['mpjpe_mm']:7.2f} {row['yaw_error_deg']:8.2f}°{mark}")
+    chosen = "no correction" if tuning["order"] is None else f"order {tuning['order']}"
+    print(f"wrote {args.out} ({chosen}, for {tuning['estimator']}: {tuning['rule']})")
+    return 0
+
+
 def run_headline(args: argparse.Namespace) -> int:
     from trainer.evaluate.headline import HEADLINE_METRICS, read_headline
 

@@ -200,6 +200,9 @@ def evaluate_run(
                 refiner.network, clip.noisy_q, clip.noisy_root, clip.confidence, config.data.window, with_contacts=True
             )
             root = keep_input_placement(clip.noisy_root, root, fps)  # as trainer refine runs it
+            correction = refiner.heading_correction_for(clip.camera_forward, clip.estimator, clip.num_frames)
+            if correction is not None:  # as trainer refine runs it: before foot lock
+                q = correction.apply(q, clip.camera_forward)
             outputs["refiner"][clip.clip_id] = (q, root)
             if probability is not None:
                 predicted[clip.clip_id] = probability > 0.5
@@ -254,6 +257,7 @@ def evaluate_run(
         "baselines_from": str(baselines) if baselines is not None else "tuned and trained here",
         "refiner_mode": "causal stream" if streaming is not None else "windows",
         "refine_default": "refiner_foot_lock" if "refiner_foot_lock" in table else "refiner",
+        "heading_correction": None if refiner.heading_correction is None else refiner.heading_correction.to_dict(),
         "contact_head": contact_scores(predicted, {c.clip_id: c for c in clips}, fps) if predicted else None,
         "over_smoothing": {
             "fastest_clips": [clips[k].clip_id for k in smoothing["fastest"]],

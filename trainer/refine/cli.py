@@ -72,6 +72,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "it learned on renders does not carry over to a camera it does not know)",
     )
     p.add_argument(
+        "--no-heading-correction",
+        dest="heading_correction",
+        action="store_false",
+        help="leave the body's heading as the network refines it (default: a model with a heading correction, "
+        "trainer tune-heading, turns the body back by the estimator's mean yaw error at its heading relative "
+        "to the camera; only for a shard or stream input, which records its camera, from the estimator the "
+        "correction was fitted on)",
+    )
+    p.add_argument(
         "--detail-gain",
         type=float,
         metavar="G",
@@ -135,6 +144,8 @@ def run(args: argparse.Namespace) -> int:
             foot_lock=args.foot_lock,
             offsets=clip.offsets,
             keep_placement=args.keep_placement,
+            camera_forward=clip.camera_forward if args.heading_correction else None,
+            estimator=clip.estimator,
         )
         seconds = time.perf_counter() - start
         results.append((q, root))
@@ -146,6 +157,11 @@ def run(args: argparse.Namespace) -> int:
                 "seconds": seconds,
                 "frames_per_s": clip.num_frames / max(seconds, 1e-9),
                 "foot_lock": bool(args.foot_lock and contacts is not None),
+                "heading_correction": bool(
+                    args.heading_correction
+                    and not args.causal
+                    and refiner.heading_correction_for(clip.camera_forward, clip.estimator, clip.num_frames)
+                ),
                 "planted_share": None if contacts is None else float(contacts.mean()),
             }
         )
@@ -161,6 +177,7 @@ def run(args: argparse.Namespace) -> int:
                 "causal": args.causal,
                 "foot_lock": args.foot_lock,
                 "keep_placement": args.keep_placement,
+                "heading_correction": args.heading_correction,
                 "detail_gain": detail["gain"],
                 "detail_sigma": detail["sigma"],
             },

@@ -67,6 +67,20 @@ class InputClip:
     def num_frames(self) -> int:
         return len(self.rotations_quat_wxyz)
 
+    @property
+    def camera_forward(self) -> np.ndarray | None:
+        """(T, 2) the camera's forward direction on the floor per frame, where the input records its camera
+        (a shard or a video's stream); None otherwise."""
+        from datagen.yaw import camera_forward_on_floor
+
+        camera = getattr(self.shard_clip, "camera", None)
+        return None if camera is None else camera_forward_on_floor(camera.extrinsics_world_to_camera)
+
+    @property
+    def estimator(self) -> str | None:
+        """The pose estimator the input came from, where it records it (a shard or stream)."""
+        return getattr(self.shard_clip, "estimator_name", None)
+
 
 def check_motion(
     where: str, rotations: np.ndarray, root: np.ndarray, confidence: np.ndarray | None = None, fps: float | None = None

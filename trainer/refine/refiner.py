@@ -34,6 +34,7 @@ from datagen.motion.resample import interpolate_motion
 from datagen.rotations import quat_wxyz_to_matrix, quat_wxyz_to_rot6d, rot6d_to_quat_wxyz
 from datagen.skeleton import NUM_JOINTS, PARENTS, SKELETON_NAME, canonical_rest_offsets
 from trainer.refine.foot_lock import foot_lock as lock_feet
+from trainer.refine.heading_correction import HeadingCorrection
 from trainer.refine.motion_input import check_motion
 from trainer.train.dataset import camera_view, canonical_shift, canonical_turn, turned_stream
 
@@ -203,8 +204,18 @@ def _network(config, weights: dict, where: str):
 class Refiner:
     """A trained refiner ready for use (see the module docstring)."""
 
-    def __init__(self, network, window: int, fps: float, causal: bool, path: str = "<memory>"):
+    def __init__(
+        self,
+        network,
+        window: int,
+        fps: float,
+        causal: bool,
+        path: str = "<memory>",
+        heading_correction: HeadingCorrection | None = None,
+    ):
         self.network, self.window, self.fps, self.causal, self.path = network.eval(), window, fps, causal, path
+        # the estimator's view-dependent heading bias (trainer tune-heading), taken out where the camera is known
+        self.heading_correction = heading_correction
 
     @classmethod
     def load(cls, checkpoint: str | Path | None = None, device: str = "cpu") -> Refiner:
@@ -239,7 +250,15 @@ class Refiner:
             network = RefinerEnsemble(members, config.model)
         else:
             network = _network(config, state["model"], path)
-        return cls(network.to(device), config.data.window, float(state.get("fps", 30.0)), config.model.causal, path)
+        correction = (state.get("heading_tuning") or {}).get("correction")
+        return cls(
+            network.to(device),
+            config.data.window,
+            float(state.get("fps", 30.0)),
+            config.model.causal,
+            path,
+            None if correction is None else HeadingCorrection.from_dict(correction),
+        )
 
     def with_detail_gain(self, gain: float | None = None, sigma: float | None = None) -> Refiner:
         """This refiner with its detail gain (``[model] detail_gain``, :func:`restore_detail`) set to
@@ -269,6 +288,8 @@ class Refiner:
         foot_lock: bool = True,
         offsets: np.ndarray | None = None,
         keep_placement: bool = True,
+        camera_forward: np.ndarray | None = None,
+        estimator: str | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """(T, J, 4) local quat_wxyz and (T, 3) pelvis, metres, Z up -> refined, same shapes and frames.
 
@@ -276,10 +297,15 @@ class Refiner:
         ``foot_lock`` pins the feet the contact head calls planted (:mod:`trainer.refine.foot_lock`)
         on the body of ``offsets`` (J, 3) (default: the canonical body); a model without a contact
         head, or a causal stream, refines without it. ``keep_placement`` gives back the slow part of
-        the root's correction (:func:`keep_input_placement`; not for a causal stream)."""
+        the root's correction (:func:`keep_input_placement`; not for a causal stream). ``camera_forward``
+        (T, 2), the camera's forward direction on the floor per frame, and ``estimator``, the name of the
+        pose estimator the input came from (both in a shard's record), let the model's heading correction
+        (:mod:`trainer.refine.heading_correction`) turn the body back by the estimator's bias at its heading;
+        it applies only with both, and only to the estimator it was fitted on (not to a causal stream)."""
         return self.refine_with_contacts(
-            rotations_quat_wxyz, root_translation, fps, confidence, overlap, causal, foot_lock, offsets, keep_placement
-        )[:2]
+            rotations_quat_wxyz, root_translation, fps, confidence, overlap, causal, foot_lock, offsets,
+            keep_placement, camera_forward, estimator,
+        )[:2]  # fmt: skip
 
     def refine_with_contacts(
         self,
@@ -292,6 +318,8 @@ class Refiner:
         foot_lock: bool = True,
         offsets: np.ndarray | None = None,
         keep_placement: bool = True,
+        camera_forward: np.ndarray | None = None,
+        estimator: str | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """:meth:`refine`, and the (T, 2) bool contacts [left, right] the contact head predicts on the
         input's frames (None for a model without one, or a causal stream)."""
@@ -301,11 +329,14 @@ class Refiner:
         check_motion("input", q, root, confidence, fps)
         T = len(q)
         conf = np.ones((T, NUM_JOINTS)) if confidence is None else np.asarray(confidence, dtype=np.float64)
+        correction = self.heading_correction_for(camera_forward, estimator, T)
         resample = abs(fps - self.fps) > 1e-6 * self.fps and T > 1
         if resample:  # to the training rate, covering the whole clip (the last step is shorter, to end on frame T-1)
             inner = np.minimum(np.arange(int(np.ceil((T - 1) * self.fps / fps - 1e-6)) + 1) * (fps / self.fps), T - 1)
             q, root = interpolate_motion(q, root, inner)
             conf = conf[np.minimum(np.round(inner).astype(int), T - 1)]
+            if correction is not None:
+                camera_forward = np.asarray(camera_forward)[np.minimum(np.round(inner).astype(int), T - 1)]
         contacts = None
         if causal:
             out_q, out_root = self.stream().run(q, root, conf)
@@ -315,6 +346,8 @@ class Refiner:
             )
             if keep_placement:
                 out_root = keep_input_placement(root, out_root, self.fps)
+            if correction is not None:  # before foot lock, which pins the feet where the turned body puts them
+                out_q = correction.apply(out_q, camera_forward)
             if probability is not None:
                 contacts = probability > 0.5
                 if foot_lock:
@@ -325,6 +358,18 @@ class Refiner:
             out_q, out_root = interpolate_motion(out_q, out_root, at)
             contacts = None if contacts is None else contacts[np.round(at).astype(int)]
         return out_q, out_root, contacts
+
+    def heading_correction_for(
+        self, camera_forward: np.ndarray | None, estimator: str | None, frames: int
+    ) -> HeadingCorrection | None:
+        """The heading correction to apply to an input of ``frames`` frames: the model's, when it has one,
+        the camera is known and the input comes from the estimator it was fitted on; else None."""
+        correction = self.heading_correction
+        if correction is None or camera_forward is None or estimator != correction.estimator:
+            return None
+        if np.shape(camera_forward) != (frames, 2):
+            raise ValueError(f"camera_forward: shape {np.shape(camera_forward)}, expected ({frames}, 2)")
+        return correction
 
     def stream(self, history: int | None = None) -> CausalStream:
         """Frame-by-frame refinement; the checkpoint must come from a ``causal`` run."""

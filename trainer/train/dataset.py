@@ -27,7 +27,7 @@ from datagen.kinematics import forward_kinematics
 from datagen.metrics import foot_contacts
 from datagen.mirror import mirror_joint_values, mirror_joint_vectors, mirror_local_rot6d, mirror_vectors
 from datagen.rotations import matrix_to_quat_wxyz, matrix_to_rot6d, quat_wxyz_to_matrix, quat_wxyz_to_rot6d
-from datagen.yaw import yaw_removing_matrix
+from datagen.yaw import camera_forward_on_floor, yaw_removing_matrix
 from trainer.config import BAD_SHARDS
 from trainer.train.error_transplant import CleanMotionSet, transplant_error
 
@@ -45,6 +45,10 @@ class ClipArrays:
     clean_root: np.ndarray
     rest_offsets: np.ndarray  # (J, 3)
     canonical_offsets: np.ndarray  # (J, 3)
+    # (T, 2) the camera's forward direction on the floor per frame (None: the shard records no camera),
+    # and the pose estimator the noisy stream came from: what a heading correction needs
+    camera_forward: np.ndarray | None = None
+    estimator: str = ""
 
     @property
     def num_frames(self) -> int:
@@ -138,6 +142,8 @@ def load_shards(
                     clip.clean.root_translation.astype(np.float64),
                     clip.rest_offsets.astype(np.float64),
                     clip.canonical_offsets.astype(np.float64),
+                    None if clip.camera is None else camera_forward_on_floor(clip.camera.extrinsics_world_to_camera),
+                    clip.estimator_name,
                 )
             )
     if not clips:

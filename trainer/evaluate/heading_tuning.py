@@ -1,0 +1,112 @@
+"""``trainer tune-heading``: fit the estimator's view-dependent heading bias on training clips, pick its order on
+validation, and write a checkpoint that corrects it (:mod:`trainer.refine.heading_correction`).
+
+The trained refiner refines its training clips (placement and foot lock left out: the root-aligned
+MPJPE does not see them, and a turn about the pelvis moves no pelvis); each frame's refined heading
+relative to the camera and its yaw error against the clean motion are the fit's data. Every order
+of :data:`~trainer.refine.heading_correction.ORDERS` is fitted on them and scored on the validation
+clips by MPJPE (frame-weighted, as ``trainer eval``), beside no correction; the lowest wins, so a
+correction that does not help on validation is not kept. The grid and the fit's size go into the
+checkpoint (``heading_tuning``) and the model card.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from trainer.refine.heading_correction import ORDERS, fit_heading_correction, yaw_error
+
+
+def _refined(refiner, clips, fps: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Each clip's refined (T, J, 4) rotations and (T, 3) root, without a heading correction."""
+    return [
+        refiner.refine(c.noisy_q, c.noisy_root, fps, c.confidence, foot_lock=False, keep_placement=False) for c in clips
+    ]
+
+
+def tune_heading(refiner, train, val, fps: float, orders=ORDERS, say: Callable[[str], None] = lambda _: None) -> dict:
+    """The heading correction of ``refiner`` (whose own correction is ignored), fitted on ``train`` clips and
+    chosen on ``val`` clips (:class:`trainer.train.dataset.ClipArrays` with a camera, all from one estimator).
+    Returns ``{"correction": dict or None, "order": int or None, "grid": [...], "rule", "estimator",
+    "fitted_on_clips", "fitted_on_frames", "tuned_on_clips"}``."""
+    from datagen.yaw import heading_relative_to_camera
+    from trainer.evaluate.evaluation import scored_against_clean
+
+    estimators = Counter(c.estimator for c in train)
+    if len(estimators) != 1:
+        raise ValueError(f"the training clips come from {len(estimators)} estimators ({dict(estimators)}): fit on one")
+    (estimator,) = estimators
+    refiner = type(refiner)(refiner.network, refiner.window, refiner.fps, refiner.causal, refiner.path)
+    say(f"refining {len(train)} training clips to fit the heading bias on")
+    fitted = [q for q, _ in _refined(refiner, train, fps)]
+    heading = np.concatenate([heading_relative_to_camera(q[:, 0], c.camera_forward) for q, c in zip(fitted, train)])
+    error = np.concatenate([yaw_error(q, c.clean_q) for q, c in zip(fitted, train)])
+    say(f"refining {len(val)} validation clips to choose among {len(orders)} orders and none")
+    refined_val = _refined(refiner, val, fps)
+    frames = np.array([c.num_frames for c in val], np.float64)
+
+    def score(correction) -> dict:
+        mpjpe, yaw = [], []
+        for (q, root), c in zip(refined_val, val):
+            q = q if correction is None else correction.apply(q, c.camera_forward)
+            mpjpe.append(scored_against_clean(q, root, c, fps, ("mpjpe_mm",))["mpjpe_mm"])
+            yaw.append(np.degrees(np.abs(yaw_error(q, c.clean_q))).mean())
+        return {
+            "mpjpe_mm": float(np.average(mpjpe, weights=frames)),
+            "yaw_error_deg": float(np.average(yaw, weights=frames)),
+        }
+
+    grid = [{"order": None, **score(None)}]
+    corrections = {None: None}
+    for order in orders:
+        corrections[order] = fit_heading_correction(heading, error, order, estimator)
+        grid.append({"order": order, "coefficients_deg": list(np.degrees(corrections[order].coefficients)),
+                     **score(corrections[order])})  # fmt: skip
+    best = min(grid, key=lambda row: row["mpjpe_mm"])
+    chosen = corrections[best["order"]]
+    return {
+        "correction": None if chosen is None else chosen.to_dict(),
+        "order": best["order"],
+        "grid": grid,
+        "rule": "the lowest validation MPJPE among no correction and the fitted orders",
+        "estimator": estimator,
+        "fitted_on_clips": len(train),
+        "fitted_on_frames": int(len(heading)),
+        "tuned_on_clips": len(val),
+    }
+
+
+def tune_heading_checkpoint(
+    checkpoint: str | Path, shards: list, out: str | Path, on_progress: Callable[[str], None] | None = None
+) -> dict:
+    """Fit and choose ``checkpoint``'s heading correction on its training and validation clips in ``shards``
+    (:func:`tune_heading`) and write it, recorded as ``heading_tuning``, to ``out``. Returns the tuning."""
+    from trainer.checkpoint import load_checkpoint, save_state_atomic
+    from trainer.refine.refiner import Refiner
+    from trainer.train.dataset import load_shards
+
+    say = on_progress or (lambda _: None)
+    state = load_checkpoint(checkpoint)
+    refiner = Refiner.from_state(state)
+    if refiner.causal:
+        raise ValueError(f"{state['path']}: a causal model streams frame by frame; its heading is not corrected")
+    data = load_shards(shards)
+    by_id = {c.clip_id: c for c in data.clips}
+    split = {name: [by_id[i] for i in state["split"][name] if i in by_id] for name in ("train", "val")}
+    for name, clips in split.items():
+        if not clips:
+            raise ValueError(
+                f"none of {state['path']}'s {len(state['split'][name])} {name} clips is in "
+                f"{', '.join(map(str, shards))}: give the shards the run was trained from"
+            )
+        without = [c.clip_id for c in clips if c.camera_forward is None]
+        if without:
+            raise ValueError(f"{len(without)} {name} clips record no camera (e.g. {without[0]}): nothing to fit on")
+    tuning = tune_heading(refiner, split["train"], split["val"], data.fps, say=say)
+    state = {k: v for k, v in state.items() if k != "path"} | {"heading_tuning": tuning}
+    save_state_atomic(state, Path(out))
+    return tuning
