@@ -70,6 +70,12 @@ def test_tune_heading_finds_the_bias_and_refine_and_eval_take_it_out(biased_run,
     # the fitted sine term has the injected bias's sign and most of its size; it lowers MPJPE and yaw error
     assert tuning["order"] == best["order"] and tuning["order"] is not None and tuning["estimator"] == ESTIMATOR
     assert 0.5 * BIAS_DEG < best["coefficients_deg"][2] < 1.5 * BIAS_DEG  # the refined pelvis keeps the bias
+    # the recorded table: where a side faces the camera (sin of the bin's centre near +-1) the error has its sign
+    sides = [
+        (np.sin(np.radians(np.mean(row["heading_deg"]))), row["mean_error_deg"]) for row in tuning["bias_by_heading"]
+    ]
+    assert {np.sign(s) for s, _ in sides if abs(s) > 0.7} == {-1.0, 1.0}
+    assert all(error * s > 0.3 * BIAS_DEG for s, error in sides if abs(s) > 0.7), sides
     assert best["mpjpe_mm"] < none["mpjpe_mm"] and best["yaw_error_deg"] < 0.7 * none["yaw_error_deg"]
     state = load_checkpoint(tuned)
     assert state["heading_tuning"] == tuning and state["split"] == load_checkpoint(biased_run / "run")["split"]

@@ -80,3 +80,34 @@ def test_trainer_eval_scores_the_shipped_refiner_and_its_contact_head_on_a_held_
     # the network, unsure of fast limbs, keeps less than that even with its detail gain (1.5).
     smoothing = result["over_smoothing"]
     assert smoothing["speed_ratio"] < smoothing["low_pass_ceiling"] < 1.0
+
+
+def test_the_shipped_heading_correction_lowers_the_held_out_yaw_error_where_the_camera_is_known(tmp_path, capsys):
+    """The shipped refiner carries a heading correction (trainer tune-heading) for the estimator the held-out
+    set comes from; with the shards' cameras it lowers the refined pelvis's yaw error and MPJPE, and
+    `trainer refine` applies it to a shard (which records its camera)."""
+    from datagen.yaw import camera_forward_on_floor
+    from trainer.refine.heading_correction import yaw_error
+
+    refiner = Refiner.load()
+    correction = refiner.heading_correction
+    card = read_card()
+    assert correction is not None and card["heading_tuning"]["correction"] == correction.to_dict()
+    header, clips = read_shard(HELDOUT / "shard-000000.h5")
+    plain_yaw, corrected_yaw, plain_mpjpe, corrected_mpjpe = [], [], [], []
+    for clip in clips:
+        assert clip.estimator_name == correction.estimator
+        forward = camera_forward_on_floor(clip.camera.extrinsics_world_to_camera)
+        args = (clip.noisy.rotations_quat_wxyz, clip.noisy.root_translation, header.fps, clip.noisy_confidence)
+        truth = forward_kinematics(clip.clean.rotations_quat_wxyz, clip.rest_offsets, clip.clean.root_translation)
+        for yaws, errors, kwargs in (
+            (plain_yaw, plain_mpjpe, {}),
+            (corrected_yaw, corrected_mpjpe, {"camera_forward": forward, "estimator": clip.estimator_name}),
+        ):
+            q, root = refiner.refine(*args, foot_lock=False, **kwargs)
+            yaws.append(np.abs(yaw_error(q, clip.clean.rotations_quat_wxyz)).mean())
+            errors.append(mpjpe(forward_kinematics(q, clip.rest_offsets, root).positions, truth.positions))
+    assert np.mean(corrected_yaw) < 0.9 * np.mean(plain_yaw) and np.mean(corrected_mpjpe) < np.mean(plain_mpjpe)
+    out = tmp_path / "refined.h5"
+    assert trainer_main(["refine", str(HELDOUT_SHARD), "--out", str(out), "--json"]) == 0
+    assert all(row["heading_correction"] for row in json.loads(capsys.readouterr().out)["clips"])

@@ -18,7 +18,23 @@ from pathlib import Path
 
 import numpy as np
 
-from trainer.refine.heading_correction import ORDERS, fit_heading_correction, yaw_error
+from trainer.refine.heading_correction import MAX_FIT_ERROR_DEG, ORDERS, fit_heading_correction, yaw_error
+
+BIN_DEGREES = 30  # the recorded bias table's bins of heading
+
+
+def bias_by_heading(heading: np.ndarray, error: np.ndarray) -> list[dict]:
+    """Per BIN_DEGREES bin of ``heading`` (N,) radians: frames and the mean of ``error`` (N,) radians over the
+    frames the fit keeps (under MAX_FIT_ERROR_DEG), degrees: where the bias is, for the model card."""
+    heading, error = np.degrees(heading), np.degrees(error)
+    kept = np.abs(error) < MAX_FIT_ERROR_DEG
+    rows = []
+    for low in range(-180, 180, BIN_DEGREES):
+        inside = kept & (heading >= low) & (heading < low + BIN_DEGREES)
+        if inside.any():
+            rows.append({"heading_deg": [low, low + BIN_DEGREES], "frames": int(inside.sum()),
+                         "mean_error_deg": float(error[inside].mean())})  # fmt: skip
+    return rows
 
 
 def _refined(refiner, clips, fps: float) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -76,6 +92,7 @@ def tune_heading(refiner, train, val, fps: float, orders=ORDERS, say: Callable[[
         "estimator": estimator,
         "fitted_on_clips": len(train),
         "fitted_on_frames": int(len(heading)),
+        "bias_by_heading": bias_by_heading(heading, error),  # the fit's data: refined minus clean yaw
         "tuned_on_clips": len(val),
     }
 
