@@ -1,8 +1,8 @@
 """The estimator's view-dependent heading bias, fitted on training pairs and taken out of the refined body.
 
 MediaPipe's depth is compressed, so a body turned side-on to the camera comes out turned back
-towards facing it (or its back to it): on the held-out set the shipped ensemble's refined heading is
-about 20 degrees short of the truth with a side towards the camera and a few degrees off facing it.
+towards facing it (or its back to it): on its training clips the shipped ensemble's refined heading is
+15 to 17 degrees off the truth on average with a side towards the camera and about 4 off facing it.
 The refiner cannot learn this: every window is turned to a canonical heading, which hides where the
 camera is (and feeding the camera's direction to the network, ``[model] view_input``, cost more than
 it gained on this data). A few Fourier coefficients of the refined heading relative to the camera
