@@ -161,7 +161,7 @@ def main() -> int:
             offsets=clip.offsets,
             camera_forward=clip.camera_forward,
             estimator=clip.estimator,
-        )  # fmt: skip  (as trainer refine runs it)
+        )  # as trainer refine runs it
         raw = joint_positions(clip.rotations_quat_wxyz, clip.root_translation, clip.offsets)
         refined = joint_positions(q, root, clip.offsets)
         path_only = joint_positions(

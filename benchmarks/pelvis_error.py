@@ -45,7 +45,7 @@ def clip_rows(refiner, clip, fps: float) -> dict[str, dict[str, float]]:
         offsets=clip.rest_offsets,
         camera_forward=forward,
         estimator=clip.estimator_name,
-    )  # fmt: skip  (with the model's heading correction, as trainer refine runs it)
+    )  # with the model's heading correction, as trainer refine runs it
     out = {}
     for name, (q, root) in (("raw", (noisy_q, noisy_root)), ("refiner", (refined_q, refined_root))):
         true_pelvis = np.array(q, dtype=np.float64, copy=True)

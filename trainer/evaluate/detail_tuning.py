@@ -91,7 +91,7 @@ def tune_checkpoint(
     Returns the tuning."""
     from trainer.checkpoint import load_checkpoint, save_state_atomic
     from trainer.refine.refiner import Refiner
-    from trainer.train.dataset import load_shards
+    from trainer.train.dataset import clips_of_split, load_shards
 
     say = on_progress or (lambda _: None)
     state = load_checkpoint(checkpoint)
@@ -99,13 +99,7 @@ def tune_checkpoint(
     if refiner.causal:
         raise ValueError(f"{state['path']}: a causal model streams frame by frame; its detail cannot be tuned")
     data = load_shards(shards)
-    by_id = {c.clip_id: c for c in data.clips}
-    val = [by_id[i] for i in state["split"]["val"] if i in by_id]
-    if not val:
-        raise ValueError(
-            f"none of {state['path']}'s {len(state['split']['val'])} validation clips is in "
-            f"{', '.join(map(str, shards))}: give the shards the run was trained from"
-        )
+    val = clips_of_split(state, data, "val", shards)
     points = 1 + (len(GAINS) - 1) * len(SIGMAS)  # gain 1 once: the network's own output whatever the trend
     say(f"tuning the detail gain on {len(val)} validation clips ({points} gain and trend pairs)")
     tuning = tune_detail(refiner.network, val, refiner.window, data.fps, min_speed_ratio)

@@ -38,7 +38,7 @@ def bias_by_heading(heading: np.ndarray, error: np.ndarray) -> list[dict]:
 
 
 def _refined(refiner, clips, fps: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Each clip's refined (T, J, 4) rotations and (T, 3) root, without a heading correction."""
+    """Each clip's refined (T, J, 4) rotations and (T, 3) root, without a heading correction (no camera given)."""
     return [
         refiner.refine(c.noisy_q, c.noisy_root, fps, c.confidence, foot_lock=False, keep_placement=False) for c in clips
     ]
@@ -56,7 +56,6 @@ def tune_heading(refiner, train, val, fps: float, orders=ORDERS, say: Callable[[
     if len(estimators) != 1:
         raise ValueError(f"the training clips come from {len(estimators)} estimators ({dict(estimators)}): fit on one")
     (estimator,) = estimators
-    refiner = type(refiner)(refiner.network, refiner.window, refiner.fps, refiner.causal, refiner.path)
     say(f"refining {len(train)} training clips to fit the heading bias on")
     fitted = [q for q, _ in _refined(refiner, train, fps)]
     heading = np.concatenate([heading_relative_to_camera(q[:, 0], c.camera_forward) for q, c in zip(fitted, train)])
@@ -104,7 +103,7 @@ def tune_heading_checkpoint(
     (:func:`tune_heading`) and write it, recorded as ``heading_tuning``, to ``out``. Returns the tuning."""
     from trainer.checkpoint import load_checkpoint, save_state_atomic
     from trainer.refine.refiner import Refiner
-    from trainer.train.dataset import load_shards
+    from trainer.train.dataset import clips_of_split, load_shards
 
     say = on_progress or (lambda _: None)
     state = load_checkpoint(checkpoint)
@@ -112,14 +111,8 @@ def tune_heading_checkpoint(
     if refiner.causal:
         raise ValueError(f"{state['path']}: a causal model streams frame by frame; its heading is not corrected")
     data = load_shards(shards)
-    by_id = {c.clip_id: c for c in data.clips}
-    split = {name: [by_id[i] for i in state["split"][name] if i in by_id] for name in ("train", "val")}
+    split = {name: clips_of_split(state, data, name, shards) for name in ("train", "val")}
     for name, clips in split.items():
-        if not clips:
-            raise ValueError(
-                f"none of {state['path']}'s {len(state['split'][name])} {name} clips is in "
-                f"{', '.join(map(str, shards))}: give the shards the run was trained from"
-            )
         without = [c.clip_id for c in clips if c.camera_forward is None]
         if without:
             raise ValueError(f"{len(without)} {name} clips record no camera (e.g. {without[0]}): nothing to fit on")

@@ -334,9 +334,10 @@ class Refiner:
         if resample:  # to the training rate, covering the whole clip (the last step is shorter, to end on frame T-1)
             inner = np.minimum(np.arange(int(np.ceil((T - 1) * self.fps / fps - 1e-6)) + 1) * (fps / self.fps), T - 1)
             q, root = interpolate_motion(q, root, inner)
-            conf = conf[np.minimum(np.round(inner).astype(int), T - 1)]
+            nearest = np.minimum(np.round(inner).astype(int), T - 1)  # each resampled frame's input frame
+            conf = conf[nearest]
             if correction is not None:
-                camera_forward = np.asarray(camera_forward)[np.minimum(np.round(inner).astype(int), T - 1)]
+                camera_forward = np.asarray(camera_forward)[nearest]
         contacts = None
         if causal:
             out_q, out_root = self.stream().run(q, root, conf)

@@ -169,6 +169,19 @@ def load_shards(
     )
 
 
+def clips_of_split(state: dict, data: LoadedShards, name: str, shards) -> list[ClipArrays]:
+    """The clips of a loaded checkpoint's ``name`` split (``state["split"]``) that ``data`` holds, in the split's
+    order; a ValueError naming the checkpoint and ``shards`` when it holds none of them."""
+    by_id = {c.clip_id: c for c in data.clips}
+    clips = [by_id[i] for i in state["split"][name] if i in by_id]
+    if not clips:
+        raise ValueError(
+            f"none of {state['path']}'s {len(state['split'][name])} {name} clips is in "
+            f"{', '.join(map(str, shards))}: give the shards the run was trained from"
+        )
+    return clips
+
+
 def canonical_turn(noisy_root_quat_wxyz: np.ndarray) -> np.ndarray:
     """(3, 3) turn about +Z that gives the window's first noisy root rotation (4,) zero yaw."""
     return yaw_removing_matrix(noisy_root_quat_wxyz)
