@@ -60,6 +60,10 @@ class ModelConfig:
     # the network gives it; `trainer tune-detail` picks both on the validation split after training.
     detail_gain: float = 1.0
     detail_sigma: float = 6.0
+    # Whole-clip refinement passes the refined root translation through a Gaussian low-pass of root_sigma
+    # frames (0: off): between frames the network's root moves faster than the truth's, and that fast part
+    # is mostly the estimator's depth jitter left in it. `trainer tune-detail` picks it on validation.
+    root_sigma: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -248,6 +252,18 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
             "[model] detail_sigma",
             m.detail_sigma,
             f"above 0 up to [model] max_frames ({m.max_frames}) frames",
+        ),
+        (
+            0 <= m.root_sigma <= m.max_frames,
+            "[model] root_sigma",
+            m.root_sigma,
+            f"0 (off) up to [model] max_frames ({m.max_frames}) frames",
+        ),
+        (
+            not (m.causal and m.root_sigma != 0),
+            "[model] root_sigma",
+            m.root_sigma,
+            "0 with [model] causal = true (a centred Gaussian needs later frames)",
         ),
         (
             m.rotation_residual in ROTATION_RESIDUALS,

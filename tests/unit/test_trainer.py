@@ -605,3 +605,50 @@ def test_restore_detail_scales_each_joints_deviation_from_its_trend_but_not_the_
         bad.write_text(text)
         with pytest.raises(ConfigError, match=message):
             load_config("tiny", bad)
+
+
+def test_the_root_low_pass_takes_out_jitter_and_its_tuning_keeps_the_bob(tmp_path, rng):
+    """`smooth_root` low-passes the refined root; `tune_root` picks the sigma that lowers the acceleration
+    error most while the root's own fast motion (a walk's bob) keeps 0.9 of the truth's speed, and none
+    when the refined root has no jitter to take out."""
+    from datagen.skeleton import canonical_rest_offsets
+    from trainer.evaluate.detail_tuning import ROOT_SPEED_FLOOR, root_fast_speed, tune_root
+    from trainer.refine.refiner import smooth_root
+    from trainer.train.dataset import ClipArrays
+
+    T, fps = 240, 30.0
+    t = np.arange(T)
+    # a walk forward at 1.2 m/s with a 3 cm bob twice a stride (every 16 frames)
+    clean_root = np.stack([np.zeros(T), 1.2 * t / fps, 0.9 + 0.03 * np.sin(2 * np.pi * t / 16)], -1)
+    identity = np.tile([1.0, 0.0, 0.0, 0.0], (T, 24, 1))
+    rest = canonical_rest_offsets()
+    clip = ClipArrays("walk", "body:1", "gen:1", "locomotion", identity, clean_root + [0.0, 0.3, 0.0],
+                      np.ones((T, 24)), identity, clean_root, rest, rest)  # fmt: skip
+    rot6d = np.tile([1.0, 0.0, 0.0, 0.0, 1.0, 0.0], (T, 24, 1))
+    jittery = clean_root + rng.normal(0.0, 0.015, (T, 3))
+
+    assert smooth_root(jittery, 0.0) is jittery
+    smoothed = smooth_root(jittery, 3.0)
+    assert np.abs(np.diff(smoothed, 2, axis=0)).mean() < 0.2 * np.abs(np.diff(jittery, 2, axis=0)).mean()
+
+    tuning = tune_root([clip], [(rot6d, jittery)], 1.0, 6.0, fps)
+    grid = {row["root_sigma"]: row for row in tuning["grid"]}
+    best = grid[tuning["best"]]
+    assert tuning["best"] > 0 and best["acceleration_error_mm"] < 0.5 * grid[0.0]["acceleration_error_mm"]
+    assert best["root_speed_ratio"] >= ROOT_SPEED_FLOOR  # the bob kept
+    lowest = min(tuning["grid"], key=lambda row: row["acceleration_error_mm"])
+    assert lowest["root_sigma"] > tuning["best"]  # the floor binds: the lowest error flattens the bob
+    damping = [row for row in tuning["grid"] if row["root_speed_ratio"] < ROOT_SPEED_FLOOR]
+    assert damping and all(row["root_sigma"] > tuning["best"] for row in damping)  # heavier ones flatten it
+    assert grid[0.0]["root_speed_ratio"] > 1.5  # jitter adds speed
+    assert root_fast_speed(clean_root, fps) > 0.003  # the bob is fast motion; the walk's travel is not
+    # The truth itself refined: nothing to take out, so no low-pass.
+    assert tune_root([clip], [(rot6d, clean_root.copy())], 1.0, 6.0, fps)["best"] == 0.0
+    for text, message in (
+        ("[model]\nroot_sigma = -1.0\n", r"\[model\] root_sigma = -1.0: allowed 0 \(off\) up to"),
+        ("[model]\ncausal = true\nroot_sigma = 4.0\n", r"root_sigma = 4.0: allowed 0 with \[model\] causal"),
+    ):
+        bad = tmp_path / "bad.toml"
+        bad.write_text(text)
+        with pytest.raises(ConfigError, match=message):
+            load_config("tiny", bad)

@@ -9,6 +9,7 @@ import json
 import sys
 from pathlib import Path
 
+from datagen.categories import CATEGORIES
 from trainer.cli import add_recipe_arguments
 
 
@@ -65,9 +66,11 @@ def add_tune_detail_parser(subparsers: argparse._SubParsersAction) -> None:
         description="Refine CKPT's validation clips whole with a grid of detail gains (the refined joint rotations' "
         "deviation from a Gaussian trend scaled back up: the velocity and acceleration terms make a trained refiner "
         "undershoot fast motion) and trends; keep the lowest mean MPJPE (with --min-speed-ratio, among the grid "
-        "points that keep at least that share of the true limb speed on the fastest quarter of the clips), and "
-        "write OUT: CKPT with [model] detail_gain and detail_sigma set and the whole grid recorded (MPJPE, "
-        "acceleration error, speed ratio). `make model` runs it between `trainer fit` and `trainer eval`.",
+        "points that keep at least that share of the true limb speed on the fastest quarter of the clips, or of "
+        "--speed-category's clips), then the root's low-pass (the lowest acceleration error among those that keep "
+        "0.9 of the true root's fast speed), and write OUT: CKPT with [model] detail_gain, detail_sigma and "
+        "root_sigma set and both grids recorded (MPJPE, acceleration error, speed ratios). `make model` runs it "
+        "between `trainer fit` and `trainer eval`.",
     )
     p.add_argument(
         "checkpoint",
@@ -86,7 +89,17 @@ def add_tune_detail_parser(subparsers: argparse._SubParsersAction) -> None:
         "is at least R times the truth (e.g. 0.85, trainer eval's over-smoothing threshold): less damping for "
         "some MPJPE and acceleration error (default 0: the lowest MPJPE)",
     )
-    p.add_argument("--json", action="store_true", help="print the tuning (best and grid) as JSON")
+    p.add_argument(
+        "--speed-category",
+        choices=[c for c in CATEGORIES if c != "unknown"],
+        default=None,
+        metavar="CATEGORY",
+        help="check --min-speed-ratio on the fastest quarter of this category's validation clips only ("
+        + ", ".join(c for c in CATEGORIES if c != "unknown")
+        + "; default: all clips). `make model` uses locomotion: over all clips the fastest quarter fills with "
+        "edge-case clips whose refined stream keeps their raw jitter's speed",
+    )
+    p.add_argument("--json", action="store_true", help="print the tuning (best and grids) as JSON")
     p.set_defaults(func=run_tune_detail)
 
 
@@ -97,7 +110,12 @@ def run_tune_detail(args: argparse.Namespace) -> int:
         print(f"trainer tune-detail: --min-speed-ratio {args.min_speed_ratio:g}: allowed 0 or more", file=sys.stderr)
         return 2
     tuning = tune_checkpoint(
-        args.checkpoint, args.shards, args.out, args.min_speed_ratio, on_progress=lambda m: print(m, file=sys.stderr)
+        args.checkpoint,
+        args.shards,
+        args.out,
+        args.min_speed_ratio,
+        on_progress=lambda m: print(m, file=sys.stderr),
+        speed_category=args.speed_category,
     )
     if args.json:
         print(json.dumps(tuning, indent=2))
@@ -111,9 +129,14 @@ def run_tune_detail(args: argparse.Namespace) -> int:
             f"{row['gain']:5.2f} {row['sigma']:5.1f} {row['mpjpe_mm']:7.2f} {row['acceleration_error_mm']:7.2f} "
             f"{row['speed_ratio']:6.2f}{mark}"
         )
+    root = tuning["root"]
+    print(f"{'root sigma':>10} {'accel':>7} {'root speed':>10}")
+    for row in root["grid"]:
+        mark = " <- best" if row["root_sigma"] == root["best"] else ""
+        print(f"{row['root_sigma']:10.1f} {row['acceleration_error_mm']:7.2f} {row['root_speed_ratio']:10.2f}{mark}")
     print(
         f"wrote {args.out} (detail gain {tuning['best']['gain']:g}, trend sigma {tuning['best']['sigma']:g} frames: "
-        f"{tuning['rule']})"
+        f"{tuning['rule']}; root low-pass sigma {root['best']:g} frames: {root['rule']})"
     )
     return 0
 

@@ -63,6 +63,14 @@ def restore_detail(rot6d: np.ndarray, gain: float, sigma: float) -> np.ndarray:
     return out
 
 
+def smooth_root(root: np.ndarray, sigma: float) -> np.ndarray:
+    """(T, 3) refined root translation, metres -> (T, 3) through a Gaussian low-pass of ``sigma`` frames
+    (``[model] root_sigma``; 0 returns the input): the part it removes is mostly the estimator's depth jitter."""
+    if sigma <= 0 or len(root) < 2:
+        return root
+    return gaussian_filter1d(np.asarray(root, dtype=np.float64), sigma, axis=0, mode="nearest")
+
+
 def window_starts(T: int, window: int, overlap: float = DEFAULT_OVERLAP) -> list[int]:
     """First frames of the windows covering T frames, ``overlap`` (0 <= overlap < 1) of a window shared."""
     if T <= window:
@@ -159,11 +167,12 @@ def refine_windows(
 
     The windows' 6D outputs (and contact probabilities) are cross-faded (:func:`crossfaded_windows`),
     their detail scaled by the model's ``detail_gain`` (:func:`restore_detail`), then made rotations
-    (Gram-Schmidt) once."""
+    (Gram-Schmidt) once; the root passes the model's ``root_sigma`` low-pass (:func:`smooth_root`)."""
     rot6d, root, contact = crossfaded_windows(model, noisy_q, noisy_root, confidence, window, overlap, batch_size)
     config = getattr(model, "config", None)  # a refiner network's ModelConfig; the SmoothNet baseline has none
     if hasattr(config, "detail_gain"):
         rot6d = restore_detail(rot6d, config.detail_gain, config.detail_sigma)
+        root = smooth_root(root, config.root_sigma)
     refined = rot6d_to_quat_wxyz(rot6d), root
     if not with_contacts:
         return refined
