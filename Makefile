@@ -261,7 +261,8 @@ model: $(STAMP)  ## retrain the shipped refiner's recipe (a run per MODEL_CONFIG
 	@test -f $(HELDOUT)/manifest.json || $(MAKE) --no-print-directory heldout
 	$(foreach c,$(MODEL_CONFIGS),$(call fit_model_member,$(c)))
 	$(if $(word 2,$(MODEL_CONFIGS)),$(PY) -m trainer ensemble $(MODEL_MEMBERS) --out $(MODEL_RUN)/ensemble.pt)
-	$(PY) -m trainer tune-detail $(MODEL_CHOSEN) --shards $(CORPUS)/shards --out $(MODEL_RUN)/detail-tuned.pt
+	$(PY) -m trainer tune-detail $(MODEL_CHOSEN) --shards $(CORPUS)/shards --out $(MODEL_RUN)/detail-tuned.pt \
+		--min-speed-ratio 0.8 --speed-category locomotion
 	$(PY) -m trainer tune-heading $(MODEL_RUN)/detail-tuned.pt --shards $(CORPUS)/shards --out $(MODEL_RUN)/tuned.pt
 	$(PY) -m trainer eval $(MODEL_RUN)/tuned.pt --shards $(CORPUS)/shards $(HELDOUT) --split heldout --out $(MODEL_REPORT)
 	$(PY) -m trainer ship $(MODEL_RUN)/tuned.pt --corpus $(CORPUS)/shards \

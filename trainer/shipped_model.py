@@ -173,15 +173,26 @@ def card_markdown(card: dict) -> str:
             r for r in tuning["grid"] if (r["gain"], r["sigma"]) == (tuning["best"]["gain"], tuning["best"]["sigma"])
         )
         plain = next((r for r in tuning["grid"] if r["gain"] == 1.0), best)  # a grid without gain 1: no "before"
+        over = f" of the {tuning['speed_category']} clips" if tuning.get("speed_category") else ""
         lines += [
             f"Detail gain {tuning['best']['gain']:g} over a Gaussian trend of sigma {tuning['best']['sigma']:g} frames "
             f"(`trainer tune-detail`, on {tuning['tuned_on_clips']} validation clips, {tuning.get('rule', 'by MPJPE')}: "
             f"mean MPJPE {plain['mpjpe_mm']:.1f} "
             f"-> {best['mpjpe_mm']:.1f} mm, acceleration error {plain['acceleration_error_mm']:.2f} -> "
-            f"{best['acceleration_error_mm']:.2f}, speed ratio on the fastest quarter {plain['speed_ratio']:.2f} -> "
+            f"{best['acceleration_error_mm']:.2f}, speed ratio on the fastest quarter{over} {plain['speed_ratio']:.2f} -> "
             f"{best['speed_ratio']:.2f}; with gain 1 the output is the network's own).",
             "",
         ]
+        root = tuning.get("root")
+        if root:
+            chosen = next(r for r in root["grid"] if r["root_sigma"] == root["best"])
+            lines += [
+                f"Root low-pass sigma {root['best']:g} frames (`trainer tune-detail`, {root['rule']}: acceleration "
+                f"error {root['grid'][0]['acceleration_error_mm']:.2f} -> {chosen['acceleration_error_mm']:.2f}, the "
+                f"root's fast speed {root['grid'][0]['root_speed_ratio']:.2f}x -> {chosen['root_speed_ratio']:.2f}x the "
+                "truth's).",
+                "",
+            ]
     heading = card.get("heading_tuning")
     if heading:
         none = heading["grid"][0]
@@ -200,7 +211,7 @@ def card_markdown(card: dict) -> str:
     lines += [
         f"{trained} {card['step']:,} steps (batch {optim['batch_size']}, learning rate {optim['learning_rate']:g}) "
         f"in {hours:.2f} h on {card.get('machine', 'an unrecorded machine')}; code {card.get('code_version')}; "
-        f"selected on the validation split only: {card.get('selection', 'the final checkpoint')}.",
+        f"selected on the validation split only: {card.get('selection', 'the final checkpoint').rstrip('.')}.",
         "",
     ]
     corpus = card.get("corpus")
