@@ -263,7 +263,7 @@ def test_tune_detail_keeps_the_best_validation_gain_that_does_not_damp_and_the_c
 
     from trainer.checkpoint import load_checkpoint
     from trainer.cli import main as trainer_main
-    from trainer.evaluate.detail_tuning import GAINS, SIGMAS
+    from trainer.evaluate.detail_tuning import GAINS, ROOT_SIGMAS, ROOT_SPEED_FLOOR, SIGMAS
     from trainer.refine.refiner import Refiner, refine_windows
     from trainer.train.dataset import load_shards
 
@@ -288,6 +288,27 @@ def test_tune_detail_keeps_the_best_validation_gain_that_does_not_damp_and_the_c
     assert trainer_main([*args, "--min-speed-ratio", "-1"]) == 2 and "allowed 0 or more" in capsys.readouterr().err
     state = load_checkpoint(tuned)
     assert state["config"]["model"]["detail_gain"] == best["gain"] and state["detail_tuning"] == tuning
+    # The root low-pass: the whole grid scored, the chosen one in the checkpoint, kept to the root-speed floor.
+    root = tuning["root"]
+    assert [r["root_sigma"] for r in root["grid"]] == list(ROOT_SIGMAS)
+    assert state["config"]["model"]["root_sigma"] == root["best"]
+    chosen = next(r for r in root["grid"] if r["root_sigma"] == root["best"])
+    keeping = [r for r in root["grid"] if r["root_speed_ratio"] >= ROOT_SPEED_FLOOR]
+    assert chosen == min(keeping, key=lambda r: r["acceleration_error_mm"]) if keeping else root["best"] == 0.0
+    # The speed floor checked on one category's clips: the rule says so; a category validation lacks is refused.
+    val_categories = sorted(
+        {c.category for c in load_shards([tiny_run / "shards"]).clips if c.clip_id in state["split"]["val"]}
+    )
+    category = val_categories[0]
+    code = trainer_main([*args[:-1], str(tmp_path / "by_category.pt"), "--min-speed-ratio", str(floor),
+                         "--speed-category", category, "--json"])  # fmt: skip
+    by_category = json.loads(capsys.readouterr().out)
+    assert code == 0 and by_category["speed_category"] == category and f"on the {category} clips" in by_category["rule"]
+    assert 0 < by_category["speed_checked_on_clips"] < len(state["split"]["val"]) or len(val_categories) == 1
+    missing = next(c for c in ("idle", "locomotion", "dynamic", "edge-case") if c not in val_categories)
+    code = trainer_main([*args[:-1], str(tmp_path / "none.pt"), "--speed-category", missing])
+    assert code == 2 and f"speed category '{missing}': no validation clip of it" in capsys.readouterr().err
+    assert not (tmp_path / "none.pt").exists()
     # The grid's gain-1 row is the network's own output on those clips, scored as trainer eval scores it.
     data = load_shards([tiny_run / "shards"])
     val = [c for c in data.clips if c.clip_id in state["split"]["val"]]

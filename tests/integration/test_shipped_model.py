@@ -77,9 +77,10 @@ def test_trainer_eval_scores_the_shipped_refiner_and_its_contact_head_on_a_held_
     contacts = result["contact_head"]["all"]
     assert 0.5 < contacts["accuracy"] <= 1.0 and result["metrics"]["refiner"]["all"]["clips"] == 5
     # Its output low-pass (sigma 2 frames) damps the clean motion too, so what it lets through is under 1;
-    # the network, unsure of fast limbs, keeps less than that even with its detail gain (1.5).
+    # the detail gain chosen for the limb-speed floor (tune-detail) keeps more speed than the tuned Gaussian.
     smoothing = result["over_smoothing"]
-    assert smoothing["speed_ratio"] < smoothing["low_pass_ceiling"] < 1.0
+    assert smoothing["low_pass_ceiling"] < 1.0
+    assert smoothing["speed_ratio"] > smoothing["speed_ratio_by_method"]["gaussian"], smoothing
 
 
 def test_the_shipped_heading_correction_lowers_the_held_out_yaw_error_where_the_camera_is_known(tmp_path, capsys):
