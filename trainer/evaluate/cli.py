@@ -96,8 +96,8 @@ def add_tune_detail_parser(subparsers: argparse._SubParsersAction) -> None:
         metavar="CATEGORY",
         help="check --min-speed-ratio on the fastest quarter of this category's validation clips only ("
         + ", ".join(c for c in CATEGORIES if c != "unknown")
-        + "; default: all clips). `make model` uses locomotion: over all clips the fastest quarter fills with "
-        "edge-case clips whose refined stream keeps their raw jitter's speed",
+        + "; default: all clips). `make model` uses locomotion: over all clips the fastest quarter takes in "
+        "edge-case and dynamic clips whose refined stream keeps much of their raw jitter's speed",
     )
     p.add_argument("--json", action="store_true", help="print the tuning (best and grids) as JSON")
     p.set_defaults(func=run_tune_detail)

@@ -14,8 +14,8 @@ writes a checkpoint that refines with it. The whole grid (MPJPE, acceleration er
 ratio) goes into the checkpoint (``detail_tuning``) and the model card, so the trade is on record.
 
 The speed check can be kept to one category's clips (``speed_category``): over the whole validation
-split the fastest quarter fills with edge-case clips, whose refined stream keeps their raw jitter's
-speed, while the limbs a refiner damps are a run's and a walk's (``locomotion``).
+split the fastest quarter takes in edge-case and dynamic clips, whose refined stream keeps much of
+their raw jitter's speed, while the limbs a refiner damps are a run's and a walk's (``locomotion``).
 
 The root gets its own low-pass (:func:`tune_root`, ``[model] root_sigma``): between frames the
 network's root moves faster than the truth's (on the corpus's validation clips 1.6x on the fastest
