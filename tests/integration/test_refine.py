@@ -591,32 +591,35 @@ def test_refine_without_a_checkpoint_uses_the_shipped_refiner(pairs_shard, tmp_p
 def test_refine_detail_gain_trades_smoothness_for_limb_speed(pairs_shard, tmp_path, capsys):
     """--detail-gain overrides the gain validation chose: the default is the model's own gain, a higher one
     keeps more limb motion (pelvis-relative joint speed up), 1 gives the network's output; the JSON and the
-    h5 output record the gain; a gain a config would refuse is refused, naming the allowed range."""
+    h5 output record the gain and the model's root low-pass; a gain a config would refuse is refused,
+    naming the allowed range."""
     from trainer.evaluate.evaluation import mean_joint_speed
     from trainer.shipped_model import SHIPPED_DIR
 
     if not (SHIPPED_DIR / "refiner.pt").is_file():
         pytest.skip("this install ships no trained refiner (make model)")
-    model_gain = Refiner.load().network.config.detail_gain
+    model = Refiner.load().network.config
+    model_gain = model.detail_gain
     clip = load_input(pairs_shard)[0]
     speeds = {}
     for name, options in (("model", []), ("same", ["--detail-gain", str(model_gain)]), ("one", ["--detail-gain", "1"]),
-                          ("three", ["--detail-gain", "3", "--detail-sigma", "6"])):  # fmt: skip
+                          ("four", ["--detail-gain", "4", "--detail-sigma", "6"])):  # fmt: skip
         out = tmp_path / f"{name}.npz"
         code = trainer_main(["refine", str(pairs_shard), "--out", str(out), "--no-foot-lock", "--json", *options])
         assert code == 0
         detail = json.loads(capsys.readouterr().out)["detail"]
         refined = load_input(out, "amass")[0]
         speeds[name] = mean_joint_speed(refined.rotations_quat_wxyz, refined.root_translation, clip.offsets)
-        if name == "three":
-            assert detail == {"gain": 3.0, "sigma": 6.0}
+        if name == "four":
+            assert detail == {"gain": 4.0, "sigma": 6.0, "root_sigma": model.root_sigma}
     assert speeds["same"] == pytest.approx(speeds["model"], rel=1e-6)
-    assert speeds["one"] < speeds["model"] < speeds["three"]
-    assert speeds["three"] > 1.1 * speeds["one"]
+    assert speeds["one"] < speeds["model"] < speeds["four"]
+    assert speeds["four"] > 1.1 * speeds["one"]
     out = tmp_path / "gain.h5"
     assert trainer_main(["refine", str(pairs_shard), "--out", str(out), "--detail-gain", "2"]) == 0
     capsys.readouterr()
-    assert read_shard(out)[0].job["refine"]["detail_gain"] == 2.0
+    recorded = read_shard(out)[0].job["refine"]
+    assert recorded["detail_gain"] == 2.0 and recorded["root_sigma"] == model.root_sigma
     assert trainer_main(["refine", str(pairs_shard), "--out", str(tmp_path / "x.bvh"), "--detail-gain", "5"]) == 2
     err = capsys.readouterr().err
     assert "[model] detail_gain = 5.0: allowed above 0 up to 4" in err and "--detail-gain" in err

@@ -111,7 +111,8 @@ def run(args: argparse.Namespace) -> int:
     refiner = Refiner.load(args.checkpoint)  # the checkpoint first: a bad one should not cost a long read
     if args.detail_gain is not None or args.detail_sigma is not None:
         refiner.with_detail_gain(args.detail_gain, args.detail_sigma)
-    detail = {"gain": refiner.network.config.detail_gain, "sigma": refiner.network.config.detail_sigma}
+    config = refiner.network.config
+    detail = {"gain": config.detail_gain, "sigma": config.detail_sigma, "root_sigma": config.root_sigma}
     if args.causal and not refiner.causal:
         raise ValueError(f"--causal: {refiner.path} is not a causal model (train with [model] causal = true)")
     if not 0 <= args.overlap < 1:
@@ -180,6 +181,7 @@ def run(args: argparse.Namespace) -> int:
                 "heading_correction": args.heading_correction,
                 "detail_gain": detail["gain"],
                 "detail_sigma": detail["sigma"],
+                "root_sigma": detail["root_sigma"],
             },
         )
     else:
