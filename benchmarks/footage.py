@@ -15,8 +15,9 @@ articulated distance), beside the body's lean from upright, raw and refined (the
 level-camera assumption turns a camera's pitch or the estimator's depth error into a lean
 the refiner was trained to remove); and the speed kept (mean joint speed relative
 to the pelvis, refined over raw). The same figures for an untrained network of the same
-shape (the identity) say what the path alone does: resampling a 29 or 29.97 fps video
-to the training rate and back already smooths a little. ``--save`` writes ``benchmarks/footage.json`` and a
+shape and refinement steps (the identity: its output low-pass, detail gain and root low-pass)
+say what the path alone does: resampling a 29 or 29.97 fps video to the training rate and
+back already smooths a little. ``--save`` writes ``benchmarks/footage.json`` and a
 side-by-side stick-figure strip per video, raw above refined and both from the side (the
 camera's depth across), with the right wrist's height over every frame below (``docs/images/footage_<video>.png``).
 """

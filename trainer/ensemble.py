@@ -85,7 +85,8 @@ def ensemble_state(states: list[dict]) -> dict:
                     f"{s['path']}: its {name} differs from {first['path']}'s; ensemble members must share it "
                     f"(runs trained on the same shards with the same [data] split and split_seed)"
                 )
-    config = {**first["config"], "model": {**first["config"]["model"], "detail_gain": 1.0}}
+    # the detail step is tuned on the ensemble's own output (trainer tune-detail), not taken from a member
+    config = {**first["config"], "model": {**first["config"]["model"], "detail_gain": 1.0, "root_sigma": 0.0}}
     members = [{k: s[k] for k in MEMBER_FIELDS if k in s} | {"source": str(s["path"])} for s in states]
     state = {
         "members": members,

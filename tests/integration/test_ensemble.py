@@ -59,6 +59,18 @@ def test_an_ensemble_refines_with_the_mean_of_its_members_outputs(two_runs, tmp_
     code = trainer_main(["refine", str(out), str(two_runs / "shards" / "s.h5"), "--clip", clip.clip_id,
                          "--out", str(refined)])  # fmt: skip
     assert code == 0 and refined.read_text().startswith("HIERARCHY")
+    # A member's own detail step (a tuned run) does not carry over: the ensemble's output is tuned anew.
+    from trainer.checkpoint import save_state_atomic
+
+    state = load_checkpoint(two_runs / "a")
+    tuned_member = {k: v for k, v in state.items() if k != "path"}
+    tuned_member["config"] = {**state["config"], "model": {**state["config"]["model"], "detail_gain": 2.0,
+                                                           "root_sigma": 6.0}}  # fmt: skip
+    save_state_atomic(tuned_member, tmp_path / "a-tuned.pt")
+    again = tmp_path / "again.pt"
+    assert trainer_main(["ensemble", str(tmp_path / "a-tuned.pt"), str(two_runs / "b"), "--out", str(again)]) == 0
+    model = load_checkpoint(again)["config"]["model"]
+    assert model["detail_gain"] == 1.0 and model["root_sigma"] == 0.0
 
 
 def test_an_ensemble_tunes_and_ships_with_its_members_on_the_card(two_runs, tmp_path, capsys):

@@ -631,6 +631,10 @@ def test_the_root_low_pass_takes_out_jitter_and_its_tuning_keeps_the_bob(tmp_pat
     smoothed = smooth_root(jittery, 3.0)
     assert np.abs(np.diff(smoothed, 2, axis=0)).mean() < 0.2 * np.abs(np.diff(jittery, 2, axis=0)).mean()
 
+    # a steady walk passes unchanged, ends included (a constant pad would pull the root back there)
+    walk = clean_root * [1.0, 1.0, 0.0] + [0.0, 0.0, 0.9]
+    np.testing.assert_allclose(smooth_root(walk, 6.0), walk, atol=1e-9)
+
     tuning = tune_root([clip], [(rot6d, jittery)], 1.0, 6.0, fps)
     grid = {row["root_sigma"]: row for row in tuning["grid"]}
     best = grid[tuning["best"]]
@@ -652,3 +656,39 @@ def test_the_root_low_pass_takes_out_jitter_and_its_tuning_keeps_the_bob(tmp_pat
         bad.write_text(text)
         with pytest.raises(ConfigError, match=message):
             load_config("tiny", bad)
+
+
+def test_the_speed_floor_can_be_checked_on_one_categorys_clips():
+    """`tune_detail(speed_category=...)` measures the speed ratio on the fastest quarter of that category's
+    clips only: here the dynamic clips keep their speed and the locomotion ones lose half of it."""
+    from datagen.rotations import axis_angle_to_quat_wxyz
+    from datagen.skeleton import canonical_rest_offsets
+    from trainer.evaluate.detail_tuning import tune_detail
+    from trainer.train.dataset import ClipArrays
+
+    T, rest = 48, canonical_rest_offsets()
+    swing = np.sin(2 * np.pi * np.arange(T) / 16)[:, None, None] * np.array([1.0, 0.0, 0.0])  # (T, 1, 3)
+
+    def clip(k, category, amplitude, kept):
+        def pose(a):
+            q = axis_angle_to_quat_wxyz(np.broadcast_to(a * swing, (T, 24, 3)).copy())
+            q[:, 0] = [1.0, 0.0, 0.0, 0.0]
+            return q
+
+        root = np.tile([0.0, 0.0, 0.9], (T, 1))
+        return ClipArrays(f"c{k}", f"body:{k}", f"gen:{k}", category, pose(kept * amplitude), root,
+                          np.ones((T, 24)), pose(amplitude), root, rest, rest)  # fmt: skip
+
+    clips = [clip(0, "dynamic", 1.2, 1.0), clip(1, "dynamic", 1.1, 1.0)]
+    clips += [clip(2 + k, "locomotion", 0.8 - 0.05 * k, 0.5) for k in range(4)]
+    clips += [clip(6, "idle", 0.05, 1.0), clip(7, "idle", 0.04, 1.0)]
+    network = RefinerNetwork(PRESETS["tiny"].model)  # untrained: the identity, so refined = noisy
+    everywhere = tune_detail(network, clips, 16, 30.0, gains=(1.0, 2.0), sigmas=(6.0,))
+    walking = tune_detail(network, clips, 16, 30.0, 0.9, gains=(1.0, 2.0), sigmas=(6.0,), speed_category="locomotion")
+    plain = lambda tuning: next(r for r in tuning["grid"] if r["gain"] == 1.0)  # noqa: E731
+    assert everywhere["speed_checked_on_clips"] == 8 and walking["speed_checked_on_clips"] == 4
+    assert plain(everywhere)["speed_ratio"] == pytest.approx(1.0, abs=0.02)  # the fastest quarter: both dynamic
+    assert plain(walking)["speed_ratio"] == pytest.approx(0.5, abs=0.05)  # the fastest locomotion clip, halved
+    assert walking["best"]["gain"] == 2.0 and "on the locomotion clips is at least 0.9" in walking["rule"]
+    with pytest.raises(ValueError, match="speed category 'edge-case': no validation clip of it"):
+        tune_detail(network, clips, 16, 30.0, speed_category="edge-case")

@@ -137,16 +137,16 @@ def tune_detail(
             )
     passing = [row for row in grid if row["speed_ratio"] >= min_speed_ratio]
     best = min(passing or grid, key=lambda row: row["mpjpe_mm"])
+    over = "" if speed_category is None else f" on the {speed_category} clips"
     if not min_speed_ratio:
         rule = "the lowest mean MPJPE"
     elif passing:
-        over = "" if speed_category is None else f" on the {speed_category} clips"
         rule = (
             f"the lowest mean MPJPE among the {len(passing)} of {len(grid)} grid points whose speed ratio{over} is at "
             f"least {min_speed_ratio:g}"
         )
     else:
-        rule = f"the lowest mean MPJPE (no grid point reached a speed ratio of {min_speed_ratio:g})"
+        rule = f"the lowest mean MPJPE (no grid point reached a speed ratio{over} of {min_speed_ratio:g})"
     return {
         "best": {"gain": best["gain"], "sigma": best["sigma"]},
         "grid": grid,

@@ -65,10 +65,16 @@ def restore_detail(rot6d: np.ndarray, gain: float, sigma: float) -> np.ndarray:
 
 def smooth_root(root: np.ndarray, sigma: float) -> np.ndarray:
     """(T, 3) refined root translation, metres -> (T, 3) through a Gaussian low-pass of ``sigma`` frames
-    (``[model] root_sigma``; 0 returns the input): the part it removes is mostly the estimator's depth jitter."""
+    (``[model] root_sigma``; 0 returns the input): the part it removes is mostly the estimator's depth jitter.
+
+    Each end is padded by point reflection about its first (last) frame, so a root moving at a steady
+    speed passes unchanged up to the clip's ends (a constant pad would pull a walking root back there)."""
     if sigma <= 0 or len(root) < 2:
         return root
-    return gaussian_filter1d(np.asarray(root, dtype=np.float64), sigma, axis=0, mode="nearest")
+    root = np.asarray(root, dtype=np.float64)
+    pad = min(len(root) - 1, int(np.ceil(4.0 * sigma)))  # the filter's reach (scipy truncates at 4 sigma)
+    padded = np.concatenate([2 * root[:1] - root[pad:0:-1], root, 2 * root[-1:] - root[-2 : -pad - 2 : -1]])
+    return gaussian_filter1d(padded, sigma, axis=0, mode="nearest")[pad : pad + len(root)]
 
 
 def window_starts(T: int, window: int, overlap: float = DEFAULT_OVERLAP) -> list[int]:
