@@ -59,6 +59,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     h.set_defaults(func=run_headline)
 
 
+def add_tuning_arguments(p: argparse.ArgumentParser, checkpoint_help: str, out_help: str) -> None:
+    """CKPT, --shards and --out: what every tuning step over a trained refiner takes."""
+    p.add_argument("checkpoint", type=Path, metavar="CKPT", help=checkpoint_help)
+    p.add_argument("--shards", nargs="+", required=True, metavar="DIR", help="the shards the run was trained from")
+    p.add_argument("--out", type=Path, required=True, metavar="OUT.pt", help=out_help)
+
+
 def add_tune_detail_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "tune-detail",
@@ -72,14 +79,11 @@ def add_tune_detail_parser(subparsers: argparse._SubParsersAction) -> None:
         "root_sigma set and both grids recorded (MPJPE, acceleration error, speed ratios). `make model` runs it "
         "between `trainer fit` and `trainer eval`.",
     )
-    p.add_argument(
-        "checkpoint",
-        type=Path,
-        metavar="CKPT",
-        help="a checkpoint file (e.g. RUN/checkpoints/best.pt, the one validation chose) or a run folder (its latest)",
+    add_tuning_arguments(
+        p,
+        "a checkpoint file (e.g. RUN/checkpoints/best.pt, the one validation chose) or a run folder (its latest)",
+        "the tuned checkpoint to write",
     )
-    p.add_argument("--shards", nargs="+", required=True, metavar="DIR", help="the shards the run was trained from")
-    p.add_argument("--out", type=Path, required=True, metavar="OUT.pt", help="the tuned checkpoint to write")
     p.add_argument(
         "--min-speed-ratio",
         type=float,
@@ -154,14 +158,11 @@ def add_tune_heading_parser(subparsers: argparse._SubParsersAction) -> None:
         "applies it to shard and stream inputs (they record their camera) from the estimator it was fitted on. "
         "`make model` runs it after `trainer tune-detail`.",
     )
-    p.add_argument(
-        "checkpoint",
-        type=Path,
-        metavar="CKPT",
-        help="a checkpoint file (e.g. the tuned.pt of trainer tune-detail) or a run folder (its latest)",
+    add_tuning_arguments(
+        p,
+        "a checkpoint file (e.g. the tuned.pt of trainer tune-detail) or a run folder (its latest)",
+        "the checkpoint to write",
     )
-    p.add_argument("--shards", nargs="+", required=True, metavar="DIR", help="the shards the run was trained from")
-    p.add_argument("--out", type=Path, required=True, metavar="OUT.pt", help="the checkpoint to write")
     p.add_argument("--json", action="store_true", help="print the tuning (grid, chosen order) as JSON")
     p.set_defaults(func=run_tune_heading)
 

@@ -167,18 +167,13 @@ def tune_checkpoint(
     speed_category: str | None = None,
 ) -> dict:
     """Tune ``checkpoint``'s detail gain and root low-pass on its validation clips in ``shards``
-    (:func:`tune_detail`) and write it, with ``[model] detail_gain`` / ``detail_sigma`` / ``root_sigma`` set and the tuning recorded, to ``out``.
-    Returns the tuning."""
-    from trainer.checkpoint import load_checkpoint, save_state_atomic
-    from trainer.refine.refiner import Refiner
-    from trainer.train.dataset import clips_of_split, load_shards
+    (:func:`tune_detail`) and write it, with ``[model] detail_gain`` / ``detail_sigma`` / ``root_sigma``
+    set and the tuning recorded, to ``out``. Returns the tuning."""
+    from trainer.evaluate.tuned_checkpoint import load_for_tuning, write_tuned
+    from trainer.train.dataset import clips_of_split
 
     say = on_progress or (lambda _: None)
-    state = load_checkpoint(checkpoint)
-    refiner = Refiner.from_state(state)
-    if refiner.causal:
-        raise ValueError(f"{state['path']}: a causal model streams frame by frame; its detail cannot be tuned")
-    data = load_shards(shards)
+    state, refiner, data = load_for_tuning(checkpoint, shards, "its detail cannot be tuned")
     val = clips_of_split(state, data, "val", shards)
     points = 1 + (len(GAINS) - 1) * len(SIGMAS)  # gain 1 once: the network's own output whatever the trend
     say(
@@ -191,6 +186,5 @@ def tune_checkpoint(
     config = {**state["config"], "model": {**state["config"]["model"], **{
         "detail_gain": tuning["best"]["gain"], "detail_sigma": tuning["best"]["sigma"],
         "root_sigma": tuning["root"]["best"]}}}  # fmt: skip
-    state = {k: v for k, v in state.items() if k != "path"} | {"config": config, "detail_tuning": tuning}
-    save_state_atomic(state, Path(out))
+    write_tuned(state, out, config=config, detail_tuning=tuning)
     return tuning

@@ -101,22 +101,16 @@ def tune_heading_checkpoint(
 ) -> dict:
     """Fit and choose ``checkpoint``'s heading correction on its training and validation clips in ``shards``
     (:func:`tune_heading`) and write it, recorded as ``heading_tuning``, to ``out``. Returns the tuning."""
-    from trainer.checkpoint import load_checkpoint, save_state_atomic
-    from trainer.refine.refiner import Refiner
-    from trainer.train.dataset import clips_of_split, load_shards
+    from trainer.evaluate.tuned_checkpoint import load_for_tuning, write_tuned
+    from trainer.train.dataset import clips_of_split
 
     say = on_progress or (lambda _: None)
-    state = load_checkpoint(checkpoint)
-    refiner = Refiner.from_state(state)
-    if refiner.causal:
-        raise ValueError(f"{state['path']}: a causal model streams frame by frame; its heading is not corrected")
-    data = load_shards(shards)
+    state, refiner, data = load_for_tuning(checkpoint, shards, "its heading is not corrected")
     split = {name: clips_of_split(state, data, name, shards) for name in ("train", "val")}
     for name, clips in split.items():
         without = [c.clip_id for c in clips if c.camera_forward is None]
         if without:
             raise ValueError(f"{len(without)} {name} clips record no camera (e.g. {without[0]}): nothing to fit on")
     tuning = tune_heading(refiner, split["train"], split["val"], data.fps, say=say)
-    state = {k: v for k, v in state.items() if k != "path"} | {"heading_tuning": tuning}
-    save_state_atomic(state, Path(out))
+    write_tuned(state, out, heading_tuning=tuning)
     return tuning
