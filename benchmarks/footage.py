@@ -17,7 +17,15 @@ the refiner was trained to remove); and the speed kept (mean joint speed relativ
 to the pelvis, refined over raw). The same figures for an untrained network of the same
 shape and refinement steps (the identity: its output low-pass, detail gain and root low-pass)
 say what the path alone does: resampling a 29 or 29.97 fps video to the training rate and
-back already smooths a little. ``--save`` writes ``benchmarks/footage.json`` and a
+back already smooths a little.
+
+The footage has no truth, so the same figures are measured where there is one: on the fixed
+held-out set (``--heldout``, default ``data/heldout``), per category, the raw-to-refined
+distance and its split beside each stream's MPJPE against the truth, and the estimator's
+lean towards or away from the camera (the body's tilt along the camera's depth, raw and
+refined minus the truth's, on frames where the truth stands within 12 degrees of upright):
+how far a refiner that brings the raw stream closer to the truth moves it, and whether a lean
+like the footage's is the estimator's. ``--save`` writes ``benchmarks/footage.json`` and a
 side-by-side stick-figure strip per video, raw above refined and both from the side (the
 camera's depth across), with the right wrist's height over every frame below (``docs/images/footage_<video>.png``).
 """
@@ -54,14 +62,32 @@ def limb_speed(p: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(local, axis=0), axis=-1).mean())
 
 
-def body_lean_deg(p: np.ndarray) -> float:
-    """(T, J, 3) metres, Z up -> mean angle (degrees) between Z and the line from the ankles' midpoint
-    to the neck: how far the whole body tilts from upright."""
+def body_axis(p: np.ndarray) -> np.ndarray:
+    """(T, J, 3) -> (T, 3) the line from the ankles' midpoint to the neck: the whole body's axis."""
     from datagen.skeleton import JOINT_INDEX
 
-    axis = p[:, JOINT_INDEX["neck"]] - p[:, [JOINT_INDEX["left_ankle"], JOINT_INDEX["right_ankle"]]].mean(axis=1)
-    cos = axis[:, 2] / np.maximum(np.linalg.norm(axis, axis=-1), 1e-9)
-    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).mean())
+    return p[:, JOINT_INDEX["neck"]] - p[:, [JOINT_INDEX["left_ankle"], JOINT_INDEX["right_ankle"]]].mean(axis=1)
+
+
+def upright_cosine(p: np.ndarray) -> np.ndarray:
+    """(T, J, 3) metres, Z up -> (T,) cosine of the angle between Z and the body's axis."""
+    axis = body_axis(p)
+    return axis[:, 2] / np.maximum(np.linalg.norm(axis, axis=-1), 1e-9)
+
+
+def body_lean_deg(p: np.ndarray) -> float:
+    """(T, J, 3) metres, Z up -> mean angle (degrees) between Z and the body's axis: how far the whole
+    body tilts from upright."""
+    return float(np.degrees(np.arccos(np.clip(upright_cosine(p), -1.0, 1.0))).mean())
+
+
+def depth_lean_deg(p: np.ndarray, camera_forward: np.ndarray) -> np.ndarray:
+    """(T, J, 3) metres, Z up, and (T, 2) the camera's forward direction on the floor -> (T,) degrees the
+    line from the ankles' midpoint to the neck tilts along the camera's depth: positive when the top
+    leans away from the camera, negative towards it."""
+    axis = body_axis(p)
+    along = (axis[:, :2] * camera_forward).sum(axis=-1)
+    return np.degrees(np.arctan2(along, axis[:, 2]))
 
 
 def articulated_distance(raw: np.ndarray, refined: np.ndarray) -> float:
@@ -128,11 +154,85 @@ def draw_strip(name: str, raw: np.ndarray, refined: np.ndarray, fps: float, path
     plt.close(fig)
 
 
+def distance_split(raw: np.ndarray, refined: np.ndarray) -> dict[str, float]:
+    """(T, J, 3) x 2 metres -> the raw-to-refined distance (mm): all of it, the pose's share (joints
+    relative to the pelvis), the pelvis's (where the actor is) and the pose without the body's tilt."""
+    return {
+        "mean_distance_mm": float(1000 * np.linalg.norm(refined - raw, axis=-1).mean()),
+        "pose_distance_mm": float(
+            1000 * np.linalg.norm((refined - refined[:, :1]) - (raw - raw[:, :1]), axis=-1).mean()
+        ),
+        "pelvis_distance_mm": float(1000 * np.linalg.norm(refined[:, 0] - raw[:, 0], axis=-1).mean()),
+        # the estimator's depth leans a body the refiner stands upright, which moves the feet most
+        "articulated_distance_mm": 1000 * articulated_distance(raw, refined),
+    }
+
+
+def heldout_reference(refiner, shards: Path) -> dict[str, dict[str, float]]:
+    """The footage's figures on a set with the truth: per category and "all", frame-weighted, the
+    raw-to-refined distance split (``distance_split``), the MPJPE of raw and refined (mm), the body's
+    lean from upright (raw, refined, truth) and the median depth lean of raw and refined minus the
+    truth's on the frames where the truth stands (``depth_lean_deg``)."""
+    from datagen.metrics import mpjpe
+    from trainer.train.dataset import load_shards
+
+    data = load_shards([str(shards)])
+    rows: dict[str, list[tuple[dict[str, float], int]]] = {}
+    lean_errors: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    for clip in data.clips:
+        q, root = refiner.refine(
+            clip.noisy_q,
+            clip.noisy_root,
+            data.fps,
+            clip.confidence,
+            camera_forward=clip.camera_forward,
+            estimator=clip.estimator,
+        )  # as trainer eval runs it
+        raw = joint_positions(clip.noisy_q, clip.noisy_root, clip.rest_offsets)
+        refined = joint_positions(q, root, clip.rest_offsets)
+        truth = joint_positions(clip.clean_q, clip.clean_root, clip.rest_offsets)
+        row = distance_split(raw, refined) | {
+            "raw_mpjpe_mm": mpjpe(raw, truth),
+            "refined_mpjpe_mm": mpjpe(refined, truth),
+            "lean_raw_deg": body_lean_deg(raw),
+            "lean_refined_deg": body_lean_deg(refined),
+            "lean_truth_deg": body_lean_deg(truth),
+        }
+        for key in (clip.category, "all"):
+            rows.setdefault(key, []).append((row, clip.num_frames))
+        if clip.camera_forward is not None:
+            standing = np.degrees(np.arccos(np.clip(upright_cosine(truth), -1.0, 1.0))) < 12.0
+            truth_lean = depth_lean_deg(truth, clip.camera_forward)
+            errors = tuple((depth_lean_deg(p, clip.camera_forward) - truth_lean)[standing] for p in (raw, refined))
+            for key in (clip.category, "all"):
+                lean_errors.setdefault(key, []).append(errors)
+    out = {}
+    for key in sorted(rows, key=lambda k: (k == "all", k)):
+        weights = [frames for _, frames in rows[key]]
+        out[key] = {
+            name: float(np.average([r[name] for r, _ in rows[key]], weights=weights)) for name in rows[key][0][0]
+        }
+        out[key]["clips"] = len(rows[key])
+        if lean_errors.get(key):
+            raw_err, refined_err = (np.concatenate(parts) for parts in zip(*lean_errors[key]))
+            if len(raw_err):
+                out[key]["standing_frames"] = len(raw_err)
+                out[key]["depth_lean_error_raw_deg"] = float(np.median(raw_err))
+                out[key]["depth_lean_error_refined_deg"] = float(np.median(refined_err))
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("checkpoint", nargs="?", help="a run folder or checkpoint (default: the shipped refiner)")
     parser.add_argument("--work", type=Path, default=ROOT / "build" / "footage")
     parser.add_argument("--footage", type=Path, default=FOOTAGE)
+    parser.add_argument(
+        "--heldout",
+        type=Path,
+        default=ROOT / "data" / "heldout",
+        help="shards with the truth to measure the same figures on (default: data/heldout; 'none' to skip)",
+    )
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--save", action="store_true", help="write benchmarks/footage.json and the strips")
     args = parser.parse_args()
@@ -165,6 +265,7 @@ def main() -> int:
         )  # as trainer refine runs it
         raw = joint_positions(clip.rotations_quat_wxyz, clip.root_translation, clip.offsets)
         refined = joint_positions(q, root, clip.offsets)
+        forward = clip.camera_forward if clip.camera_forward is not None else np.tile([0.0, 1.0], (clip.num_frames, 1))
         path_only = joint_positions(
             *identity.refine(clip.rotations_quat_wxyz, clip.root_translation, clip.fps, clip.confidence), clip.offsets
         )
@@ -174,17 +275,12 @@ def main() -> int:
             "detected": float((clip.confidence.max(axis=1) > 0).mean()),
             "jitter_raw_m_s2": mean_acceleration(raw, clip.fps),
             "jitter_refined_m_s2": mean_acceleration(refined, clip.fps),
-            "mean_distance_mm": float(1000 * np.linalg.norm(refined - raw, axis=-1).mean()),
-            # the same split into the pose (joints relative to the pelvis) and where the actor is (the pelvis)
-            "pose_distance_mm": float(
-                1000 * np.linalg.norm((refined - refined[:, :1]) - (raw - raw[:, :1]), axis=-1).mean()
-            ),
-            "pelvis_distance_mm": float(1000 * np.linalg.norm(refined[:, 0] - raw[:, 0], axis=-1).mean()),
-            # the pose's share without the whole body's tilt: the estimator's depth leans a body the refiner
-            # (trained to remove a level camera's pitch error) stands upright, which moves the feet most
-            "articulated_distance_mm": 1000 * articulated_distance(raw, refined),
+            **distance_split(raw, refined),
             "lean_raw_deg": body_lean_deg(raw),
             "lean_refined_deg": body_lean_deg(refined),
+            # a level camera's ground frame looks along +Y
+            "depth_lean_raw_deg": float(np.median(depth_lean_deg(raw, forward))),
+            "depth_lean_refined_deg": float(np.median(depth_lean_deg(refined, forward))),
             "limb_speed_ratio": limb_speed(refined) / max(limb_speed(raw), 1e-12),
         }
         row["jitter_ratio"] = row["jitter_refined_m_s2"] / max(row["jitter_raw_m_s2"], 1e-12)
@@ -193,6 +289,11 @@ def main() -> int:
         out["videos"][video.stem] = row
         if args.save:
             draw_strip(video.stem, raw, refined, clip.fps, ROOT / "docs" / "images" / f"footage_{video.stem}.png")
+    if str(args.heldout) != "none":
+        if not args.heldout.is_dir():
+            print(f"benchmarks/footage.py: --heldout {args.heldout}: no such folder", file=sys.stderr)
+            return 2
+        out["heldout_reference"] = {"shards": str(args.heldout), "categories": heldout_reference(refiner, args.heldout)}
     if args.save:
         (ROOT / "benchmarks" / "footage.json").write_text(json.dumps(out, indent=1) + "\n")
     if args.json:
@@ -204,10 +305,27 @@ def main() -> int:
                 f"({row['jitter_ratio']:.2f}x), raw-to-refined {row['mean_distance_mm']:.1f} mm (pose "
                 f"{row['pose_distance_mm']:.1f}, pelvis {row['pelvis_distance_mm']:.1f}, the pose without the "
                 f"body's tilt {row['articulated_distance_mm']:.1f}; lean {row['lean_raw_deg']:.1f} -> "
-                f"{row['lean_refined_deg']:.1f} deg), "
+                f"{row['lean_refined_deg']:.1f} deg; along the camera's depth {row['depth_lean_raw_deg']:+.1f} -> "
+                f"{row['depth_lean_refined_deg']:+.1f}), "
                 f"limb speed {row['limb_speed_ratio']:.2f}x raw, {row['frames']} frames (the path alone, an "
                 f"untrained network: {row['identity_jitter_ratio']:.2f}x, {row['identity_mean_distance_mm']:.1f} mm)"
             )
+        if "heldout_reference" in out:
+            print(f"the same on {out['heldout_reference']['shards']} (the truth known; depth lean minus the truth's):")
+            for name, row in out["heldout_reference"]["categories"].items():
+                lean = (
+                    f"; depth lean error {row['depth_lean_error_raw_deg']:+.1f} -> {row['depth_lean_error_refined_deg']:+.1f}"
+                    f" deg on {row['standing_frames']} standing frames"
+                    if "standing_frames" in row
+                    else ""
+                )
+                print(
+                    f"  {name} ({row['clips']} clips): raw-to-refined {row['mean_distance_mm']:.1f} mm (pose "
+                    f"{row['pose_distance_mm']:.1f}, pelvis {row['pelvis_distance_mm']:.1f}, without the tilt "
+                    f"{row['articulated_distance_mm']:.1f}); MPJPE raw {row['raw_mpjpe_mm']:.1f} -> refined "
+                    f"{row['refined_mpjpe_mm']:.1f}; lean {row['lean_raw_deg']:.1f} -> {row['lean_refined_deg']:.1f} "
+                    f"deg (truth {row['lean_truth_deg']:.1f}){lean}"
+                )
     return 0
 
 
