@@ -44,7 +44,8 @@ def add_ensemble_parser(subparsers) -> None:
         "folders): it refines each window with every member and averages their outputs (6D rotations, root, "
         "contact probabilities). Everything that takes a checkpoint takes it (refine, eval, tune-detail, ship). "
         "Members must share the skeleton, frame rate, window, data split and contact head: runs trained on the "
-        "same shards with the same [data] split and split_seed. Its detail gain starts at 1 (tune it with "
+        "same shards with the same [data] split and split_seed. An ensemble given as a CKPT gives its members (a new "
+        "run joins a shipped ensemble; a run already in it is refused). Its detail gain starts at 1 (tune it with "
         "`trainer tune-detail`).",
     )
     p.add_argument("checkpoints", nargs="+", metavar="CKPT")

@@ -8,7 +8,8 @@ Runs trained apart make partly different mistakes on the same input, so their me
 truth than most members (measured on validation before an ensemble ships: README, the shipped
 refiner). Members must share what the averaging and the scoring rely on: the skeleton, the frame
 rate, the window, the data split (validation must stay unseen by every member) and the contact
-head; the ensemble's own detail gain starts at 1, for ``trainer tune-detail`` to pick.
+head; the ensemble's own detail gain starts at 1, for ``trainer tune-detail`` to pick. An ensemble
+given as a member gives its runs, so a new run can join a shipped ensemble whose run folders are gone.
 """
 
 from __future__ import annotations
@@ -54,17 +55,36 @@ class RefinerEnsemble(nn.Module):
         return rot6d, root, torch.logit(probability, eps=1e-6)
 
 
+def member_states(state: dict) -> list[dict]:
+    """A loaded checkpoint -> the run states it contributes: itself, or an ensemble's members, each
+    with the ensemble's skeleton, frame rate, split and training identities (a run added to an ensemble
+    that ships without its members' run folders)."""
+    if "members" not in state:
+        return [state]
+    shared = {k: state[k] for k in ("skeleton", "fps", "split", "train_identities") if k in state}
+    return [
+        shared | member | {"path": f"{state['path']} member {i + 1} ({member.get('source', '?')})"}
+        for i, member in enumerate(state["members"])
+    ]
+
+
 def ensemble_state(states: list[dict]) -> dict:
     """Loaded checkpoints (``trainer.checkpoint.load_checkpoint``) -> one ensemble checkpoint state.
 
-    Refuses, naming the member, a member that is an ensemble itself, is causal or takes the camera's
-    direction, or differs from the first in skeleton, frame rate, window, split or contact head."""
+    An ensemble among them gives its members (``member_states``). Refuses, naming the member, a run
+    given twice, a causal one or one taking the camera's direction, or one differing from the first in
+    skeleton, frame rate, window, split or contact head."""
+    states = [m for s in states for m in member_states(s)]
     if len(states) < 2:
-        raise ValueError(f"an ensemble needs 2 or more checkpoints; got {len(states)}")
+        raise ValueError(f"an ensemble needs 2 or more runs; got {len(states)}")
     first = states[0]
+    seen: dict[tuple, str] = {}
     for s in states:
-        if "members" in s:
-            raise ValueError(f"{s['path']}: already an ensemble; give its runs' checkpoints instead")
+        # a run's identity: where it came from and its step (two copies of one file are one run)
+        key = (str(s.get("source", s["path"])), int(s["step"]), repr(s.get("best_validation")))
+        if key in seen:
+            raise ValueError(f"{s['path']}: the same run as {seen[key]}; each run joins an ensemble once")
+        seen[key] = str(s["path"])
         model = s["config"]["model"]
         if model.get("causal") or model.get("view_input"):
             raise ValueError(
@@ -87,7 +107,7 @@ def ensemble_state(states: list[dict]) -> dict:
                 )
     # the detail step is tuned on the ensemble's own output (trainer tune-detail), not taken from a member
     config = {**first["config"], "model": {**first["config"]["model"], "detail_gain": 1.0, "root_sigma": 0.0}}
-    members = [{k: s[k] for k in MEMBER_FIELDS if k in s} | {"source": str(s["path"])} for s in states]
+    members = [{k: s[k] for k in MEMBER_FIELDS if k in s} | {"source": str(s.get("source", s["path"]))} for s in states]
     state = {
         "members": members,
         "config": config,

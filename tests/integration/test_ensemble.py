@@ -97,20 +97,31 @@ def test_an_ensemble_tunes_and_ships_with_its_members_on_the_card(two_runs, tmp_
 
 
 def test_an_ensemble_refuses_members_that_do_not_fit_together(two_runs, tmp_path, capsys):
+    from trainer.checkpoint import load_checkpoint
     from trainer.cli import main as trainer_main
     from trainer.config import PRESETS
+    from trainer.refine.refiner import Refiner
     from trainer.train.fit import fit
 
     out = tmp_path / "ensemble.pt"
     assert trainer_main(["ensemble", str(two_runs / "a"), "--out", str(out)]) == 2
-    assert "needs 2 or more checkpoints" in capsys.readouterr().err
+    assert "needs 2 or more runs" in capsys.readouterr().err
     # another split: one member's validation clips would be another's training clips
     assert trainer_main(["ensemble", str(two_runs / "a"), str(two_runs / "other_split"), "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert "other_split" in err and "split" in err and not out.exists()
     assert trainer_main(["ensemble", str(two_runs / "a"), str(two_runs / "b"), "--out", str(out)]) == 0
+    # an ensemble given as a member gives its runs: a run joins it, a run already in it is refused
     assert trainer_main(["ensemble", str(out), str(two_runs / "a"), "--out", str(tmp_path / "nested.pt")]) == 2
-    assert "already an ensemble" in capsys.readouterr().err
+    assert "the same run as" in capsys.readouterr().err and not (tmp_path / "nested.pt").exists()
+    grown = tmp_path / "grown.pt"
+    c = replace(PRESETS["tiny"], optim=replace(PRESETS["tiny"].optim, seed=3))
+    fit([two_runs / "shards"], tmp_path / "c", c, max_steps=20)
+    assert trainer_main(["ensemble", str(out), str(tmp_path / "c"), "--out", str(grown), "--json"]) == 0
+    said = json.loads(capsys.readouterr().out)
+    assert [m["source"] for m in said["members"]] == [m["source"] for m in torch.load(out, weights_only=False)[
+        "members"]] + [str(load_checkpoint(tmp_path / "c")["path"])]  # fmt: skip
+    assert len(Refiner.load(grown).network.members) == 3
     with pytest.raises(ValueError, match="an ensemble"):  # fine-tuning starts from one run's weights
         fit([two_runs / "shards"], tmp_path / "init", PRESETS["tiny"], init=out, max_steps=1)
     assert torch.load(out, weights_only=False)["members"][0]["step"] == 20
