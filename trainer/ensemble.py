@@ -83,7 +83,10 @@ def ensemble_state(states: list[dict]) -> dict:
         # a run's identity: where it came from and its step (two copies of one file are one run)
         key = (str(s.get("source", s["path"])), int(s["step"]), repr(s.get("best_validation")))
         if key in seen:
-            raise ValueError(f"{s['path']}: the same run as {seen[key]}; each run joins an ensemble once")
+            raise ValueError(
+                f"{s['path']}: the run of step {s['step']} from {key[0]} is given twice (also as {seen[key]}); "
+                f"each run joins an ensemble once"
+            )
         seen[key] = str(s["path"])
         model = s["config"]["model"]
         if model.get("causal") or model.get("view_input"):

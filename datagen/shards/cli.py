@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 from tqdm import tqdm
 
@@ -84,10 +85,21 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_check(args: argparse.Namespace) -> int:
-    from datagen.shards.validator import find_shard_files, validate_shard
+    from datagen.shards.validator import ShardProblem, ShardReport, find_shard_files, validate_shard
 
-    files = find_shard_files(args.paths)
-    reports = [validate_shard(p) for p in tqdm(files, desc="checking shards", unit="shard", disable=None, leave=False)]
+    # Every path is checked: one that is missing (or a folder without shards) is a bad entry, not the end.
+    entries: list[Path | ShardReport] = []
+    for raw in args.paths:
+        try:
+            entries += find_shard_files([raw])
+        except ShardError as exc:
+            entries.append(
+                ShardReport(Path(raw), problems=[ShardProblem(Path(raw), None, str(exc).removeprefix(f"{raw}: "))])
+            )
+    reports = [
+        e if isinstance(e, ShardReport) else validate_shard(e)
+        for e in tqdm(entries, desc="checking shards", unit="shard", disable=None, leave=False)
+    ]
     bad = [r for r in reports if not r.ok]
     if args.json:
         print(
@@ -115,7 +127,7 @@ def run_check(args: argparse.Namespace) -> int:
                 print(f"ok   {r.path}: {r.num_clips} clips, {r.num_frames} frames")
             else:
                 print(
-                    f"BAD  {r.path}: {len(r.problems)} problems"
+                    f"BAD  {r.path}: {len(r.problems)} problem{'s' if len(r.problems) != 1 else ''}"
                     + (f", first bad clip {r.first_bad_clip}" if r.first_bad_clip else "")
                 )
                 for p in r.problems:

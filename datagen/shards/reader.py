@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from pathlib import Path
 
 import h5py
@@ -43,7 +44,11 @@ H5PY_ERRORS = (OSError, RuntimeError, KeyError, ValueError, TypeError)
 def _describe_os_error(exc: OSError) -> str:
     text = str(exc)
     if "truncated file" in text:
-        return f"truncated file (cut off before its end: {text.split('(', 1)[-1].rstrip(')')})"
+        # HDF5 says "eof = <bytes there>, ..., stored_eof = <bytes written>": say it in those terms
+        sizes = dict(re.findall(r"(\w+) = (\d+)", text))
+        if "eof" in sizes and "stored_eof" in sizes:
+            return f"truncated file: {int(sizes['eof']):,} of its {int(sizes['stored_eof']):,} bytes are there"
+        return "truncated file: cut off before its end"
     if "file signature not found" in text:
         return "not an HDF5 file (no HDF5 signature)"
     # fletcher32 runs on the raw bytes, under compression: a flipped byte fails either the

@@ -113,7 +113,7 @@ def test_an_ensemble_refuses_members_that_do_not_fit_together(two_runs, tmp_path
     assert trainer_main(["ensemble", str(two_runs / "a"), str(two_runs / "b"), "--out", str(out)]) == 0
     # an ensemble given as a member gives its runs: a run joins it, a run already in it is refused
     assert trainer_main(["ensemble", str(out), str(two_runs / "a"), "--out", str(tmp_path / "nested.pt")]) == 2
-    assert "the same run as" in capsys.readouterr().err and not (tmp_path / "nested.pt").exists()
+    assert "is given twice" in capsys.readouterr().err and not (tmp_path / "nested.pt").exists()
     grown = tmp_path / "grown.pt"
     c = replace(PRESETS["tiny"], optim=replace(PRESETS["tiny"].optim, seed=3))
     fit([two_runs / "shards"], tmp_path / "c", c, max_steps=20)

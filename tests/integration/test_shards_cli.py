@@ -48,10 +48,16 @@ def test_check_exits_1_and_names_file_clip_and_fault(shard_dir, tmp_path):
     assert a["first_bad_clip"] == "a1" and a["problems"][0]["clip"] == "a1"
 
 
-def test_check_and_info_give_a_clear_error_for_missing_paths(tmp_path, capsys):
-    assert main(["shards", "check", str(tmp_path / "nope.h5")]) == 2
-    assert f"{tmp_path / 'nope.h5'}: no such file or directory" in capsys.readouterr().err
+def test_check_and_info_give_a_clear_error_for_missing_paths(shard_dir, tmp_path, capsys):
+    # check goes on past a missing path or an empty folder: each is a bad entry, the rest are checked
     (tmp_path / "empty").mkdir()
+    missing, empty = tmp_path / "nope.h5", tmp_path / "empty"
+    assert main(["shards", "check", str(missing), str(shard_dir), str(empty)]) == 1
+    out = capsys.readouterr().out
+    assert f"BAD  {missing}: 1 problem\n" in out and f"{missing}: no such file or directory" in out
+    assert f"{empty}: directory holds no *.h5 shard files" in out and "2 of 4 shards valid" in out
+    assert main(["shards", "check", "--json", str(missing)]) == 1
+    assert json.loads(capsys.readouterr().out)["shards"][0]["ok"] is False
     assert main(["shards", "info", str(tmp_path / "empty")]) == 2
     assert "holds no *.h5 shard files" in capsys.readouterr().err
 
