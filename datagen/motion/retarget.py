@@ -27,6 +27,10 @@ source's bone length (so the rotations transfer to any smpl24 body); other bones
 (pelvis -> hips, spine3 -> collars, ...) take the source's own geometry in the parent's
 frame. A bone of (almost) zero length in the source (two joints at one place) takes the
 canonical bone scaled to the performer's legs instead.
+
+A file that is smpl24 itself (smpl24's joint names and tree, as ``datagen.motion.bvh_export``
+writes it) skips all of this: its local rotations are smpl24's, so they are read as they are,
+twist included, on the file's own offsets.
 """
 
 from __future__ import annotations
@@ -134,6 +138,8 @@ def retarget_bvh(
     up = up or mapping.up
     axes = Y_UP_TO_Z_UP if up == "y" else np.eye(3)
     source_fps = float(source_fps or 1.0 / bvh.frame_time)
+    if _is_smpl24_tree(bvh):
+        return _smpl24_as_written(bvh, axes, scale or mapping.scale, source_fps, target_fps, ground)
 
     # -- source joints in Z-up world, file units (scale applied below) ---------------------
     glob_r, glob_p = bvh.global_transforms()  # (F, S, 3, 3), (F, S, 3)
@@ -223,6 +229,35 @@ def retarget_bvh(
     if ground:
         root = ground_root(rotations, offsets, root)
     return RetargetResult(rotations, root, offsets, float(target_fps), source_fps, float(scale), error, fallbacks)
+
+
+def _is_smpl24_tree(bvh: BvhMotion) -> bool:
+    """Whether the file's joints are smpl24's, each under smpl24's parent (in any order in the file)."""
+    names = bvh.joint_names
+    if sorted(names) != sorted(JOINT_NAMES):
+        return False
+    parent_of = {name: (names[p] if p >= 0 else None) for name, p in zip(names, bvh.parents)}
+    return all(parent_of[name] == (JOINT_NAMES[p] if p >= 0 else None) for name, p in zip(JOINT_NAMES, PARENTS))
+
+
+def _smpl24_as_written(bvh: BvhMotion, axes, scale, source_fps: float, target_fps: float, ground: bool):
+    """A file that is smpl24 itself (its joints and tree, as ``datagen.motion.bvh_export`` writes it): its
+    local rotations are smpl24's in the file's axes, so they are taken as they are, twist and all (the
+    bone-direction path would rebuild each bone's twist from its source joint's turning, which is
+    approximate), and the offsets are the file's own."""
+    order = [bvh.joint_names.index(name) for name in JOINT_NAMES]  # file joint of each smpl24 joint
+    local, translations = bvh.local_transforms()  # (F, S, 3, 3), (F, S, 3) file axes and units
+    rest = BvhMotion(bvh.path, bvh.joints, bvh.frame_time, np.zeros((1, bvh.channel_values.shape[1])))
+    rest_positions = rest.global_transforms()[1][0][order] @ axes.T
+    scale = scale or _infer_scale(rest_positions, {name: j for j, name in enumerate(JOINT_NAMES)})
+    rotations = matrix_to_quat_wxyz(axes @ local[:, order] @ axes.T)
+    offsets = np.array([bvh.joints[s].offset for s in order]) @ axes.T * scale
+    offsets[0] = 0.0  # the root's place is its position channels
+    root = translations[:, order[0]] @ axes.T * scale
+    rotations, root = resample_motion(rotations, root, source_fps, target_fps)
+    if ground:
+        root = ground_root(rotations, offsets, root)
+    return RetargetResult(rotations, root, offsets, float(target_fps), source_fps, float(scale), 0.0, {})
 
 
 # Limbs whose hinge (elbow, knee) fixes how the whole limb was rolled in the reference pose.

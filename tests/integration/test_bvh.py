@@ -102,6 +102,26 @@ def test_export_import_round_trip_within_a_tenth_of_a_millimetre(tmp_path):
         assert np.abs(fk_positions(result) - original).max() < 1e-4
 
 
+def test_an_smpl24_file_reads_back_its_own_rotations_twist_included(tmp_path):
+    """The project's own export read back: every local rotation as written, twist about the bones
+    included (the bone-direction path rebuilds twist only approximately), on the file's offsets."""
+    from scipy.spatial.transform import Rotation
+
+    rotations, root, offsets = walk_clip(60)
+    rng = np.random.default_rng(4)
+    twist = Rotation.from_rotvec(rng.normal(0.0, 0.3, (60 * len(JOINT_NAMES), 3)))
+    turned = (twist * Rotation.from_quat(rotations.reshape(-1, 4)[:, [1, 2, 3, 0]])).as_quat()[:, [3, 0, 1, 2]]
+    turned = turned.reshape(rotations.shape)
+    path = write_smpl24_bvh(tmp_path / "twisted.bvh", turned, root, offsets, 30.0, "cm")
+    result = retarget_bvh(read_bvh(path), detect_mapping(JOINT_NAMES), target_fps=30.0, ground=False)
+    assert result.scale == 0.01 and result.bone_direction_error_deg == 0.0 and not result.fallbacks
+    # the same rotations (up to the quaternion's sign), the same body, the same root
+    agreement = np.abs((result.rotations_quat_wxyz * turned).sum(-1))
+    assert agreement.min() > 1 - 1e-9
+    np.testing.assert_allclose(result.offsets, offsets, atol=1e-7)
+    np.testing.assert_allclose(result.root_translation, root, atol=1e-7)
+
+
 @pytest.mark.parametrize("names,scheme", [(MIXAMO_NAMES, "mixamo"), (DAZ_NAMES, "daz")], ids=["mixamo", "daz"])
 def test_other_naming_schemes_are_detected_and_land_on_the_same_joints(names, scheme):
     rotations, root, offsets = walk_clip(40)
