@@ -4,6 +4,7 @@ SmoothNet-style baseline, and ``trainer eval`` writing a complete report."""
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -354,3 +355,142 @@ def test_tune_detail_keeps_the_best_validation_gain_that_does_not_damp_and_the_c
     with pytest.raises(SystemExit) as both:  # one corpus source: argparse refuses the two together
         trainer_main(["ship", str(tuned), "--corpus", str(tiny_run / "shards"), "--corpus-from-card", str(earlier)])
     assert both.value.code == 2 and "not allowed with argument" in capsys.readouterr().err
+
+
+REPO = Path(__file__).resolve().parents[2]
+SHIPPED = "trainer/shipped_model/refiner.pt"  # a three-run ensemble, its held-out baselines.pt beside it
+SHIPPED_BASELINES = "trainer/shipped_model/baselines.pt"
+
+
+def shipped_eval(out, *options: str, shards=("data/heldout",)) -> subprocess.CompletedProcess:
+    """`trainer eval` of the shipped refiner on ``shards`` (the committed held-out set), run from the repository."""
+    command = [sys.executable, "-m", "trainer", "eval", SHIPPED, "--shards", *shards, "--split", "heldout"]
+    return subprocess.run(
+        [*command, "--out", str(out), *options], capture_output=True, text=True, timeout=600, cwd=REPO
+    )
+
+
+@pytest.mark.slow
+def test_eval_refuses_shards_without_the_runs_own_clips_unless_given_baselines_and_names_an_ensemble(tmp_path):
+    """Without --baselines the filters are tuned on the run's validation clips and SmoothNet trained on its
+    training ones: on the held-out shards alone eval refuses before any work, naming both ways out; with the
+    shipped baselines it scores, and metrics.json and the headline say the refiner is an ensemble of 3 runs."""
+    from trainer.checkpoint import load_checkpoint
+
+    refused = shipped_eval(tmp_path / "refused")
+    assert refused.returncode == 2 and "Traceback" not in refused.stderr
+    message = refused.stderr.strip()
+    assert len(message.splitlines()) == 1 and "tuning" not in message and "training the" not in message
+    state = load_checkpoint(REPO / SHIPPED)
+    for part in (
+        f"data/heldout holds none of its {len(state['split']['val'])} val clips",
+        f"none of its {len(state['split']['train'])} train clips",
+        "--shards CORPUS data/heldout",
+        f"--baselines {SHIPPED_BASELINES}",
+    ):
+        assert part in message, message
+    assert not (tmp_path / "refused").exists()
+
+    out = tmp_path / "scored"
+    scored = shipped_eval(out, "--baselines", SHIPPED_BASELINES)
+    assert scored.returncode == 0, scored.stderr[-3000:]
+    metrics = json.loads((out / "metrics.json").read_text())
+    steps = [int(m["step"]) for m in state["members"]]
+    assert [m["step"] for m in metrics["members"]] == steps and len(steps) == 3
+    assert [m["source"] for m in metrics["members"]] == [m["source"] for m in state["members"]]
+    assert "smoothnet" in metrics["methods"] and metrics["smoothnet_steps"] > 0
+    assert all(row["mpjpe_mm"] is not None for t in metrics["filter_tuning"].values() for row in t["grid"])
+    headline = subprocess.run(
+        [sys.executable, "-m", "trainer", "headline", str(out)], capture_output=True, text=True, cwd=REPO
+    )
+    assert headline.returncode == 0, headline.stderr
+    words = f"refiner: an ensemble of 3 runs (steps {', '.join(map(str, steps))})"
+    assert words in headline.stdout and "refiner at step" not in headline.stdout
+    from trainer.evaluate.headline import read_headline
+
+    assert read_headline(out)["member_steps"] == steps
+
+
+def test_eval_refuses_only_the_split_the_shards_lack():
+    """Validation clips present but no training ones: the SmoothNet-style baseline's split is the one named;
+    with no SmoothNet steps to train nothing is missing."""
+    from trainer.checkpoint import load_checkpoint
+    from trainer.evaluate.evaluation import refuse_missing_baseline_clips
+
+    state = load_checkpoint(REPO / SHIPPED)
+    only_val = {i: None for i in state["split"]["val"]}
+    with pytest.raises(ValueError) as err:
+        refuse_missing_baseline_clips(state, only_val, ["val-only"], steps=100)
+    assert "val-only holds none of its" in str(err.value) and "train clips" in str(err.value)
+    assert "val clips" not in str(err.value)
+    refuse_missing_baseline_clips(state, only_val, ["val-only"], steps=0)
+    refuse_missing_baseline_clips(state, {state["split"]["val"][0]: None, state["split"]["train"][0]: None}, [], 1)
+
+
+@pytest.mark.slow
+def test_eval_without_baselines_names_an_earlier_reports_when_none_lies_beside_the_checkpoint(tiny_run):
+    out = tiny_run / "no-corpus"
+    shards = str(REPO / "data" / "heldout")
+    command = [sys.executable, "-m", "trainer", "eval", str(tiny_run / "run"), "--shards", shards]
+    refused = subprocess.run(
+        [*command, "--split", "heldout", "--out", str(out)], capture_output=True, text=True, timeout=600, cwd=REPO
+    )
+    assert refused.returncode == 2 and "Traceback" not in refused.stderr
+    assert f"--shards CORPUS {shards}" in refused.stderr and "--baselines REPORT/baselines.pt" in refused.stderr
+    assert SHIPPED_BASELINES in refused.stderr and not out.exists()
+
+
+def test_eval_refuses_a_bad_baselines_file_in_one_line_before_any_work(tmp_path, capsys, monkeypatch):
+    import trainer.train.dataset
+    from trainer.checkpoint import save_state_atomic
+    from trainer.cli import main as trainer_main
+
+    def no_shards(*_, **__):
+        raise AssertionError("the shards were loaded before the baselines file was checked")
+
+    monkeypatch.chdir(REPO)
+    monkeypatch.setattr(trainer.train.dataset, "load_shards", no_shards)
+    text = tmp_path / "notes.txt"
+    text.write_text("not a baselines file\n")
+    other = save_state_atomic({"filter_tuning": {"gaussian": {"best": {"sigma": 1.0}}}}, tmp_path / "other.pt")
+    baselines = torch.load(REPO / SHIPPED_BASELINES, map_location="cpu", weights_only=False)
+    baselines["smoothnet_steps"] += 1  # no longer what its SHA-256 was written over
+    torch.save(baselines, tmp_path / "tampered.pt")
+    cases = {
+        text: "not a readable baselines file (UnpicklingError",
+        REPO / SHIPPED: "a refiner checkpoint, not a baselines file",
+        tmp_path / "missing.pt": "no such file",
+        other: "not a baselines file (missing smoothnet, smoothnet_steps)",
+        tmp_path / "tampered.pt": "damaged: its contents do not match the SHA-256",
+    }
+    for path, why in cases.items():
+        code = trainer_main(["eval", SHIPPED, "--shards", "data/heldout", "--split", "heldout",
+                             "--out", str(tmp_path / "out"), "--baselines", str(path)])  # fmt: skip
+        err = capsys.readouterr().err.strip()
+        assert code == 2 and len(err.splitlines()) == 1, err
+        assert err.startswith(f"trainer: error: --baselines {path}: {why}"), err
+        if "damaged" not in why:
+            assert "the baselines.pt `trainer eval` writes into its --out folder" in err
+            assert f"shipped beside the refiner as {SHIPPED_BASELINES}" in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_eval_refuses_a_truncated_shard_with_advice_for_eval(tmp_path, capsys):
+    from trainer.cli import main as trainer_main
+    from trainer.train.dataset import load_shards
+
+    whole = (REPO / "data" / "heldout" / "shard-000001.h5").read_bytes()
+    cut = tmp_path / "shards" / "shard-000001.h5"
+    cut.parent.mkdir()
+    cut.write_bytes(whole[: len(whole) // 2])
+    code = trainer_main(["eval", str(REPO / SHIPPED), "--shards", str(cut.parent), "--split", "heldout",
+                         "--out", str(tmp_path / "out"), "--baselines", str(REPO / SHIPPED_BASELINES)])  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and str(cut) in err and "truncated file" in err
+    assert "refusing to evaluate on it" in err and "give --shards without it" in err
+    assert "--bad-shards" not in err and "to train" not in err
+    with pytest.raises(ValueError) as fit_message:  # what training says of it is unchanged
+        load_shards([cut])
+    assert "refusing to train on it" in str(fit_message.value) and "trainer fit --bad-shards skip" in str(
+        fit_message.value
+    )

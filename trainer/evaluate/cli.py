@@ -190,7 +190,7 @@ def run_tune_heading(args: argparse.Namespace) -> int:
 
 
 def run_headline(args: argparse.Namespace) -> int:
-    from trainer.evaluate.headline import HEADLINE_METRICS, read_headline
+    from trainer.evaluate.headline import HEADLINE_METRICS, read_headline, refiner_words
 
     summary = read_headline(args.report)
     if args.json:
@@ -198,7 +198,7 @@ def run_headline(args: argparse.Namespace) -> int:
         return 0
     print(
         f"headline ({summary['split']} split: {summary['clips']} clips, {summary['frames']} frames; "
-        f"refiner at step {summary['step']}{', foot lock on' if summary['refined'] == 'refiner_foot_lock' else ''}):"
+        f"{refiner_words(summary)}{', foot lock on' if summary['refined'] == 'refiner_foot_lock' else ''}):"
     )
     for key, name, unit in HEADLINE_METRICS:
         row = summary["metrics"][key]

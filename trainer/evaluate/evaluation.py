@@ -105,6 +105,120 @@ def tune_filters(clips, fps: float) -> dict:
     return tuning
 
 
+EVAL_REFUSAL = (
+    "refusing to evaluate on it (`datagen shards check` lists every bad shard; give --shards without it, "
+    "or write it again)"
+)
+
+
+def shown(path: Path) -> str:
+    """``path`` relative to the working folder where it lies under it (as a user would type it), else whole."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
+def shipped_baselines() -> str:
+    from trainer.shipped_model import BASELINES_NAME, SHIPPED_DIR
+
+    return shown(SHIPPED_DIR / BASELINES_NAME)
+
+
+def what_a_baselines_file_is() -> str:
+    return (
+        "a baselines file is the baselines.pt `trainer eval` writes into its --out folder (the filters' tuning "
+        f"and the SmoothNet-style baseline), also shipped beside the refiner as {shipped_baselines()}"
+    )
+
+
+def load_baselines(path: str | Path):
+    """An earlier evaluation's baselines.pt -> (filter tuning, SmoothNet steps, SmoothNetBaseline or None);
+    a one-line error naming the file and saying what a baselines file is when it is missing, unreadable,
+    damaged or something else (a refiner checkpoint, say)."""
+    import torch
+
+    from trainer.checkpoint import contents_digest
+    from trainer.evaluate.filters import FILTERS
+    from trainer.evaluate.smoothnet import SmoothNetBaseline
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"--baselines {path}: no such file; {what_a_baselines_file_is()}")
+    try:
+        saved = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as exc:  # a text file, a truncated one, a foreign pickle
+        raise ValueError(
+            f"--baselines {path}: not a readable baselines file ({type(exc).__name__}: {exc}); "
+            f"{what_a_baselines_file_is()}"
+        ) from None
+    if not isinstance(saved, dict):
+        raise ValueError(
+            f"--baselines {path}: not a baselines file (holds a {type(saved).__name__}); {what_a_baselines_file_is()}"
+        )
+    if "model" in saved or "members" in saved:
+        raise ValueError(
+            f"--baselines {path}: a refiner checkpoint, not a baselines file (give it as RUN); "
+            f"{what_a_baselines_file_is()}"
+        )
+    missing = [k for k in ("filter_tuning", "smoothnet", "smoothnet_steps") if k not in saved]
+    tuning = saved.get("filter_tuning")
+    if not missing and (
+        not isinstance(tuning, dict)
+        or any(not isinstance(tuning.get(spec.name), dict) or "best" not in tuning[spec.name] for spec in FILTERS)
+    ):
+        missing = ["the tuning of " + ", ".join(spec.name for spec in FILTERS)]
+    if missing:
+        raise ValueError(
+            f"--baselines {path}: not a baselines file (missing {', '.join(missing)}); {what_a_baselines_file_is()}"
+        )
+    digest = saved.pop("sha256", None)
+    if digest is not None and digest != contents_digest(saved):
+        raise ValueError(f"--baselines {path}: damaged: its contents do not match the SHA-256 written with it")
+    smoothnet = None
+    if saved["smoothnet"] is not None:
+        smoothnet = SmoothNetBaseline()
+        try:
+            smoothnet.load_state_dict(saved["smoothnet"])
+        except (RuntimeError, TypeError, AttributeError) as exc:
+            raise ValueError(
+                f"--baselines {path}: its SmoothNet-style baseline does not fit this code's "
+                f"({str(exc).splitlines()[0]}); {what_a_baselines_file_is()}"
+            ) from None
+        smoothnet.eval()
+    return tuning, int(saved["smoothnet_steps"]), smoothnet
+
+
+def refuse_missing_baseline_clips(state: dict, by_id: dict, shards: list, steps: int) -> None:
+    """Without ``--baselines`` the filters are tuned on the run's validation clips and the SmoothNet-style
+    baseline trained on its training clips: a ValueError naming the shards, the split they lack and both ways
+    out when they hold none of the validation clips, or none of the training ones (with ``steps`` to train)."""
+    needs = [("val", "to tune the filters on")] + (
+        [("train", "to train the SmoothNet-style baseline on")] * (steps > 0)
+    )
+    lacking = [
+        f"none of its {len(state['split'][name])} {name} clips ({why})"
+        for name, why in needs
+        if not any(i in by_id for i in state["split"][name])
+    ]
+    if not lacking:
+        return
+    given = " ".join(map(str, shards))
+    beside = Path(state["path"]).parent / "baselines.pt"
+    if beside.is_file():
+        earlier = f"--baselines {beside} (the baselines shipped beside it)"
+    else:
+        earlier = (
+            f"--baselines REPORT/baselines.pt (an earlier `trainer eval` of it; the shipped refiner's is "
+            f"{shipped_baselines()})"
+        )
+    raise ValueError(
+        f"{state['path']}: {given} holds {' and '.join(lacking)}, which eval needs without --baselines: "
+        f"add the shards it was trained from (--shards CORPUS {given}) or give baselines already made, "
+        f"{earlier}"
+    )
+
+
 def evaluate_run(
     run: str | Path,
     shards: list,
@@ -117,13 +231,12 @@ def evaluate_run(
     """Score the run on ``split`` into ``out_dir`` (metrics.json, report.html, and baselines.pt: the
     tuned filters and the trained SmoothNet-style baseline). ``baselines`` (a baselines.pt) reuses
     another evaluation's instead of tuning and training them here, so a shipped model is scored
-    on the held-out set without its training corpus."""
-    import torch
-
+    on the held-out set without its training corpus; without it, shards lacking the run's validation
+    or training clips are refused before any work (:func:`refuse_missing_baseline_clips`)."""
     from trainer.checkpoint import load_checkpoint, save_state_atomic
     from trainer.config import TrainConfig
     from trainer.evaluate.filters import FILTERS, filter_motion
-    from trainer.evaluate.smoothnet import WINDOW, SmoothNetBaseline, train_smoothnet
+    from trainer.evaluate.smoothnet import WINDOW, train_smoothnet
     from trainer.refine.foot_lock import foot_lock
     from trainer.refine.refiner import Refiner, keep_input_placement, refine_windows
     from trainer.train.dataset import WindowDataset, load_shards
@@ -133,7 +246,8 @@ def evaluate_run(
     config = TrainConfig.from_dict(state["config"], state["path"])
     if split not in (*state["split"], "heldout"):
         raise ValueError(f"--split {split!r}: allowed {', '.join(state['split'])}, heldout")
-    data = load_shards(shards)
+    saved = None if baselines is None else load_baselines(baselines)  # a bad file refused before the shards load
+    data = load_shards(shards, refusal=EVAL_REFUSAL)
     by_id = {c.clip_id: c for c in data.clips}
     if split == "heldout":
         # Clips the run never split, whose subject and performer it never trained on.
@@ -159,21 +273,18 @@ def evaluate_run(
             f"from; for heldout, shards of subjects and performers it never trained on"
         )
     val = [by_id[i] for i in state["split"]["val"] if i in by_id]
+    if saved is None:
+        steps = smoothnet_steps if smoothnet_steps is not None else max(int(state["step"]), 1)
+        refuse_missing_baseline_clips(state, by_id, shards, steps)
     refiner = Refiner.from_state(state)
     streaming = refiner if refiner.causal else None  # a causal model streams
     fps = data.fps
-    if baselines is not None:
+    if saved is not None:
         say(f"the filters' tuning and the SmoothNet-style baseline from {baselines}")
-        saved = torch.load(baselines, map_location="cpu", weights_only=False)
-        tuning, steps, smoothnet = saved["filter_tuning"], saved["smoothnet_steps"], None
-        if saved["smoothnet"] is not None:
-            smoothnet = SmoothNetBaseline()
-            smoothnet.load_state_dict(saved["smoothnet"])
-            smoothnet.eval()
+        tuning, steps, smoothnet = saved
     else:
         say(f"tuning {len(FILTERS)} filters on {len(val)} validation clips")
         tuning = tune_filters(val, fps)
-        steps = smoothnet_steps if smoothnet_steps is not None else max(int(state["step"]), 1)
         say(f"training the SmoothNet-style baseline for {steps} steps")
         train_windows = WindowDataset(data, state["split"]["train"], WINDOW, WINDOW // 2, mirror_probability=0.5)
         smoothnet = (
@@ -245,6 +356,10 @@ def evaluate_run(
         "run": str(run),
         "checkpoint": state["path"],
         "step": int(state["step"]),
+        # an ensemble's runs (trainer ensemble): where each came from and the step it was taken at
+        "members": None
+        if "members" not in state
+        else [{"source": m.get("source"), "step": int(m["step"])} for m in state["members"]],
         "split": split,
         "fps": fps,
         "clips": [c.clip_id for c in clips],

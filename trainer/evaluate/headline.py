@@ -37,9 +37,19 @@ def headline(result: dict) -> dict:
         "clips": first["clips"],
         "frames": first["frames"],
         "step": result["step"],
+        # an ensemble's runs' steps (metrics.json's members); None for one run, or a report from before they were kept
+        "member_steps": None if not result.get("members") else [int(m["step"]) for m in result["members"]],
         "refined": refined,
         "metrics": rows,
     }
+
+
+def refiner_words(summary: dict) -> str:
+    """How the headline names the refiner: "refiner at step N", or "refiner: an ensemble of K runs (steps ...)"."""
+    steps = summary.get("member_steps")
+    if not steps:
+        return f"refiner at step {summary['step']}"
+    return f"refiner: an ensemble of {len(steps)} runs (steps {', '.join(map(str, steps))})"
 
 
 def read_headline(report_dir: Path) -> dict:

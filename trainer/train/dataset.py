@@ -68,13 +68,23 @@ class LoadedShards:
     other_rates: dict[float, int] = field(default_factory=dict)  # fps -> clips left out at that rate
 
 
+TRAINING_REFUSAL = (
+    "refusing to train on it (`datagen shards check` lists every bad shard; "
+    '`trainer fit --bad-shards skip`, or [data] bad_shards = "skip", leaves bad shards out with a warning)'
+)
+
+
 def load_shards(
-    paths: list[str | Path], bad_shards: str = "refuse", warn: Callable[[str], None] | None = None
+    paths: list[str | Path],
+    bad_shards: str = "refuse",
+    warn: Callable[[str], None] | None = None,
+    refusal: str = TRAINING_REFUSAL,
 ) -> LoadedShards:
     """Every paired clip of the shards under ``paths`` (files or folders), in memory.
 
     A shard that fails its checks (cut off, a flipped byte, a newer schema) stops the load
-    with ``bad_shards="refuse"`` (ValueError naming it) or, with ``"skip"``, is left out
+    with ``bad_shards="refuse"`` (ValueError naming it, then ``refusal``: what the caller refuses
+    and the way out) or, with ``"skip"``, is left out
     whole, each one said through ``warn`` and listed in ``LoadedShards.bad_shards``: a
     shard is read completely before any of its clips is kept, so none of a bad one is used.
     The clips are those of the frame rate most clips have (``LoadedShards.fps``); shards at
@@ -97,11 +107,7 @@ def load_shards(
                 read.append((path, reader.header, list(reader)))
         except ShardError as exc:
             if bad_shards == "refuse":
-                raise ValueError(
-                    f"{exc}: refusing to train on it (`datagen shards check` lists every bad shard; "
-                    f'`trainer fit --bad-shards skip`, or [data] bad_shards = "skip", leaves bad '
-                    f"shards out with a warning)"
-                ) from None
+                raise ValueError(f"{exc}: {refusal}") from None
             bad[str(path)] = str(exc)
             if warn:
                 warn(f"skipping {path}: {exc}")
