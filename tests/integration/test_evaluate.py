@@ -489,6 +489,13 @@ def test_eval_refuses_a_truncated_shard_with_advice_for_eval(tmp_path, capsys):
     assert code == 2 and len(err.splitlines()) == 1 and str(cut) in err and "truncated file" in err
     assert "refusing to evaluate on it" in err and "give --shards without it" in err
     assert "--bad-shards" not in err and "to train" not in err
+    code = trainer_main(
+        ["tune-detail", str(REPO / SHIPPED), "--shards", str(cut.parent), "--out", str(tmp_path / "t.pt")]
+    )
+    err = capsys.readouterr().err.strip()
+    assert (
+        code == 2 and "refusing to tune on it" in err and "--bad-shards" not in err and not (tmp_path / "t.pt").exists()
+    )
     with pytest.raises(ValueError) as fit_message:  # what training says of it is unchanged
         load_shards([cut])
     assert "refusing to train on it" in str(fit_message.value) and "trainer fit --bad-shards skip" in str(

@@ -18,7 +18,8 @@ def load_for_tuning(checkpoint: str | Path, shards: list, step: str):
     refiner = Refiner.from_state(state)
     if refiner.causal:
         raise ValueError(f"{state['path']}: a causal model streams frame by frame; {step}")
-    return state, refiner, load_shards(shards)
+    refusal = "refusing to tune on it (`datagen shards check` lists every bad shard; give --shards without it)"
+    return state, refiner, load_shards(shards, refusal=refusal)
 
 
 def write_tuned(state: dict, out: str | Path, **fields) -> None:
