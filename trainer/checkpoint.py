@@ -5,7 +5,8 @@ A checkpoint holds the model, optimiser and scheduler states, the step, the reso
 config, the skeleton, the split, the RNG state and the code version; it is written to a
 temporary name and renamed, then ``latest`` is rewritten, so a killed run never leaves
 a half-written checkpoint that looks finished. Every trainer command takes a run folder
-(its latest checkpoint) or a checkpoint file. Resuming falls back to the kept previous
+(its latest checkpoint), a folder ``trainer ship`` wrote (its ``refiner.pt``, as in
+``trainer/shipped_model``) or a checkpoint file. Resuming falls back to the kept previous
 checkpoint when the latest one cannot be read (a disk fault after the rename), saying so.
 Each checkpoint carries a SHA-256 of its whole contents (``sha256``): torch does not check
 stored tensor bytes, so without it a flipped byte would load as silently different weights.
@@ -21,6 +22,7 @@ import numpy as np
 import torch
 
 from datagen.atomic_file import temporary_sibling, write_text_atomic
+from trainer.shipped_model import CHECKPOINT_NAME as SHIPPED_NAME  # refiner.pt, what `trainer ship` writes
 
 KEEP = 2  # the newest and the one before it
 
@@ -98,16 +100,19 @@ def save_best_checkpoint(run: Path, state: dict) -> Path:
 
 
 def resolve_checkpoint(path: str | Path) -> Path:
-    """A checkpoint file, or a run folder's latest checkpoint; a clear error otherwise."""
+    """A checkpoint file, a run folder's latest checkpoint, or the ``refiner.pt`` of a folder ``trainer ship``
+    wrote (``trainer/shipped_model``); a clear error otherwise."""
     path = Path(path)
     if path.is_file():
         return path
     if path.is_dir():
         latest = checkpoint_dir(path) / "latest"
+        if not latest.is_file() and (path / SHIPPED_NAME).is_file():  # a shipped model's folder (trainer ship)
+            return path / SHIPPED_NAME
         if not latest.is_file():
             raise FileNotFoundError(
-                f"{path}: a folder without checkpoints/latest (not a training run, or one that "
-                f"never saved a checkpoint)"
+                f"{path}: a folder without checkpoints/latest or {SHIPPED_NAME} (not a training run, one that "
+                f"never saved a checkpoint, or a shipped model's folder)"
             )
         target = checkpoint_dir(path) / latest.read_text().strip()
         if not target.is_file():

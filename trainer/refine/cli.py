@@ -9,44 +9,84 @@ import time
 from pathlib import Path
 
 from trainer.refine.motion_export import FORMATS, SUFFIXES, format_of, output_paths, write_clip, write_h5
-from trainer.refine.motion_input import FRAMES, LAYOUTS
+from trainer.refine.motion_input import (
+    BVH_SUFFIXES,
+    FRAMES,
+    INPUT_SUFFIXES,
+    LAYOUTS,
+    MAPPING_SUFFIXES,
+    SHARD_SUFFIXES,
+    ignored_options,
+)
 from trainer.refine.refiner import DEFAULT_OVERLAP
 from trainer.refine.smpl_layout import UP_AXES
+
+
+class _PathsFormatter(argparse.HelpFormatter):
+    """Usage says ``[CKPT] INPUT`` once: ``nargs="+"`` would print ``[CKPT] INPUT [[CKPT] INPUT ...]``."""
+
+    def _format_args(self, action, default_metavar):
+        if action.dest == "paths":
+            return PATHS_METAVAR
+        return super()._format_args(action, default_metavar)
+
+
+PATHS_METAVAR = "[CKPT] INPUT"
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "refine",
+        formatter_class=_PathsFormatter,
         help="refine an estimator's output (shards, AMASS/SMPL npz, VIBE/HMR 2.0/WHAM/TRAM, BVH) -> BVH/USD/npz/h5",
         description="Refine motion with a trained refiner. INPUT is one of this project's shards (pairs or "
         "`datagen estimate --video` streams), an AMASS-style npz, the SMPL output of a camera-frame "
         "estimator (VIBE, HMR 2.0, WHAM, TRAM) or a BVH file; the layout is told from the file unless "
         "--layout names it. Clips of any length are refined in overlapping windows cross-faded into "
         "one another; other frame rates are resampled in and out. One clip goes to OUTPUT, several "
-        "to OUTPUT/<clip>.<format> (h5 keeps them in one shard). Without CKPT the refiner shipped in the "
+        "to OUTPUT/<clip>.<format> (h5 keeps them in one shard); OUTPUT an existing folder or ending in / "
+        "means OUTPUT/<clip>.<format>. Without CKPT the refiner shipped in the "
         "package refines (its model card: trainer/shipped_model/MODEL_CARD.md).",
     )
     p.add_argument(
         "paths",
         nargs="+",
-        metavar="[CKPT] INPUT",
-        help="CKPT: a run folder (its latest checkpoint) or a checkpoint file (default: the refiner shipped in the "
-        "package); INPUT: the motion to refine",
+        metavar=PATHS_METAVAR,
+        help="CKPT: a run folder (its latest checkpoint), a folder holding refiner.pt (as trainer ship writes, "
+        "e.g. trainer/shipped_model) or a checkpoint file (default: the refiner shipped in the package); "
+        f"INPUT: the motion to refine, one file ({INPUT_SUFFIXES}); the checkpoint comes first",
     )
     p.add_argument(
-        "--out", type=Path, required=True, metavar="OUTPUT", help="output file (or folder for several clips)"
+        "--out",
+        required=True,
+        metavar="OUTPUT",
+        help="output file (the format's suffix is added where the name has none) or folder (an existing one or "
+        "a path ending in /: OUTPUT/<clip>.<format>, one file per clip; a name without a suffix is one too "
+        "for several clips); checked before refining",
     )
     p.add_argument(
-        "--format", choices=FORMATS, help=f"output format (default: from OUTPUT's suffix: {', '.join(SUFFIXES)})"
+        "--format",
+        choices=FORMATS,
+        help=f"output format (default: from OUTPUT's suffix: {', '.join(SUFFIXES)}; needed for a folder); "
+        "it must agree with OUTPUT's suffix",
     )
     p.add_argument("--layout", default="auto", choices=LAYOUTS, help="input layout (default: told from the file)")
     p.add_argument(
         "--up",
         choices=tuple(UP_AXES),
-        help="the input's up axis: z (AMASS), y (Y-up world), -y (camera frame, Y down); default: the layout's own",
+        help="the input's up axis: z (AMASS), y (Y-up world), -y (camera frame, Y down); default: the layout's own "
+        "(a shard or BVH carries its own: ignored there, with a warning)",
     )
-    p.add_argument("--frame", default="world", choices=FRAMES, help="WHAM: its world (default) or camera output")
-    p.add_argument("--fps", type=float, help="the input's frame rate where the file does not say (default 30)")
+    p.add_argument(
+        "--frame", choices=FRAMES, help="WHAM: its world (default) or camera output (other layouts: ignored, warned)"
+    )
+    p.add_argument(
+        "--fps",
+        type=float,
+        help="the input's frame rate: overrides an AMASS npz's mocap_framerate and is needed where it has none "
+        "(refused without); the hmr2, vibe, wham and tram layouts record none and take 30 without it; a shard "
+        "or BVH carries its own (ignored there, with a warning)",
+    )
     p.add_argument(
         "--overlap",
         type=float,
@@ -98,6 +138,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def _looks_swapped(checkpoint: Path, input_path: Path) -> bool:
+    """CKPT names a motion file (a shard, npz, pickle, BVH), or INPUT a checkpoint file or folder."""
+    motion = SHARD_SUFFIXES + MAPPING_SUFFIXES + BVH_SUFFIXES
+    return checkpoint.suffix.lower() in motion or input_path.suffix.lower() in (".pt", ".pth") or input_path.is_dir()
+
+
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -105,10 +151,19 @@ def run(args: argparse.Namespace) -> int:
     from trainer.refine.refiner import Refiner
 
     if len(args.paths) > 2:
-        raise ValueError(f"give [CKPT] INPUT: {len(args.paths)} paths given ({' '.join(args.paths)})")
+        raise ValueError(f"give {PATHS_METAVAR}: {len(args.paths)} paths given ({' '.join(args.paths)})")
     args.checkpoint = args.paths[0] if len(args.paths) == 2 else None
     args.input = Path(args.paths[-1])
-    refiner = Refiner.load(args.checkpoint)  # the checkpoint first: a bad one should not cost a long read
+    fmt = format_of(args.out, args.format)  # OUTPUT against --format before anything is read
+    try:
+        refiner = Refiner.load(args.checkpoint)  # the checkpoint first: a bad one should not cost a long read
+    except (ValueError, FileNotFoundError) as exc:
+        if args.checkpoint is None or not _looks_swapped(Path(args.checkpoint), args.input):
+            raise
+        raise type(exc)(
+            f"{exc}; of the two paths the first is CKPT (a run folder or checkpoint file) and the second INPUT "
+            f"(the motion to refine): swapped? try `trainer refine {args.input} {args.checkpoint} ...`"
+        ) from None
     if args.detail_gain is not None or args.detail_sigma is not None:
         refiner.with_detail_gain(args.detail_gain, args.detail_sigma)
     config = refiner.network.config
@@ -117,7 +172,9 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--causal: {refiner.path} is not a causal model (train with [model] causal = true)")
     if not 0 <= args.overlap < 1:
         raise ValueError(f"--overlap {args.overlap}: allowed 0 up to below 1")
-    clips = load_input(args.input, args.layout, args.up, args.frame, args.fps)
+    clips = load_input(args.input, args.layout, args.up, args.frame or "world", args.fps)
+    for note in ignored_options(clips[0].layout, args.up, args.frame, args.fps):
+        print(f"trainer refine: warning: {note}", file=sys.stderr)
     if args.clip:
         unknown = sorted(set(args.clip) - {c.clip_id for c in clips})
         if unknown:
@@ -126,12 +183,7 @@ def run(args: argparse.Namespace) -> int:
                 f"{', '.join(c.clip_id for c in clips[:20])}{' ...' if len(clips) > 20 else ''}"
             )
         clips = [c for c in clips if c.clip_id in set(args.clip)]
-    fmt = format_of(args.out, args.format)
-    if len(clips) > 1 and fmt != "h5" and args.out.suffix.lower() in SUFFIXES:
-        raise ValueError(
-            f"{args.input} holds {len(clips)} clips: give --out a folder (one file per clip) or a .h5 file"
-        )
-    paths = output_paths(args.out, fmt, clips)
+    paths = output_paths(args.out, fmt, clips, args.input)  # every output path checked before any refining
     results, rows = [], []
     for clip in tqdm(clips, desc="refining", unit="clip", disable=len(clips) < 2, file=sys.stderr):
         start = time.perf_counter()
@@ -167,6 +219,7 @@ def run(args: argparse.Namespace) -> int:
             }
         )
     if fmt == "h5":
+        paths[0].parent.mkdir(parents=True, exist_ok=True)
         write_h5(
             paths[0],
             clips,

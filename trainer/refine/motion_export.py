@@ -12,6 +12,8 @@
 from __future__ import annotations
 
 import dataclasses
+import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -25,14 +27,39 @@ SUFFIXES = {".bvh": "bvh", ".usd": "usd", ".usda": "usd", ".usdc": "usd", ".npz"
 DEFAULT_SUFFIX = {"bvh": ".bvh", "usd": ".usda", "npz": ".npz", "h5": ".h5"}
 
 
-def format_of(path: Path, fmt: str | None) -> str:
-    """The output format: ``fmt`` when given, else from the suffix; a clear error otherwise."""
+def format_suffixes(fmt: str) -> tuple[str, ...]:
+    """The file name suffixes of ``fmt`` (``.usda``, ``.usd``, ``.usdc`` for usd), the default first."""
+    return (DEFAULT_SUFFIX[fmt], *(s for s, f in SUFFIXES.items() if f == fmt and s != DEFAULT_SUFFIX[fmt]))
+
+
+def names_folder(out: str | os.PathLike) -> bool:
+    """Whether ``--out`` names a folder: one that exists, or a path written with a trailing slash."""
+    text = os.fspath(out)
+    return text.endswith(("/", os.sep)) or Path(text).is_dir()
+
+
+def format_of(out: str | os.PathLike, fmt: str | None) -> str:
+    """The output format: ``fmt`` when given, else from OUTPUT's suffix; refused (before any work) where
+    they contradict, where a folder leaves the format unsaid, or where neither tells it."""
+    path = Path(out)
+    suffix = path.suffix.lower()
+    folder = names_folder(out)
     if fmt is not None:
         if fmt not in FORMATS:
             raise ValueError(f"--format {fmt!r}: allowed {', '.join(FORMATS)}")
+        if not folder and suffix and suffix not in format_suffixes(fmt):
+            what = f"a {SUFFIXES[suffix]} file's suffix" if suffix in SUFFIXES else "not an output suffix"
+            raise ValueError(
+                f"--out {out} --format {fmt}: {path.suffix!r} is {what}; --format {fmt} writes "
+                f"{', '.join(format_suffixes(fmt))} (or leave the suffix out and it is added)"
+            )
         return fmt
-    if path.suffix.lower() in SUFFIXES:
-        return SUFFIXES[path.suffix.lower()]
+    if folder:
+        raise ValueError(
+            f"--out {out}: a folder, which does not tell the output format; give --format ({', '.join(FORMATS)})"
+        )
+    if suffix in SUFFIXES:
+        return SUFFIXES[suffix]
     raise ValueError(
         f"{path}: cannot tell the output format from {path.suffix or 'no suffix'!r}; give --format "
         f"({', '.join(FORMATS)}) or a name ending in {', '.join(SUFFIXES)}"
@@ -106,8 +133,44 @@ def write_clip(path: Path, fmt: str, clip: InputClip, rotations: np.ndarray, roo
     raise ValueError(f"format {fmt!r}: one clip is written as {', '.join(f for f in FORMATS if f != 'h5')}")
 
 
-def output_paths(out: Path, fmt: str, clips: list[InputClip]) -> list[Path]:
-    """One file for one clip (``out`` itself), else ``out/<clip_id><suffix>`` per clip; h5 is always one file."""
-    if fmt == "h5" or len(clips) == 1:
-        return [out]
-    return [out / f"{c.clip_id.replace(':', '_')}{DEFAULT_SUFFIX[fmt]}" for c in clips]
+def _file_name(name: str) -> str:
+    return re.sub(r"[:/\\]", "_", name)
+
+
+def _with_suffix(path: Path, fmt: str) -> Path:
+    return path if path.suffix else path.with_name(path.name + DEFAULT_SUFFIX[fmt])
+
+
+def output_paths(out: str | os.PathLike, fmt: str, clips: list[InputClip], input_path: Path) -> list[Path]:
+    """Where each clip goes, checked before any refining (``fmt`` from :func:`format_of`).
+
+    A folder (one that exists, or ``OUT/``): ``OUT/<clip id><suffix>`` per clip, one
+    ``OUT/<input stem>.h5`` for h5. A file: one clip (or an h5 of all) there, the format's
+    suffix added where the name has none. Several clips in bvh/usd/npz and a name without a
+    suffix: that folder, created. A clip id's ``:`` and slashes become ``_``.
+    """
+    path = Path(out)
+    suffix = DEFAULT_SUFFIX[fmt]
+    several = len(clips) > 1 and fmt != "h5"
+    if names_folder(out) or (several and not path.suffix and not path.exists()):
+        if fmt == "h5":
+            paths = [path / f"{_file_name(input_path.stem)}{suffix}"]
+        else:
+            paths = [path / f"{_file_name(c.clip_id)}{suffix}" for c in clips]
+    elif several:
+        raise ValueError(
+            f"{input_path} holds {len(clips)} clips: give --out a folder (one file per clip; an existing one or "
+            f"a path ending in /) or a .h5 file"
+        )
+    else:
+        paths = [_with_suffix(path, fmt)]
+    if len(set(paths)) < len(paths):
+        dupes = sorted({p.name for p in paths if paths.count(p) > 1})
+        raise ValueError(f"{input_path}: clips share the output name {', '.join(dupes)}; pick them apart with --clip")
+    for target in paths:
+        if target.is_dir():
+            raise ValueError(f"--out {out}: {target} is a folder; name a file or a folder to write into")
+        parent = next(p for p in (target.parent, *target.parent.parents) if p.exists() or p == Path(p.anchor))
+        if not parent.is_dir():
+            raise ValueError(f"--out {out}: {parent} is a file, so {target} cannot be written")
+    return paths

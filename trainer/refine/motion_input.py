@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,6 +37,8 @@ from trainer.refine.smpl_layout import SMPL_NEUTRAL_PELVIS, UP_AXES, axis_angle_
 
 LAYOUTS = ("auto", "shard", "amass", "hmr2", "vibe", "wham", "tram", "bvh")
 FRAMES = ("world", "camera")
+SHARD_SUFFIXES, BVH_SUFFIXES, MAPPING_SUFFIXES = (".h5", ".hdf5"), (".bvh",), (".npz", ".npy", ".pkl", ".pickle")
+INPUT_SUFFIXES = f"{'/'.join(SHARD_SUFFIXES)} (shards), {'/'.join(MAPPING_SUFFIXES)} (SMPL layouts), .bvh"
 DEFAULT_UP = {"amass": "z", "hmr2": "-y", "vibe": "-y", "tram": "-y"}
 VIBE_FOCAL_PX, VIBE_CROP_PX = 5000.0, 224.0
 _FOOT_JOINTS = [JOINT_INDEX[n] for n in ("left_ankle", "right_ankle", "left_foot", "right_foot")]
@@ -209,10 +212,12 @@ def _smpl_clip(
 def _load_mapping(path: Path) -> dict:
     """npz/npy/pkl -> dict of fields; a clear error for anything else."""
     suffix = path.suffix.lower()
-    if suffix not in (".npz", ".npy", ".pkl", ".pickle"):
+    if suffix not in MAPPING_SUFFIXES:
+        raise InputError(f"{path}: unknown input type {suffix or '(no suffix)'!r}; allowed: {INPUT_SUFFIXES}")
+    if suffix == ".npz" and not zipfile.is_zipfile(path):
         raise InputError(
-            f"{path}: unknown input type {suffix or '(no suffix)'!r}; allowed: .h5 (shards), .npz, .npy, "
-            f".pkl (SMPL layouts), .bvh"
+            f"{path}: not a readable .npz archive (an npz is a zip of arrays, as numpy.savez writes; "
+            f"this file is not a zip)"
         )
     try:
         if suffix == ".npz":
@@ -225,6 +230,8 @@ def _load_mapping(path: Path) -> dict:
             with open(path, "rb") as f:
                 data = pickle.load(f)
     except Exception as exc:  # noqa: BLE001 - unpickling and npy headers raise anything at all on damaged bytes
+        if suffix == ".npz":
+            raise InputError(f"{path}: not a readable .npz archive ({type(exc).__name__}: {exc})") from None
         raise InputError(f"{path}: cannot read it as {suffix or 'a pickle'}: {type(exc).__name__}: {exc}") from None
     if not isinstance(data, dict):
         raise InputError(f"{path}: holds a {type(data).__name__}, expected a dict of arrays")
@@ -245,9 +252,9 @@ def _tracks(path: Path, data: dict, keys: tuple[str, ...]) -> dict[str, dict]:
 
 def detect_layout(path: Path, data: dict | None) -> str:
     suffix = path.suffix.lower()
-    if suffix in (".h5", ".hdf5"):
+    if suffix in SHARD_SUFFIXES:
         return "shard"
-    if suffix == ".bvh":
+    if suffix in BVH_SUFFIXES:
         return "bvh"
     if data is None:
         raise InputError(f"{path}: unknown input type {suffix!r}; give --layout ({', '.join(LAYOUTS[1:])})")
@@ -282,15 +289,16 @@ def load_input(
         raise InputError(f"--up {up!r}: allowed {', '.join(UP_AXES)}")
     if fps is not None and not (0 < fps <= 1000):
         raise InputError(f"--fps {fps}: allowed above 0, up to 1000")
+    if path.is_dir():
+        raise InputError(f"{path}: a folder; INPUT is one file: {INPUT_SUFFIXES}")
     if not path.is_file():
         raise InputError(f"{path}: no such file")
+    _check_layout_suffix(path, layout)
     data = None
-    if layout not in ("shard", "bvh") and path.suffix.lower() not in (".h5", ".hdf5", ".bvh"):
+    if layout not in ("shard", "bvh") and path.suffix.lower() not in SHARD_SUFFIXES + BVH_SUFFIXES:
         data = _load_mapping(path)
     if layout == "auto":
         layout = detect_layout(path, data)
-    elif data is None and layout not in ("shard", "bvh"):
-        data = _load_mapping(path)
     if layout == "shard":
         clips = _load_shard(path)
     elif layout == "bvh":
@@ -302,6 +310,39 @@ def load_input(
             f"{path} ({clip.clip_id})", clip.rotations_quat_wxyz, clip.root_translation, clip.confidence, clip.fps
         )
     return clips
+
+
+def _check_layout_suffix(path: Path, layout: str) -> None:
+    """An explicit ``--layout`` that cannot read this kind of file, refused with the one that can."""
+    suffix = path.suffix.lower()
+    kind = "shard" if suffix in SHARD_SUFFIXES else "bvh" if suffix in BVH_SUFFIXES else None
+    if layout == "auto" or layout == kind:
+        return
+    reads = {"shard": SHARD_SUFFIXES, "bvh": BVH_SUFFIXES}.get(layout, MAPPING_SUFFIXES)
+    if kind is not None:
+        what = "a shard" if kind == "shard" else "a BVH file"
+        raise InputError(
+            f"{path}: --layout {layout} reads {'/'.join(reads)}, and this file is {what} ({suffix}): "
+            f"use --layout {kind} or leave --layout out"
+        )
+    if layout in ("shard", "bvh"):
+        raise InputError(
+            f"{path}: --layout {layout} reads {'/'.join(reads)}, not {suffix or 'a file without a suffix'}; "
+            f"leave --layout out to tell the layout from the file, or name one of {', '.join(_LOADERS)}"
+        )
+
+
+def ignored_options(layout: str, up: str | None, frame: str | None, fps: float | None) -> list[str]:
+    """Why each of ``--up``, ``--frame``, ``--fps`` given for an input of ``layout`` has no effect, one line each."""
+    carries = {"shard": "a shard", "bvh": "a BVH file"}.get(layout)
+    notes = []
+    if carries is not None and fps is not None:
+        notes.append(f"--fps {fps:g} ignored: {carries} carries its own frame rate")
+    if carries is not None and up is not None:
+        notes.append(f"--up {up} ignored: {carries} carries its own axes")
+    if frame is not None and layout != "wham":
+        notes.append(f"--frame {frame} ignored: only WHAM output has a world and a camera frame (this is {layout})")
+    return notes
 
 
 def _load_shard(path: Path) -> list[InputClip]:
@@ -340,8 +381,9 @@ def _load_bvh(path: Path) -> InputClip:
         bvh = read_bvh(path)
         source_fps = 1.0 / bvh.frame_time
         result = retarget_bvh(bvh, detect_mapping(bvh.joint_names), target_fps=source_fps, ground=False)
-    except (BvhError, RetargetError) as exc:
-        raise InputError(f"{path}: {exc}") from None
+    except (BvhError, RetargetError) as exc:  # their messages start with the file's path already
+        message = str(exc)
+        raise InputError(message if message.startswith(str(path)) else f"{path}: {message}") from None
     rotations = result.rotations_quat_wxyz
     return InputClip(
         path.stem,
