@@ -98,7 +98,11 @@ def ensemble_state(states: list[dict]) -> dict:
         "skeleton": lambda s: s["skeleton"],
         "fps": lambda s: s.get("fps", 30.0),
         "[data] window": lambda s: s["config"]["data"]["window"],
-        "split (train/val/test clips)": lambda s: s.get("split"),
+        # validation and test must be the same clips; training clips may differ by a pair one corpus build
+        # found and another did not, as long as none is another member's validation or test clip (below)
+        "split (validation and test clips)": lambda s: {
+            k: v for k, v in (s.get("split") or {}).items() if k != "train"
+        },
         "[model] contact_head": lambda s: bool(s["config"]["model"].get("contact_head")),
     }
     for name, get in checks.items():
@@ -108,6 +112,14 @@ def ensemble_state(states: list[dict]) -> dict:
                     f"{s['path']}: its {name} differs from {first['path']}'s; ensemble members must share it "
                     f"(runs trained on the same shards with the same [data] split and split_seed)"
                 )
+    unseen = {c for k, v in (first.get("split") or {}).items() if k != "train" for c in v}
+    for s in states:
+        leaked = sorted(unseen & set((s.get("split") or {}).get("train", ())))
+        if leaked:
+            raise ValueError(
+                f"{s['path']}: trained on {len(leaked)} of {first['path']}'s validation or test clips "
+                f"({', '.join(leaked[:3])}); ensemble members must share the same [data] split and split_seed"
+            )
     # the detail step is tuned on the ensemble's own output (trainer tune-detail), not taken from a member
     config = {**first["config"], "model": {**first["config"]["model"], "detail_gain": 1.0, "root_sigma": 0.0}}
     members = [{k: s[k] for k in MEMBER_FIELDS if k in s} | {"source": str(s.get("source", s["path"]))} for s in states]
@@ -117,7 +129,9 @@ def ensemble_state(states: list[dict]) -> dict:
         "step": max(int(s["step"]) for s in states),
         "skeleton": first["skeleton"],
         "fps": first.get("fps", 30.0),
-        "split": first.get("split"),
+        "split": None
+        if first.get("split") is None
+        else first["split"] | {"train": sorted({c for s in states for c in s["split"].get("train", ())})},
         "parameters": sum(int(s.get("parameters") or 0) for s in states),
         "train_seconds": sum(float(s.get("train_seconds") or 0.0) for s in states),
         "machine": first.get("machine"),

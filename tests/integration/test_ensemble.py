@@ -110,6 +110,18 @@ def test_an_ensemble_refuses_members_that_do_not_fit_together(two_runs, tmp_path
     assert trainer_main(["ensemble", str(two_runs / "a"), str(two_runs / "other_split"), "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert "other_split" in err and "split" in err and not out.exists()
+    # training clips may differ (a pair one corpus build found and another did not); validation may not leak
+    from trainer.checkpoint import save_state_atomic
+
+    b = load_checkpoint(two_runs / "b")
+    fewer = {k: v for k, v in b.items() if k != "path"} | {"split": b["split"] | {"train": b["split"]["train"][1:]}}
+    save_state_atomic(fewer, tmp_path / "b-fewer.pt")
+    assert trainer_main(["ensemble", str(two_runs / "a"), str(tmp_path / "b-fewer.pt"), "--out", str(out)]) == 0
+    assert sorted(load_checkpoint(out)["split"]["train"]) == sorted(b["split"]["train"])  # the union
+    leaked = fewer | {"split": b["split"] | {"train": b["split"]["train"] + b["split"]["val"][:1]}}
+    save_state_atomic(leaked, tmp_path / "b-leaked.pt")
+    assert trainer_main(["ensemble", str(two_runs / "a"), str(tmp_path / "b-leaked.pt"), "--out", str(out)]) == 2
+    assert "trained on 1 of" in capsys.readouterr().err
     assert trainer_main(["ensemble", str(two_runs / "a"), str(two_runs / "b"), "--out", str(out)]) == 0
     # an ensemble given as a member gives its runs: a run joins it, a run already in it is refused
     assert trainer_main(["ensemble", str(out), str(two_runs / "a"), "--out", str(tmp_path / "nested.pt")]) == 2
