@@ -92,7 +92,7 @@ HELDOUT_EVAL ?= build/heldout-eval
 # MODEL_RUN-<config name>), their best.pt averaged by trainer ensemble when there are several, its
 # detail gain tuned on validation (MODEL_RUN/detail-tuned.pt), then its heading correction fitted on the
 # training split and chosen on validation (MODEL_RUN/tuned.pt), evaluated on the held-out set and shipped.
-MODEL_CONFIGS ?= configs/model-transplant.toml configs/model-transplant-long.toml configs/model-mid.toml
+MODEL_CONFIGS ?= configs/model-transplant.toml configs/model-transplant-long.toml configs/model-mid.toml configs/model-transplant-long-seed2.toml
 MODEL_CORPUS_TASKS ?= 100
 MODEL_RUN ?= build/model/run
 model_member = $(MODEL_RUN)-$(basename $(notdir $(1)))

@@ -61,7 +61,7 @@ def member_states(state: dict) -> list[dict]:
     that ships without its members' run folders)."""
     if "members" not in state:
         return [state]
-    shared = {k: state[k] for k in ("skeleton", "fps", "split", "train_identities") if k in state}
+    shared = {k: state[k] for k in ("skeleton", "fps", "split", "train_identities", "code_version") if k in state}
     return [
         shared | member | {"path": f"{state['path']} member {i + 1} ({member.get('source', '?')})"}
         for i, member in enumerate(state["members"])

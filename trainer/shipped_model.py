@@ -51,7 +51,8 @@ def machine_description() -> str:
     """This machine's CPU model and the cores this process may use, as a model card states where it trained."""
     from datagen.version import cpu_model
 
-    return f"{cpu_model()}, {len(os.sched_getaffinity(0))} cores"
+    cores = len(os.sched_getaffinity(0))
+    return f"{cpu_model()}, {cores} core{'s' if cores != 1 else ''}"
 
 
 def ship(checkpoint: str | Path, facts: dict, folder: Path = SHIPPED_DIR, heldout_report: Path | None = None) -> dict:

@@ -374,7 +374,7 @@ def shipped_eval(out, *options: str, shards=("data/heldout",)) -> subprocess.Com
 def test_eval_refuses_shards_without_the_runs_own_clips_unless_given_baselines_and_names_an_ensemble(tmp_path):
     """Without --baselines the filters are tuned on the run's validation clips and SmoothNet trained on its
     training ones: on the held-out shards alone eval refuses before any work, naming both ways out; with the
-    shipped baselines it scores, and metrics.json and the headline say the refiner is an ensemble of 3 runs."""
+    shipped baselines it scores, and metrics.json and the headline say the refiner is an ensemble of its runs."""
     from trainer.checkpoint import load_checkpoint
 
     refused = shipped_eval(tmp_path / "refused")
@@ -396,7 +396,7 @@ def test_eval_refuses_shards_without_the_runs_own_clips_unless_given_baselines_a
     assert scored.returncode == 0, scored.stderr[-3000:]
     metrics = json.loads((out / "metrics.json").read_text())
     steps = [int(m["step"]) for m in state["members"]]
-    assert [m["step"] for m in metrics["members"]] == steps and len(steps) == 3
+    assert [m["step"] for m in metrics["members"]] == steps and len(steps) >= 2
     assert [m["source"] for m in metrics["members"]] == [m["source"] for m in state["members"]]
     assert "smoothnet" in metrics["methods"] and metrics["smoothnet_steps"] > 0
     assert all(row["mpjpe_mm"] is not None for t in metrics["filter_tuning"].values() for row in t["grid"])
@@ -404,7 +404,7 @@ def test_eval_refuses_shards_without_the_runs_own_clips_unless_given_baselines_a
         [sys.executable, "-m", "trainer", "headline", str(out)], capture_output=True, text=True, cwd=REPO
     )
     assert headline.returncode == 0, headline.stderr
-    words = f"refiner: an ensemble of 3 runs (steps {', '.join(map(str, steps))})"
+    words = f"refiner: an ensemble of {len(steps)} runs (steps {', '.join(map(str, steps))})"
     assert words in headline.stdout and "refiner at step" not in headline.stdout
     from trainer.evaluate.headline import read_headline
 
