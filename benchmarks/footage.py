@@ -176,7 +176,9 @@ def heldout_reference(refiner, shards: Path) -> dict[str, dict[str, float]]:
     from datagen.metrics import mpjpe
     from trainer.train.dataset import load_shards
 
-    data = load_shards([str(shards)])
+    data = load_shards(
+        [str(shards)], refusal="refusing to measure on it (`datagen shards check` lists every bad shard)"
+    )
     rows: dict[str, list[tuple[dict[str, float], int]]] = {}
     lean_errors: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
     for clip in data.clips:
@@ -185,9 +187,10 @@ def heldout_reference(refiner, shards: Path) -> dict[str, dict[str, float]]:
             clip.noisy_root,
             data.fps,
             clip.confidence,
+            offsets=clip.rest_offsets,
             camera_forward=clip.camera_forward,
             estimator=clip.estimator,
-        )  # as trainer eval runs it
+        )  # as trainer eval runs it: foot lock on the clip's own body
         raw = joint_positions(clip.noisy_q, clip.noisy_root, clip.rest_offsets)
         refined = joint_positions(q, root, clip.rest_offsets)
         truth = joint_positions(clip.clean_q, clip.clean_root, clip.rest_offsets)
@@ -236,6 +239,9 @@ def main() -> int:
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--save", action="store_true", help="write benchmarks/footage.json and the strips")
     args = parser.parse_args()
+    if str(args.heldout) != "none" and not args.heldout.is_dir():  # before any video is estimated
+        print(f"benchmarks/footage.py: --heldout {args.heldout}: no such folder ('none' to skip it)", file=sys.stderr)
+        return 2
     videos = sorted(args.footage.glob("*.mp4"))
     if not videos:
         print(f"benchmarks/footage.py: no videos in {args.footage} (../shared/footage is absent)", file=sys.stderr)
@@ -290,9 +296,6 @@ def main() -> int:
         if args.save:
             draw_strip(video.stem, raw, refined, clip.fps, ROOT / "docs" / "images" / f"footage_{video.stem}.png")
     if str(args.heldout) != "none":
-        if not args.heldout.is_dir():
-            print(f"benchmarks/footage.py: --heldout {args.heldout}: no such folder", file=sys.stderr)
-            return 2
         out["heldout_reference"] = {"shards": str(args.heldout), "categories": heldout_reference(refiner, args.heldout)}
     if args.save:
         (ROOT / "benchmarks" / "footage.json").write_text(json.dumps(out, indent=1) + "\n")

@@ -111,8 +111,8 @@ def resolve_checkpoint(path: str | Path) -> Path:
             return path / SHIPPED_NAME
         if not latest.is_file():
             raise FileNotFoundError(
-                f"{path}: a folder without checkpoints/latest or {SHIPPED_NAME} (not a training run, one that "
-                f"never saved a checkpoint, or a shipped model's folder)"
+                f"{path}: a folder with neither checkpoints/latest (a training run's) nor {SHIPPED_NAME} (a shipped "
+                f"model's): not a run, or a run that never saved a checkpoint"
             )
         target = checkpoint_dir(path) / latest.read_text().strip()
         if not target.is_file():

@@ -20,7 +20,7 @@ import torch
 from torch import nn
 
 # What each member keeps of its run's checkpoint: enough to rebuild it and to say where it came from.
-MEMBER_FIELDS = ("model", "config", "step", "parameters", "best_validation", "train_seconds", "machine")
+MEMBER_FIELDS = ("model", "config", "step", "parameters", "best_validation", "train_seconds", "machine", "code_version")
 
 
 class RefinerEnsemble(nn.Module):
@@ -77,15 +77,17 @@ def ensemble_state(states: list[dict]) -> dict:
     states = [m for s in states for m in member_states(s)]
     if len(states) < 2:
         raise ValueError(f"an ensemble needs 2 or more runs; got {len(states)}")
+    from trainer.checkpoint import contents_digest
+
     first = states[0]
-    seen: dict[tuple, str] = {}
+    seen: dict[str, str] = {}
     for s in states:
-        # a run's identity: where it came from and its step (two copies of one file are one run)
-        key = (str(s.get("source", s["path"])), int(s["step"]), repr(s.get("best_validation")))
+        # a run is its weights: the same file under two names, a copy, or a run folder beside its own
+        # best.pt are one run
+        key = contents_digest(s["model"])
         if key in seen:
             raise ValueError(
-                f"{s['path']}: the run of step {s['step']} from {key[0]} is given twice (also as {seen[key]}); "
-                f"each run joins an ensemble once"
+                f"{s['path']}: the same weights as {seen[key]} (step {s['step']}); each run joins an ensemble once"
             )
         seen[key] = str(s["path"])
         model = s["config"]["model"]
@@ -135,7 +137,8 @@ def ensemble_state(states: list[dict]) -> dict:
         "parameters": sum(int(s.get("parameters") or 0) for s in states),
         "train_seconds": sum(float(s.get("train_seconds") or 0.0) for s in states),
         "machine": first.get("machine"),
-        "code_version": first.get("code_version"),
+        # the code that trained the members, each once (an older ensemble's members carry its own)
+        "code_version": ", ".join(dict.fromkeys(str(s.get("code_version")) for s in states)),
     }
     identities = [s.get("train_identities") for s in states]
     if all(i is not None for i in identities):  # what the held-out split must avoid: every member's training

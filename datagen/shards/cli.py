@@ -94,7 +94,9 @@ def run_check(args: argparse.Namespace) -> int:
             entries += find_shard_files([raw])
         except ShardError as exc:
             entries.append(
-                ShardReport(Path(raw), problems=[ShardProblem(Path(raw), None, str(exc).removeprefix(f"{raw}: "))])
+                ShardReport(
+                    Path(raw), problems=[ShardProblem(Path(raw), None, str(exc).removeprefix(f"{Path(raw)}: "))]
+                )
             )
     reports = [
         e if isinstance(e, ShardReport) else validate_shard(e)

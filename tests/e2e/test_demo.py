@@ -222,7 +222,7 @@ def test_the_readme_make_lines(tmp_path):
     assert "trainer refine  build/refine/clip.h5" in dry_run("refine", "VIDEO=clip.mp4")  # no CKPT: the shipped one
     model = dry_run("model")  # the recipe: corpus prefix, a fit per config, their ensemble tuned, held-out eval, ship
     assert "corpus CORPUS_TASKS=100" in model
-    members = ("model-transplant", "model-transplant-long", "model-mid")
+    members = ("model-transplant", "model-transplant-long", "model-mid", "model-transplant-long-seed2")
     fits = [
         model.index(f"trainer fit --shards build/corpus/shards --out build/model/run-{m} --config") for m in members
     ]

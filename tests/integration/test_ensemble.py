@@ -125,7 +125,7 @@ def test_an_ensemble_refuses_members_that_do_not_fit_together(two_runs, tmp_path
     assert trainer_main(["ensemble", str(two_runs / "a"), str(two_runs / "b"), "--out", str(out)]) == 0
     # an ensemble given as a member gives its runs: a run joins it, a run already in it is refused
     assert trainer_main(["ensemble", str(out), str(two_runs / "a"), "--out", str(tmp_path / "nested.pt")]) == 2
-    assert "is given twice" in capsys.readouterr().err and not (tmp_path / "nested.pt").exists()
+    assert "the same weights as" in capsys.readouterr().err and not (tmp_path / "nested.pt").exists()
     grown = tmp_path / "grown.pt"
     c = replace(PRESETS["tiny"], optim=replace(PRESETS["tiny"].optim, seed=3))
     fit([two_runs / "shards"], tmp_path / "c", c, max_steps=20)
@@ -134,6 +134,14 @@ def test_an_ensemble_refuses_members_that_do_not_fit_together(two_runs, tmp_path
     assert [m["source"] for m in said["members"]] == [m["source"] for m in torch.load(out, weights_only=False)[
         "members"]] + [str(load_checkpoint(tmp_path / "c")["path"])]  # fmt: skip
     assert len(Refiner.load(grown).network.members) == 3
+    assert load_checkpoint(grown)["code_version"] == load_checkpoint(tmp_path / "c")["code_version"]  # one code, once
+    # the same weights under another name (a copy, or the run folder beside its own checkpoint) are one run
+    import shutil
+
+    shutil.copy(load_checkpoint(two_runs / "a")["path"], tmp_path / "a-copy.pt")
+    for twin in (tmp_path / "a-copy.pt", load_checkpoint(two_runs / "a")["path"]):
+        assert trainer_main(["ensemble", str(two_runs / "a"), str(twin), "--out", str(tmp_path / "twice.pt")]) == 2
+        assert "the same weights as" in capsys.readouterr().err and not (tmp_path / "twice.pt").exists()
     with pytest.raises(ValueError, match="an ensemble"):  # fine-tuning starts from one run's weights
         fit([two_runs / "shards"], tmp_path / "init", PRESETS["tiny"], init=out, max_steps=1)
     assert torch.load(out, weights_only=False)["members"][0]["step"] == 20

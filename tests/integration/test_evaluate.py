@@ -358,7 +358,7 @@ def test_tune_detail_keeps_the_best_validation_gain_that_does_not_damp_and_the_c
 
 
 REPO = Path(__file__).resolve().parents[2]
-SHIPPED = "trainer/shipped_model/refiner.pt"  # a three-run ensemble, its held-out baselines.pt beside it
+SHIPPED = "trainer/shipped_model/refiner.pt"  # an ensemble of runs, its held-out baselines.pt beside it
 SHIPPED_BASELINES = "trainer/shipped_model/baselines.pt"
 
 

@@ -183,7 +183,7 @@ def test_a_shipped_models_folder_is_a_checkpoint_folder(identity_run, pairs_shar
         assert resolve_checkpoint(identity_run).parent.name == "checkpoints"
     finally:
         (identity_run / "refiner.pt").unlink()
-    with pytest.raises(FileNotFoundError, match="without checkpoints/latest or refiner.pt"):
+    with pytest.raises(FileNotFoundError, match="neither checkpoints/latest .* nor refiner.pt"):
         resolve_checkpoint(tmp_path)
     if not (SHIPPED_DIR / "refiner.pt").is_file():
         pytest.skip("this install ships no trained refiner (make model)")
