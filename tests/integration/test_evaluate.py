@@ -456,7 +456,12 @@ def test_eval_refuses_a_bad_baselines_file_in_one_line_before_any_work(tmp_path,
     baselines = torch.load(REPO / SHIPPED_BASELINES, map_location="cpu", weights_only=False)
     baselines["smoothnet_steps"] += 1  # no longer what its SHA-256 was written over
     torch.save(baselines, tmp_path / "tampered.pt")
+    untuned = torch.load(REPO / SHIPPED_BASELINES, map_location="cpu", weights_only=False)
+    untuned.pop("sha256")
+    untuned["filter_tuning"]["gaussian"]["best"] = None  # tuned on no clips
+    torch.save(untuned, tmp_path / "untuned.pt")
     cases = {
+        tmp_path / "untuned.pt": "not a baselines file (missing the tuning of one_euro, savitzky_golay, gaussian)",
         text: "not a readable baselines file (UnpicklingError",
         REPO / SHIPPED: "a refiner checkpoint, not a baselines file",
         tmp_path / "missing.pt": "no such file",

@@ -214,6 +214,12 @@ def run_headline(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     from trainer.evaluate.evaluation import evaluate_run
 
+    if args.baselines is not None and args.smoothnet_steps is not None:
+        print(
+            f"trainer eval: warning: --smoothnet-steps {args.smoothnet_steps} ignored: --baselines "
+            f"{args.baselines} brings its own trained SmoothNet-style baseline",
+            file=sys.stderr,
+        )
     result = evaluate_run(
         args.run,
         args.shards,

@@ -165,7 +165,12 @@ def load_baselines(path: str | Path):
     tuning = saved.get("filter_tuning")
     if not missing and (
         not isinstance(tuning, dict)
-        or any(not isinstance(tuning.get(spec.name), dict) or "best" not in tuning[spec.name] for spec in FILTERS)
+        or any(
+            not isinstance(tuning.get(spec.name), dict)
+            or not isinstance(tuning[spec.name].get("best"), dict)
+            or set(tuning[spec.name]["best"]) != set(spec.grid[0])  # the filter's own parameters
+            for spec in FILTERS
+        )
     ):
         missing = ["the tuning of " + ", ".join(spec.name for spec in FILTERS)]
     if missing:
