@@ -88,6 +88,11 @@ def run(args: argparse.Namespace) -> int:
         return run_video(args)
     if args.fov or args.focal_mm or args.sensor_mm or args.fps:
         raise ValueError("--fov, --focal-mm, --sensor-mm and --fps go with --video; renders record their camera")
+    # named by this command's own options (the stage's checks speak of `render run`'s --estimate-workers)
+    if args.workers is not None and not 0 <= args.workers <= 1024:
+        raise ValueError(f"--workers {args.workers}: allowed 0 (this process) to 1024")
+    if args.ops_per_variant is not None and args.ops_per_variant < 1:
+        raise ValueError(f"--ops-per-variant {args.ops_per_variant}: allowed 1 or more (kinds combined in one variant)")
     kinds = tuple(k for k in args.variant_kinds.split(",") if k) if args.variant_kinds is not None else None
     unknown = [k for k in kinds or () if k not in VARIANT_KINDS]
     if unknown or kinds == ():

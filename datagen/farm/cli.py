@@ -11,7 +11,7 @@ from datagen.scene.render_preset import PRESETS
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     render = subparsers.add_parser(
         "render",
-        help="render jobs: write and check job files",
+        help="render jobs: write, check, run and report on job files",
         description="Render jobs turn motion clips x subjects x cameras x HDRIs into rendered clips with ground truth.",
     )
     sub = render.add_subparsers(dest="render_command", required=True, metavar="COMMAND")
@@ -27,7 +27,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         default="tiny",
         help="render preset and job size: tiny renders in well under a minute (default tiny)",
     )
-    init.add_argument("--out", default="build/renders", metavar="OUTPUT_ROOT", help="output root written into the job")
+    init.add_argument(
+        "--out",
+        default="build/renders",
+        metavar="OUTPUT_ROOT",
+        help="output root written into the job (default build/renders)",
+    )
     init.add_argument("--force", action="store_true", help="overwrite an existing job file")
     init.add_argument("--clips", type=int, metavar="N", help="rendered clips (overrides the preset's)")
     init.add_argument("--frames", type=int, metavar="N", help="frames per clip (overrides the preset's)")
@@ -110,44 +115,75 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     check = sub.add_parser(
         "check",
         help="validate a job file without running it",
-        description="Load and validate a job file; exit 0 when valid, 2 with the first bad field.",
+        description="Load and validate a job file; exit 0 when valid, 2 with the first bad field "
+        "(its file, line, value and what is allowed).",
     )
     check.add_argument("job", type=Path, metavar="JOB.toml")
+    check.add_argument(
+        "--json",
+        action="store_true",
+        help='print JSON: {"job_file", "valid": true, "job": every field resolved} or {"job_file", '
+        '"valid": false, "error"} (exit 2)',
+    )
     check.set_defaults(func=run_check)
+
+
+# `render init`'s options and the job field each sets: a bad value is reported against the option.
+INIT_OPTIONS = {
+    "name": "--name",
+    "output_root": "--out",
+    "[motion] clips": "--clips",
+    "[motion] clip_frames": "--frames",
+    "[motion] library": "--library",
+    "[motion] procedural_seed": "--motion-seed",
+    "[subjects] count": "--subjects",
+    "[subjects] first_id": "--first-subject",
+    "[render] resolution": "--resolution",
+    "[render] samples": "--samples",
+}
 
 
 def run_init(args: argparse.Namespace) -> int:
     from datagen.atomic_file import write_text_atomic
-    from datagen.farm.job import job_for_preset, job_toml, parse_job
+    from datagen.farm.job import JobError, job_for_preset, job_toml, parse_job
 
+    if args.job.is_dir():
+        raise ValueError(f"{args.job}: is a folder; give the job file to write, e.g. {args.job / 'job.toml'}")
     if args.job.exists() and not args.force:
         raise ValueError(f"{args.job}: exists; pass --force to overwrite it")
     from dataclasses import replace
 
+    given = lambda value, default: default if value is None else value  # noqa: E731 (0 and "" are values too)
     job = job_for_preset(args.preset, args.out)
     job = replace(
         job,
-        name=args.name or job.name,
+        name=given(args.name, job.name),
         motion=replace(
             job.motion,
-            clips=args.clips or job.motion.clips,
-            clip_frames=args.frames or job.motion.clip_frames,
-            library=args.library or job.motion.library,
-            procedural_seed=job.motion.procedural_seed if args.motion_seed is None else args.motion_seed,
+            clips=given(args.clips, job.motion.clips),
+            clip_frames=given(args.frames, job.motion.clip_frames),
+            library=given(args.library, job.motion.library),
+            procedural_seed=given(args.motion_seed, job.motion.procedural_seed),
         ),
         subjects=replace(
             job.subjects,
-            count=args.subjects or job.subjects.count,
-            first_id=job.subjects.first_id if args.first_subject is None else args.first_subject,
+            count=given(args.subjects, job.subjects.count),
+            first_id=given(args.first_subject, job.subjects.first_id),
         ),
         render=replace(
             job.render,
-            resolution=tuple(args.resolution or job.render.resolution),
-            samples=args.samples or job.render.samples,
+            resolution=tuple(given(args.resolution, job.render.resolution)),
+            samples=given(args.samples, job.render.samples),
         ),
     )
     text = job_toml(job)
-    parse_job(text, str(args.job))  # what we write must load
+    try:
+        parse_job(text, str(args.job))  # what we write must load
+    except JobError as exc:
+        option = INIT_OPTIONS.get(exc.where or "")
+        if option is None:
+            raise
+        raise JobError(f"{option}: {exc.detail}; {args.job} not written", exc.where, exc.detail) from None
     args.job.parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(args.job, text)
     print(f"wrote {args.job} (preset {args.preset}, output root {args.out})")
@@ -155,9 +191,20 @@ def run_init(args: argparse.Namespace) -> int:
 
 
 def run_check(args: argparse.Namespace) -> int:
-    from datagen.farm.job import load_job
+    import json
 
-    job = load_job(args.job)
+    from datagen.farm.job import JobError, load_job
+
+    try:
+        job = load_job(args.job)
+    except JobError as exc:
+        if not args.json:
+            raise
+        print(json.dumps({"job_file": str(args.job), "valid": False, "error": str(exc)}, indent=2))
+        return 2
+    if args.json:
+        print(json.dumps({"job_file": str(args.job), "valid": True, "job": job.resolved()}, indent=2))
+        return 0
     r = job.render
     print(
         f"{args.job}: valid: {job.motion.clips} clips x {job.motion.clip_frames} frames, {job.subjects.count} subjects, "
@@ -307,9 +354,11 @@ def _estimate_stage(args: argparse.Namespace, job, tasks):
 def run_status(args: argparse.Namespace) -> int:
     import json
 
-    from datagen.farm.executor import job_status
+    from datagen.farm.executor import check_done_tasks_match, job_status
 
     job, tasks = _job_and_tasks(args.job)
+    # What `render run` would refuse is not "done": a finished task of another job description.
+    check_done_tasks_match(job, tasks)
     root = Path(job.output_root).resolve()
     # `make estimate` reads job_folder: other jobs may share the output root (a held-out job must not leak in).
     status = job_status(job, tasks) | {"output_root": str(root), "job_folder": str(root / job.name)}

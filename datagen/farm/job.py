@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
@@ -23,7 +24,15 @@ EXECUTORS = ("local", "ray")
 
 
 class JobError(ValueError):
-    """An invalid job file; the message names the file, the field, its value and what is allowed."""
+    """An invalid job file; the message names the file, the field, its value and what is allowed.
+
+    ``where`` is the field (``[render] samples``, ``seed``) when one is to blame, and ``detail`` the
+    message without the file's name: what ``datagen render init`` reports against its options.
+    """
+
+    def __init__(self, message: str, where: str | None = None, detail: str | None = None):
+        super().__init__(message)
+        self.where, self.detail = where, detail if detail is not None else message
 
 
 @dataclass(frozen=True)
@@ -170,11 +179,16 @@ TABLES = {
 
 def _check(path: str, where: str, ok: bool, value, allowed: str) -> None:
     if not ok:
-        raise JobError(f"{path}: {where} = {value!r}: allowed {allowed}")
+        detail = f"{where} = {value!r}: allowed {allowed}"
+        raise JobError(f"{path}: {detail}", where, detail)
 
 
-# The element type of list fields whose default is an empty list.
+# The element type of list fields whose default is an empty list, and what such a list holds.
 EMPTY_LIST_ELEMENTS = {"[lighting] environments": "", "[estimate] variant_weights": 0.0}
+EMPTY_LIST_ALLOWED = {
+    "[lighting] environments": 'a list of hdri ids of the bank, e.g. ["hdri:00", "photo:city"] (empty: all)',
+    "[estimate] variant_weights": "a list of numbers, one weight per variant kind (empty: equal)",
+}
 
 
 def _coerce(path: str, where: str, value, default):
@@ -197,10 +211,11 @@ def _coerce(path: str, where: str, value, default):
             where,
             isinstance(value, list) and (len(value) == len(default) or not default or isinstance(default[0], str)),
             value,
-            f"a list like {list(default)}",
+            f"a list like {list(default)}" if default else EMPTY_LIST_ALLOWED[where],
         )
         element = default[0] if default else EMPTY_LIST_ELEMENTS[where]
-        return tuple(_coerce(path, where, v, element) for v in value)
+        # an element is named by its place in the list: [camera] distance_m[1] = 'far'
+        return tuple(_coerce(path, f"{where}[{i}]", v, element) for i, v in enumerate(value))
     raise TypeError(where)
 
 
@@ -226,7 +241,8 @@ def _table(path: str, name: str, cls, data: dict):
     known = {f.name: f for f in fields(cls)}
     unknown = sorted(set(data) - set(known))
     if unknown:
-        raise JobError(f"{path}: unknown field [{name}] {unknown[0]}; allowed: {', '.join(known)}")
+        detail = f"unknown field [{name}] {unknown[0]}; allowed: {', '.join(known)}"
+        raise JobError(f"{path}: {detail}", f"[{name}] {unknown[0]}", detail)
     defaults = cls()
     values = {
         k: _coerce_resolution(path, f"[{name}] {k}", v)
@@ -250,15 +266,26 @@ def _validate(path: str, job: JobSpec) -> None:
     _check(path, "[motion] clips", 1 <= m.clips <= 1_000_000, m.clips, "1 to 1000000")
     _check(path, "[motion] clip_frames", 1 <= m.clip_frames <= 100_000, m.clip_frames, "1 to 100000")
     _check(path, "[motion] fps", 1.0 <= m.fps <= 240.0, m.fps, "1 to 240")
+    _check(path, "seed", job.seed >= 0, job.seed, "0 or more")
+    for where, folder in (("output_root", job.output_root), ("[lighting] hdri_bank", light.hdri_bank)):
+        _check(path, where, folder.strip() != "", folder, "a folder path, not empty")
     _check(path, "[motion] order", m.order in MOTION_ORDERS, m.order, ", ".join(MOTION_ORDERS))
+    _check(path, "[motion] procedural_seed", m.procedural_seed >= 0, m.procedural_seed, "0 or more")
     if m.library != "procedural":
         lib = Path(m.library)
+        if not m.library.strip():
+            why = "it is empty"
+        elif not lib.is_dir():
+            why = f"{lib.absolute()} is not a folder"  # relative: from the folder datagen runs in
+        else:
+            why = f"{lib.absolute()} holds no library.json"
         _check(
             path,
             "[motion] library",
-            (lib / "library.json").is_file(),
+            m.library.strip() != "" and (lib / "library.json").is_file(),
             m.library,
-            '"procedural" or a motion library folder (one with library.json)',
+            f'"procedural" or a motion library folder (one with library.json), but {why}; make a library '
+            "with `datagen motions import SRC --out LIB` or `datagen motions generate --out LIB --count N`",
         )
     _check(path, "[subjects] count", 1 <= s.count <= 1_000_000, s.count, "1 to 1000000")
     _check(path, "[subjects] first_id", s.first_id >= 0, s.first_id, "0 or more")
@@ -387,25 +414,74 @@ def estimate_settings_from_dict(data: dict | None, path: str = "task.json [job] 
 
 
 def parse_job(text: str, path: str = "<job>") -> JobSpec:
-    """A validated JobSpec from TOML text; JobError on the first invalid field."""
+    """A validated JobSpec from TOML text; JobError on the first invalid field, naming the file,
+    the field and, where the field is written in ``text``, its line."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise JobError(f"{path}: not valid TOML: {exc}") from None
+    try:
+        return _parse_data(data, path)
+    except JobError as exc:
+        line = field_line(text, exc.where) if exc.where else None
+        if line is None:
+            raise
+        raise JobError(f"{exc} (line {line})", exc.where, exc.detail) from None
+
+
+def _parse_data(data: dict, path: str) -> JobSpec:
     top = {f.name: f for f in fields(JobSpec) if f.name not in TABLES}
     unknown = sorted(set(data) - set(top) - set(TABLES))
     if unknown:
-        raise JobError(f"{path}: unknown field {unknown[0]}; allowed: {', '.join([*top, *(f'[{t}]' for t in TABLES)])}")
+        allowed = ", ".join([*top, *(f"[{t}]" for t in TABLES)])
+        kind = "table" if isinstance(data[unknown[0]], dict) else "field"
+        shown = f"[{unknown[0]}]" if kind == "table" else unknown[0]
+        detail = f"unknown {kind} {shown}; allowed: {allowed}"
+        raise JobError(f"{path}: {detail}", unknown[0], detail)
     defaults = JobSpec()
     values = {k: _coerce(path, k, data[k], getattr(defaults, k)) for k in top if k in data}
     for name, cls in TABLES.items():
         table = data.get(name, {})
         if not isinstance(table, dict):
-            raise JobError(f"{path}: {name} must be a table [{name}], got {table!r}")
+            detail = f"{name} = {table!r}: allowed a table [{name}]"
+            raise JobError(f"{path}: {detail}", name, detail)
         values[name] = _table(path, name, cls, table)
     job = JobSpec(**values)
     _validate(path, job)
     return job
+
+
+_HEADER = re.compile(r"^\s*\[\s*([A-Za-z0-9_\-]+(?:\s*\.\s*[A-Za-z0-9_\-]+)*)\s*\]")
+
+
+def field_line(text: str, where: str) -> int | None:
+    """The 1-based line of ``text`` where the field ``where`` (``[render] samples``,
+    ``[camera] distance_m[1]``, ``seed``, ``[rendr]``'s ``rendr``) is written; None when it is
+    not written there (a default, or a form this simple scan does not follow)."""
+    match = re.fullmatch(r"(?:\[(\w+)\] )?(\w+)(?:\[\d+\])?", where)
+    if match is None:
+        return None
+    table, key = match.groups()
+    current = None
+    for number, line in enumerate(text.splitlines(), 1):
+        header = _HEADER.match(line)
+        if header is not None:
+            parts = [part.strip() for part in header.group(1).split(".")]
+            current = parts[0]
+            if parts == ([key] if table is None else [table, key]):  # a table where a field or none belongs
+                return number
+            continue
+        assignment = re.match(r"^\s*([A-Za-z0-9_\-]+)\s*(?:\.\s*([A-Za-z0-9_\-]+)\s*)?=", line)
+        if assignment is None:
+            continue
+        first, second = assignment.groups()
+        if table is None and current is None and first == key:
+            return number
+        if table is not None and current == table and first == key:
+            return number
+        if table is not None and current is None and (first, second) == (table, key):  # render.samples = 4
+            return number
+    return None
 
 
 def load_job(path: str | os.PathLike) -> JobSpec:

@@ -173,26 +173,38 @@ def run_generate(args: argparse.Namespace) -> int:
 
     if args.count < 1:
         raise ValueError(f"--count {args.count}: expected at least 1")
+    if not args.fps > 0:
+        raise ValueError(f"--fps {args.fps}: expected a positive number")
+    if args.seed < 0:
+        raise ValueError(f"--seed {args.seed}: expected 0 or more")
     library = MotionLibrary(args.out, create=True)
     start = time.perf_counter()
     clips = generate_library(args.count, args.seed, category=args.category, fps=args.fps)
-    added = 0
-    known = library.fingerprints()
-    for clip in tqdm(clips, desc="storing clips", unit="clip", disable=None):
-        fp = f"procedural:{args.seed}:{clip.clip_id}:{args.fps:g}"
-        if fp in known:
-            continue
-        library.add(clip, fp, _quality(clip), save_index=False)
-        added += 1
+    known = {e.clip_id: e for e in library.entries()}
+    fingerprints = {c.clip_id: f"procedural:{args.seed}:{c.clip_id}:{args.fps:g}" for c in clips}
+    # A clip id names one clip: the same seed at another frame rate would silently replace clips
+    # that jobs may already have rendered.
+    for clip in clips:
+        entry = known.get(clip.clip_id)
+        if entry is not None and entry.fingerprint != fingerprints[clip.clip_id]:
+            raise ValueError(
+                f"{library.root}: already holds {clip.clip_id} at {entry.fps:g} fps ({entry.source}); "
+                f"--seed {args.seed} at --fps {args.fps:g} makes another clip of that id: generate into "
+                "another --out, or give another --seed"
+            )
+    new = [c for c in clips if c.clip_id not in known]
+    for clip in tqdm(new, desc="storing clips", unit="clip", disable=None):
+        library.add(clip, fingerprints[clip.clip_id], _quality(clip), save_index=False)
     library.save()
     seconds = time.perf_counter() - start
-    frames = sum(c.num_frames for c in clips)
+    added, frames = len(new), sum(c.num_frames for c in new)
     if args.json:
         print(
             json.dumps(
                 {
                     "library": str(library.root),
                     "generated": added,
+                    "already_present": len(clips) - added,
                     "frames": frames,
                     "seconds": round(seconds, 2),
                     "clips_in_library": len(library),
@@ -201,7 +213,10 @@ def run_generate(args: argparse.Namespace) -> int:
             )
         )
     else:
-        print(f"generated {added} clips ({frames} frames) in {seconds:.1f} s; {len(library)} clips in {library.root}")
+        print(
+            f"generated {added} clips ({frames} frames) in {seconds:.1f} s, {len(clips) - added} already present; "
+            f"{len(library)} clips in {library.root}"
+        )
     return 0
 
 

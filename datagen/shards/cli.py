@@ -143,12 +143,19 @@ def run_report(args: argparse.Namespace) -> int:
     from datagen.shards.validator import find_shard_files
 
     tolerance = SIMULATOR_TOLERANCE if args.tolerance is None else args.tolerance
+    if not tolerance >= 0:  # checked here, before the shards are read, and named as the option
+        raise ValueError(f"--tolerance {tolerance}: expected a fraction >= 0 (0.10: within 10%)")
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        if out.is_dir():
+            raise ValueError(f"--out {out}: is a folder; give the report file to write, e.g. {out / 'report.json'}")
+        out.parent.mkdir(parents=True, exist_ok=True)  # created when missing, as shards and job files are
     report = pairs_report(find_shard_files(args.paths), tolerance=tolerance)
     text = json.dumps(report, indent=2)
-    if args.out:
+    if out is not None:
         from datagen.atomic_file import write_text_atomic
 
-        write_text_atomic(args.out, text + "\n")
+        write_text_atomic(out, text + "\n")
     print(text if args.json else format_report(report))
     return 0
 

@@ -223,3 +223,46 @@ def test_a_task_rendered_before_a_job_field_existed_matches_the_fields_default(t
     balanced = replace(job, motion=replace(job.motion, order="balanced"))
     with pytest.raises(ValueError, match=r"\[motion\] order differs: 'sorted' then, 'balanced' now"):
         check_done_tasks_match(balanced, [task])
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("seed = -1\n", "job.toml: seed = -1: allowed 0 or more (line 1)"),
+        ("[motion]\nprocedural_seed = -2\n", "job.toml: [motion] procedural_seed = -2: allowed 0 or more (line 2)"),
+        ('output_root = ""\n', "job.toml: output_root = '': allowed a folder path, not empty (line 1)"),
+        ('[lighting]\nhdri_bank = ""\n', "job.toml: [lighting] hdri_bank = '': allowed a folder path, not empty"),
+        ("[rendr]\nsamples = 4\n", "job.toml: unknown table [rendr]; allowed: name, seed"),
+        ('[camera]\ndistance_m = [1.0, "far"]\n', "[camera] distance_m[1] = 'far': allowed a number (line 2)"),
+        ('[lighting]\nenvironments = "hdri:00"\n', "[lighting] environments = 'hdri:00': allowed a list of hdri ids"),
+        ("render = 5\n", "job.toml: render = 5: allowed a table [render] (line 1)"),
+        ("[render.extra]\nx = 1\n", "unknown field [render] extra; allowed: preset"),
+    ],
+)
+def test_more_invalid_fields_are_named_with_their_line(text, message):
+    """Negative seeds used to pass `render check` and fail later as numpy's bare `expected
+    non-negative integer`; an empty output root rendered into the working folder."""
+    with pytest.raises(JobError) as err:
+        parse_job(text, "job.toml")
+    assert message in str(err.value)
+
+
+def test_an_error_names_the_line_of_the_field_in_a_full_job_file():
+    text = job_toml(job_for_preset("demo"))
+    lines = text.splitlines()
+    bad = next(i for i, line in enumerate(lines) if line.startswith("samples = "))
+    lines[bad] = "samples = 0"
+    with pytest.raises(JobError) as err:
+        parse_job("\n".join(lines) + "\n", "jobs/demo.toml")
+    assert str(err.value).endswith(f"[render] samples = 0: allowed 1 to 4096 (line {bad + 1})")
+    with pytest.raises(JobError, match=r"\[render\] samples = 0: allowed 1 to 4096 \(line 2\)$"):  # a dotted key
+        parse_job('name = "x"\nrender.samples = 0\n', "j.toml")
+
+
+def test_a_missing_library_says_why_and_how_to_make_one(tmp_path):
+    with pytest.raises(JobError) as err:
+        parse_job(f'[motion]\nlibrary = "{tmp_path / "nolib"}"\n', "job.toml")
+    assert f"{tmp_path / 'nolib'} is not a folder" in str(err.value) and "datagen motions import" in str(err.value)
+    assert str(err.value).endswith("(line 2)")
+    with pytest.raises(JobError, match=f"{re.escape(str(tmp_path))} holds no library.json"):
+        parse_job(f'[motion]\nlibrary = "{tmp_path}"\n', "job.toml")
