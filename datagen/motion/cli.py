@@ -238,8 +238,11 @@ def run_list(args: argparse.Namespace) -> int:
             f"{100 * q.get('joint_limit_violation_fraction', float('nan')):>7.1f}%  {e.source}"
         )
     by_cat = {c: sum(e.category == c for e in entries) for c in CATEGORIES}
+    if not entries:
+        print("0 clips" + (f" of category {args.category}" if getattr(args, "category", None) else ""))
+        return 0
     print(
-        f"{len(entries)} clips: "
+        f"{len(entries)} clip{'s' if len(entries) != 1 else ''}: "
         + ", ".join(f"{c} {n}" for c, n in by_cat.items() if n)
         + "  (skate: mm/frame of planted-foot travel; limits: share of joint-frames outside human limits)"
     )

@@ -68,6 +68,10 @@ class MotionLibrary:
                     f"{self.root}: not a motion library (no {INDEX_NAME}); "
                     "make one with `datagen motions import` or `datagen motions generate`"
                 )
+            if self.root.exists() and not self.root.is_dir():
+                raise LibraryError(
+                    f"{self.root}: a file, not a folder; a motion library is a folder (give a new or library folder)"
+                )
             (self.root / "clips").mkdir(parents=True, exist_ok=True)
             self._entries: dict[str, LibraryEntry] = {}
             self._save_index()

@@ -87,6 +87,13 @@ def test_errors_name_what_is_wrong(tmp_path):
     assert nofiles.returncode == 2 and "no such file or folder" in nofiles.stderr
     with pytest.raises(LibraryError, match="no clip"):
         MotionLibrary(lib).load("nope")
+    a_file = tmp_path / "notes.txt"
+    a_file.write_text("x\n")
+    onto_a_file = datagen("motions", "generate", "--out", str(a_file), "--count", "1")
+    assert onto_a_file.returncode == 2 and f"{a_file}: a file, not a folder" in onto_a_file.stderr
+    assert "Errno" not in onto_a_file.stderr and a_file.read_text() == "x\n"
+    empty = datagen("motions", "list", str(lib), "--category", "idle")
+    assert empty.returncode == 0 and empty.stdout.strip().endswith("0 clips of category idle")
 
 
 def test_a_clip_file_that_no_longer_matches_its_index_entry_is_refused(tmp_path):
