@@ -17,32 +17,14 @@ from datagen.rotations import quat_wxyz_to_matrix
 from datagen.shards import ShardWriter, read_shard
 from datagen.shards.example import example_clip
 from datagen.skeleton import JOINT_INDEX, JOINT_NAMES, canonical_rest_offsets
+from tests.fixtures.runs import save_network
 from tests.fixtures.shards import write_example_shard
-from trainer.checkpoint import save_checkpoint
 from trainer.cli import main as trainer_main
 from trainer.config import PRESETS
 from trainer.model import RefinerNetwork
 from trainer.refine.motion_input import InputError, load_input
 from trainer.refine.refiner import CheckpointError, Refiner
 from trainer.refine.smpl_layout import smpl24_to_smpl
-
-
-def save_network(run, network, config, fps=30.0, skeleton="smpl24"):
-    from datagen.skeleton import PARENTS
-
-    save_checkpoint(
-        run,
-        0,
-        {
-            "model": network.state_dict(),
-            "config": config.to_dict(),
-            "step": 0,
-            "fps": fps,
-            "split": {"train": [], "val": [], "test": []},
-            "skeleton": {"name": skeleton, "parents": list(PARENTS)},
-        },
-    )
-    return run
 
 
 def perturbed(config, seed=0, scale=0.05):
@@ -55,19 +37,6 @@ def perturbed(config, seed=0, scale=0.05):
             head.weight.normal_(0, scale)
         net.time_embedding.zero_()
     return net.eval()
-
-
-@pytest.fixture(scope="module")
-def identity_run(tmp_path_factory):
-    return save_network(tmp_path_factory.mktemp("identity"), RefinerNetwork(PRESETS["tiny"].model), PRESETS["tiny"])
-
-
-@pytest.fixture(scope="module")
-def pairs_shard(tmp_path_factory):
-    path = tmp_path_factory.mktemp("in") / "pairs.h5"
-    with ShardWriter(path, fps=30.0) as writer:
-        writer.add_clip(example_clip(0, num_frames=70, seed=3))
-    return path
 
 
 def positions(q, root, offsets=None):

@@ -12,11 +12,8 @@ import pytest
 from datagen.motion.bvh import read_bvh
 from datagen.shards import ShardWriter, read_shard
 from datagen.shards.example import example_clip
-from tests.integration.test_refine import save_network
 from trainer.checkpoint import resolve_checkpoint
 from trainer.cli import main as trainer_main
-from trainer.config import PRESETS
-from trainer.model import RefinerNetwork
 from trainer.refine.motion_input import InputError, load_input
 from trainer.refine.refiner import Refiner
 from trainer.shipped_model import SHIPPED_DIR
@@ -25,12 +22,8 @@ HELDOUT = "data/heldout/shard-000000.h5"
 
 
 @pytest.fixture(scope="module")
-def identity_run(tmp_path_factory):
-    return save_network(tmp_path_factory.mktemp("identity"), RefinerNetwork(PRESETS["tiny"].model), PRESETS["tiny"])
-
-
-@pytest.fixture(scope="module")
 def pairs_shard(tmp_path_factory):
+    """A shorter pairs shard than the shared one (40 frames)."""
     path = tmp_path_factory.mktemp("in") / "pairs.h5"
     with ShardWriter(path, fps=30.0) as writer:
         writer.add_clip(example_clip(0, num_frames=40, seed=3))
