@@ -25,7 +25,10 @@ distance and its split beside each stream's MPJPE against the truth, and the est
 lean towards or away from the camera (the body's tilt along the camera's depth, raw and
 refined minus the truth's, on frames where the truth stands within 12 degrees of upright):
 how far a refiner that brings the raw stream closer to the truth moves it, and whether a lean
-like the footage's is the estimator's. ``--save`` writes ``benchmarks/footage.json`` and a
+like the footage's is the estimator's. And per video, what an estimate stage that took the lean out
+before the refiner would leave (``lean_removed_first``): the raw stream stood up about the pelvis by
+the held-out median estimator lean and by the video's whole lean, refined again, its raw-to-refined
+distance. ``--save`` writes ``benchmarks/footage.json`` and a
 side-by-side stick-figure strip per video, raw above refined and both from the side (the
 camera's depth across), with the right wrist's height over every frame below (``docs/images/footage_<video>.png``).
 """
@@ -168,6 +171,20 @@ def distance_split(raw: np.ndarray, refined: np.ndarray) -> dict[str, float]:
     }
 
 
+def tilted_along_depth(q: np.ndarray, degrees: float, camera_forward: np.ndarray) -> np.ndarray:
+    """(T, 24, 4) quat_wxyz local rotations -> the same with the whole body turned about the pelvis by
+    ``degrees`` along the camera's depth ((T, 2) forward on the floor), in ``depth_lean_deg``'s sign
+    (positive: the top away from the camera): an estimate stage that took a lean out first."""
+    from scipy.spatial.transform import Rotation
+
+    right = np.stack([camera_forward[:, 1], -camera_forward[:, 0], np.zeros(len(camera_forward))], axis=-1)
+    # a turn about the camera's right axis by +a takes the top towards the camera
+    turn = Rotation.from_rotvec(-np.radians(degrees) * right)
+    out = q.copy()
+    out[:, 0] = (turn * Rotation.from_quat(q[:, 0][:, [1, 2, 3, 0]])).as_quat()[:, [3, 0, 1, 2]]
+    return out
+
+
 def heldout_reference(refiner, shards: Path) -> dict[str, dict[str, float]]:
     """The footage's figures on a set with the truth: per category and "all", frame-weighted, the
     raw-to-refined distance split (``distance_split``), the MPJPE of raw and refined (mm), the body's
@@ -253,6 +270,8 @@ def main() -> int:
     refiner = Refiner.load(args.checkpoint)
     identity = Refiner(RefinerNetwork(refiner.network.config), refiner.window, refiner.fps, causal=False)
     out = {"benchmark": "footage", "checkpoint": refiner.path, "videos": {}}
+    if str(args.heldout) != "none":
+        out["heldout_reference"] = {"shards": str(args.heldout), "categories": heldout_reference(refiner, args.heldout)}
     for video in videos:
         stream = args.work / f"{video.stem}.h5"
         if not stream.is_file():
@@ -260,18 +279,23 @@ def main() -> int:
             command = [sys.executable, "-m", "datagen", "estimate", "--video", str(video), "--out", str(stream)]
             subprocess.run(command, check=True, capture_output=True, text=True)
         (clip,) = load_input(stream)
-        q, root = refiner.refine(
-            clip.rotations_quat_wxyz,
-            clip.root_translation,
-            clip.fps,
-            clip.confidence,
-            offsets=clip.offsets,
-            camera_forward=clip.camera_forward,
-            estimator=clip.estimator,
-        )  # as trainer refine runs it
-        raw = joint_positions(clip.rotations_quat_wxyz, clip.root_translation, clip.offsets)
-        refined = joint_positions(q, root, clip.offsets)
         forward = clip.camera_forward if clip.camera_forward is not None else np.tile([0.0, 1.0], (clip.num_frames, 1))
+
+        def refined_positions(q: np.ndarray) -> np.ndarray:
+            """The refiner on the clip's stream with its rotations ``q``, as trainer refine runs it."""
+            q, root = refiner.refine(
+                q,
+                clip.root_translation,
+                clip.fps,
+                clip.confidence,
+                offsets=clip.offsets,
+                camera_forward=clip.camera_forward,
+                estimator=clip.estimator,
+            )
+            return joint_positions(q, root, clip.offsets)
+
+        raw = joint_positions(clip.rotations_quat_wxyz, clip.root_translation, clip.offsets)
+        refined = refined_positions(clip.rotations_quat_wxyz)
         path_only = joint_positions(
             *identity.refine(clip.rotations_quat_wxyz, clip.root_translation, clip.fps, clip.confidence), clip.offsets
         )
@@ -292,11 +316,29 @@ def main() -> int:
         row["jitter_ratio"] = row["jitter_refined_m_s2"] / max(row["jitter_raw_m_s2"], 1e-12)
         row["identity_jitter_ratio"] = mean_acceleration(path_only, clip.fps) / max(row["jitter_raw_m_s2"], 1e-12)
         row["identity_mean_distance_mm"] = float(1000 * np.linalg.norm(path_only - raw, axis=-1).mean())
+        # What an estimate stage that took the lean out first would leave: the raw stream stood up by the
+        # held-out set's median estimator lean, and by the video's whole lean.
+        removals = {"video's whole lean": -row["depth_lean_raw_deg"]}
+        held_out = out.get("heldout_reference", {}).get("categories", {}).get("all", {})
+        if "depth_lean_error_raw_deg" in held_out:
+            removals["held-out median estimator lean"] = -held_out["depth_lean_error_raw_deg"]
+        row["lean_removed_first"] = []
+        for removed_by, degrees in sorted(removals.items(), key=lambda item: abs(item[1])):
+            q = tilted_along_depth(clip.rotations_quat_wxyz, degrees, forward)
+            stood = joint_positions(q, clip.root_translation, clip.offsets)
+            stood_refined = refined_positions(q)
+            row["lean_removed_first"].append(
+                {
+                    "removed": removed_by,
+                    "tilt_deg": degrees,
+                    "depth_lean_raw_deg": float(np.median(depth_lean_deg(stood, forward))),
+                    "depth_lean_refined_deg": float(np.median(depth_lean_deg(stood_refined, forward))),
+                    "mean_distance_mm": float(1000 * np.linalg.norm(stood_refined - stood, axis=-1).mean()),
+                }
+            )
         out["videos"][video.stem] = row
         if args.save:
             draw_strip(video.stem, raw, refined, clip.fps, ROOT / "docs" / "images" / f"footage_{video.stem}.png")
-    if str(args.heldout) != "none":
-        out["heldout_reference"] = {"shards": str(args.heldout), "categories": heldout_reference(refiner, args.heldout)}
     if args.save:
         (ROOT / "benchmarks" / "footage.json").write_text(json.dumps(out, indent=1) + "\n")
     if args.json:
@@ -313,6 +355,12 @@ def main() -> int:
                 f"limb speed {row['limb_speed_ratio']:.2f}x raw, {row['frames']} frames (the path alone, an "
                 f"untrained network: {row['identity_jitter_ratio']:.2f}x, {row['identity_mean_distance_mm']:.1f} mm)"
             )
+            for removal in row["lean_removed_first"]:
+                print(
+                    f"  the {removal['removed']} taken out first ({removal['tilt_deg']:+.1f} deg): raw-to-refined "
+                    f"{removal['mean_distance_mm']:.1f} mm, depth lean {removal['depth_lean_raw_deg']:+.1f} -> "
+                    f"{removal['depth_lean_refined_deg']:+.1f}"
+                )
         if "heldout_reference" in out:
             print(f"the same on {out['heldout_reference']['shards']} (the truth known; depth lean minus the truth's):")
             for name, row in out["heldout_reference"]["categories"].items():
