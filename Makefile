@@ -108,6 +108,24 @@ MODEL_NOTES ?= configs/model_card_notes.json
 SHIP_TO ?= trainer/shipped_model
 HELDOUT_CMU := 02_01 02_02 02_04 02_05 02_06 02_07 02_10
 
+# The folders and files each target writes under, refused empty before any prerequisite runs:
+# `REFINE_DIR=` would otherwise put `/clip.h5` at the filesystem root.
+paths_refine := REFINE_DIR
+paths_demo := DEMO_DIR
+paths_corpus := CORPUS
+paths_heldout := HELDOUT HELDOUT_WORK
+paths_heldout-eval := HELDOUT HELDOUT_EVAL MODEL
+paths_model := CORPUS HELDOUT MODEL_RUN MODEL_REPORT SHIP_TO
+paths_datagen := WORK JOB
+paths_estimate := JOB SHARDS
+paths_calibrate := SHARDS NOISE
+paths_simulate := WORK SHARDS NOISE SIM
+paths_train := RUN
+paths_eval := RUN REPORT
+paths_all := $(sort $(foreach t,datagen estimate calibrate simulate train eval,$(paths_$(t))))
+$(foreach g,$(MAKECMDGOALS),$(foreach v,$(paths_$(g)),$(if $(strip $($(v))),,\
+	$(error make $(g): $(v) is empty: give it a path, or leave it out for its default))))
+
 .DEFAULT_GOAL := help
 .PHONY: help setup lint test test-fast demo bench clean assets refine datagen estimate calibrate simulate train eval all \
 	corpus heldout heldout-eval model

@@ -180,12 +180,34 @@ def test_make_all_runs_the_stages_in_order_with_the_variables(tmp_path):
     assert "SIM_CLIPS=0: no simulated pairs" in no_sim.stdout and "datagen calibrate" not in no_sim.stdout
 
 
-def dry_run(*args) -> str:
-    plan = subprocess.run(
+def make_plan(*args) -> subprocess.CompletedProcess:
+    return subprocess.run(
         ["make", "-n", "-C", str(REPO), f"VENV={Path(sys.prefix)}", *args], capture_output=True, text=True, timeout=60
     )
+
+
+def dry_run(*args) -> str:
+    plan = make_plan(*args)
     assert plan.returncode == 0, plan.stderr
     return plan.stdout
+
+
+def refused(*args) -> str:
+    """make's own refusal, before any recipe runs: its message (stderr)."""
+    plan = make_plan(*args)
+    assert plan.returncode == 2, plan.stdout[-2000:]
+    return plan.stderr
+
+
+@pytest.mark.parametrize(
+    "target,variable",
+    [("refine", "REFINE_DIR"), ("demo", "DEMO_DIR"), ("corpus", "CORPUS"), ("heldout-eval", "HELDOUT_EVAL"),
+     ("all", "WORK"), ("train", "RUN"), ("model", "SHIP_TO")],
+)  # fmt: skip
+def test_an_empty_output_path_is_refused_naming_it(target, variable):
+    # empty, `$(REFINE_DIR)/clip.h5` is /clip.h5: written at the filesystem root
+    message = refused(target, "VIDEO=clip.mp4", f"{variable}=")
+    assert f"make {target}: {variable} is empty" in message, message
 
 
 def test_the_readme_make_lines(tmp_path):
