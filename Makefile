@@ -295,13 +295,27 @@ heldout-eval: $(STAMP)  ## MODEL (default: the shipped refiner) on the held-out 
 		$(if $(wildcard $(dir $(MODEL))baselines.pt),--baselines $(dir $(MODEL))baselines.pt)
 	$(PY) -m trainer headline $(HELDOUT_EVAL)
 
-refine: $(STAMP)  ## your footage -> MediaPipe -> the shipped refiner (or CKPT=run) -> BVH + USD (VIDEO=clip.mp4|frames/)
+# make refine's files, named after the video (or the frames folder); .NAME.video: the video its stream came from
+REFINE_NAME = $(notdir $(basename $(VIDEO:/=)))
+REFINE_OUT = $(REFINE_DIR)/$(REFINE_NAME)
+refine: $(STAMP)  ## your footage -> MediaPipe -> the shipped refiner (or CKPT=run) -> BVH + USD (VIDEO=clip.mp4|frames/); the estimate is kept while the video is unchanged
 	@test -n "$(VIDEO)" || \
 		{ echo "make refine: give VIDEO=clip.mp4 (or a folder of frames); CKPT=a run folder or checkpoint replaces the shipped refiner" >&2; exit 2; }
-	$(PY) -m datagen estimate --video $(VIDEO) --out $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).h5
-	$(PY) -m trainer refine $(CKPT) $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).h5 --out $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).bvh
-	$(PY) -m trainer refine $(CKPT) $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).h5 --out $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).usda
-	@echo "refined: $(REFINE_DIR)/$(notdir $(basename $(VIDEO:/=))).bvh and .usda"
+	@test "$(words $(VIDEO))" = 1 || \
+		{ echo "make refine: VIDEO='$(VIDEO)': make cannot pass a path with spaces; link or copy it to one without" >&2; exit 2; }
+	@test -z "$(CKPT)" || test -e "$(CKPT)" || \
+		{ echo "make refine: CKPT=$(CKPT): no such checkpoint file or run folder (leave CKPT out for the shipped refiner)" >&2; exit 2; }
+	@# MediaPipe is the slow part: its stream is kept while it is newer than the video it was made from
+	@video=$$(realpath -m $(VIDEO)); \
+	if [ -e $(VIDEO) ] && [ $(REFINE_OUT).h5 -nt $(VIDEO) ] && [ "$$(cat $(REFINE_DIR)/.$(REFINE_NAME).video 2>/dev/null)" = "$$video" ]; then \
+		echo "make refine: $(REFINE_OUT).h5 is newer than $(VIDEO) and estimated from it: kept"; \
+	else \
+		echo "$(PY) -m datagen estimate --video $(VIDEO) --out $(REFINE_OUT).h5"; \
+		$(PY) -m datagen estimate --video $(VIDEO) --out $(REFINE_OUT).h5 && echo "$$video" > $(REFINE_DIR)/.$(REFINE_NAME).video; \
+	fi
+	$(PY) -m trainer refine $(CKPT) $(REFINE_OUT).h5 --out $(REFINE_OUT).bvh
+	$(PY) -m trainer refine $(CKPT) $(REFINE_OUT).h5 --out $(REFINE_OUT).usda
+	@echo "refined: $(REFINE_OUT).bvh and .usda"
 
 datagen: $(STAMP) assets  ## render JOB (written from JOB_PRESET + JOB_ARGS when missing); finished tasks are kept
 	@if [ -f $(JOB) ]; then $(if $(JOB_ARGS),echo "make datagen: $(JOB) exists: it is the job (JOB_ARGS shape a new one only; edit the file to change it)";,) :; \

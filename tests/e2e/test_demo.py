@@ -4,6 +4,7 @@ output exists and validates, and a second run keeps what the first one finished.
 from __future__ import annotations
 
 import json
+import os
 import re
 import subprocess
 import sys
@@ -197,6 +198,40 @@ def refused(*args) -> str:
     plan = make_plan(*args)
     assert plan.returncode == 2, plan.stdout[-2000:]
     return plan.stderr
+
+
+def make_run(*args) -> subprocess.CompletedProcess:
+    """A real run, for targets that stop (or skip their slow part) in their first lines."""
+    return subprocess.run(
+        ["make", "-C", str(REPO), f"VENV={Path(sys.prefix)}", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_make_refine_refuses_a_bad_video_or_ckpt_before_mediapipe(tmp_path):
+    video = tmp_path / "clip.mp4"
+    video.write_bytes(b"not a video")  # unread: each refusal comes before the estimate
+    spaced = make_run("refine", f"VIDEO={tmp_path}/my clip.mp4", f"REFINE_DIR={tmp_path}/out")
+    assert spaced.returncode == 2 and "make cannot pass a path with spaces" in spaced.stderr, spaced.stderr
+    missing = make_run("refine", f"VIDEO={video}", f"CKPT={tmp_path}/no-run", f"REFINE_DIR={tmp_path}/out")
+    assert missing.returncode == 2 and f"CKPT={tmp_path}/no-run: no such checkpoint" in missing.stderr
+    assert "datagen estimate" not in missing.stdout and not (tmp_path / "out").exists()
+
+
+def test_make_refine_keeps_the_stream_of_an_unchanged_video(tmp_path):
+    video, out = tmp_path / "clip.mp4", tmp_path / "out"
+    video.write_bytes(b"not a video")  # the estimate would refuse it: kept, it is not run
+    out.mkdir()
+    (out / "clip.h5").write_bytes(b"stream")
+    os.utime(video, (video.stat().st_atime, video.stat().st_mtime - 10))  # the stream is the newer
+    (out / ".clip.video").write_text(f"{video}\n")
+    (tmp_path / "bad.pt").write_bytes(b"")  # trainer refine stops at once on it
+    args = ("refine", f"VIDEO={video}", f"REFINE_DIR={out}", f"CKPT={tmp_path}/bad.pt")
+    kept = make_run(*args)
+    assert f"{out}/clip.h5 is newer than {video} and estimated from it: kept" in kept.stdout, kept.stderr
+    assert "datagen estimate" not in kept.stdout and "not a readable checkpoint" in kept.stderr
+    (out / ".clip.video").write_text("/elsewhere/clip.mp4\n")  # the same name, another video: estimated
+    other = make_run(*args)
+    assert "datagen estimate --video" in other.stdout and "OpenCV cannot open this video" in other.stderr
 
 
 @pytest.mark.parametrize(
