@@ -9,6 +9,7 @@ clipping at 1.0, bf16 autocast on CUDA. A TOML file overrides any field
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
@@ -152,6 +153,7 @@ PRESETS: dict[str, TrainConfig] = {
     "small": TrainConfig(preset="small"),
     "scaled": TrainConfig(preset="scaled", model=ModelConfig(d_model=512, layers=7, heads=8, feedforward=2048)),
 }
+EVERY_STEPS = ("log_every", "val_every", "checkpoint_every")  # [optim] fields counting steps between two events
 TABLES = {"model": ModelConfig, "data": DataConfig, "optim": OptimConfig, "loss": LossConfig}
 # Fields a config may no longer set, and why; a TOML file that sets one is refused with this.
 RETIRED_FIELDS = {
@@ -163,23 +165,27 @@ RETIRED_FIELDS = {
 
 
 def _coerce(where: str, value, default):
+    """``value`` as the type of the field's ``default``; a clear error naming the type, in TOML's words."""
+    number = lambda v: isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
     if isinstance(default, bool):
-        ok = isinstance(value, bool)
+        ok, expected = isinstance(value, bool), "true or false"
     elif isinstance(default, int):
-        ok = isinstance(value, int) and not isinstance(value, bool)
+        ok, expected = isinstance(value, int) and not isinstance(value, bool), f"a whole number like {default}"
     elif isinstance(default, float):
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        ok, expected = number(value), f"a finite number like {default}"
         value = float(value) if ok else value
     elif isinstance(default, tuple) and all(isinstance(v, str) for v in default):  # a list of paths
         ok = isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value)
+        expected = 'a list of folder paths (strings) like ["build/corpus/cmu-library"]'
         value = tuple(value) if ok else value
     elif isinstance(default, tuple):
-        ok = isinstance(value, (list, tuple)) and len(value) == len(default)
+        ok = isinstance(value, (list, tuple)) and len(value) == len(default) and all(number(v) for v in value)
+        expected = f"a list of {len(default)} finite numbers like {list(default)}"
         value = tuple(float(v) for v in value) if ok else value
     else:
-        ok = isinstance(value, str)
+        ok, expected = isinstance(value, str), f'a string like "{default}"'
     if not ok:
-        raise ConfigError(f"{where} = {value!r}: expected {type(default).__name__} like {default!r}")
+        raise ConfigError(f"{where} = {value!r}: expected {expected}")
     return value
 
 
@@ -218,8 +224,16 @@ def _build(data: dict, where: str, base: TrainConfig | None = None) -> TrainConf
 def validate(config: TrainConfig, where: str = "<config>") -> None:
     m, d, o = config.model, config.data, config.optim
     checks = [
-        (m.d_model % m.heads == 0, "[model] d_model", m.d_model, f"a multiple of [model] heads ({m.heads})"),
+        (m.max_frames >= 1, "[model] max_frames", m.max_frames, "1 or more"),
+        (m.heads >= 1, "[model] heads", m.heads, "1 or more"),
+        (
+            m.d_model >= 1 and m.d_model % max(m.heads, 1) == 0,
+            "[model] d_model",
+            m.d_model,
+            f"a positive multiple of [model] heads ({m.heads})",
+        ),
         (m.layers >= 1, "[model] layers", m.layers, "1 or more"),
+        (m.feedforward >= 1, "[model] feedforward", m.feedforward, "1 or more"),
         (0 <= m.dropout < 1, "[model] dropout", m.dropout, "0 to below 1"),
         (
             0 <= m.output_sigma <= m.max_frames,
@@ -295,7 +309,13 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
             config.loss.position_frame,
             " or ".join(f'"{f}"' for f in POSITION_FRAMES),
         ),
+        (d.split_seed >= 0, "[data] split_seed", d.split_seed, "0 or more"),
         (o.batch_size >= 1, "[optim] batch_size", o.batch_size, "1 or more"),
+        (o.epochs >= 1, "[optim] epochs", o.epochs, "1 or more (--max-steps 0 writes the untrained model)"),
+        (o.weight_decay >= 0, "[optim] weight_decay", o.weight_decay, "0 or more"),
+        (o.warmup_steps >= 0, "[optim] warmup_steps", o.warmup_steps, "0 or more"),
+        (o.seed >= 0, "[optim] seed", o.seed, "0 or more"),
+        *((getattr(o, k) >= 1, f"[optim] {k}", getattr(o, k), "1 or more (steps)") for k in EVERY_STEPS),
         (o.learning_rate > 0, "[optim] learning_rate", o.learning_rate, "above 0"),
         (o.max_steps >= 0, "[optim] max_steps", o.max_steps, "0 (epochs decide) or more"),
         (o.max_minutes >= 0, "[optim] max_minutes", o.max_minutes, "0 (no time limit) or more"),

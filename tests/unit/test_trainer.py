@@ -391,6 +391,36 @@ def test_config_errors_name_the_field(tmp_path):
     assert load_config("tiny", good).loss.acceleration == 0.25 and load_config("tiny", good).model.d_model == 32
 
 
+@pytest.mark.parametrize(
+    ("toml", "message"),
+    [
+        ("[model]\nheads = 0", r"\[model\] heads = 0: allowed 1 or more"),
+        ("[model]\nd_model = 0\nheads = 1", r"\[model\] d_model = 0: allowed a positive multiple"),
+        ("[model]\nfeedforward = 0", r"\[model\] feedforward = 0: allowed 1 or more"),
+        ("[model]\nmax_frames = 0", r"\[model\] max_frames = 0: allowed 1 or more"),
+        ("[optim]\nlog_every = 0", r"\[optim\] log_every = 0: allowed 1 or more"),
+        ("[optim]\nval_every = 0", r"\[optim\] val_every = 0: allowed 1 or more"),
+        ("[optim]\ncheckpoint_every = 0", r"\[optim\] checkpoint_every = 0: allowed 1 or more"),
+        ("[optim]\nepochs = 0", r"\[optim\] epochs = 0: allowed 1 or more"),
+        ("[optim]\nwarmup_steps = -5", r"\[optim\] warmup_steps = -5: allowed 0 or more"),
+        ("[optim]\nweight_decay = -1", r"\[optim\] weight_decay = -1.0: allowed 0 or more"),
+        ("[optim]\nseed = -1", r"\[optim\] seed = -1: allowed 0 or more"),
+        ("[data]\nsplit_seed = -1", r"\[data\] split_seed = -1: allowed 0 or more"),
+        ("[optim]\nlearning_rate = inf", r"\[optim\] learning_rate = inf: expected a finite number"),
+        ('[data]\nsplit = ["a", 0.5, 0.5]', r"\[data\] split = .*: expected a list of 3 finite numbers"),
+        ('[data]\nclean_motion = "lib"', r"\[data\] clean_motion = 'lib': expected a list of folder paths"),
+        ("[model]\ncausal = 1", r"\[model\] causal = 1: expected true or false"),
+    ],
+)
+def test_config_values_that_would_fail_mid_run_are_refused_naming_file_and_field(tmp_path, toml, message):
+    # each of these used to crash with a traceback (division by zero at the first logged step, torch's
+    # own message), train a degenerate model or go through unnoticed
+    bad = tmp_path / "bad.toml"
+    bad.write_text(toml + "\n")
+    with pytest.raises(ConfigError, match=rf"^{bad}: {message}"):
+        load_config("tiny", bad)
+
+
 def test_in_memory_is_refused_in_a_config_and_dropped_from_a_saved_one(tmp_path):
     from trainer.config import TrainConfig
 
