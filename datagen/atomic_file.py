@@ -23,6 +23,13 @@ def file_sha256(path: str | os.PathLike) -> str:
     return digest.hexdigest()
 
 
+def refuse_a_file_in_the_way(target: Path, named: str) -> None:
+    """Refuse, before any work, a ``target`` whose folder is a file (``named``: how it was given)."""
+    blocker = next((p for p in target.parents if p.exists() and not p.is_dir()), None)
+    if blocker is not None:
+        raise ValueError(f"{named}: {blocker} is a file, so {target} cannot be written")
+
+
 def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> Path:
     path = Path(path)
     tmp = temporary_sibling(path)

@@ -141,11 +141,17 @@ def run(args: argparse.Namespace) -> int:
 
 
 def run_video(args: argparse.Namespace) -> int:
+    from datagen.atomic_file import refuse_a_file_in_the_way
     from datagen.estimate.mediapipe_pose import make_estimator
     from datagen.estimate.video_stream import estimate_video
 
     if args.out.suffix != ".h5":
         raise ValueError(f"--out {args.out}: with --video, the stream file to write (ending in .h5)")
+    # made or refused now, not after the whole video has been decoded and estimated
+    if args.out.is_dir():
+        raise ValueError(f"--out {args.out}: is a folder; give the stream file to write, e.g. {args.out / 'clip.h5'}")
+    refuse_a_file_in_the_way(args.out, f"--out {args.out}")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     summary = estimate_video(
         args.video, args.out, make_estimator(args.estimator), args.fov, args.focal_mm, args.sensor_mm, args.fps
     )

@@ -103,6 +103,21 @@ def test_estimate_names_its_own_options(capsys, tmp_path):
     assert code == 2 and "--ops-per-variant 0: allowed 1 or more" in err, err
 
 
+def test_estimate_video_refuses_an_unwritable_out_before_decoding(capsys, tmp_path):
+    """The stream file's place was made only after the whole video was decoded and estimated."""
+    video = tmp_path / "clip.mp4"
+    video.write_bytes(b"not a video")  # never opened: the --out refusals come first
+    (tmp_path / "notes.txt").write_text("")
+    code, _, err = datagen(capsys, "estimate", "--video", video, "--out", tmp_path / "notes.txt" / "clip.h5")
+    assert code == 2 and f"notes.txt is a file, so {tmp_path}/notes.txt/clip.h5 cannot be written" in err, err
+    (tmp_path / "taken.h5").mkdir()
+    code, _, err = datagen(capsys, "estimate", "--video", video, "--out", tmp_path / "taken.h5")
+    assert code == 2 and "taken.h5: is a folder; give the stream file to write" in err, err
+    out = tmp_path / "new" / "deeper" / "clip.h5"
+    code, _, err = datagen(capsys, "estimate", "--video", video, "--out", out)
+    assert code == 2 and "OpenCV cannot open this video" in err and out.parent.is_dir()
+
+
 def test_shards_report_checks_its_options_and_makes_the_out_folder(capsys, tmp_path):
     shard = tmp_path / "example.h5"
     assert datagen(capsys, "shards", "example", shard, "--clips", "1", "--frames", "16")[0] == 0

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from datagen.atomic_file import write_bytes_atomic
+from datagen.atomic_file import refuse_a_file_in_the_way, write_bytes_atomic
 from trainer.refine.motion_input import InputClip
 from trainer.refine.smpl_layout import smpl24_to_smpl
 
@@ -170,7 +170,5 @@ def output_paths(out: str | os.PathLike, fmt: str, clips: list[InputClip], input
     for target in paths:
         if target.is_dir():
             raise ValueError(f"--out {out}: {target} is a folder; name a file or a folder to write into")
-        parent = next(p for p in (target.parent, *target.parent.parents) if p.exists() or p == Path(p.anchor))
-        if not parent.is_dir():
-            raise ValueError(f"--out {out}: {parent} is a file, so {target} cannot be written")
+        refuse_a_file_in_the_way(target, f"--out {out}")
     return paths
