@@ -86,6 +86,8 @@ MODEL ?= trainer/shipped_model/refiner.pt
 # the refiner this checkout ships (none until make model has shipped one)
 SHIPPED_MODEL := $(wildcard trainer/shipped_model/refiner.pt)
 MODEL_SHARDS ?=
+# a shipped model's baselines: in MODEL when it is the model's folder, else beside its refiner.pt
+MODEL_BASELINES = $(wildcard $(if $(wildcard $(MODEL:/=)/.),$(MODEL:/=)/,$(dir $(MODEL)))baselines.pt)
 HELDOUT_EVAL ?= build/heldout-eval
 # make model: the shipped refiner's recipe, retrained from make corpus (a prefix of MODEL_CORPUS_TASKS
 # tasks of each job: the corpus it was trained on): one run per MODEL_CONFIGS entry (in
@@ -292,7 +294,7 @@ model: $(STAMP)  ## retrain the shipped refiner's recipe (a run per MODEL_CONFIG
 heldout-eval: $(STAMP)  ## MODEL (default: the shipped refiner) on the held-out set (data/heldout, made by make heldout when missing) -> HELDOUT_EVAL
 	@test -f $(HELDOUT)/manifest.json || $(MAKE) --no-print-directory heldout
 	$(PY) -m trainer eval $(MODEL) --shards $(HELDOUT) $(MODEL_SHARDS) --split heldout --out $(HELDOUT_EVAL) \
-		$(if $(wildcard $(dir $(MODEL))baselines.pt),--baselines $(dir $(MODEL))baselines.pt)
+		$(if $(MODEL_BASELINES),--baselines $(MODEL_BASELINES))
 	$(PY) -m trainer headline $(HELDOUT_EVAL)
 
 # make refine's files, named after the video (or the frames folder); .NAME.video: the video its stream came from

@@ -200,6 +200,12 @@ def refused(*args) -> str:
     return plan.stderr
 
 
+@pytest.mark.parametrize("model", ["trainer/shipped_model", "trainer/shipped_model/", "trainer/shipped_model/refiner.pt"])
+def test_make_heldout_eval_finds_the_shipped_baselines_however_the_model_is_named(model):
+    # the folder once looked for trainer/baselines.pt, and without baselines eval refuses data/heldout alone
+    assert "--baselines trainer/shipped_model/baselines.pt" in dry_run("heldout-eval", f"MODEL={model}")
+
+
 def make_run(*args) -> subprocess.CompletedProcess:
     """A real run, for targets that stop (or skip their slow part) in their first lines."""
     return subprocess.run(
