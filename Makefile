@@ -76,6 +76,9 @@ CMU ?= $(wildcard ../shared/motions/cmu)
 HELDOUT_CMU_SUBJECT ?= 02
 CORPUS_CMU = $(filter-out $(CMU)/$(HELDOUT_CMU_SUBJECT)_%.bvh,$(wildcard $(CMU)/*.bvh))
 ESTIMATE_WORKERS ?= 1
+CORPUS_JOB_FILES = $(sort $(wildcard $(CORPUS_JOBS)/*.toml))
+# a job file's [motion] library
+job_library = $(PY) -c "import sys, tomllib; print(tomllib.load(open(sys.argv[1], 'rb'))['motion']['library'])"
 # make heldout: the fixed evaluation set, its shards committed in data/heldout/.
 HELDOUT ?= data/heldout
 HELDOUT_JOB ?= configs/heldout/heldout.toml
@@ -250,10 +253,18 @@ hdri_bank/manifest.json blender_assets/assets.json &: $(ASSET_SOURCES) | $(STAMP
 	@touch hdri_bank/manifest.json blender_assets/assets.json
 
 corpus: $(STAMP) assets  ## the training corpus: every job of CORPUS_JOBS rendered and estimated into CORPUS/shards, K pairs per render, resumable (CORPUS_TASKS=N: a prefix)
+	@test -n "$(CORPUS_JOB_FILES)" || { echo "make corpus: no job files (*.toml) in CORPUS_JOBS=$(CORPUS_JOBS)" >&2; exit 2; }
+# a job reading the libraries made here from another folder would render that folder's clips
+	@for job in $(CORPUS_JOB_FILES); do lib=$$($(job_library) $$job); case "$$lib" in */procedural-library|*/cmu-library) \
+		[ "$$(realpath -m "$$(dirname "$$lib")")" = "$$(realpath -m $(CORPUS))" ] || { echo "make corpus: $$job reads $$lib, \
+	not the library made in CORPUS=$(CORPUS); give CORPUS_JOBS jobs whose [motion] library (and output_root) are under it" >&2; exit 2; };; \
+		esac; done
 	$(PY) -m datagen motions generate --out $(CORPUS)/procedural-library --count $(CORPUS_PROCEDURAL) --seed 1400
 	$(if $(CMU),$(PY) -m datagen motions import $(CORPUS_CMU) --out $(CORPUS)/cmu-library,@echo "make corpus: no CMU clips (CMU= empty or ../shared/motions/cmu absent): procedural motion only")
-	@set -e; for job in $(sort $(wildcard $(CORPUS_JOBS)/*.toml)); do \
-		lib=$$($(PY) -c "import sys, tomllib; print(tomllib.load(open(sys.argv[1], 'rb'))['motion']['library'])" $$job); \
+	@set -e; for job in $(CORPUS_JOB_FILES); do \
+		lib=$$($(job_library) $$job); \
+		if [ -z "$(CMU)" ] && [ "$$(realpath -m "$$lib")" = "$$(realpath -m $(CORPUS)/cmu-library)" ]; then \
+			echo "== $$job: skipped (CMU= empty: its library is the CMU clips, even if an earlier run imported them)"; continue; fi; \
 		if [ "$$lib" != procedural ] && [ ! -f "$$lib/library.json" ]; then echo "== $$job: skipped (no motion library $$lib)"; continue; fi; \
 		echo "== $$job"; \
 		$(PY) -m datagen render run $$job --estimate $(CORPUS)/shards --estimate-workers $(ESTIMATE_WORKERS) \
@@ -307,7 +318,7 @@ refine: $(STAMP)  ## your footage -> MediaPipe -> the shipped refiner (or CKPT=r
 		{ echo "make refine: VIDEO='$(VIDEO)': make cannot pass a path with spaces; link or copy it to one without" >&2; exit 2; }
 	@test -z "$(CKPT)" || test -e "$(CKPT)" || \
 		{ echo "make refine: CKPT=$(CKPT): no such checkpoint file or run folder (leave CKPT out for the shipped refiner)" >&2; exit 2; }
-	@# MediaPipe is the slow part: its stream is kept while it is newer than the video it was made from
+# MediaPipe is the slow part: its stream is kept while it is newer than the video it was made from
 	@video=$$(realpath -m $(VIDEO)); \
 	if [ -e $(VIDEO) ] && [ $(REFINE_OUT).h5 -nt $(VIDEO) ] && [ "$$(cat $(REFINE_DIR)/.$(REFINE_NAME).video 2>/dev/null)" = "$$video" ]; then \
 		echo "make refine: $(REFINE_OUT).h5 is newer than $(VIDEO) and estimated from it: kept"; \

@@ -77,3 +77,42 @@ def test_make_corpus_resumes_after_sigkill_without_redoing_finished_tasks(tmp_pa
     assert check.returncode == 0, check.stdout.decode()[-2000:]
     assert re.search(r"pair-frames in \d+ s: \d+ pairs, \d+ pair-frames per hour", second.stdout), second.stdout[-2000:]
     assert "mediapipe-blazepose-full:" in second.stdout  # the shards report of the corpus
+
+
+def corpus_jobs(folder: Path, **libraries: str) -> Path:
+    """A CORPUS_JOBS folder: a tiny job per name, reading the given library folder."""
+    from datagen.farm.job import job_for_preset, job_toml
+
+    folder.mkdir()
+    for name, library in libraries.items():
+        base = job_for_preset("tiny", str(folder.parent / "renders"))
+        (folder / f"{name}.toml").write_text(
+            job_toml(replace(base, name=name, motion=replace(base.motion, library=library)))
+        )
+    return folder
+
+
+def make_corpus(*args) -> subprocess.CompletedProcess:
+    command = ["make", "-C", str(REPO), "corpus", f"VENV={Path(sys.prefix)}", "CMU=", "CORPUS_PROCEDURAL=1", *args]
+    return subprocess.run(command, capture_output=True, text=True, timeout=120)
+
+
+def test_make_corpus_refuses_jobs_reading_their_libraries_outside_corpus(tmp_path):
+    # CORPUS=elsewhere made the libraries there while the jobs read build/corpus's
+    jobs = corpus_jobs(tmp_path / "jobs", procedural=str(tmp_path / "other" / "procedural-library"))
+    result = make_corpus(f"CORPUS={tmp_path / 'corpus'}", f"CORPUS_JOBS={jobs}")
+    assert result.returncode == 2, result.stdout[-2000:]
+    assert (
+        f"reads {tmp_path}/other/procedural-library, not the library made in CORPUS={tmp_path}/corpus" in result.stderr
+    )
+    assert not (tmp_path / "corpus").exists()  # refused before any library is made
+
+
+def test_make_corpus_with_cmu_empty_skips_the_cmu_job_even_when_its_library_is_there(tmp_path):
+    corpus = tmp_path / "corpus"
+    (corpus / "cmu-library").mkdir(parents=True)
+    (corpus / "cmu-library" / "library.json").write_text("{}")  # an earlier run's import (never read here)
+    jobs = corpus_jobs(tmp_path / "jobs", cmu=str(corpus / "cmu-library"))
+    result = make_corpus(f"CORPUS={corpus}", f"CORPUS_JOBS={jobs}")
+    assert f"== {jobs}/cmu.toml: skipped (CMU= empty" in result.stdout, result.stdout[-2000:] + result.stderr[-2000:]
+    assert "render run" not in result.stdout
