@@ -274,6 +274,9 @@ corpus: $(STAMP) assets  ## the training corpus: every job of CORPUS_JOBS render
 
 heldout: $(STAMP) assets  ## the fixed held-out set (HELDOUT_JOB): library, render, K pairs per render, shards into HELDOUT with its job file and code version
 	@test -n "$(CMU)" || { echo "make heldout: needs the CMU clips (CMU=../shared/motions/cmu, subject 2): the committed $(HELDOUT)/ was made with them; evaluate on it as it is" >&2; exit 2; }
+	@lib=$$($(job_library) $(HELDOUT_JOB)) && [ "$$(realpath -m "$$lib")" = "$$(realpath -m $(HELDOUT_WORK)/library)" ] || \
+		{ echo "make heldout: $(HELDOUT_JOB) reads $$lib, not $(HELDOUT_WORK)/library, the one made here (HELDOUT_WORK=$(HELDOUT_WORK)); \
+	give HELDOUT_JOB a job whose [motion] library (and output_root) are under it" >&2; exit 2; }
 	$(PY) -m datagen motions import $(foreach c,$(HELDOUT_CMU),$(CMU)/$(c).bvh) --out $(HELDOUT_WORK)/library
 	$(PY) -m datagen motions generate --out $(HELDOUT_WORK)/library --category idle --count 5 --seed 9001
 	$(PY) -m datagen motions generate --out $(HELDOUT_WORK)/library --category locomotion --count 4 --seed 9002

@@ -116,3 +116,20 @@ def test_make_corpus_with_cmu_empty_skips_the_cmu_job_even_when_its_library_is_t
     result = make_corpus(f"CORPUS={corpus}", f"CORPUS_JOBS={jobs}")
     assert f"== {jobs}/cmu.toml: skipped (CMU= empty" in result.stdout, result.stdout[-2000:] + result.stderr[-2000:]
     assert "render run" not in result.stdout
+
+
+def test_make_heldout_refuses_a_job_reading_its_library_outside_heldout_work(tmp_path):
+    # HELDOUT_WORK=elsewhere made the library there while configs/heldout/heldout.toml read build/heldout's
+    work = tmp_path / "heldout"
+    command = [
+        "make",
+        "-C",
+        str(REPO),
+        "heldout",
+        f"VENV={Path(sys.prefix)}",
+        f"CMU={tmp_path}/cmu",
+        f"HELDOUT_WORK={work}",
+    ]
+    result = subprocess.run(command, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and f"reads build/heldout/library, not {work}/library" in result.stderr, result.stderr
+    assert not work.exists()
