@@ -365,6 +365,45 @@ def test_a_resumed_run_matches_an_uninterrupted_one(shard_dir, tmp_path, ema_dec
         assert "trained_model" not in a and "ema" not in a
 
 
+def _logged_steps(run: Path) -> tuple[list[int], list[int]]:
+    """The training steps metrics.jsonl and TensorBoard (as TensorBoard reads them) hold for the loss."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    rows = [json.loads(r) for r in (run / "metrics.jsonl").read_text().splitlines()]
+    events = EventAccumulator(str(run / "tensorboard"))
+    events.Reload()
+    return [r["step"] for r in rows if "split" not in r], [e.step for e in events.Scalars("train/loss")]
+
+
+def test_a_resumed_run_logs_each_step_once_in_metrics_and_tensorboard(shard_dir, tmp_path):
+    from trainer.train.fit import fit
+
+    config = tiny(checkpoint_every=6, log_every=1, val_every=6, warmup_steps=4)
+    fit([shard_dir], tmp_path / "run", config, max_steps=12)
+    # Killed just before its step-12 checkpoint: steps 7-12 logged, the step-6 checkpoint the latest.
+    checkpoints = tmp_path / "run" / "checkpoints"
+    (checkpoints / "step-00000012.pt").unlink()
+    (checkpoints / "latest").write_text("step-00000006.pt\n")
+    fit([shard_dir], tmp_path / "run", config, resume=True)
+    assert _logged_steps(tmp_path / "run") == (list(range(1, 13)), list(range(1, 13)))
+
+
+def test_a_new_run_where_an_earlier_start_left_no_checkpoint_replaces_its_logs(shard_dir, tmp_path, capsys):
+    from trainer.train.fit import fit
+
+    run = tmp_path / "run"
+    fit([shard_dir], run, tiny(log_every=1, val_every=2), max_steps=6)
+    # Killed before its first checkpoint (with another config): its logs and best.pt stay behind.
+    for checkpoint in (run / "checkpoints").glob("step-*.pt"):
+        checkpoint.unlink()
+    (run / "checkpoints" / "latest").unlink()
+    capsys.readouterr()
+    fit([shard_dir], run, tiny(log_every=1, val_every=100), max_steps=3)
+    assert "an earlier start stopped before its first checkpoint" in capsys.readouterr().err
+    assert _logged_steps(run) == ([1, 2, 3], [1, 2, 3])
+    assert torch.load(run / "checkpoints" / "best.pt", weights_only=False)["step"] == 3  # not the earlier start's
+
+
 def test_splits_keep_subjects_and_performers_apart():
     ids = [f"c{i}" for i in range(9)]
     subjects = ["s0", "s0", "s1", "s2", "s3", "s4", "s5", "s6", "s6"]

@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -29,7 +30,14 @@ from datagen.atomic_file import write_text_atomic
 from datagen.metrics import clip_metrics
 from datagen.rotations import rot6d_to_quat_wxyz
 from datagen.version import code_version
-from trainer.checkpoint import load_checkpoint, load_resumable, save_best_checkpoint, save_checkpoint
+from trainer.checkpoint import (
+    BEST,
+    checkpoint_dir,
+    load_checkpoint,
+    load_resumable,
+    save_best_checkpoint,
+    save_checkpoint,
+)
 from trainer.config import TrainConfig
 from trainer.model import RefinerNetwork, parameter_count
 from trainer.shipped_model import machine_description
@@ -154,11 +162,17 @@ def tell(rank: int, message: str) -> None:
 
 
 def resume_or_start(run: Path, resume: bool, warn: Callable[[str], None]) -> dict | None:
-    """The checkpoint to resume from, or None for a new run (refused where a run already is)."""
+    """The checkpoint to resume from, or None for a new run (refused where a run already is; said where
+    an earlier start stopped before its first checkpoint, whose logs the new run replaces)."""
     if resume:
         return load_resumable(run, warn)
-    if (run / "checkpoints" / "latest").exists():
+    folder = run / "checkpoints"
+    if (folder / "latest").exists() or any(folder.glob("step-*.pt")):
         raise ValueError(f"{run}: already holds a training run; pass --resume to continue it or choose another --out")
+    left = [name for name in ("metrics.jsonl", "tensorboard", f"checkpoints/{BEST}") if (run / name).exists()]
+    if left:
+        warn(f"{run}: an earlier start stopped before its first checkpoint; training starts over, replacing its "
+             f"{', '.join(left)}")  # fmt: skip
     return None
 
 
@@ -348,7 +362,8 @@ class StepLog:
 @contextmanager
 def open_run_folder(t: Training, resumed_at: int | None) -> Iterator[StepLog]:
     """Rank 0 writes config.json and split.json and opens metrics.jsonl and TensorBoard; a resumed
-    run's rows past its checkpoint (``resumed_at``) are dropped from metrics.jsonl, to be redone."""
+    run's rows past its checkpoint (``resumed_at``) are dropped from both, to be redone, and a new
+    run starts both afresh."""
     if t.rank != 0:
         yield StepLog()
         return
@@ -356,14 +371,21 @@ def open_run_folder(t: Training, resumed_at: int | None) -> Iterator[StepLog]:
     write_text_atomic(t.run / "config.json", json.dumps(t.config.to_dict(), indent=1) + "\n")
     write_text_atomic(t.run / "split.json", json.dumps(t.split, indent=1) + "\n")
     metrics_path = t.run / "metrics.jsonl"
-    if resumed_at is not None and metrics_path.is_file():
+    if resumed_at is None:  # a new run: nothing an earlier start without a checkpoint logged is kept
+        metrics_path.unlink(missing_ok=True)
+        (checkpoint_dir(t.run) / BEST).unlink(missing_ok=True)
+        shutil.rmtree(t.run / "tensorboard", ignore_errors=True)
+    elif metrics_path.is_file():
         rows = metrics_path.read_text().splitlines()
         kept = [line for line in rows if line and json.loads(line)["step"] <= resumed_at]
         write_text_atomic(metrics_path, "".join(line + "\n" for line in kept))
     from torch.utils.tensorboard import SummaryWriter
 
     with open(metrics_path, "a") as metrics:
-        tensorboard = SummaryWriter(str(t.run / "tensorboard"))
+        # A resumed run's purge_step makes TensorBoard drop what the interrupted one logged past the
+        # checkpoint, as metrics.jsonl drops those rows: those steps are done again.
+        purge = None if resumed_at is None else resumed_at + 1
+        tensorboard = SummaryWriter(str(t.run / "tensorboard"), purge_step=purge)
         yield StepLog(metrics, tensorboard)
         # Closed after a finished run only: after a failure (a full disk) its flush could fail too and hide why.
         tensorboard.close()
