@@ -319,6 +319,10 @@ refine: $(STAMP)  ## your footage -> MediaPipe -> the shipped refiner (or CKPT=r
 		{ echo "make refine: give VIDEO=clip.mp4 (or a folder of frames); CKPT=a run folder or checkpoint replaces the shipped refiner" >&2; exit 2; }
 	@test "$(words $(VIDEO))" = 1 || \
 		{ echo "make refine: VIDEO='$(VIDEO)': make cannot pass a path with spaces; link or copy it to one without" >&2; exit 2; }
+	@$(PY) -c "import sys; from pathlib import Path; from trainer.refine import motion_input as m; \
+		sys.exit(Path(sys.argv[1]).suffix.lower() in m.SHARD_SUFFIXES + m.BVH_SUFFIXES + m.MAPPING_SUFFIXES)" $(VIDEO) || \
+		{ echo "make refine: VIDEO=$(VIDEO) is motion already, not footage (a video or a folder of frames):" \
+		"$(PY) -m trainer refine $(CKPT) $(VIDEO) --out $(REFINE_OUT).bvh refines it" >&2; exit 2; }
 	@test -z "$(CKPT)" || test -e "$(CKPT)" || \
 		{ echo "make refine: CKPT=$(CKPT): no such checkpoint file or run folder (leave CKPT out for the shipped refiner)" >&2; exit 2; }
 # MediaPipe is the slow part: its stream is kept while it is newer than the video it was made from

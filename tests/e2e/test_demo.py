@@ -221,6 +221,9 @@ def test_make_refine_refuses_a_bad_video_or_ckpt_before_mediapipe(tmp_path):
     missing = make_run("refine", f"VIDEO={video}", f"CKPT={tmp_path}/no-run", f"REFINE_DIR={tmp_path}/out")
     assert missing.returncode == 2 and f"CKPT={tmp_path}/no-run: no such checkpoint" in missing.stderr
     assert "datagen estimate" not in missing.stdout and not (tmp_path / "out").exists()
+    motion = make_run("refine", f"VIDEO={tmp_path}/take.npz", f"REFINE_DIR={tmp_path}/out")  # once: OpenCV's refusal
+    assert motion.returncode == 2 and "is motion already, not footage" in motion.stderr, motion.stderr
+    assert f"trainer refine  {tmp_path}/take.npz --out {tmp_path}/out/take.bvh" in motion.stderr
 
 
 def test_make_refine_keeps_the_stream_of_an_unchanged_video(tmp_path):
