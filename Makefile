@@ -151,7 +151,7 @@ help:  ## list the targets and their variables
 	@echo "           PRESET=$(PRESET) CONFIG=$(CONFIG) STEPS=$(STEPS) MINUTES=$(MINUTES) RUN=$(RUN) TRAIN_SHARDS='$(TRAIN_SHARDS)'"
 	@echo "           EVAL_SHARDS='$(EVAL_SHARDS)' SPLIT=$(SPLIT) SMOOTHNET_STEPS=$(SMOOTHNET_STEPS) REPORT=$(REPORT)"
 	@echo "  corpus and held-out set: CORPUS=$(CORPUS) CORPUS_JOBS=$(CORPUS_JOBS) CORPUS_TASKS=$(CORPUS_TASKS) (empty: all)"
-	@echo "           CORPUS_PROCEDURAL=$(CORPUS_PROCEDURAL) CMU=$(CMU) ESTIMATE_WORKERS=$(ESTIMATE_WORKERS)"
+	@echo "           CORPUS_PROCEDURAL=$(CORPUS_PROCEDURAL) CMU=$(CMU) HELDOUT_CMU_SUBJECT=$(HELDOUT_CMU_SUBJECT) (not in the corpus) ESTIMATE_WORKERS=$(ESTIMATE_WORKERS)"
 	@echo "           HELDOUT=$(HELDOUT) HELDOUT_JOB=$(HELDOUT_JOB) HELDOUT_WORK=$(HELDOUT_WORK)"
 	@echo "  the shipped refiner (make model, make heldout-eval): MODEL_CONFIGS="$(MODEL_CONFIGS)" MODEL_CORPUS_TASKS=$(MODEL_CORPUS_TASKS)"
 	@echo "           MODEL_RUN=$(MODEL_RUN) MODEL_REPORT=$(MODEL_REPORT) MODEL_NOTES=$(MODEL_NOTES) SHIP_TO=$(SHIP_TO)"
@@ -367,7 +367,7 @@ simulate: $(if $(filter-out 0,$(SIM_CLIPS)),calibrate)  ## SIM_CLIPS pairs from 
 		--clips $(SIM_CLIPS) --frames $(SIM_FRAMES) --faithful-only $(WORK)/simulator_check.json,@echo "make simulate: SIM_CLIPS=0: no simulated pairs")
 
 train: $(STAMP)  ## train a PRESET refiner (CONFIG=file.toml STEPS=N MINUTES=M) on TRAIN_SHARDS into RUN; a stopped run resumes
-	$(if $(wildcard $(RUN)/checkpoints/latest),@echo "make train: $(RUN) holds a run: resuming it with its own config (PRESET, CONFIG and STEPS apply to a new RUN)")
+	$(if $(wildcard $(RUN)/checkpoints/latest),@echo "make train: $(RUN) holds a run: resuming it with its own config (PRESET, CONFIG, STEPS and MINUTES apply to a new RUN)")
 	$(PY) -m trainer fit --shards $(TRAIN_SHARDS) --out $(RUN) $(if $(wildcard $(RUN)/checkpoints/latest),--resume,\
 		--preset $(PRESET) $(if $(CONFIG),--config $(CONFIG)) $(if $(STEPS),--max-steps $(STEPS)) $(if $(MINUTES),--max-minutes $(MINUTES)))
 

@@ -200,6 +200,19 @@ def refused(*args) -> str:
     return plan.stderr
 
 
+def test_make_help_lists_every_variable_a_user_can_set():
+    helped = subprocess.run(["make", "-s", "-C", str(REPO), "help"], capture_output=True, text=True, timeout=60).stdout
+    settable = re.findall(r"^([A-Z_]+) \?=", (REPO / "Makefile").read_text(), re.M)
+    assert settable and [v for v in settable if not re.search(rf"\b{v}=", helped)] == []
+
+
+def test_make_train_on_a_started_run_names_every_variable_it_ignores(tmp_path):
+    (tmp_path / "run" / "checkpoints").mkdir(parents=True)
+    (tmp_path / "run" / "checkpoints" / "latest").write_text("step-00000010.pt")
+    plan = dry_run("train", f"RUN={tmp_path / 'run'}", "MINUTES=5")
+    assert "PRESET, CONFIG, STEPS and MINUTES apply to a new RUN" in plan and "--max-minutes" not in plan
+
+
 @pytest.mark.parametrize("model", ["trainer/shipped_model", "trainer/shipped_model/", "trainer/shipped_model/refiner.pt"])
 def test_make_heldout_eval_finds_the_shipped_baselines_however_the_model_is_named(model):
     # the folder once looked for trainer/baselines.pt, and without baselines eval refuses data/heldout alone
