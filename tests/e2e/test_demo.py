@@ -213,7 +213,9 @@ def test_make_train_on_a_started_run_names_every_variable_it_ignores(tmp_path):
     assert "PRESET, CONFIG, STEPS and MINUTES apply to a new RUN" in plan and "--max-minutes" not in plan
 
 
-@pytest.mark.parametrize("model", ["trainer/shipped_model", "trainer/shipped_model/", "trainer/shipped_model/refiner.pt"])
+@pytest.mark.parametrize(
+    "model", ["trainer/shipped_model", "trainer/shipped_model/", "trainer/shipped_model/refiner.pt"]
+)
 def test_make_heldout_eval_finds_the_shipped_baselines_however_the_model_is_named(model):
     # the folder once looked for trainer/baselines.pt, and without baselines eval refuses data/heldout alone
     assert "--baselines trainer/shipped_model/baselines.pt" in dry_run("heldout-eval", f"MODEL={model}")
