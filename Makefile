@@ -132,7 +132,7 @@ $(foreach g,$(MAKECMDGOALS),$(foreach v,$(paths_$(g)),$(if $(strip $($(v))),,\
 	$(error make $(g): $(v) is empty: give it a path, or leave it out for its default))))
 
 .DEFAULT_GOAL := help
-.PHONY: help setup lint test test-fast demo bench clean assets refine datagen estimate calibrate simulate train eval all \
+.PHONY: help setup lint test test-fast demo bench clean distclean assets refine datagen estimate calibrate simulate train eval all \
 	corpus heldout heldout-eval model
 .NOTPARALLEL:
 
@@ -283,12 +283,15 @@ heldout: $(STAMP) assets  ## the fixed held-out set (HELDOUT_JOB): library, rend
 	$(PY) -m datagen motions generate --out $(HELDOUT_WORK)/library --category dynamic --count 3 --seed 9003
 	$(PY) -m datagen motions generate --out $(HELDOUT_WORK)/library --category edge-case --count 5 --seed 9004
 	$(PY) -m datagen render run $(HELDOUT_JOB) --estimate $(HELDOUT_WORK)/shards --estimate-workers $(ESTIMATE_WORKERS) $(RUN_ARGS)
-	mkdir -p $(HELDOUT)
-	rm -f $(HELDOUT)/shard-*.h5
-	cp $(HELDOUT_WORK)/shards/shard-*.h5 $(HELDOUT_WORK)/shards/manifest.json $(HELDOUT)/
-	cp $(HELDOUT_JOB) $(HELDOUT)/job.toml
-	$(PY) -c "from datagen.version import code_version; print(code_version())" > $(HELDOUT)/code_version.txt
-	$(PY) -m datagen shards report $(HELDOUT) | tee $(HELDOUT)/report.txt
+# staged beside HELDOUT and swapped in whole: an interrupted copy never leaves a held-out set missing shards
+	rm -rf $(HELDOUT).new $(HELDOUT).old && mkdir -p $(HELDOUT).new
+	cp $(HELDOUT_WORK)/shards/shard-*.h5 $(HELDOUT_WORK)/shards/manifest.json $(HELDOUT).new/
+	cp $(HELDOUT_JOB) $(HELDOUT).new/job.toml
+	$(PY) -c "from datagen.version import code_version; print(code_version())" > $(HELDOUT).new/code_version.txt
+	$(PY) -m datagen shards report $(HELDOUT).new > $(HELDOUT).new/report.txt
+	if [ -e $(HELDOUT) ]; then mv $(HELDOUT) $(HELDOUT).old; fi
+	mv $(HELDOUT).new $(HELDOUT) && rm -rf $(HELDOUT).old
+	@cat $(HELDOUT)/report.txt
 
 model: $(STAMP)  ## retrain the shipped refiner's recipe (a run per MODEL_CONFIGS, averaged by trainer ensemble) on make corpus's first MODEL_CORPUS_TASKS tasks a job, tune its detail gain and heading correction on validation, score on the held-out set, ship into SHIP_TO
 	@$(MAKE) --no-print-directory corpus CORPUS_TASKS=$(MODEL_CORPUS_TASKS)
@@ -386,5 +389,16 @@ all: assets datagen estimate calibrate simulate train eval  ## regenerate everyt
 bench: $(STAMP)  ## run every benchmark in benchmarks/ and write benchmarks/results.json
 	$(PY) benchmarks/run_all.py --out benchmarks/results.json
 
-clean:  ## remove build outputs (keeps .venv)
-	rm -rf build .pytest_cache .hypothesis .ruff_cache .import_linter_cache .grimp_cache
+# the corpus's and the held-out set's renders take hours to remake: clean keeps them, distclean does not
+KEPT_BY_CLEAN = $(realpath $(CORPUS) $(HELDOUT_WORK))
+TOOL_CACHES = .pytest_cache .hypothesis .ruff_cache .import_linter_cache .grimp_cache
+clean:  ## remove build outputs but CORPUS and HELDOUT_WORK, folders of build/ (their renders take hours; make distclean removes them too); keeps .venv
+	@for path in build/* build/.[!.]*; do \
+		[ -e "$$path" ] || continue; \
+		case " $(KEPT_BY_CLEAN) " in *" $$(realpath "$$path") "*) echo "make clean: kept $$path (make distclean removes it)";; \
+		*) rm -rf "$$path";; esac; \
+	done
+	rm -rf $(TOOL_CACHES)
+
+distclean:  ## make clean, and the renders it keeps (CORPUS, HELDOUT_WORK): all of build/; keeps .venv
+	rm -rf build $(TOOL_CACHES)

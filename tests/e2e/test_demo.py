@@ -362,3 +362,33 @@ def test_the_cheap_benchmarks_run_and_print_json(script, args, keys):
                 errors.append(m["mpjpe_mm"] * c.num_frames)
                 frames.append(c.num_frames)
         assert figures["table"]["all"]["raw"]["mpjpe_mm"] == pytest.approx(sum(errors) / sum(frames), rel=1e-6)
+
+
+def test_make_clean_keeps_the_renders_and_distclean_removes_them(tmp_path):
+    # make clean once removed build/ whole, the corpus's hours of renders with it
+    build = tmp_path / "build"
+    for folder in ("corpus/renders", "heldout/shards", "model/run", "demo"):
+        (build / folder).mkdir(parents=True)
+    (build / "corpus" / "renders" / "frame.exr").write_text("x")
+    (build / "demo.log").write_text("x")
+
+    def make(target: str) -> str:
+        command = ["make", "-C", str(tmp_path), "-f", str(REPO / "Makefile"), f"VENV={Path(sys.prefix)}", target]
+        result = subprocess.run(command, capture_output=True, text=True, timeout=60)
+        assert result.returncode == 0, result.stderr
+        return result.stdout
+
+    cleaned = make("clean")
+    assert sorted(p.name for p in build.iterdir()) == ["corpus", "heldout"]
+    assert (build / "corpus" / "renders" / "frame.exr").is_file() and "kept build/corpus" in cleaned
+    assert "kept build/heldout" in make("clean")  # a second clean keeps them again
+    make("distclean")
+    assert not build.exists()
+
+
+def test_make_heldout_swaps_the_new_set_in_whole():
+    # it removed data/heldout's shards before copying the new ones: an interrupted copy left none
+    plan = dry_run("heldout", "CMU=/cmu")
+    assert "rm -f data/heldout/shard-" not in plan
+    staged = plan.index("cp build/heldout/shards/shard-*.h5 build/heldout/shards/manifest.json data/heldout.new/")
+    assert staged < plan.index("mv data/heldout.new data/heldout")
