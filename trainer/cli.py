@@ -146,12 +146,20 @@ def add_recipe_arguments(parser: argparse.ArgumentParser, default_preset: str) -
     parser.add_argument(
         "--preset",
         choices=tuple(PRESETS),
-        default=default_preset,
         help=f"model size and recipe (default {default_preset}; tiny for tests and CPU demos)",
     )
     parser.add_argument(
         "--config", type=Path, metavar="FILE.toml", help="overrides of the preset ([model] [data] [optim] [loss])"
     )
+    # None when not given, so that `fit --resume` can tell a recipe asked for from the default
+    parser.set_defaults(default_preset=default_preset)
+
+
+def recipe_config(args: argparse.Namespace):
+    """The config ``--preset`` (or the command's default) and ``--config`` make."""
+    from trainer.config import load_config
+
+    return load_config(args.preset or args.default_preset, args.config)
 
 
 def main(argv: list[str] | None = None) -> int:

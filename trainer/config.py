@@ -333,6 +333,15 @@ def validate(config: TrainConfig, where: str = "<config>") -> None:
             raise ConfigError(f"{where}: {name} = {value!r}: allowed {allowed}")
 
 
+def config_differences(a: TrainConfig, b: TrainConfig) -> list[str]:
+    """Each field where ``a`` and ``b`` differ, as ``[table] field = A, not B``."""
+    da, db = a.to_dict(), b.to_dict()
+    out = [f"preset = {a.preset!r}, not {b.preset!r}"] if a.preset != b.preset else []
+    for name in TABLES:
+        out += [f"[{name}] {k} = {v!r}, not {db[name][k]!r}" for k, v in da[name].items() if v != db[name][k]]
+    return out
+
+
 def load_config(preset: str = "small", path: str | Path | None = None) -> TrainConfig:
     """The preset, overridden by the TOML file at ``path`` when given."""
     if preset not in PRESETS:

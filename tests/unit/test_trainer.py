@@ -404,6 +404,27 @@ def test_a_new_run_where_an_earlier_start_left_no_checkpoint_replaces_its_logs(s
     assert torch.load(run / "checkpoints" / "best.pt", weights_only=False)["step"] == 3  # not the earlier start's
 
 
+def test_resume_takes_the_same_command_again_and_refuses_another_recipe_or_other_shards(shard_dir, tmp_path, capsys):
+    from trainer.cli import main as trainer_main
+
+    recipe = tmp_path / "recipe.toml"
+    recipe.write_text("[optim]\nlog_every = 2\n")
+    command = ["fit", "--shards", str(shard_dir), "--out", str(tmp_path / "run"), "--preset", "tiny"]
+    command += ["--config", str(recipe), "--max-steps", "4"]
+    assert trainer_main(command) == 0
+    capsys.readouterr()
+    assert trainer_main([*command, "--resume"]) == 0  # a killed run: the same command with --resume
+    assert trainer_main([*command[:-1], "8", "--resume"]) == 0
+    assert "--max-steps 8 ignored: a resumed run keeps its length (4 steps)" in capsys.readouterr().err
+    assert trainer_main([*command[:5], "--preset", "small", "--resume"]) == 2  # it was silently ignored
+    assert "--preset/--config make another (the run's preset = 'tiny', not 'small'" in capsys.readouterr().err
+    other = tmp_path / "other"
+    other.mkdir()
+    write_example_shard(other / "shard.h5", 12, num_frames=48, seed=1, first=100)
+    assert trainer_main(["fit", "--shards", str(other), "--out", str(tmp_path / "run"), "--resume"]) == 2
+    assert "these shards lack" in capsys.readouterr().err  # not "no training windows"
+
+
 def test_splits_keep_subjects_and_performers_apart():
     ids = [f"c{i}" for i in range(9)]
     subjects = ["s0", "s0", "s1", "s2", "s3", "s4", "s5", "s6", "s6"]

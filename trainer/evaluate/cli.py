@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 from datagen.categories import CATEGORIES
-from trainer.cli import add_recipe_arguments
+from trainer.cli import add_recipe_arguments, recipe_config
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -281,7 +281,6 @@ def add_ablate_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_ablate(args: argparse.Namespace) -> int:
-    from trainer.config import load_config
     from trainer.evaluate.ablate import run_ablation
 
     if args.max_steps < 1:
@@ -289,7 +288,7 @@ def run_ablate(args: argparse.Namespace) -> int:
     table = run_ablation(
         args.shards,
         args.out,
-        load_config(args.preset, args.config),
+        recipe_config(args),
         args.max_steps,
         on_run=lambda name: print(f"training {name}", file=sys.stderr),
     )

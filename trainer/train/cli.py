@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from trainer.cli import add_recipe_arguments
+from trainer.cli import add_recipe_arguments, recipe_config
 from trainer.config import BAD_SHARDS
 
 
@@ -31,7 +31,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="size a new run by time: it measures its first steps and trains only as many as fit M minutes "
         "(the schedule follows that length); overrides [optim] max_minutes",
     )
-    p.add_argument("--resume", action="store_true", help="continue the run in --out from its latest checkpoint")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run in --out from its latest checkpoint, with its own config and length (--preset and "
+        "--config, when given, must make the run's config; --max-steps and --max-minutes are ignored, with a warning)",
+    )
     p.add_argument(
         "--init",
         type=Path,
@@ -51,16 +56,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from trainer.config import load_config
     from trainer.train.fit import fit
 
     if args.max_steps is not None and args.max_steps < 0:
         raise ValueError(f"--max-steps {args.max_steps}: allowed 0 or more")
     if args.max_minutes is not None and args.max_minutes <= 0:
         raise ValueError(f"--max-minutes {args.max_minutes}: allowed above 0")
-    if args.resume and (args.init or args.config):
-        raise ValueError("--resume continues a run with its own config and weights: drop --init and --config")
-    config = load_config(args.preset, args.config)
+    if args.resume and args.init:
+        raise ValueError("--resume continues a run with its own weights: drop --init")
+    config = recipe_config(args)
     bar = None
 
     def step(done: int, total: int, row: dict) -> None:
@@ -77,6 +81,8 @@ def run(args: argparse.Namespace) -> int:
         args.out,
         config,
         resume=args.resume,
+        # the same command again with --resume is fine; a recipe other than the run's is refused
+        resume_recipe_given=args.preset is not None or args.config is not None,
         init=args.init,
         max_steps=args.max_steps,
         on_step=step,

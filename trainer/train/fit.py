@@ -38,7 +38,7 @@ from trainer.checkpoint import (
     save_best_checkpoint,
     save_checkpoint,
 )
-from trainer.config import TrainConfig
+from trainer.config import TrainConfig, config_differences
 from trainer.model import RefinerNetwork, parameter_count
 from trainer.shipped_model import machine_description
 from trainer.train.dataset import LoadedShards, WindowDataset, collate, load_shards
@@ -60,6 +60,7 @@ def fit(
     on_step: Callable[[int, int, dict], None] | None = None,
     bad_shards: str | None = None,
     max_minutes: float | None = None,
+    resume_recipe_given: bool = False,
 ) -> dict:
     """Train a refiner on ``shards`` into ``run``; returns a summary.
 
@@ -68,16 +69,34 @@ def fit(
     ("refuse" or "skip") overrides ``[data] bad_shards``, a resumed run's too. ``max_minutes``
     (``--max-minutes``, or ``[optim] max_minutes``) sizes a new run by time: after its first
     steps it shortens the run to the steps that fit, the schedule following the new length.
+    A resume keeps the run's config; with ``resume_recipe_given`` (``--preset``/``--config`` on the
+    command line) ``config`` must be that config, else it is refused naming what differs.
     """
     run = Path(run)
     rank, world = join_process_group()
     warn = lambda message: tell(rank, f"warning: {message}")
     state = resume_or_start(run, resume, warn)
     if state is not None:
-        config = TrainConfig.from_dict(state["config"], f"{state['path']} (config)")
+        resumed = TrainConfig.from_dict(state["config"], f"{state['path']} (config)")
+        if resume_recipe_given and resumed != config:
+            differences = config_differences(resumed, config)
+            raise ValueError(
+                f"{run}: --resume continues the run with its own config, and --preset/--config make another "
+                f"(the run's {'; '.join(differences[:3])}{'; ...' if len(differences) > 3 else ''}): drop them to "
+                f"resume, or give another --out for a new run (--init {run} starts it from these weights)"
+            )
+        config = resumed
     data = load_shards(shards, bad_shards or config.data.bad_shards, warn=warn)
     split = state["split"] if state is not None else split_by_identity(data, config)
+    if state is not None:
+        check_resumed_clips(run, data, split, warn)
     t = start_training(run, config, data, split, state, init, max_steps, rank, world)
+    if state is not None and max_steps is not None and max_steps != t.total:
+        warn(f"--max-steps {max_steps} ignored: a resumed run keeps its length ({t.total} steps); to train "
+             f"further, start a new run from its weights (--init {run})")  # fmt: skip
+    if state is not None and max_minutes is not None:
+        warn(f"--max-minutes {max_minutes:g} ignored: a resumed run keeps the length its first start set "
+             f"({t.total} steps)")  # fmt: skip
     o = config.optim
     with open_run_folder(t, resumed_at=None if state is None else t.step) as log:
         started, samples = time.perf_counter(), 0
@@ -174,6 +193,23 @@ def resume_or_start(run: Path, resume: bool, warn: Callable[[str], None]) -> dic
         warn(f"{run}: an earlier start stopped before its first checkpoint; training starts over, replacing its "
              f"{', '.join(left)}")  # fmt: skip
     return None
+
+
+def check_resumed_clips(run: Path, data: LoadedShards, split: dict, warn: Callable[[str], None]) -> None:
+    """A resumed run needs every training and validation clip it was split with (else it would go on
+    silently on fewer, or say it has no windows); clips its split never saw are said and left out."""
+    loaded = {c.clip_id for c in data.clips}
+    needed = [c for c in (*split["train"], *split["val"]) if c not in loaded]
+    if needed:
+        raise ValueError(
+            f"{run}: these shards lack {len(needed)} of the run's {len(split['train']) + len(split['val'])} "
+            f"training and validation clips (e.g. {needed[0]}): resume with the shards it was trained from "
+            f"({run / 'split.json'} lists its clips)"
+        )
+    unsplit = len(loaded - {c for part in split.values() for c in part})
+    if unsplit:
+        warn(f"{unsplit} clips of these shards are not in the run's split (it was made without them) and are "
+             f"left out: new data needs a new run")  # fmt: skip
 
 
 def split_by_identity(data: LoadedShards, config: TrainConfig) -> dict[str, list[str]]:
