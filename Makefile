@@ -108,6 +108,16 @@ define fit_model_member
 		$(if $(wildcard $(call model_member,$(1))/checkpoints/latest),--resume,--config $(1))
 
 endef
+# A step of make model after the fits: kept when its output ($(1)) is newer than its inputs ($(2)) and was
+# made by the same command ($(3), recorded in MODEL_RUN/.NAME.command), so a rerun after a failure goes on
+# where it stopped (and does not ship again, which would change the shipped file's SHA-256).
+define model_step
+	@cmd='$(strip $(3))'; record=$(MODEL_RUN)/.$(notdir $(1)).command; \
+	if [ -f $(1) ] && newer=$$(find $(2) -newer $(1)) && [ -z "$$newer" ] && [ "$$(cat $$record 2>/dev/null)" = "$$cmd" ]; then \
+		echo "make model: $(1) kept (newer than its inputs, made by the same command)"; \
+	else echo "$$cmd"; $(3) && echo "$$cmd" > $$record; fi
+
+endef
 MODEL_REPORT ?= build/model/heldout-report
 MODEL_NOTES ?= configs/model_card_notes.json
 SHIP_TO ?= trainer/shipped_model
@@ -297,15 +307,19 @@ model: $(STAMP)  ## retrain the shipped refiner's recipe (a run per MODEL_CONFIG
 	@$(MAKE) --no-print-directory corpus CORPUS_TASKS=$(MODEL_CORPUS_TASKS)
 	@test -f $(HELDOUT)/manifest.json || $(MAKE) --no-print-directory heldout
 	$(foreach c,$(MODEL_CONFIGS),$(call fit_model_member,$(c)))
-	$(if $(word 2,$(MODEL_CONFIGS)),$(PY) -m trainer ensemble $(MODEL_MEMBERS) --out $(MODEL_RUN)/ensemble.pt)
-	$(PY) -m trainer tune-detail $(MODEL_CHOSEN) --shards $(CORPUS)/shards --out $(MODEL_RUN)/detail-tuned.pt \
-		--min-speed-ratio 0.8 --speed-category locomotion
-	$(PY) -m trainer tune-heading $(MODEL_RUN)/detail-tuned.pt --shards $(CORPUS)/shards --out $(MODEL_RUN)/tuned.pt
-	$(PY) -m trainer eval $(MODEL_RUN)/tuned.pt --shards $(CORPUS)/shards $(HELDOUT) --split heldout --out $(MODEL_REPORT)
-	$(PY) -m trainer ship $(MODEL_RUN)/tuned.pt --corpus $(CORPUS)/shards \
+	$(if $(word 2,$(MODEL_CONFIGS)),$(call model_step,$(MODEL_RUN)/ensemble.pt,$(MODEL_MEMBERS),\
+		$(PY) -m trainer ensemble $(MODEL_MEMBERS) --out $(MODEL_RUN)/ensemble.pt))
+	$(call model_step,$(MODEL_RUN)/detail-tuned.pt,$(MODEL_CHOSEN),$(PY) -m trainer tune-detail $(MODEL_CHOSEN) \
+		--shards $(CORPUS)/shards --out $(MODEL_RUN)/detail-tuned.pt --min-speed-ratio 0.8 --speed-category locomotion)
+	$(call model_step,$(MODEL_RUN)/tuned.pt,$(MODEL_RUN)/detail-tuned.pt,\
+		$(PY) -m trainer tune-heading $(MODEL_RUN)/detail-tuned.pt --shards $(CORPUS)/shards --out $(MODEL_RUN)/tuned.pt)
+	$(call model_step,$(MODEL_REPORT)/metrics.json,$(MODEL_RUN)/tuned.pt,\
+		$(PY) -m trainer eval $(MODEL_RUN)/tuned.pt --shards $(CORPUS)/shards $(HELDOUT) --split heldout --out $(MODEL_REPORT))
+	$(call model_step,$(SHIP_TO)/refiner.pt,$(MODEL_RUN)/tuned.pt $(MODEL_REPORT)/metrics.json,\
+		$(PY) -m trainer ship $(MODEL_RUN)/tuned.pt --corpus $(CORPUS)/shards \
 		--corpus-recipe "make corpus CORPUS_TASKS=$(MODEL_CORPUS_TASKS) (configs/corpus/*.toml, the first $(MODEL_CORPUS_TASKS) tasks of each job)" \
 		--heldout-report $(MODEL_REPORT) --heldout-command "make model (trainer eval MODEL_RUN/tuned.pt --shards CORPUS $(HELDOUT) --split heldout)" \
-		--notes $(MODEL_NOTES) --out $(SHIP_TO)
+		--notes $(MODEL_NOTES) --out $(SHIP_TO))
 	$(PY) -m trainer headline $(MODEL_REPORT)
 
 heldout-eval: $(STAMP)  ## MODEL (default: the shipped refiner) on the held-out set (data/heldout, made by make heldout when missing) -> HELDOUT_EVAL

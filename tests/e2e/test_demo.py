@@ -392,3 +392,27 @@ def test_make_heldout_swaps_the_new_set_in_whole():
     assert "rm -f data/heldout/shard-" not in plan
     staged = plan.index("cp build/heldout/shards/shard-*.h5 build/heldout/shards/manifest.json data/heldout.new/")
     assert staged < plan.index("mv data/heldout.new data/heldout")
+
+
+def test_a_make_model_step_is_kept_while_newer_than_its_inputs_and_made_by_the_same_command(tmp_path):
+    # make model redid the ensemble, both tunings, the eval and the ship on every rerun after a failure
+    (tmp_path / "steps.mk").write_text("step:\n\t$(call model_step,$(OUT),$(IN),$(COMMAND))\n")
+    source, out = tmp_path / "in.pt", tmp_path / "out.pt"
+    source.write_text("1")
+
+    def step(command: str) -> subprocess.CompletedProcess:
+        makefiles = ["-f", str(REPO / "Makefile"), "-f", str(tmp_path / "steps.mk")]
+        variables = [f"MODEL_RUN={tmp_path}", f"OUT={out}", f"IN={source}", f"COMMAND={command}"]
+        return subprocess.run(["make", "-s", *makefiles, "step", *variables], capture_output=True, text=True)
+
+    assert step(f"cp {source} {out}").returncode == 0 and out.read_text() == "1"
+    kept = step(f"cp {source} {out}")
+    assert f"{out} kept" in kept.stdout and f"cp {source} {out}" not in kept.stdout
+    source.write_text("2")  # a newer input: made again
+    later = out.stat().st_mtime + 10
+    os.utime(source, (later, later))
+    assert step(f"cp {source} {out}").returncode == 0 and out.read_text() == "2"
+    assert f"cp -f {source} {out}" in step(f"cp -f {source} {out}").stdout  # another command: made again
+    failed = step("false")
+    assert failed.returncode != 0
+    assert "kept" not in step("false").stdout  # a failed command is not recorded as made
