@@ -51,7 +51,7 @@ def add_ensemble_parser(subparsers) -> None:
     p.add_argument("checkpoints", nargs="+", metavar="CKPT")
     p.add_argument("--out", type=Path, required=True, metavar="FILE.pt", help="the ensemble checkpoint to write")
     p.add_argument("--json", action="store_true", help="print the members (source, step, parameters) as JSON")
-    p.set_defaults(func=run_ensemble)
+    p.set_defaults(func=run_ensemble, out_kind="file")
 
 
 def run_ensemble(args: argparse.Namespace) -> int:
@@ -102,7 +102,7 @@ def add_ship_parser(subparsers) -> None:
         "--out", type=Path, metavar="DIR", help="where to write (default: the package's trainer/shipped_model)"
     )
     p.add_argument("--json", action="store_true", help="print the model card as JSON")
-    p.set_defaults(func=run_ship)
+    p.set_defaults(func=run_ship, out_kind="folder")
 
 
 def run_ship(args: argparse.Namespace) -> int:
@@ -162,6 +162,20 @@ def recipe_config(args: argparse.Namespace):
     return load_config(args.preset or args.default_preset, args.config)
 
 
+def refuse_unwritable_out(out: Path, kind: str) -> None:
+    """Refuse, before any work, an ``--out`` that could only fail once the work is done: a file where a
+    folder (``kind`` "folder") is written, a folder where a file is, or a path under a file. A command's
+    parser names its kind with ``set_defaults(out_kind=...)``."""
+    from datagen.atomic_file import refuse_a_file_in_the_way
+
+    named = f"--out {out}"
+    if kind == "folder" and out.exists() and not out.is_dir():
+        raise ValueError(f"{named}: a file, where this command writes a folder")
+    if kind == "file" and out.is_dir():
+        raise ValueError(f"{named}: a folder, where this command writes a file: name the file (e.g. {out / 'NAME.pt'})")
+    refuse_a_file_in_the_way(out, named)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -169,6 +183,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 0
     try:
+        if getattr(args, "out_kind", None) and args.out is not None:
+            refuse_unwritable_out(args.out, args.out_kind)
         return args.func(args)
     except (ValueError, OSError) as exc:  # bad input, a missing file, a full disk: said in one line
         print(f"trainer: error: {exc}", file=sys.stderr)

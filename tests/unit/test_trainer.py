@@ -3,6 +3,7 @@ handling, finite FK gradients, exact resume, grouped splits and a 2-process DDP 
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -423,6 +424,33 @@ def test_resume_takes_the_same_command_again_and_refuses_another_recipe_or_other
     write_example_shard(other / "shard.h5", 12, num_frames=48, seed=1, first=100)
     assert trainer_main(["fit", "--shards", str(other), "--out", str(tmp_path / "run"), "--resume"]) == 2
     assert "these shards lack" in capsys.readouterr().err  # not "no training windows"
+
+
+@pytest.mark.parametrize(
+    ("command", "out", "message"),
+    [
+        (["eval", "RUN", "--shards", "SHARDS"], "FILE", "a file, where this command writes a folder"),
+        (["eval", "RUN", "--shards", "SHARDS"], "FILE/report", "FILE is a file, so FILE/report cannot be written"),
+        (["tune-detail", "RUN", "--shards", "SHARDS"], "DIR", "a folder, where this command writes a file"),
+        (["tune-heading", "RUN", "--shards", "SHARDS"], "DIR", "a folder, where this command writes a file"),
+        (["ensemble", "RUN", "RUN"], "DIR", "a folder, where this command writes a file"),
+        (["fit", "--shards", "SHARDS", "--preset", "tiny"], "FILE", "a file, where this command writes a folder"),
+        (["eval", "RUN", "--shards", "SHARDS", "--smoothnet-steps", "-1"], "DIR/r", "--smoothnet-steps -1: allowed 0"),
+    ],
+)
+def test_an_out_that_cannot_be_written_is_refused_before_the_work(shard_dir, tmp_path, capsys, command, out, message):
+    # eval and tune-detail used to do all their work, then fail on the write with "[Errno 17] File exists"
+    from trainer.cli import main as trainer_main
+    from trainer.train.fit import fit
+
+    fit([shard_dir], tmp_path / "run", tiny(), max_steps=0)
+    (tmp_path / "file").write_text("not a folder\n")
+    names = {"RUN": str(tmp_path / "run"), "SHARDS": str(shard_dir), "FILE": str(tmp_path / "file")}
+    names["DIR"] = str(tmp_path)
+    fill = lambda text: re.sub(r"\b(RUN|SHARDS|FILE|DIR)\b", lambda m: names[m[1]], text)
+    assert trainer_main([*map(fill, command), "--out", fill(out)]) == 2
+    err = capsys.readouterr().err
+    assert fill(message) in err and "evaluating" not in err and "tuning" not in err, err
 
 
 def test_splits_keep_subjects_and_performers_apart():

@@ -47,7 +47,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "on the run's validation and training clips: scores a model without its training corpus",
     )
     p.add_argument("--json", action="store_true", help="print the summary table as JSON")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, out_kind="folder")
     h = subparsers.add_parser(
         "headline",
         help="print an eval report's headline: raw vs refined MPJPE and acceleration error",
@@ -104,7 +104,7 @@ def add_tune_detail_parser(subparsers: argparse._SubParsersAction) -> None:
         "edge-case and dynamic clips whose refined stream keeps much of their raw jitter's speed",
     )
     p.add_argument("--json", action="store_true", help="print the tuning (best and grids) as JSON")
-    p.set_defaults(func=run_tune_detail)
+    p.set_defaults(func=run_tune_detail, out_kind="file")
 
 
 def run_tune_detail(args: argparse.Namespace) -> int:
@@ -164,7 +164,7 @@ def add_tune_heading_parser(subparsers: argparse._SubParsersAction) -> None:
         "the checkpoint to write",
     )
     p.add_argument("--json", action="store_true", help="print the tuning (grid, chosen order) as JSON")
-    p.set_defaults(func=run_tune_heading)
+    p.set_defaults(func=run_tune_heading, out_kind="file")
 
 
 def run_tune_heading(args: argparse.Namespace) -> int:
@@ -214,6 +214,8 @@ def run_headline(args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     from trainer.evaluate.evaluation import evaluate_run
 
+    if args.smoothnet_steps is not None and args.smoothnet_steps < 0:
+        raise ValueError(f"--smoothnet-steps {args.smoothnet_steps}: allowed 0 or more")
     if args.baselines is not None and args.smoothnet_steps is not None:
         print(
             f"trainer eval: warning: --smoothnet-steps {args.smoothnet_steps} ignored: --baselines "
@@ -277,7 +279,7 @@ def add_ablate_parser(subparsers: argparse._SubParsersAction) -> None:
     add_recipe_arguments(p, default_preset="tiny")
     p.add_argument("--max-steps", type=int, default=300, metavar="N", help="steps per run (default 300)")
     p.add_argument("--json", action="store_true")
-    p.set_defaults(func=run_ablate)
+    p.set_defaults(func=run_ablate, out_kind="folder")
 
 
 def run_ablate(args: argparse.Namespace) -> int:
