@@ -1,6 +1,7 @@
 """The trainer on real shards and real torch: identity at start, overfitting, yaw and mirror
 handling, finite FK gradients, exact resume, grouped splits and a 2-process DDP run."""
 
+import argparse
 import json
 import os
 import re
@@ -451,6 +452,16 @@ def test_an_out_that_cannot_be_written_is_refused_before_the_work(shard_dir, tmp
     assert trainer_main([*map(fill, command), "--out", fill(out)]) == 2
     err = capsys.readouterr().err
     assert fill(message) in err and "evaluating" not in err and "tuning" not in err, err
+
+
+def test_eval_help_says_which_clips_train_the_baseline_and_where_the_validation_chosen_checkpoint_is():
+    from trainer.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    text = " ".join(sub.choices["eval"].format_help().split())
+    # it said "trained on the same split and budget", which reads as the split being scored
+    assert "trained on the run's training split" in text and "best.pt is the one validation chose" in text
+    assert "baselines.pt" in text and "with --split heldout the held-out shards too" in text
 
 
 def test_splits_keep_subjects_and_performers_apart():

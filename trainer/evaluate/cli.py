@@ -19,11 +19,26 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="evaluate a run against raw, filters and a SmoothNet-style baseline; write metrics.json and a report",
         description="Evaluate the run's refiner on a split (default test: subjects and performers never seen in "
         "training) against the raw estimator stream, One-Euro, Savitzky-Golay and Gaussian filters "
-        "(tuned on the validation split) and a SmoothNet-style MLP trained on the same split and budget. "
-        "Writes REPORT_DIR/metrics.json and REPORT_DIR/report.html with its PNGs.",
+        "(tuned on the run's validation split) and a SmoothNet-style MLP trained on the run's training split for as "
+        "many steps as the run (or reused from --baselines). "
+        "Writes REPORT_DIR/metrics.json, REPORT_DIR/report.html with its PNGs and REPORT_DIR/baselines.pt (for "
+        "--baselines).",
     )
-    p.add_argument("run", type=Path, metavar="RUN", help="a run folder (its latest checkpoint) or a checkpoint file")
-    p.add_argument("--shards", nargs="+", required=True, metavar="DIR", help="the shards the run was trained from")
+    p.add_argument(
+        "run",
+        type=Path,
+        metavar="RUN",
+        help="a run folder (its latest checkpoint) or a checkpoint file: RUN/checkpoints/best.pt is the one "
+        "validation chose",
+    )
+    p.add_argument(
+        "--shards",
+        nargs="+",
+        required=True,
+        metavar="DIR",
+        help="the shards the run was trained from; with --split heldout the held-out shards too (or those alone "
+        "with --baselines)",
+    )
     p.add_argument("--out", type=Path, required=True, metavar="REPORT_DIR")
     p.add_argument(
         "--split",
