@@ -18,6 +18,7 @@ translation that best reprojects them onto its 2D landmarks (linear least square
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from datagen.estimate.blazepose import LANDMARK_INDEX, landmark_rest_positions
 from datagen.skeleton import canonical_pelvis_height, canonical_rest_offsets
@@ -70,6 +71,31 @@ def root_in_camera(
             out[t] = np.linalg.lstsq(A[t] * w[t, :, None], b[t] * w[t], rcond=None)[0]
         depth = Z + out[:, 2:3]
     return out
+
+
+# How the estimator's hip-centred landmarks are oriented in the camera frame (``fit_track``'s ``view``):
+# as MediaPipe gives them (its camera axes), or turned onto the viewing ray through the hips, both ways
+# or only one of its two angles (``turned_onto_viewing_ray``). The estimate stage uses "camera";
+# benchmarks/viewing_ray.py measures the others.
+VIEW_CHOICES = ("camera", "ray", "ray-yaw", "ray-pitch")
+
+
+def turned_onto_viewing_ray(world: np.ndarray, root_camera: np.ndarray, angles: str = "both") -> np.ndarray:
+    """(T, L, 3) hip-centred camera-axes landmarks turned by the rotation taking the optical axis onto
+    the ray from the camera through the hips, ``root_camera`` (T, 3): the estimator sees a crop around
+    the person as if looking straight at them, so its pose may be relative to that ray. ``angles``:
+    "both", or only the ray's "yaw" (left-right) or "pitch" (up-down) angle."""
+    if angles not in ("both", "yaw", "pitch"):
+        raise ValueError(f"angles {angles!r}: allowed both, yaw, pitch")
+    ray = root_camera / np.linalg.norm(root_camera, axis=-1, keepdims=True)
+    if angles != "both":
+        ray = ray * ([1.0, 0.0, 1.0] if angles == "yaw" else [0.0, 1.0, 1.0])
+        ray /= np.linalg.norm(ray, axis=-1, keepdims=True)
+    axis = np.cross([0.0, 0.0, 1.0], ray)  # (T, 3), |axis| = sin of the angle
+    turn = Rotation.from_rotvec(
+        axis / np.maximum(np.linalg.norm(axis, axis=-1, keepdims=True), 1e-12) * np.arccos(np.clip(ray[:, 2:], -1, 1))
+    )
+    return np.einsum("tij,tlj->tli", turn.as_matrix(), world)
 
 
 def foot_landmark_floor_height() -> float:

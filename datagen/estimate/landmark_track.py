@@ -45,6 +45,12 @@ class LandmarkTrack:
         """(T, 33, 6) float32 in ``LANDMARK_CHANNELS`` order."""
         return np.concatenate([self.pixels, self.world, self.visibility[..., None]], -1).astype(np.float32)
 
+    @classmethod
+    def from_array(cls, landmarks: np.ndarray, detected: np.ndarray) -> LandmarkTrack:
+        """The track a shard's ``landmarks`` (T, 33, 6) store (``as_array``), with (T,) ``detected``."""
+        landmarks = np.asarray(landmarks, np.float64)
+        return cls(landmarks[..., :2], landmarks[..., 2:5], landmarks[..., 5], np.asarray(detected, bool))
+
 
 def fill_missing(track: LandmarkTrack) -> LandmarkTrack:
     """The track with undetected frames interpolated from detected neighbours, visibility 0 there.

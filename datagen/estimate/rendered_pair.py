@@ -27,7 +27,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from datagen.estimate.ground_frame import ground_from_camera, ground_from_world, root_in_camera
+from datagen.estimate.ground_frame import (
+    VIEW_CHOICES,
+    ground_from_camera,
+    ground_from_world,
+    root_in_camera,
+    turned_onto_viewing_ray,
+)
 from datagen.estimate.image_variants import ImageVariant, VariedFrames, apply_variant, sample_variant
 from datagen.estimate.landmark_fit import FittedPose, fit_landmarks
 from datagen.estimate.landmark_track import LandmarkTrack, fill_missing
@@ -56,17 +62,28 @@ def clean_in_ground_frame(
 
 
 def fit_track(
-    track: LandmarkTrack, intrinsics: np.ndarray, gravity: str, world_to_camera: np.ndarray | None = None
+    track: LandmarkTrack,
+    intrinsics: np.ndarray,
+    gravity: str,
+    world_to_camera: np.ndarray | None = None,
+    view: str = "camera",
 ) -> tuple[FittedPose, LandmarkTrack, np.ndarray]:
     """The estimator's track fitted on the canonical body in the ground frame.
 
-    Returns the fit, the track with undetected frames filled in, and the (4, 4)
-    ground-from-camera transform the gravity mode gave.
+    ``view`` (``VIEW_CHOICES``): the landmarks in the estimator's camera axes, or turned onto the
+    viewing ray (both of its angles, or one). Returns the fit, the track with undetected frames
+    filled in, and the (4, 4) ground-from-camera transform the gravity mode gave.
     """
+    if view not in VIEW_CHOICES:
+        raise ValueError(f"view {view!r}: allowed {', '.join(VIEW_CHOICES)}")
     filled = fill_missing(track)
-    root_cam = root_in_camera(filled.world, filled.pixels, filled.visibility, intrinsics)
-    transform = ground_from_camera(filled.world, root_cam, filled.visibility, gravity, world_to_camera)
-    points = (filled.world + root_cam[:, None, :]) @ transform[:3, :3].T + transform[:3, 3]
+    world = filled.world
+    root_cam = root_in_camera(world, filled.pixels, filled.visibility, intrinsics)
+    if view != "camera":
+        world = turned_onto_viewing_ray(world, root_cam, {"ray": "both", "ray-yaw": "yaw", "ray-pitch": "pitch"}[view])
+        root_cam = root_in_camera(world, filled.pixels, filled.visibility, intrinsics)  # for the turned landmarks
+    transform = ground_from_camera(world, root_cam, filled.visibility, gravity, world_to_camera)
+    points = (world + root_cam[:, None, :]) @ transform[:3, :3].T + transform[:3, 3]
     fit = fit_landmarks(points, filled.visibility, canonical_rest_offsets())
     return replace(fit, confidence=fit.confidence * track.detected[:, None]), filled, transform
 
