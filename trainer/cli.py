@@ -75,7 +75,7 @@ def add_ship_parser(subparsers) -> None:
         "ship",
         help="make a trained checkpoint the refiner shipped in the package, with its model card",
         description="Write CKPT (a checkpoint file, e.g. RUN/checkpoints/best.pt, or a run folder) slimmed to what "
-        "refining and evaluating need into trainer/shipped_model/refiner.pt, with model_card.json and MODEL_CARD.md "
+        "refining and evaluating need into --out (trainer/shipped_model to replace the package's) as refiner.pt, with model_card.json and MODEL_CARD.md "
         "(SHA-256, config, steps, training time and machine, code version, the corpus per category, the "
         "held-out table, known limits). `make model` ends with it.",
     )
@@ -98,8 +98,13 @@ def add_ship_parser(subparsers) -> None:
     p.add_argument(
         "--notes", type=Path, metavar="FILE.json", help='{"limits": [...], "retrain": "...", "selection": "..."}'
     )
+    # required: a bare `trainer ship CKPT` replaced the package's own refiner
     p.add_argument(
-        "--out", type=Path, metavar="DIR", help="where to write (default: the package's trainer/shipped_model)"
+        "--out",
+        type=Path,
+        required=True,
+        metavar="DIR",
+        help="where to write: a folder, or trainer/shipped_model to replace the refiner this checkout ships",
     )
     p.add_argument("--json", action="store_true", help="print the model card as JSON")
     p.set_defaults(func=run_ship, out_kind="folder")
@@ -132,11 +137,11 @@ def run_ship(args: argparse.Namespace) -> int:
         facts["corpus"], facts["selected_from"] = earlier["corpus"], earlier["selected_from"]
     if args.heldout_report:
         facts["heldout"] = shipped_model.heldout_facts(args.heldout_report, args.heldout_command)
-    card = shipped_model.ship(args.checkpoint, facts, args.out or shipped_model.SHIPPED_DIR, args.heldout_report)
+    card = shipped_model.ship(args.checkpoint, facts, args.out, args.heldout_report)
     if args.json:
         print(json.dumps(card, indent=1))
     else:
-        print(f"shipped {card['selected_from']} (step {card['step']}) as {args.out or shipped_model.SHIPPED_DIR}/"
+        print(f"shipped {card['selected_from']} (step {card['step']}) as {args.out}/"
               f"{card['file']}: {card['bytes'] / 2**20:.1f} MB, SHA-256 {card['sha256']}")  # fmt: skip
     return 0
 

@@ -355,6 +355,11 @@ def test_tune_detail_keeps_the_best_validation_gain_that_does_not_damp_and_the_c
     with pytest.raises(SystemExit) as both:  # one corpus source: argparse refuses the two together
         trainer_main(["ship", str(tuned), "--corpus", str(tiny_run / "shards"), "--corpus-from-card", str(earlier)])
     assert both.value.code == 2 and "not allowed with argument" in capsys.readouterr().err
+    shipped = sorted((p.name, p.stat().st_mtime_ns) for p in (REPO / "trainer" / "shipped_model").iterdir())
+    with pytest.raises(SystemExit) as bare:  # a bare ship once replaced the package's own refiner
+        trainer_main(["ship", str(tuned), "--corpus", str(tiny_run / "shards")])
+    assert bare.value.code == 2 and "--out" in capsys.readouterr().err
+    assert sorted((p.name, p.stat().st_mtime_ns) for p in (REPO / "trainer" / "shipped_model").iterdir()) == shipped
 
 
 REPO = Path(__file__).resolve().parents[2]

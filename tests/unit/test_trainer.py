@@ -821,3 +821,10 @@ def test_the_speed_floor_can_be_checked_on_one_categorys_clips():
     assert walking["best"]["gain"] == 2.0 and "on the locomotion clips is at least 0.9" in walking["rule"]
     with pytest.raises(ValueError, match="speed category 'edge-case': no validation clip of it"):
         tune_detail(network, clips, 16, 30.0, speed_category="edge-case")
+
+
+def test_an_undefined_contact_share_prints_as_not_available():
+    from trainer.evaluate.cli import percent
+
+    # a precision with no foot ever called planted printed as 0.0%
+    assert percent(None) == "n/a" and percent(0.0) == "0.0%" and percent(0.6667) == "66.7%"

@@ -226,6 +226,11 @@ def run_headline(args: argparse.Namespace) -> int:
     return 0
 
 
+def percent(fraction: float | None) -> str:
+    """A share as a percentage; "n/a" where it is undefined (a precision with no foot ever called planted)."""
+    return "n/a" if fraction is None else f"{fraction:.1%}"
+
+
 def run(args: argparse.Namespace) -> int:
     from trainer.evaluate.evaluation import evaluate_run
 
@@ -265,7 +270,7 @@ def run(args: argparse.Namespace) -> int:
     if contact:
         print(
             f"contact head: {contact['accuracy']:.1%} of {contact['foot_frames']} foot-frames called right "
-            f"(precision {contact['precision'] or 0:.1%}, recall {contact['recall'] or 0:.1%})"
+            f"(precision {percent(contact['precision'])}, recall {percent(contact['recall'])})"
         )
     flag = result["over_smoothing"]
     print(
