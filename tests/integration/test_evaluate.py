@@ -416,6 +416,20 @@ def test_eval_refuses_shards_without_the_runs_own_clips_unless_given_baselines_a
     assert read_headline(out)["member_steps"] == steps
 
 
+def test_eval_on_shards_without_the_split_names_the_run_and_the_heldout_split(tmp_path):
+    command = [sys.executable, "-m", "trainer", "eval", SHIPPED, "--shards", "data/heldout", "--split", "test"]
+    result = subprocess.run(
+        [*command, "--baselines", SHIPPED_BASELINES, "--out", str(tmp_path / "r")],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=REPO,
+    )
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert f"no test clip of {SHIPPED} in these shards (data/heldout)" in result.stderr, result.stderr
+    assert "--split heldout" in result.stderr
+
+
 def test_eval_refuses_only_the_split_the_shards_lack():
     """Validation clips present but no training ones: the SmoothNet-style baseline's split is the one named;
     with no SmoothNet steps to train nothing is missing."""

@@ -114,3 +114,13 @@ def test_tune_heading_finds_the_bias_and_refine_and_eval_take_it_out(biased_run,
     code = trainer_main(["tune-heading", str(tuned), "--shards", str(other_shards), "--out", str(tmp_path / "x.pt")])
     assert code == 2
     assert "train clips is in" in capsys.readouterr().err
+    # The run's own clips without their camera: nothing to fit on, and what to do instead.
+    blind = tmp_path / "blind"
+    blind.mkdir()
+    with ShardWriter(blind / "b.h5", fps=30.0) as writer:
+        for i in range(24):
+            writer.add_clip(replace(biased_clip(i), camera=None))
+    code = trainer_main(["tune-heading", str(tuned), "--shards", str(blind), "--out", str(tmp_path / "y.pt")])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "record no camera" in err and "trainer refine --no-heading-correction" in err

@@ -274,8 +274,9 @@ def evaluate_run(
         clips = [by_id[i] for i in state["split"][split] if i in by_id]
     if not clips:
         raise ValueError(
-            f"no {split} clip in these shards: for test/val/train give the shards the run was trained "
-            f"from; for heldout, shards of subjects and performers it never trained on"
+            f"no {split} clip of {run} in these shards ({', '.join(map(str, shards))}): for "
+            f"test/val/train give the shards the run was trained from; for shards of subjects and performers "
+            f"it never trained on (data/heldout), --split heldout"
         )
     val = [by_id[i] for i in state["split"]["val"] if i in by_id]
     if saved is None:

@@ -110,7 +110,11 @@ def tune_heading_checkpoint(
     for name, clips in split.items():
         without = [c.clip_id for c in clips if c.camera_forward is None]
         if without:
-            raise ValueError(f"{len(without)} {name} clips record no camera (e.g. {without[0]}): nothing to fit on")
+            raise ValueError(
+                f"{len(without)} {name} clips record no camera (e.g. {without[0]}): nothing to fit on (the "
+                f"heading bias is relative to the camera: tune on shards `datagen estimate` made from renders, "
+                f"or refine without it, `trainer refine --no-heading-correction`)"
+            )
     tuning = tune_heading(refiner, split["train"], split["val"], data.fps, say=say)
     write_tuned(state, out, heading_tuning=tuning)
     return tuning
