@@ -828,3 +828,15 @@ def test_an_undefined_contact_share_prints_as_not_available():
 
     # a precision with no foot ever called planted printed as 0.0%
     assert percent(None) == "n/a" and percent(0.0) == "0.0%" and percent(0.6667) == "66.7%"
+
+
+def test_init_from_a_network_of_another_shape_names_the_model_fields_that_differ(shard_dir, tmp_path):
+    from trainer.train.fit import fit
+
+    fit([shard_dir], tmp_path / "small", tiny(), max_steps=0)
+    wider = replace(PRESETS["tiny"], model=replace(PRESETS["tiny"].model, d_model=48))
+    with pytest.raises(ValueError) as err:  # it was torch's tensor-by-tensor size mismatch
+        fit([shard_dir], tmp_path / "wide", wider, init=tmp_path / "small", max_steps=1)
+    message = str(err.value)
+    assert "--init" in message and "[model] d_model = 32, not 48" in message, message
+    assert "size mismatch" not in message and "give a config with its [model] shape" in message

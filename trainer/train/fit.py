@@ -83,7 +83,8 @@ def fit(
             raise ValueError(
                 f"{run}: --resume continues the run with its own config, and --preset/--config make another "
                 f"(the run's {'; '.join(differences[:3])}{'; ...' if len(differences) > 3 else ''}): drop them to "
-                f"resume, or give another --out for a new run (--init {run} starts it from these weights)"
+                f"resume, or give another --out for a new run (--init {run} starts it from these weights, for the same "
+                f"[model] shape)"
             )
         config = resumed
     data = load_shards(shards, bad_shards or config.data.bad_shards, warn=warn)
@@ -323,7 +324,15 @@ def start_training(
         weights = start["model"]
         if model.contact_head is not None and not any(k.startswith("contact_head.") for k in weights):
             weights = weights | {f"contact_head.{k}": v for k, v in model.contact_head.state_dict().items()}
-        model.load_state_dict(weights)  # a checkpoint from before the contact head: the head starts fresh
+        try:
+            model.load_state_dict(weights)  # a checkpoint from before the contact head: the head starts fresh
+        except RuntimeError as exc:  # torch lists every tensor; the configs say why in one line
+            theirs = TrainConfig.from_dict(start["config"], f"{init} (config)") if "config" in start else None
+            differs = [d for d in config_differences(theirs, config) if d.startswith("[model]")] if theirs else []
+            raise ValueError(
+                f"--init {init}: its network does not fit this run's "
+                f"({'; '.join(differs[:4]) or str(exc).splitlines()[0]}): give a config with its [model] shape"
+            ) from None
     optimizer = torch.optim.AdamW(model.parameters(), lr=o.learning_rate, weight_decay=o.weight_decay)
     windows_per_step = o.batch_size * world
     steps_per_epoch = math.ceil(len(train) / windows_per_step)
