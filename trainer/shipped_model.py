@@ -124,6 +124,11 @@ def corpus_facts(shard_paths: list, recipe: str) -> dict:
 def heldout_facts(report_dir: Path, command: str) -> dict:
     """The held-out table of a ``trainer eval`` report (every method, every category), for the card."""
     result = json.loads((Path(report_dir) / "metrics.json").read_text())
+    if result.get("split") != "heldout":  # the card would call another split's table the held-out one
+        raise ValueError(
+            f"--heldout-report {report_dir}: a report on the {result.get('split')!r} split; the card's held-out "
+            f"table comes from `trainer eval CKPT --shards ... data/heldout --split heldout`"
+        )
     keep = ("mpjpe_mm", "pa_mpjpe_mm", "acceleration_error_mm", "foot_skating_mm_per_frame", "clips", "frames")
     return {
         "command": command,

@@ -544,6 +544,20 @@ def test_trainer_ship_writes_a_checkpoint_and_card_that_load_and_match(identity_
     np.testing.assert_allclose(rotations, q.rotations_quat_wxyz, atol=1e-6)
 
 
+def test_trainer_ship_refuses_a_report_of_another_split_as_the_cards_heldout_table(
+    identity_run, pairs_shard, tmp_path, capsys
+):
+    report = tmp_path / "report"
+    report.mkdir()
+    (report / "metrics.json").write_text(json.dumps({"split": "test", "methods": [], "metrics": {}}))
+    out = tmp_path / "shipped"
+    args = ["ship", str(identity_run), "--corpus", str(pairs_shard.parent), "--heldout-report", str(report)]
+    assert trainer_main([*args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"--heldout-report {report}: a report on the 'test' split" in err and "--split heldout" in err
+    assert not out.exists()  # refused before anything is written
+
+
 def test_refine_without_a_checkpoint_uses_the_shipped_refiner(pairs_shard, tmp_path, capsys):
     """`trainer refine INPUT --out OUT` refines with the package's model; an install without one says so."""
     from trainer.shipped_model import SHIPPED_DIR
