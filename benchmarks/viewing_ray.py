@@ -49,11 +49,11 @@ def main() -> int:
         print(f"benchmarks/viewing_ray.py: --views {','.join(unknown)}: allowed {', '.join(VIEWS)}", file=sys.stderr)
         return 2
     paths = [p for s in args.shards for p in (sorted(s.glob("shard-*.h5")) if s.is_dir() else [s])]
-    if missing := [str(p) for p in paths if not p.is_file()] or ([] if paths else [str(s) for s in args.shards]):
+    missing = [str(p) for p in paths if not p.is_file()] if paths else [str(s) for s in args.shards]
+    if missing:
         print(f"benchmarks/viewing_ray.py: no shards at {', '.join(missing)}", file=sys.stderr)
         return 2
-    from datagen.estimate.landmark_track import LandmarkTrack
-    from datagen.estimate.rendered_pair import fit_track
+    from datagen.estimate.rendered_pair import refit_clip
     from datagen.metrics import mpjpe
     from datagen.shards.reader import read_shard
     from datagen.yaw import camera_forward_on_floor
@@ -75,22 +75,18 @@ def main() -> int:
                 print(f"benchmarks/viewing_ray.py: {path}: clip {clip.clip_id} stores no landmarks", file=sys.stderr)
                 return 2
             clips_used += 1
-            detected = clip.noisy_confidence.max(axis=1) > 0  # an undetected frame's confidence is 0
-            track = LandmarkTrack.from_array(clip.landmarks, detected)
-            extrinsics = clip.camera.extrinsics_world_to_camera
             offsets = clip.rest_offsets
             truth = forward_positions(clip.clean.rotations_quat_wxyz, clip.clean.root_translation, offsets)
             for view in views:
-                fit, _, _ = fit_track(track, clip.camera.intrinsics, clip.gravity_mode, extrinsics[0], view=view)
+                fit = refit_clip(clip, view)
                 q, root = fit.rotations_quat_wxyz.astype(np.float32), fit.root_translation.astype(np.float32)
-                confidence = (fit.confidence * detected[:, None]).astype(np.float32)
                 refined = refiner.refine(
                     q,
                     root,
                     header.fps,
-                    confidence,
+                    fit.confidence.astype(np.float32),
                     offsets=offsets,
-                    camera_forward=camera_forward_on_floor(extrinsics),
+                    camera_forward=camera_forward_on_floor(clip.camera.extrinsics_world_to_camera),
                     estimator=clip.estimator_name,
                 )  # as trainer eval runs it
                 for stream, (sq, sr) in (("raw", (q, root)), ("refined", refined)):

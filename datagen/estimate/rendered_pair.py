@@ -88,6 +88,17 @@ def fit_track(
     return replace(fit, confidence=fit.confidence * track.detected[:, None]), filled, transform
 
 
+def refit_clip(clip: Clip, view: str = "camera") -> FittedPose:
+    """A shard clip's noisy stream made again from the landmarks it stores, by ``fit_track`` with its
+    intrinsics, gravity mode and frame-0 camera (``view="camera"`` gives its stored ``noisy`` motion and
+    confidence); a frame counts as detected where the stored confidence is above 0."""
+    detected = clip.noisy_confidence.max(axis=1) > 0
+    track = LandmarkTrack.from_array(clip.landmarks, detected)
+    camera = clip.camera
+    fit, _, _ = fit_track(track, camera.intrinsics, clip.gravity_mode, camera.extrinsics_world_to_camera[0], view)
+    return fit
+
+
 # A horizontal image flip is the reflection x -> -x in camera axes; the flipped pair's
 # world is the clean one reflected through the ground frame's YZ plane (``datagen.mirror``).
 REFLECT_X = np.diag([-1.0, 1.0, 1.0, 1.0])

@@ -2,9 +2,8 @@
 
 import pytest
 
-from datagen.shards import ShardWriter
-from datagen.shards.example import example_clip
 from tests.fixtures.runs import save_network
+from tests.fixtures.shards import write_example_shard
 from trainer.config import PRESETS
 from trainer.model import RefinerNetwork
 
@@ -17,6 +16,5 @@ def identity_run(tmp_path_factory):
 @pytest.fixture(scope="module")
 def pairs_shard(tmp_path_factory):
     path = tmp_path_factory.mktemp("in") / "pairs.h5"
-    with ShardWriter(path, fps=30.0) as writer:
-        writer.add_clip(example_clip(0, num_frames=70, seed=3))
+    write_example_shard(path, 1, num_frames=70, seed=3)
     return path

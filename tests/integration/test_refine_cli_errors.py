@@ -12,6 +12,7 @@ import pytest
 from datagen.motion.bvh import read_bvh
 from datagen.shards import ShardWriter, read_shard
 from datagen.shards.example import example_clip
+from tests.fixtures.shards import write_example_shard
 from trainer.checkpoint import resolve_checkpoint
 from trainer.cli import main as trainer_main
 from trainer.refine.motion_input import InputError, load_input
@@ -25,8 +26,7 @@ HELDOUT = "data/heldout/shard-000000.h5"
 def pairs_shard(tmp_path_factory):
     """A shorter pairs shard than the shared one (40 frames)."""
     path = tmp_path_factory.mktemp("in") / "pairs.h5"
-    with ShardWriter(path, fps=30.0) as writer:
-        writer.add_clip(example_clip(0, num_frames=40, seed=3))
+    write_example_shard(path, 1, num_frames=40, seed=3)
     return path
 
 

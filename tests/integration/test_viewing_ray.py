@@ -11,7 +11,7 @@ import pytest
 
 from datagen.estimate.ground_frame import turned_onto_viewing_ray
 from datagen.estimate.landmark_track import LandmarkTrack
-from datagen.estimate.rendered_pair import fit_track
+from datagen.estimate.rendered_pair import fit_track, refit_clip
 from datagen.shards.reader import read_shard
 
 REPO = Path(__file__).resolve().parents[2]
@@ -69,16 +69,14 @@ def heldout_clips():
 
 def test_refitting_a_shards_stored_landmarks_gives_its_noisy_stream(heldout_clips):
     for clip in heldout_clips:
-        detected = clip.noisy_confidence.max(axis=1) > 0
-        track = LandmarkTrack.from_array(clip.landmarks, detected)
-        extrinsics = clip.camera.extrinsics_world_to_camera
-        fit, _, _ = fit_track(track, clip.camera.intrinsics, clip.gravity_mode, extrinsics[0])
+        fit = refit_clip(clip)
         np.testing.assert_allclose(fit.root_translation, clip.noisy.root_translation, atol=1e-4)
         dots = np.abs(np.sum(fit.rotations_quat_wxyz * clip.noisy.rotations_quat_wxyz, axis=-1))
         assert dots.min() > 1 - 1e-6, clip.clip_id
-        np.testing.assert_allclose(fit.confidence * detected[:, None], clip.noisy_confidence, atol=1e-6)
-        turned, _, _ = fit_track(track, clip.camera.intrinsics, clip.gravity_mode, extrinsics[0], view="ray")
+        np.testing.assert_allclose(fit.confidence, clip.noisy_confidence, atol=1e-6)
+        turned = refit_clip(clip, view="ray")
         assert np.abs(turned.root_translation - fit.root_translation).max() > 1e-3  # the turn changes the fit
+    track = LandmarkTrack.from_array(clip.landmarks, clip.noisy_confidence.max(axis=1) > 0)
     with pytest.raises(ValueError, match="allowed camera, ray, ray-yaw, ray-pitch"):
         fit_track(track, clip.camera.intrinsics, clip.gravity_mode, view="sideways")
 
