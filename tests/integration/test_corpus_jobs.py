@@ -1,0 +1,75 @@
+"""The committed corpus jobs (configs/corpus) against the held-out job and the trainer's split:
+no body or environment of the held-out set in the corpus, and no body shared by two CMU
+performers (the split keeps a body's clips together, so one shared body joins two
+performers' clips in one split group)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tomllib
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+from datagen.farm.job import load_job
+from datagen.farm.tasks import expand_tasks
+from datagen.motion.library import MotionLibrary
+from trainer.train.split import clip_groups
+
+REPO = Path(__file__).resolve().parents[2]
+CORPUS_JOBS = sorted((REPO / "configs" / "corpus").glob("*.toml"))
+HELDOUT_JOB = REPO / "configs" / "heldout" / "heldout.toml"
+
+
+def _bodies(path: Path) -> set[int]:
+    """The subject ids a job file's clips are rendered on (its libraries need not exist)."""
+    job = tomllib.loads(path.read_text())
+    first, count = job["subjects"]["first_id"], job["subjects"]["count"]
+    return {first + i % count for i in range(job["motion"]["clips"])}
+
+
+def _environments(path: Path) -> set[str]:
+    environments = tomllib.loads(path.read_text())["lighting"]["environments"]
+    assert environments, f"{path.name}: an empty list draws every environment, the held-out set's too"
+    return set(environments)
+
+
+def test_the_corpus_uses_no_body_or_environment_of_the_held_out_set():
+    assert len(CORPUS_JOBS) >= 2
+    for path in CORPUS_JOBS:
+        assert not _bodies(path) & _bodies(HELDOUT_JOB), path.name
+        assert not _environments(path) & _environments(HELDOUT_JOB), path.name
+        for other in CORPUS_JOBS:
+            assert other == path or not _bodies(path) & _bodies(other), f"{path.name} and {other.name} share bodies"
+
+
+@pytest.mark.needs_shared
+def test_every_cmu_performer_of_the_corpus_is_a_split_group_of_its_own(shared_dir, tmp_path, monkeypatch):
+    # the libraries as make corpus makes them (CORPUS_PROCEDURAL=160, seed 1400; every CMU subject but 2),
+    # where the jobs read them (build/corpus/..., relative to the working folder)
+    monkeypatch.chdir(tmp_path)
+    cmu = [str(p) for p in sorted((shared_dir / "motions" / "cmu").glob("*.bvh")) if not p.name.startswith("02_")]
+    libraries = {
+        "cmu-library": ["import", *cmu],
+        "procedural-library": ["generate", "--count", "160", "--seed", "1400"],
+    }
+    for name, args in libraries.items():
+        command = [sys.executable, "-m", "datagen", "motions", args[0], *args[1:], "--out", f"build/corpus/{name}"]
+        subprocess.run(command, check=True, capture_output=True)
+    tasks = []
+    for path in CORPUS_JOBS:
+        job = load_job(path)
+        library = MotionLibrary(job.motion.library)
+        tasks += expand_tasks(job, library.entries())[0]
+    assert {t.subject_id for t in tasks} == set().union(*map(_bodies, CORPUS_JOBS))
+    groups = clip_groups([str(t.subject_id) for t in tasks], [t.performer_id for t in tasks])
+    performers_in_group = defaultdict(set)
+    for task, group in zip(tasks, groups):
+        if task.performer_id.startswith("cmu:"):
+            performers_in_group[group].add(task.performer_id)
+    groups_of_cmu = {g: sorted(p) for g, p in performers_in_group.items()}
+    assert len(groups_of_cmu) >= 5, f"CMU subjects 1, 3, 6, 7 and 8 in {len(groups_of_cmu)} group(s): {groups_of_cmu}"
+    joined = {g: sorted(p) for g, p in performers_in_group.items() if len(p) > 1}
+    assert not joined, f"CMU performers joined by a shared body: {joined}"
