@@ -1,7 +1,6 @@
-"""The committed corpus jobs (configs/corpus) against the held-out job and the trainer's split:
-no body or environment of the held-out set in the corpus, and no body shared by two CMU
-performers (the split keeps a body's clips together, so one shared body joins two
-performers' clips in one split group)."""
+"""The committed corpus jobs (configs/corpus) against the trainer's split: no body shared by two
+jobs or by two CMU performers (the split keeps a body's clips together, so one shared body
+joins two performers' clips in one split group, and all five CMU subjects could land in one split)."""
 
 from __future__ import annotations
 
@@ -20,7 +19,6 @@ from trainer.train.split import clip_groups
 
 REPO = Path(__file__).resolve().parents[2]
 CORPUS_JOBS = sorted((REPO / "configs" / "corpus").glob("*.toml"))
-HELDOUT_JOB = REPO / "configs" / "heldout" / "heldout.toml"
 
 
 def _bodies(path: Path) -> set[int]:
@@ -30,17 +28,10 @@ def _bodies(path: Path) -> set[int]:
     return {first + i % count for i in range(job["motion"]["clips"])}
 
 
-def _environments(path: Path) -> set[str]:
-    environments = tomllib.loads(path.read_text())["lighting"]["environments"]
-    assert environments, f"{path.name}: an empty list draws every environment, the held-out set's too"
-    return set(environments)
-
-
-def test_the_corpus_uses_no_body_or_environment_of_the_held_out_set():
+def test_no_two_corpus_jobs_share_a_body():
+    # (the held-out set shares none with them either: tests/integration/test_heldout_set.py)
     assert len(CORPUS_JOBS) >= 2
     for path in CORPUS_JOBS:
-        assert not _bodies(path) & _bodies(HELDOUT_JOB), path.name
-        assert not _environments(path) & _environments(HELDOUT_JOB), path.name
         for other in CORPUS_JOBS:
             assert other == path or not _bodies(path) & _bodies(other), f"{path.name} and {other.name} share bodies"
 
