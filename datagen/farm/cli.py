@@ -193,23 +193,27 @@ def run_init(args: argparse.Namespace) -> int:
 def run_check(args: argparse.Namespace) -> int:
     import json
 
-    from datagen.farm.job import JobError, load_job
+    from datagen.farm.job import JobError
+    from datagen.farm.tasks import split_groups_line, split_groups_summary
 
     try:
-        job = load_job(args.job)
-    except JobError as exc:
+        job, tasks = _job_and_tasks(args.job)
+    except (JobError, ValueError) as exc:
         if not args.json:
             raise
         print(json.dumps({"job_file": str(args.job), "valid": False, "error": str(exc)}, indent=2))
         return 2
+    groups = split_groups_summary(tasks)
     if args.json:
-        print(json.dumps({"job_file": str(args.job), "valid": True, "job": job.resolved()}, indent=2))
+        out = {"job_file": str(args.job), "valid": True, "job": job.resolved(), "split_groups": groups}
+        print(json.dumps(out, indent=2))
         return 0
     r = job.render
     print(
         f"{args.job}: valid: {job.motion.clips} clips x {job.motion.clip_frames} frames, {job.subjects.count} subjects, "
         f"{r.engine} {', '.join(f'{w}x{h}' for w, h in r.image_sizes)} {r.samples} spp, executor {job.executor.kind}"
     )
+    print(split_groups_line(groups))
     return 0
 
 
@@ -234,13 +238,16 @@ def run_run(args: argparse.Namespace) -> int:
     from datagen.farm.job import JobError
     from datagen.farm.json_stdout import stdout_reserved_for_json
     from datagen.farm.sources import job_hdri_bank
-    from datagen.farm.tasks import task_folder, task_is_done
+    from datagen.farm.tasks import split_groups_line, split_groups_summary, task_folder, task_is_done
 
     job, tasks = _job_and_tasks(args.job)
     if args.max_tasks is not None:
         if args.max_tasks < 1:
             raise JobError(f"--max-tasks {args.max_tasks}: allowed 1 or more")
         tasks = tasks[: args.max_tasks]
+    groups = split_groups_summary(tasks)
+    if groups["warning"]:
+        print(f"{args.job}: {split_groups_line(groups)}", file=sys.stderr)
     e = job.executor
     executor = replace(
         e,

@@ -20,6 +20,7 @@ from datagen.farm.job import JobSpec
 from datagen.motion.clip import MotionClip
 from datagen.motion.library import LibraryEntry
 from datagen.render.rendered_task import DONE_NAME
+from datagen.split_groups import largest_group
 
 
 @dataclass(frozen=True)
@@ -100,3 +101,34 @@ def expand_tasks(job: JobSpec, clips: Sequence[MotionClip | LibraryEntry]) -> tu
             )
         )
     return tasks, skipped
+
+
+def split_groups_summary(tasks: Sequence[RenderTask]) -> dict:
+    """The trainer's split groups among the tasks' clips: {"groups", "largest" (clips in the
+    largest group), "clips", "warning" (None, or why one split would hold most of the job)}.
+    Clips sharing a body or a performer stay in one split (datagen.split_groups), so a body
+    rendered with clips of several performers joins all their clips."""
+    subjects, performers = [f"body:{t.subject_id}" for t in tasks], [t.performer_id for t in tasks]
+    count, largest = largest_group(subjects, performers)
+    warning = None
+    if len(tasks) >= 3 and largest > len(tasks) / 2:
+        by_body: dict[str, set[str]] = {}
+        for subject, performer in zip(subjects, performers):
+            by_body.setdefault(subject, set()).add(performer)
+        shared = sum(len(p) > 1 for p in by_body.values())
+        warning = "one split would hold most of this job: " + (
+            f"{shared} bodies carry clips of several performers; keep [subjects] count at least [motion] clips, "
+            "or give further clips a job of their own with new bodies (first_id)"
+            if shared
+            else "its clips share a performer; add clips of other performers"
+        )
+    return {"groups": count, "largest": largest, "clips": len(tasks), "warning": warning}
+
+
+def split_groups_line(summary: dict) -> str:
+    """``split_groups_summary`` as one line."""
+    line = (
+        f"split groups (clips sharing a body or a performer stay in one split): {summary['groups']}, "
+        f"the largest {summary['largest']} of {summary['clips']} clips"
+    )
+    return line + (f"; warning: {summary['warning']}" if summary["warning"] else "")

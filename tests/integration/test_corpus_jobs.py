@@ -15,7 +15,7 @@ import pytest
 from datagen.farm.job import load_job
 from datagen.farm.tasks import expand_tasks
 from datagen.motion.library import MotionLibrary
-from trainer.train.split import clip_groups
+from datagen.split_groups import clip_groups
 
 REPO = Path(__file__).resolve().parents[2]
 CORPUS_JOBS = sorted((REPO / "configs" / "corpus").glob("*.toml"))

@@ -1,43 +1,22 @@
 """Train/val/test split grouped by body subject and by motion performer.
 
-Two clips that share a subject (``body:0042``) or a performer (``cmu:07``, a generator
-seed) are in one group, transitively (connected components), and a group goes to one
-split whole: no test window shares a body or a performer with training. Groups are
-shuffled with the split seed and dealt to the splits by their frames, so the shares
-hold by frames; the result is deterministic and written into the run.
+Two clips that share a subject or a performer are in one group (datagen.split_groups), and
+a group goes to one split whole: no test window shares a body or a performer with training.
+Groups are shuffled with the split seed and dealt to the splits by their frames, so the
+shares hold by frames; the result is deterministic and written into the run.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from datagen.split_groups import clip_groups
+
 SPLITS = ("train", "val", "test")
 
 
 class SplitError(ValueError):
     """Too few independent groups for every split that should have some."""
-
-
-def clip_groups(subjects: list[str], performers: list[str]) -> list[int]:
-    """Group index per clip: connected components of the shared-subject / shared-performer graph."""
-    parent = list(range(len(subjects)))
-
-    def find(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    first_seen: dict[str, int] = {}
-    for i, keys in enumerate(zip(subjects, performers)):
-        for key in (f"subject={keys[0]}", f"performer={keys[1]}"):
-            if key in first_seen:
-                parent[find(i)] = find(first_seen[key])
-            else:
-                first_seen[key] = i
-    roots = [find(i) for i in range(len(subjects))]
-    numbering = {r: k for k, r in enumerate(dict.fromkeys(roots))}
-    return [numbering[r] for r in roots]
 
 
 def split_clips(
