@@ -18,7 +18,9 @@ from datagen.motion.library import MotionLibrary
 from datagen.split_groups import clip_groups
 
 REPO = Path(__file__).resolve().parents[2]
-CORPUS_JOBS = sorted((REPO / "configs" / "corpus").glob("*.toml"))
+CORPUS_JOBS = sorted((REPO / "configs" / "corpus").glob("*.toml")) + sorted(
+    (REPO / "configs" / "corpus-extra").glob("*.toml")
+)
 
 
 def _bodies(path: Path) -> set[int]:

@@ -35,7 +35,8 @@ def test_the_committed_heldout_set_is_valid_and_shares_nothing_with_the_corpus()
     )
     assert (HELDOUT / "job.toml").read_text() == (REPO / "configs" / "heldout" / "heldout.toml").read_text()
     assert (HELDOUT / "code_version.txt").read_text().strip()
-    corpus = [tomllib.loads(p.read_text()) for p in sorted((REPO / "configs" / "corpus").glob("*.toml"))]
+    jobs = [*(REPO / "configs" / "corpus").glob("*.toml"), *(REPO / "configs" / "corpus-extra").glob("*.toml")]
+    corpus = [tomllib.loads(p.read_text()) for p in sorted(jobs)]
     bodies = {
         i
         for job in corpus
