@@ -16,11 +16,7 @@ from datagen.farm.job import load_job
 from datagen.farm.tasks import expand_tasks
 from datagen.motion.library import MotionLibrary
 from datagen.split_groups import clip_groups
-
-REPO = Path(__file__).resolve().parents[2]
-CORPUS_JOBS = sorted((REPO / "configs" / "corpus").glob("*.toml")) + sorted(
-    (REPO / "configs" / "corpus-extra").glob("*.toml")
-)
+from tests.fixtures import CORPUS_JOB_FILES
 
 
 def _bodies(path: Path) -> set[int]:
@@ -32,9 +28,9 @@ def _bodies(path: Path) -> set[int]:
 
 def test_no_two_corpus_jobs_share_a_body():
     # (the held-out set shares none with them either: tests/integration/test_heldout_set.py)
-    assert len(CORPUS_JOBS) >= 2
-    for path in CORPUS_JOBS:
-        for other in CORPUS_JOBS:
+    assert len(CORPUS_JOB_FILES) >= 2
+    for path in CORPUS_JOB_FILES:
+        for other in CORPUS_JOB_FILES:
             assert other == path or not _bodies(path) & _bodies(other), f"{path.name} and {other.name} share bodies"
 
 
@@ -52,11 +48,11 @@ def test_every_cmu_performer_of_the_corpus_is_a_split_group_of_its_own(shared_di
         command = [sys.executable, "-m", "datagen", "motions", args[0], *args[1:], "--out", f"build/corpus/{name}"]
         subprocess.run(command, check=True, capture_output=True)
     tasks = []
-    for path in CORPUS_JOBS:
+    for path in CORPUS_JOB_FILES:
         job = load_job(path)
         library = MotionLibrary(job.motion.library)
         tasks += expand_tasks(job, library.entries())[0]
-    assert {t.subject_id for t in tasks} == set().union(*map(_bodies, CORPUS_JOBS))
+    assert {t.subject_id for t in tasks} == set().union(*map(_bodies, CORPUS_JOB_FILES))
     groups = clip_groups([str(t.subject_id) for t in tasks], [t.performer_id for t in tasks])
     performers_in_group = defaultdict(set)
     for task, group in zip(tasks, groups):
@@ -64,5 +60,5 @@ def test_every_cmu_performer_of_the_corpus_is_a_split_group_of_its_own(shared_di
             performers_in_group[group].add(task.performer_id)
     groups_of_cmu = {g: sorted(p) for g, p in performers_in_group.items()}
     assert len(groups_of_cmu) >= 5, f"CMU subjects 1, 3, 6, 7 and 8 in {len(groups_of_cmu)} group(s): {groups_of_cmu}"
-    joined = {g: sorted(p) for g, p in performers_in_group.items() if len(p) > 1}
+    joined = {g: p for g, p in groups_of_cmu.items() if len(p) > 1}
     assert not joined, f"CMU performers joined by a shared body: {joined}"

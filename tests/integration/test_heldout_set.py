@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.fixtures import CORPUS_JOB_FILES
+
 REPO = Path(__file__).resolve().parents[2]
 HELDOUT = REPO / "data" / "heldout"
 
@@ -35,8 +37,7 @@ def test_the_committed_heldout_set_is_valid_and_shares_nothing_with_the_corpus()
     )
     assert (HELDOUT / "job.toml").read_text() == (REPO / "configs" / "heldout" / "heldout.toml").read_text()
     assert (HELDOUT / "code_version.txt").read_text().strip()
-    jobs = [*(REPO / "configs" / "corpus").glob("*.toml"), *(REPO / "configs" / "corpus-extra").glob("*.toml")]
-    corpus = [tomllib.loads(p.read_text()) for p in sorted(jobs)]
+    corpus = [tomllib.loads(p.read_text()) for p in CORPUS_JOB_FILES]
     bodies = {
         i
         for job in corpus
