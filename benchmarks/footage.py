@@ -17,7 +17,10 @@ the refiner was trained to remove); and the speed kept (mean joint speed relativ
 to the pelvis, refined over raw). The same figures for an untrained network of the same
 shape and refinement steps (the identity: its output low-pass, detail gain and root low-pass)
 say what the path alone does: resampling a 29 or 29.97 fps video to the training rate and
-back already smooths a little.
+back already smooths a little. And what removing jitter costs any stream at all: the least
+raw-to-refined distance of a stream whose jitter is the bar's 0.3x raw, and the refined
+stream's own ratio (``least_distance_at_jitter``: a convex program solved exactly), a floor
+under every refiner and filter; above 60 mm, the two footage bars cannot both be met.
 
 The footage has no truth, so the same figures are measured where there is one: on the fixed
 held-out set (``--heldout``, default ``data/heldout``), per category, the raw-to-refined
@@ -46,6 +49,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 FOOTAGE = ROOT.parent / "shared" / "footage"
 STRIP_FRAMES = 8
+JITTER_BAR = 0.3  # issue 21's footage bars: refined jitter at most 0.3x raw, raw-to-refined distance at most 60 mm
 
 
 def joint_positions(q: np.ndarray, root: np.ndarray, offsets: np.ndarray) -> np.ndarray:
@@ -57,6 +61,36 @@ def joint_positions(q: np.ndarray, root: np.ndarray, offsets: np.ndarray) -> np.
 def mean_acceleration(p: np.ndarray, fps: float) -> float:
     """(T, J, 3) metres -> mean joint acceleration magnitude, m/s²."""
     return float(np.linalg.norm(np.diff(p, n=2, axis=0), axis=-1).mean() * fps**2)
+
+
+def least_distance_at_jitter(p: np.ndarray, ratio: float) -> tuple[float, np.ndarray]:
+    """(T, J, 3) metres -> the least mean joint distance (m) from ``p`` of any stream (T, J, 3) whose
+    mean joint acceleration is at most ``ratio`` times p's, and that stream.
+
+    Both footage measures are means of norms, so this is a convex problem (a second-order cone
+    program, solved exactly by Clarabel through cvxpy): minimise sum ||x - p|| over joints and frames
+    subject to sum ||second difference of x|| <= ratio times p's. A refiner's output is one such
+    stream (and a skeleton's besides), so no refiner with that jitter is nearer the raw stream."""
+    import cvxpy
+    import scipy.sparse
+
+    frames, joints, _ = p.shape
+    if ratio >= 1.0 or frames < 3:
+        return 0.0, p.copy()
+    raw = p.transpose(1, 0, 2).reshape(joints * frames, 3)  # joint after joint, so that D is block diagonal
+    per_joint = scipy.sparse.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(frames - 2, frames))
+    second_difference = scipy.sparse.block_diag([per_joint] * joints, format="csr")
+    budget = ratio * np.linalg.norm(np.diff(p, n=2, axis=0), axis=-1).sum()
+    x = cvxpy.Variable(raw.shape)
+    problem = cvxpy.Problem(
+        cvxpy.Minimize(cvxpy.sum(cvxpy.norm(x - raw, 2, axis=1))),
+        [cvxpy.sum(cvxpy.norm(second_difference @ x, 2, axis=1)) <= budget],
+    )
+    problem.solve(solver=cvxpy.CLARABEL)
+    if problem.status != cvxpy.OPTIMAL:
+        raise RuntimeError(f"least_distance_at_jitter: the solver ended {problem.status}")
+    stream = x.value.reshape(joints, frames, 3).transpose(1, 0, 2)
+    return float(np.linalg.norm(stream - p, axis=-1).mean()), stream
 
 
 def limb_speed(p: np.ndarray) -> float:
@@ -316,6 +350,10 @@ def main() -> int:
         row["jitter_ratio"] = row["jitter_refined_m_s2"] / max(row["jitter_raw_m_s2"], 1e-12)
         row["identity_jitter_ratio"] = mean_acceleration(path_only, clip.fps) / max(row["jitter_raw_m_s2"], 1e-12)
         row["identity_mean_distance_mm"] = float(1000 * np.linalg.norm(path_only - raw, axis=-1).mean())
+        # The least distance any stream (refiner or filter, skeleton or not) can keep at the jitter bar's jitter
+        # and at the refined stream's own: the part of the distance that removing the jitter costs.
+        row["least_distance_at_jitter_bar_mm"] = 1000 * least_distance_at_jitter(raw, JITTER_BAR)[0]
+        row["least_distance_at_refined_jitter_mm"] = 1000 * least_distance_at_jitter(raw, row["jitter_ratio"])[0]
         # What an estimate stage that took the lean out first would leave: the raw stream stood up by the
         # held-out set's median estimator lean, and by the video's whole lean.
         removals = {"video's whole lean": -row["depth_lean_raw_deg"]}
@@ -354,6 +392,11 @@ def main() -> int:
                 f"{row['depth_lean_refined_deg']:+.1f}), "
                 f"limb speed {row['limb_speed_ratio']:.2f}x raw, {row['frames']} frames (the path alone, an "
                 f"untrained network: {row['identity_jitter_ratio']:.2f}x, {row['identity_mean_distance_mm']:.1f} mm)"
+            )
+            print(
+                f"  the least raw-to-refined distance any stream can keep: {row['least_distance_at_jitter_bar_mm']:.1f} mm "
+                f"at {JITTER_BAR}x raw jitter, {row['least_distance_at_refined_jitter_mm']:.1f} mm at the refined "
+                f"{row['jitter_ratio']:.2f}x"
             )
             for removal in row["lean_removed_first"]:
                 print(

@@ -55,3 +55,33 @@ def test_the_distance_split_puts_a_whole_body_tilt_outside_the_articulated_dista
     bent = q.copy()
     bent[:, JOINT_INDEX["left_elbow"]] = [np.cos(0.6), 0.0, 0.0, np.sin(0.6)]  # an elbow bent: the pose itself changed
     assert footage.distance_split(raw, footage.joint_positions(bent, root, offsets))["articulated_distance_mm"] > 5.0
+
+
+def noisy_stream(frames: int = 90, joints: int = 3) -> np.ndarray:
+    """(T, J, 3) metres: smooth swings plus 1 cm jitter and a 0.5 m jump over four frames."""
+    rng = np.random.default_rng(3)
+    t = np.arange(frames)[:, None] / 30.0
+    phase = np.arange(joints)[None, :]
+    smooth = np.stack([np.sin(t + phase), np.cos(2 * t + phase), 0.1 * t + 0 * phase], axis=-1)
+    stream = smooth + rng.normal(0.0, 0.01, (frames, joints, 3))
+    stream[40:44, :, 0] += 0.5
+    return stream
+
+
+def test_the_least_distance_at_a_jitter_meets_the_jitter_and_beats_any_filter_that_does(footage):
+    from scipy.ndimage import gaussian_filter1d
+
+    p = noisy_stream()
+    jitter = footage.mean_acceleration(p, 30.0)
+    distance, stream = footage.least_distance_at_jitter(p, 0.3)
+    assert footage.mean_acceleration(stream, 30.0) <= 0.3 * jitter * 1.01
+    assert distance == pytest.approx(np.linalg.norm(stream - p, axis=-1).mean())
+    # a Gaussian low-pass at the same jitter is one of the streams the floor is the least over
+    for sigma in np.linspace(0.5, 20.0, 400):
+        smoothed = gaussian_filter1d(p, sigma, axis=0, mode="nearest")
+        if footage.mean_acceleration(smoothed, 30.0) <= 0.3 * jitter:
+            break
+    assert distance < np.linalg.norm(smoothed - p, axis=-1).mean()
+    # a looser jitter leaves the stream nearer; the raw stream's own jitter costs nothing
+    assert footage.least_distance_at_jitter(p, 0.6)[0] < distance
+    assert footage.least_distance_at_jitter(p, 1.0)[0] == 0.0
