@@ -20,7 +20,9 @@ say what the path alone does: resampling a 29 or 29.97 fps video to the training
 back already smooths a little. And what removing jitter costs any stream at all: the least
 raw-to-refined distance of a stream whose jitter is the bar's 0.3x raw, and the refined
 stream's own ratio (``least_distance_at_jitter``: a convex program solved exactly), a floor
-under every refiner and filter; above 60 mm, the two footage bars cannot both be met.
+under every refiner and filter; above 60 mm, the two footage bars cannot both be met. The same
+floor for the pose alone (pelvis-relative, at 0.3x its own jitter) says what a bar on the pose's
+share would face.
 
 The footage has no truth, so the same figures are measured where there is one: on the fixed
 held-out set (``--heldout``, default ``data/heldout``), per category, the raw-to-refined
@@ -354,6 +356,9 @@ def main() -> int:
         # and at the refined stream's own: the part of the distance that removing the jitter costs.
         row["least_distance_at_jitter_bar_mm"] = 1000 * least_distance_at_jitter(raw, JITTER_BAR)[0]
         row["least_distance_at_refined_jitter_mm"] = 1000 * least_distance_at_jitter(raw, row["jitter_ratio"])[0]
+        # the same for the pose alone (pelvis-relative, its own jitter): a bar on the pose's share would face this
+        pose = raw - raw[:, :1]
+        row["least_pose_distance_at_jitter_bar_mm"] = 1000 * least_distance_at_jitter(pose, JITTER_BAR)[0]
         # What an estimate stage that took the lean out first would leave: the raw stream stood up by the
         # held-out set's median estimator lean, and by the video's whole lean.
         removals = {"video's whole lean": -row["depth_lean_raw_deg"]}
@@ -396,7 +401,8 @@ def main() -> int:
             print(
                 f"  the least raw-to-refined distance any stream can keep: {row['least_distance_at_jitter_bar_mm']:.1f} mm "
                 f"at {JITTER_BAR}x raw jitter, {row['least_distance_at_refined_jitter_mm']:.1f} mm at the refined "
-                f"{row['jitter_ratio']:.2f}x"
+                f"{row['jitter_ratio']:.2f}x; the pose alone {row['least_pose_distance_at_jitter_bar_mm']:.1f} mm at "
+                f"{JITTER_BAR}x its jitter"
             )
             for removal in row["lean_removed_first"]:
                 print(
