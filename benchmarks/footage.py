@@ -299,6 +299,13 @@ def main() -> int:
     if not videos:
         print(f"benchmarks/footage.py: no videos in {args.footage} (../shared/footage is absent)", file=sys.stderr)
         return 2
+    try:  # the floors' solver, before any video is estimated
+        import cvxpy  # noqa: F401
+    except ImportError:
+        print(
+            "benchmarks/footage.py: needs cvxpy: pip install -c constraints.txt 'mocap-refinery[test]'", file=sys.stderr
+        )
+        return 2
     from trainer.model import RefinerNetwork
     from trainer.refine.motion_input import load_input
     from trainer.refine.refiner import Refiner
